@@ -1,0 +1,10 @@
+//! Pistonball (PettingZoo `pistonball_v6`) on rapier2d.
+
+pub mod batch;
+pub mod config;
+pub mod game;
+pub mod policy;
+pub mod render;
+pub mod serve;
+pub mod stats;
+pub mod vector_obs;

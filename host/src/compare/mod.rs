@@ -1,0 +1,3 @@
+//! Comparison studies over objectives, parameters, piston counts and seeds.
+
+pub mod cli;

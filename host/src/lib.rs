@@ -1,0 +1,10 @@
+//! cliplab's host: the MAPPO trainer, the plugin loader and tools, the
+//! environment-process pool, and the comparison studies.
+
+pub mod compare;
+pub mod logging;
+pub mod objective;
+pub mod plotting;
+pub mod pool;
+pub mod train;
+pub mod vecenv;

@@ -1,0 +1,12 @@
+//! `tracing` set-up shared by every subcommand.
+
+/// Logs go to stderr; `RUST_LOG` selects the level (default `info`).
+pub fn init() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    // A second init (tests that call into several commands) is harmless.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}

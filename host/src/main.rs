@@ -1,0 +1,73 @@
+//! `host`: cliplab's trainer and plugin tools.
+//!
+//! Training is the default command: `host --objective plugins/libalr.so` is the
+//! same as `host train --objective plugins/libalr.so`.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "host", version, about = "cliplab: compare PPO clipping objectives on Pistonball")]
+#[command(args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Training arguments, used when no subcommand is given.
+    #[command(flatten)]
+    train: host::train::cli::TrainArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train a policy with one objective plugin (the default command).
+    Train(host::train::cli::TrainArgs),
+    /// Evaluate a trained run's policy.
+    Eval(host::train::cli::EvalArgs),
+    /// Inspect, check, evaluate and plot clip-objective plugins.
+    #[command(subcommand)]
+    Objective(host::objective::cli::ObjectiveCmd),
+    /// Run a study: objectives x parameters x piston counts x seeds.
+    Compare(host::compare::cli::CompareArgs),
+    /// Rebuild a study's report from its stored metrics.
+    Report(host::compare::cli::ReportArgs),
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCmd),
+    /// Copy the built objective plugins from the target folder into plugins/.
+    InstallPlugins(host::objective::install::InstallArgs),
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Samples/s of a plugin's eval versus the same formula compiled inline.
+    Objective(host::objective::bench::BenchArgs),
+    /// Environment round trips through the shared-memory pool versus a Unix socket.
+    Transport(host::pool::bench::BenchArgs),
+    /// Training throughput and where the time goes.
+    Train(host::train::bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    host::logging::init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => host::train::cli::run_train(cli.train),
+        Some(Command::Train(args)) => host::train::cli::run_train(args),
+        Some(Command::Eval(args)) => host::train::cli::run_eval(args),
+        Some(Command::Objective(cmd)) => host::objective::cli::run(cmd),
+        Some(Command::Compare(args)) => host::compare::cli::run_compare(args),
+        Some(Command::Report(args)) => host::compare::cli::run_report(args),
+        Some(Command::Bench(BenchCmd::Objective(args))) => host::objective::bench::run(args),
+        Some(Command::Bench(BenchCmd::Transport(args))) => host::pool::bench::run(args),
+        Some(Command::Bench(BenchCmd::Train(args))) => host::train::bench::run(args),
+        Some(Command::InstallPlugins(args)) => host::objective::install::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,3 @@
+//! The environment-process pool over iceoryx2 shared memory.
+
+pub mod bench;

@@ -1,0 +1,4 @@
+//! The MAPPO trainer.
+
+pub mod bench;
+pub mod cli;

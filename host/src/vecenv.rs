@@ -1,0 +1,114 @@
+//! The trainer's view of a batch of environments.
+//!
+//! Two implementations: the shared-memory pool of environment processes
+//! (`pool::Pool`, the default) and an in-process batch (`pool::local::LocalVecEnv`,
+//! for tests and baselines). The trainer is written against this trait only.
+//!
+//! Conventions (both implementations follow them exactly):
+//! - Environments are numbered 0..n_envs; agents (pistons) 0..n_agents within
+//!   an environment. Every per-agent array is env-major: index `env * n_agents + agent`.
+//! - Observations are bytes: `ObsDtype::U8` pixels, or `ObsDtype::F32` features
+//!   stored little-endian (read them with `f32::from_le_bytes`; the slices need
+//!   not be 4-byte aligned).
+//! - Auto-reset: after a step in which environment e terminated or was
+//!   truncated, `obs` of e is already the first observation of its next
+//!   episode, and `final_obs` of e holds the last observation of the episode
+//!   that ended (for bootstrapping a truncated episode's value). `final_obs` of
+//!   an environment that did not finish is unspecified.
+//! - A worker crash: the environments that were in flight are reported with
+//!   `truncated = 1`, `EpisodeEnd::interrupted = true`, reward 0, and
+//!   `final_obs` equal to the observation the actions were chosen on; their
+//!   `obs` is the first observation of a fresh episode. No data from a dead
+//!   worker is ever returned after its death.
+
+/// Element type of the observation bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObsDtype {
+    U8,
+    F32,
+}
+
+impl ObsDtype {
+    pub fn size(self) -> usize {
+        match self {
+            ObsDtype::U8 => 1,
+            ObsDtype::F32 => 4,
+        }
+    }
+}
+
+/// Static description of a batch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvSpec {
+    pub n_envs: usize,
+    pub n_agents: usize,
+    /// Shape of one agent's observation, e.g. `[4, 64, 64]` or `[F]`.
+    pub obs_shape: Vec<usize>,
+    pub obs_dtype: ObsDtype,
+    /// 3 for discrete Pistonball; 1 (a value in [-1, 1]) for continuous.
+    pub n_actions: usize,
+    pub continuous: bool,
+}
+
+impl EnvSpec {
+    /// Elements in one agent's observation.
+    pub fn obs_len(&self) -> usize {
+        self.obs_shape.iter().product()
+    }
+    /// Bytes in one agent's observation.
+    pub fn obs_bytes(&self) -> usize {
+        self.obs_len() * self.obs_dtype.size()
+    }
+}
+
+/// An episode that ended in the last step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeEnd {
+    pub env: usize,
+    /// Environment steps in the episode.
+    pub length: u32,
+    /// Mean over agents of the undiscounted sum of rewards.
+    pub ret: f32,
+    /// The ball reached the left wall (terminated, not truncated).
+    pub success: bool,
+    /// Cut short by a worker crash; not a real episode end.
+    pub interrupted: bool,
+}
+
+/// Consecutive environments whose data sit in one buffer (one worker's shared
+/// memory sample for the pool).
+#[derive(Clone, Copy, Debug)]
+pub struct Chunk<'a> {
+    pub first_env: usize,
+    pub n_envs: usize,
+    /// `n_envs * n_agents * obs_bytes` bytes.
+    pub obs: &'a [u8],
+    /// Same layout as `obs`; see the module docs.
+    pub final_obs: &'a [u8],
+    /// `n_envs * n_agents`.
+    pub rewards: &'a [f32],
+    /// `n_envs`, 0 or 1.
+    pub terminated: &'a [u8],
+    /// `n_envs`, 0 or 1.
+    pub truncated: &'a [u8],
+}
+
+/// One step's results, borrowed from the environments until the next call.
+#[derive(Debug)]
+pub struct StepView<'a> {
+    /// In environment order, covering 0..n_envs without gaps.
+    pub chunks: Vec<Chunk<'a>>,
+    /// Episodes that ended in this step.
+    pub episodes: Vec<EpisodeEnd>,
+}
+
+/// A batch of environments stepped in lock step.
+pub trait VecEnv {
+    fn spec(&self) -> &EnvSpec;
+    /// Resets every environment and returns the first observations
+    /// (rewards 0, no flags set).
+    fn reset(&mut self) -> anyhow::Result<StepView<'_>>;
+    /// `actions` has `n_envs * n_agents` entries: 0.0, 1.0 or 2.0 in discrete
+    /// mode, a value in [-1, 1] in continuous mode.
+    fn step(&mut self, actions: &[f32]) -> anyhow::Result<StepView<'_>>;
+}

@@ -1,1 +1,416 @@
-//! (work in progress)
+//! One Pistonball environment on rapier2d, following
+//! `shared/spec/pistonball-reference.md` section by section.
+//!
+//! World units are the reference's screen pixels, y pointing down (the pymunk world
+//! uses the same coordinates), so every constant below is the reference's number and
+//! the ball's angle has pymunk's sign. Gravity is (0, +750) px/s^2.
+//!
+//! One environment step ("cycle") is, for i = 0..n in order: teleport piston i by its
+//! action, then advance the physics by 1/20 s (spec section 3). Rewards and the
+//! termination test are evaluated once, after the last sub-step (section 5).
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rapier2d::prelude::*;
+
+use crate::config::Config;
+use crate::render::FrameView;
+
+/// Width of a wall, a piston and the crop stride, in px.
+pub const WALL_WIDTH: f32 = 40.0;
+pub const PISTON_WIDTH: f32 = 40.0;
+pub const PISTON_RADIUS: f32 = 5.0;
+pub const BALL_RADIUS: f32 = 40.0;
+pub const SCREEN_HEIGHT: f32 = 560.0;
+/// Pixels a piston moves per unit of action, per cycle.
+pub const PIXELS_PER_POSITION: f32 = 4.0;
+/// Lowest piston body y: 560 - 40 - (40 - 11).
+pub const PISTON_Y_MAX: f32 = 491.0;
+/// Highest piston body y: 491 - 16 * 4 (16 intervals, 17 discrete levels).
+pub const PISTON_Y_MIN: f32 = 427.0;
+/// Physics sub-step: the reference's FPS is 20.
+pub const DT: f32 = 1.0 / 20.0;
+pub const GRAVITY: f32 = 750.0;
+/// Friction of walls and pistons (their elasticity is 0).
+pub const STATIC_FRICTION: f32 = 0.64;
+/// Radius of the wall segments (their inner faces are 1 px inside the 40-px line).
+pub const WALL_RADIUS: f32 = 1.0;
+
+/// Rapier parameters chosen to reproduce Chipmunk's contact behaviour in pixel units.
+mod solver {
+    /// Rapier's tolerances are relative to `length_unit`; the typical object size
+    /// here is 40 px (piston width, ball radius).
+    pub const LENGTH_UNIT: f32 = 40.0;
+    /// Chipmunk's `collision_slop` is 0.1 px: the allowed resting penetration.
+    /// 0.1 / 40 in rapier's normalised units.
+    pub const NORMALIZED_ALLOWED_LINEAR_ERROR: f32 = 0.1 / LENGTH_UNIT;
+    /// Chipmunk removes (1 - 0.0001^dt) = 36.9% of the penetration beyond the slop per
+    /// 1/20-s step through its bias velocity, which it discards afterwards (no launch).
+    /// Rapier's soft contacts do the same with a bias velocity that its stabilisation
+    /// pass removes; their error reduction per step is set by a spring (natural
+    /// frequency, damping ratio). With one solver iteration (sub-step) of 1/20 s,
+    /// erp = dt w / (dt w + 2 zeta), w = 2 pi f. With zeta = 1 (critical damping),
+    /// erp = 0.369 needs dt w = 1.169, so f = 1.169 / (2 pi 0.05) = 3.72 Hz.
+    /// `contact_bias_test` checks the measured decay.
+    pub const CONTACT_NATURAL_FREQUENCY: f32 = 3.72;
+    pub const CONTACT_DAMPING_RATIO: f32 = 1.0;
+    /// Rapier caps the corrective velocity (normalised 3.0 = 120 px/s = 6 px per step by
+    /// default); Chipmunk has no cap, and a 4-px push needs at most ~1.5 px per step,
+    /// so the cap is raised out of the way.
+    pub const NORMALIZED_MAX_CORRECTIVE_VELOCITY: f32 = 1000.0;
+    /// One sub-step per physics step: Chipmunk's 10 iterations are Gauss-Seidel
+    /// sweeps within one step, not sub-steps; rapier's PGS iterations play that role.
+    pub const NUM_SOLVER_ITERATIONS: usize = 1;
+    pub const NUM_INTERNAL_PGS_ITERATIONS: usize = 4;
+}
+
+/// Piston i's body x (its left end; the capsule covers [40 + 40 i, 80 + 40 i]).
+pub fn piston_body_x(i: usize) -> f32 {
+    45.0 + PISTON_WIDTH * i as f32
+}
+
+/// Piston i's centre x: 60 + 40 i.
+pub fn piston_centre_x(i: usize) -> f32 {
+    60.0 + PISTON_WIDTH * i as f32
+}
+
+/// Screen width 2 * 40 + 40 n.
+pub fn screen_width(n_pistons: usize) -> f32 {
+    2.0 * WALL_WIDTH + PISTON_WIDTH * n_pistons as f32
+}
+
+/// The ball's start position without random drop: (max(81, W - 110), 410).
+pub fn ball_start(n_pistons: usize) -> (f32, f32) {
+    ((screen_width(n_pistons) - 110.0).max(81.0), 410.0)
+}
+
+/// The reference's `ballpos()`: the ball's left edge, truncated to an integer and
+/// clipped to the wall line at 40.
+pub fn ball_pos(ball_x: f32) -> i32 {
+    ((ball_x - BALL_RADIUS).trunc() as i32).max(40)
+}
+
+/// What one cycle produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutcome {
+    pub terminated: bool,
+    pub truncated: bool,
+}
+
+/// One environment. Its RNG stream (PCG64 seeded from `seed`) draws every reset, so
+/// the k-th episode of a game depends only on the config, the seed and k.
+pub struct Game {
+    config: Config,
+    rng: Pcg64,
+    world: PhysicsWorld,
+    ball: RigidBodyHandle,
+    pistons: Vec<RigidBodyHandle>,
+    piston_y: Vec<f32>,
+    frames: u32,
+    p_prev: i32,
+    /// D0 = p0 - 40, the distance the ball's left edge must travel.
+    distance: f64,
+    episode: u64,
+}
+
+impl Game {
+    /// Builds the game and draws its first episode. `config` must be valid.
+    pub fn new(config: &Config, seed: u64) -> Game {
+        let mut game = Game {
+            config: config.clone(),
+            rng: Pcg64::seed_from_u64(seed),
+            world: PhysicsWorld::new(),
+            ball: RigidBodyHandle::invalid(),
+            pistons: Vec::with_capacity(config.n_pistons),
+            piston_y: vec![PISTON_Y_MAX; config.n_pistons],
+            frames: 0,
+            p_prev: 0,
+            distance: 1.0,
+            episode: 0,
+        };
+        game.start_episode();
+        game.episode = 0;
+        game
+    }
+
+    /// Starts the next episode of this game's stream (spec section 4).
+    pub fn reset(&mut self) {
+        self.start_episode();
+    }
+
+    fn start_episode(&mut self) {
+        let n = self.config.n_pistons;
+        // Draw order as the reference: piston offsets left to right, then v, h, then
+        // two angular velocities of which the second is used.
+        for y in self.piston_y.iter_mut() {
+            let d = 4 * self.rng.random_range(0..8u32);
+            *y = PISTON_Y_MAX - d as f32;
+        }
+        let (mut v, mut h) = (0i32, 0i32);
+        if self.config.random_drop {
+            v = self.rng.random_range(-15..=15);
+            h = self.rng.random_range(-30..=30);
+        }
+        let mut angvel = 0.0f32;
+        if self.config.random_rotate {
+            let bound = 6.0 * std::f64::consts::PI;
+            let _overwritten: f64 = self.rng.random_range(-bound..bound);
+            angvel = self.rng.random_range(-bound..bound) as f32;
+        }
+        let ball_x = (screen_width(n) - 110.0 + h as f32).max(81.0);
+        let ball_y = 410.0 + v as f32;
+        self.build_world(ball_x, ball_y, angvel);
+        self.frames = 0;
+        self.p_prev = ball_pos(ball_x);
+        self.distance = f64::from(self.p_prev - 40);
+        self.episode += 1;
+    }
+
+    /// A fresh world for each episode, as the reference builds a new `Space` on reset.
+    fn build_world(&mut self, ball_x: f32, ball_y: f32, angvel: f32) {
+        let n = self.config.n_pistons;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, GRAVITY);
+        let p = &mut world.integration_parameters;
+        p.dt = DT;
+        p.length_unit = solver::LENGTH_UNIT;
+        p.normalized_allowed_linear_error = solver::NORMALIZED_ALLOWED_LINEAR_ERROR;
+        p.normalized_max_corrective_velocity = solver::NORMALIZED_MAX_CORRECTIVE_VELOCITY;
+        p.num_solver_iterations = solver::NUM_SOLVER_ITERATIONS;
+        p.num_internal_pgs_iterations = solver::NUM_INTERNAL_PGS_ITERATIONS;
+        // Walls and pistons both have zero velocity in the reference, so the same
+        // softness applies whether rapier treats the other side as fixed or not.
+        let softness = SpringCoefficients::new(
+            solver::CONTACT_NATURAL_FREQUENCY,
+            solver::CONTACT_DAMPING_RATIO,
+        );
+        p.contact_softness = softness;
+        p.static_contact_softness = softness;
+
+        // Friction and restitution combine by product, as Chipmunk's do.
+        let static_shape = |c: ColliderBuilder| {
+            c.friction(STATIC_FRICTION)
+                .restitution(0.0)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .restitution_combine_rule(CoefficientCombineRule::Multiply)
+        };
+
+        let w = screen_width(n);
+        let walls = world.insert_body(RigidBodyBuilder::fixed());
+        let (l, r, t, b) = (40.0, w - 40.0, 40.0, 520.0);
+        for (a, z) in [
+            ((l, t), (r, t)),
+            ((l, t), (l, b)),
+            ((l, b), (r, b)),
+            ((r, t), (r, b)),
+        ] {
+            let shape = ColliderBuilder::capsule_from_endpoints(
+                Vector::new(a.0, a.1),
+                Vector::new(z.0, z.1),
+                WALL_RADIUS,
+            );
+            world.insert_collider(static_shape(shape), Some(walls));
+        }
+
+        self.pistons.clear();
+        for i in 0..n {
+            // Kinematic, moved only by `set_translation` (a teleport: rapier's
+            // position-based kinematic bodies derive their velocity from
+            // next_position - position, and `set_translation` sets both).
+            let body = RigidBodyBuilder::kinematic_position_based()
+                .translation(Vector::new(piston_body_x(i), self.piston_y[i]));
+            // A segment (0,0)-(30,0) of radius 5: a capsule.
+            let shape = ColliderBuilder::capsule_from_endpoints(
+                Vector::new(0.0, 0.0),
+                Vector::new(30.0, 0.0),
+                PISTON_RADIUS,
+            );
+            let (handle, _) = world.insert(body, static_shape(shape));
+            self.pistons.push(handle);
+        }
+
+        // Mass 0.75 and a uniform disc's moment m r^2 / 2, as pymunk's
+        // moment_for_circle(m, 0, 40). Pymunk never sleeps, so neither does the ball.
+        let ball_body = RigidBodyBuilder::dynamic()
+            .translation(Vector::new(ball_x, ball_y))
+            .angvel(angvel)
+            .can_sleep(false);
+        let ball_shape = ColliderBuilder::ball(BALL_RADIUS)
+            .mass(self.config.ball_mass)
+            .friction(self.config.ball_friction)
+            .restitution(self.config.ball_elasticity)
+            .friction_combine_rule(CoefficientCombineRule::Multiply)
+            .restitution_combine_rule(CoefficientCombineRule::Multiply);
+        let (ball, _) = world.insert(ball_body, ball_shape);
+        self.ball = ball;
+        self.world = world;
+    }
+
+    /// The piston velocity (in units of 4 px, positive = up) for an action.
+    /// Discrete: 0 = down, 1 = hold, 2 = up (rounded and clamped; NaN holds).
+    /// Continuous: clipped to [-1, 1] (NaN holds), as the reference's ClipOutOfBounds.
+    pub fn action_velocity(&self, action: f32) -> f32 {
+        if action.is_nan() {
+            return 0.0;
+        }
+        if self.config.continuous {
+            action.clamp(-1.0, 1.0)
+        } else {
+            action.round().clamp(0.0, 2.0) - 1.0
+        }
+    }
+
+    /// One cycle. `actions` has one value per piston; `rewards` receives each agent's
+    /// reward. Does not reset: the caller resets after `terminated || truncated`.
+    pub fn step(&mut self, actions: &[f32], rewards: &mut [f32]) -> StepOutcome {
+        let n = self.config.n_pistons;
+        assert_eq!(actions.len(), n, "one action per piston");
+        assert_eq!(rewards.len(), n, "one reward per piston");
+        for (i, &action) in actions.iter().enumerate() {
+            // Teleport piston i (zero velocity), then one physics step, so piston i
+            // has moved before sub-step i and pistons i+1.. have not yet.
+            let v = self.action_velocity(action);
+            let y = (self.piston_y[i] - v * PIXELS_PER_POSITION).clamp(PISTON_Y_MIN, PISTON_Y_MAX);
+            if y != self.piston_y[i] {
+                self.piston_y[i] = y;
+                if let Some(body) = self.world.bodies.get_mut(self.pistons[i]) {
+                    body.set_translation(Vector::new(piston_body_x(i), y), true);
+                }
+            }
+            self.world.step();
+        }
+        self.finish_cycle(rewards)
+    }
+
+    /// Reward, termination and truncation after the last sub-step (spec sections 5, 6).
+    fn finish_cycle(&mut self, rewards: &mut [f32]) -> StepOutcome {
+        let (ball_x, _) = self.ball_position();
+        let (vx, _) = self.ball_velocity();
+        let p = ball_pos(ball_x);
+        // First-order look-ahead with dt = one physics step, on the integer position.
+        let terminated = p as f32 + vx * DT <= 41.0;
+        let mut global = -f64::from(p - self.p_prev) * (100.0 / self.distance);
+        if !terminated {
+            global += f64::from(self.config.time_penalty);
+        }
+        let local_ratio = f64::from(self.config.local_ratio);
+        if local_ratio == 0.0 {
+            rewards.fill(global as f32);
+        } else {
+            // The pre-1.12 local term: 0.5 (p_prev - p) raw px for the piston whose body
+            // x is closest to the ball's left edge and its neighbours.
+            let local = 0.5 * f64::from(self.p_prev - p);
+            let near = self.nearest_piston(p);
+            for (i, r) in rewards.iter_mut().enumerate() {
+                let is_near = i.abs_diff(near) <= 1;
+                let l = if is_near { local_ratio * local } else { 0.0 };
+                *r = ((1.0 - local_ratio) * global + l) as f32;
+            }
+        }
+        self.p_prev = p;
+        self.frames += 1;
+        let truncated = self.frames >= self.config.max_cycles;
+        StepOutcome {
+            terminated,
+            truncated,
+        }
+    }
+
+    /// Index of the piston whose body x is closest to `ball_left` (first on ties).
+    fn nearest_piston(&self, ball_left: i32) -> usize {
+        let mut best = 0;
+        let mut best_d = f32::INFINITY;
+        for i in 0..self.config.n_pistons {
+            let d = (piston_body_x(i) - ball_left as f32).abs();
+            if d < best_d {
+                best = i;
+                best_d = d;
+            }
+        }
+        best
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+    pub fn n_pistons(&self) -> usize {
+        self.config.n_pistons
+    }
+    /// Cycles completed in this episode.
+    pub fn frames(&self) -> u32 {
+        self.frames
+    }
+    /// Episodes started so far (1 after `new`).
+    pub fn episode(&self) -> u64 {
+        self.episode
+    }
+    /// The reference's `ballpos()` now.
+    pub fn ball_pos(&self) -> i32 {
+        ball_pos(self.ball_position().0)
+    }
+    /// D0, the distance of the ball's start from the wall.
+    pub fn distance(&self) -> f64 {
+        self.distance
+    }
+
+    fn ball_body(&self) -> &RigidBody {
+        &self.world.bodies[self.ball]
+    }
+    /// Ball centre in px.
+    pub fn ball_position(&self) -> (f32, f32) {
+        let t = self.ball_body().translation();
+        (t.x, t.y)
+    }
+    /// Ball velocity in px/s.
+    pub fn ball_velocity(&self) -> (f32, f32) {
+        let v = self.ball_body().linvel();
+        (v.x, v.y)
+    }
+    /// Ball angular velocity in rad/s (pymunk's sign: y is down).
+    pub fn ball_angvel(&self) -> f32 {
+        self.ball_body().angvel()
+    }
+    /// Ball angle in radians, in (-pi, pi].
+    pub fn ball_angle(&self) -> f32 {
+        self.ball_body().rotation().angle()
+    }
+    /// Each piston's body y in px (its top surface is y - 5).
+    pub fn piston_y(&self) -> &[f32] {
+        &self.piston_y
+    }
+
+    /// Test and tooling hook: puts the ball somewhere, at rest unless told otherwise.
+    pub fn set_ball_state(&mut self, x: f32, y: f32, vx: f32, vy: f32, angvel: f32) {
+        if let Some(body) = self.world.bodies.get_mut(self.ball) {
+            body.set_translation(Vector::new(x, y), true);
+            body.set_linvel(Vector::new(vx, vy), true);
+            body.set_angvel(angvel, true);
+        }
+    }
+
+    /// Test and tooling hook: teleports piston i to `y` (clamped to the range).
+    pub fn set_piston_y(&mut self, i: usize, y: f32) {
+        let y = y.clamp(PISTON_Y_MIN, PISTON_Y_MAX);
+        self.piston_y[i] = y;
+        if let Some(body) = self.world.bodies.get_mut(self.pistons[i]) {
+            body.set_translation(Vector::new(piston_body_x(i), y), true);
+        }
+    }
+
+    /// One physics sub-step with no piston move (for tests of the contact model).
+    pub fn physics_step(&mut self) {
+        self.world.step();
+    }
+
+    /// What the renderer draws.
+    pub fn frame_view(&self) -> FrameView<'_> {
+        let (ball_x, ball_y) = self.ball_position();
+        FrameView {
+            n_pistons: self.config.n_pistons,
+            ball_x,
+            ball_y,
+            ball_angle: self.ball_angle(),
+            piston_y: &self.piston_y,
+        }
+    }
+}

@@ -1,1 +1,23 @@
-//! placeholder
+//! cliplab's binary contracts.
+//!
+//! * [`ffi`]: the clip-objective plugin C ABI, the Rust mirror of
+//!   `abi/include/cliplab_objective.h` (the header is normative).
+//! * [`clip`]: the closed-form clipped surrogates of the six built-in
+//!   objectives (PPO, PPO-RB, PPOS, PPO-ALR, PPO+ALR, PPO-RB+ALR) and the
+//!   activated-ratio math, shared by the plugins and by the host's inline
+//!   benchmark path so both run the very same formula.
+//! * [`sdk`]: the plugin author's SDK: [`export_objective!`] turns a plain
+//!   per-sample function and a parameter table into the exported entry point.
+//! * `wire` (feature `wire`): shared-memory message layouts.
+
+pub mod clip;
+pub mod ffi;
+pub mod sdk;
+#[cfg(feature = "wire")]
+pub mod wire;
+
+/// Target triple this crate was built for (lets tests drive the `cc` crate's
+/// compiler outside a build script).
+pub const BUILD_TARGET: &str = env!("CLIPLAB_BUILD_TARGET");
+/// Host triple of the build.
+pub const BUILD_HOST: &str = env!("CLIPLAB_BUILD_HOST");

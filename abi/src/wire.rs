@@ -511,6 +511,71 @@ pub fn open_host_wake(
         .map_err(|e| wire_err("cannot open the host's wake-up event", e))
 }
 
+/// The host's publisher on a worker's request service: one loaned sample,
+/// fixed size (`Static`), sized for `capacity` payload bytes.
+pub fn request_publisher(
+    service: &RequestService,
+    capacity: usize,
+) -> Result<RequestPublisher, WireError> {
+    service
+        .publisher_builder()
+        .initial_max_slice_len(capacity.max(1))
+        .allocation_strategy(AllocationStrategy::Static)
+        .max_loaned_samples(1)
+        .create()
+        .map_err(|e| wire_err("cannot create the request publisher", e))
+}
+
+/// The worker's subscriber on its request service.
+pub fn request_subscriber(service: &RequestService) -> Result<RequestSubscriber, WireError> {
+    service
+        .subscriber_builder()
+        .buffer_size(2)
+        .create()
+        .map_err(|e| wire_err("cannot create the request subscriber", e))
+}
+
+/// The worker's publisher on its reply service: one loaned sample, fixed
+/// size, so with the service limits it preallocates 3 samples.
+pub fn reply_publisher(
+    service: &ReplyService,
+    capacity: usize,
+) -> Result<ReplyPublisher, WireError> {
+    service
+        .publisher_builder()
+        .initial_max_slice_len(capacity.max(1))
+        .allocation_strategy(AllocationStrategy::Static)
+        .max_loaned_samples(1)
+        .create()
+        .map_err(|e| wire_err("cannot create the reply publisher", e))
+}
+
+/// The host's subscriber on a worker's reply service.
+pub fn reply_subscriber(service: &ReplyService) -> Result<ReplySubscriber, WireError> {
+    service
+        .subscriber_builder()
+        .buffer_size(1)
+        .create()
+        .map_err(|e| wire_err("cannot create the reply subscriber", e))
+}
+
+/// A notifier on an event service, signalling `event_id`.
+pub fn notifier(service: &EventService, event_id: usize) -> Result<WakeNotifier, WireError> {
+    service
+        .notifier_builder()
+        .default_event_id(EventId::new(event_id))
+        .create()
+        .map_err(|e| wire_err("cannot create a wake-up notifier", e))
+}
+
+/// A listener on an event service.
+pub fn listener(service: &EventService) -> Result<WakeListener, WireError> {
+    service
+        .listener_builder()
+        .create()
+        .map_err(|e| wire_err("cannot create a wake-up listener", e))
+}
+
 /// Files of the run in `/dev/shm` (names starting with [`shm_prefix`]).
 pub fn run_shm_files(run_name: &str) -> Vec<PathBuf> {
     let prefix = shm_prefix(run_name);

@@ -45,15 +45,19 @@ mod solver {
     /// 0.1 / 40 in rapier's normalised units.
     pub const NORMALIZED_ALLOWED_LINEAR_ERROR: f32 = 0.1 / LENGTH_UNIT;
     /// Chipmunk removes (1 - 0.0001^dt) = 36.9% of the penetration beyond the slop per
-    /// 1/20-s step through its bias velocity, which it discards afterwards (no launch).
-    /// Rapier's soft contacts do the same with a bias velocity that its stabilisation
-    /// pass removes; their error reduction per step is set by a spring (natural
-    /// frequency, damping ratio). With one solver iteration (sub-step) of 1/20 s,
-    /// erp = dt w / (dt w + 2 zeta), w = 2 pi f. With zeta = 1 (critical damping),
-    /// erp = 0.369 needs dt w = 1.169, so f = 1.169 / (2 pi 0.05) = 3.72 Hz.
-    /// `contact_bias_test` checks the measured decay.
-    pub const CONTACT_NATURAL_FREQUENCY: f32 = 3.72;
-    pub const CONTACT_DAMPING_RATIO: f32 = 1.0;
+    /// 1/20-s step through its bias velocity, which it discards afterwards (no launch),
+    /// while its velocity constraint stays rigid. Rapier's soft contacts do the same with
+    /// a bias velocity that its stabilisation pass removes; their error reduction per
+    /// step is erp = dt w / (dt w + 2 zeta) (w = 2 pi f, a spring of natural frequency f
+    /// and damping ratio zeta), and the velocity constraint is softened by a CFM term
+    /// that vanishes as zeta grows. So: zeta = 10 (rapier's default, CFM ~0.3%, a
+    /// near-rigid contact as in Chipmunk) and f chosen to give erp = 0.369:
+    /// dt w = 2 zeta erp / (1 - erp), f = 37.2 Hz. `tests/physics.rs` checks the decay.
+    pub const CHIPMUNK_ERP: f32 = 0.369;
+    pub const CONTACT_DAMPING_RATIO: f32 = 10.0;
+    pub const CONTACT_NATURAL_FREQUENCY: f32 = 2.0 * CONTACT_DAMPING_RATIO * CHIPMUNK_ERP
+        / (1.0 - CHIPMUNK_ERP)
+        / (2.0 * std::f32::consts::PI * super::DT);
     /// Rapier caps the corrective velocity (normalised 3.0 = 120 px/s = 6 px per step by
     /// default); Chipmunk has no cap, and a 4-px push needs at most ~1.5 px per step,
     /// so the cap is raised out of the way.

@@ -10,7 +10,11 @@ use crate::vector_obs;
 pub enum Observer {
     Vector,
     Pixels(Frame),
-    Pixels64 { frame: Frame, stack: GrayStack64 },
+    Pixels64 {
+        frame: Frame,
+        // Boxed: the stack is much larger than the other variants.
+        stack: Box<GrayStack64>,
+    },
 }
 
 impl Observer {
@@ -21,7 +25,7 @@ impl Observer {
             ObsMode::Pixels => Observer::Pixels(Frame::new(n)),
             ObsMode::Pixels64 => Observer::Pixels64 {
                 frame: Frame::new(n),
-                stack: GrayStack64::new(n),
+                stack: Box::new(GrayStack64::new(n)),
             },
         }
     }

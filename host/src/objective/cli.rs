@@ -1,11 +1,157 @@
+//! `host objective check|eval|plot`: the plugin author's tools.
+
+use std::io::{BufRead, BufWriter, Write};
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+
+use super::{Objective, check, parse_override, plot_objectives};
 
 #[derive(clap::Subcommand)]
 pub enum ObjectiveCmd {
-    /// Conformance check of a plugin.
-    Check,
+    /// Conformance check: prints the descriptor and runs finiteness,
+    /// finite-difference, continuity, thread-safety and parameter checks.
+    /// Exits non-zero when any check fails.
+    Check {
+        /// The plugin library, e.g. plugins/libalr.so.
+        path: PathBuf,
+    },
+    /// Reads CSV rows `r,A` on stdin, writes `r,A,L,dLdr,active` on stdout.
+    Eval {
+        /// The plugin library.
+        path: PathBuf,
+        /// A parameter override, `name=value` (repeatable).
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
+    },
+    /// Plots L(r) for A = +1 and A = -1, r in [0, 2.5], for one or several
+    /// plugins overlaid; writes FILE's stem as .svg, .png and .csv.
+    Plot {
+        /// The plugin libraries.
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// `name=value`, applied to every plugin that has that parameter.
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
+        /// Output file; its extension (if any) is replaced.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
-pub fn run(_cmd: ObjectiveCmd) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+pub fn run(cmd: ObjectiveCmd) -> anyhow::Result<ExitCode> {
+    match cmd {
+        ObjectiveCmd::Check { path } => run_check(&Objective::load(&path)?),
+        ObjectiveCmd::Eval { path, params } => run_eval(&Objective::load(&path)?, &params),
+        ObjectiveCmd::Plot { paths, params, out } => run_plot(&paths, &params, out),
+    }
+}
+
+fn run_check(objective: &Objective) -> anyhow::Result<ExitCode> {
+    println!("{}\n", check::describe(objective));
+    let outcomes = check::run_checks(objective);
+    for outcome in &outcomes {
+        println!(
+            "{} {:<15} {}",
+            if outcome.passed { "PASS" } else { "FAIL" },
+            outcome.name,
+            outcome.detail
+        );
+    }
+    let failed = outcomes.iter().filter(|o| !o.passed).count();
+    if failed == 0 {
+        println!("\nall {} checks passed", outcomes.len());
+        Ok(ExitCode::SUCCESS)
+    } else {
+        println!("\n{failed} of {} checks FAILED", outcomes.len());
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+fn parse_overrides(texts: &[String]) -> anyhow::Result<Vec<(String, f64)>> {
+    texts
+        .iter()
+        .map(|t| parse_override(t).map_err(Into::into))
+        .collect()
+}
+
+/// Parses one `r,A` row; `None` for a header such as `r,A`.
+fn parse_row(line: &str, number: usize) -> anyhow::Result<Option<(f32, f32)>> {
+    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    let [r, a] = fields[..] else {
+        bail!("stdin line {number}: expected two fields `r,A`, got {line:?}");
+    };
+    match (r.parse::<f32>(), a.parse::<f32>()) {
+        (Ok(r), Ok(a)) => Ok(Some((r, a))),
+        _ if number == 1 => Ok(None),
+        _ => bail!("stdin line {number}: {line:?} is not two numbers `r,A`"),
+    }
+}
+
+fn run_eval(objective: &Objective, overrides: &[String]) -> anyhow::Result<ExitCode> {
+    let params = objective.resolve_params(&parse_overrides(overrides)?)?;
+    let (mut ratio, mut adv) = (Vec::new(), Vec::new());
+    for (i, line) in std::io::stdin().lock().lines().enumerate() {
+        let line = line.context("cannot read stdin")?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        if let Some((r, a)) = parse_row(&line, i + 1)? {
+            ratio.push(r);
+            adv.push(a);
+        }
+    }
+    let n = ratio.len();
+    let (mut loss, mut dloss, mut active) = (vec![0.0; n], vec![0.0; n], vec![0u8; n]);
+    objective.eval(
+        &ratio,
+        &adv,
+        &params,
+        &mut loss,
+        &mut dloss,
+        Some(&mut active),
+    )?;
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    writeln!(out, "r,A,L,dLdr,active")?;
+    for i in 0..n {
+        writeln!(
+            out,
+            "{},{},{},{},{}",
+            ratio[i], adv[i], loss[i], dloss[i], active[i]
+        )?;
+    }
+    out.flush()?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_plot(paths: &[PathBuf], overrides: &[String], out: PathBuf) -> anyhow::Result<ExitCode> {
+    let overrides = parse_overrides(overrides)?;
+    let objectives = paths
+        .iter()
+        .map(|p| Objective::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    for (name, _) in &overrides {
+        if !objectives
+            .iter()
+            .any(|o| o.params().iter().any(|p| &p.name == name))
+        {
+            bail!("--param {name}: none of the plotted plugins has a parameter named {name:?}");
+        }
+    }
+    let mut curves = Vec::with_capacity(objectives.len());
+    for objective in &objectives {
+        let mine: Vec<(String, f64)> = overrides
+            .iter()
+            .filter(|(n, _)| objective.params().iter().any(|p| &p.name == n))
+            .cloned()
+            .collect();
+        curves.push((objective, objective.resolve_params(&mine)?));
+    }
+    let stem = out.with_extension("");
+    plot_objectives(&curves, &stem)?;
+    for ext in ["svg", "png", "csv"] {
+        println!("wrote {}.{ext}", stem.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }

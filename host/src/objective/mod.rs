@@ -1,5 +1,21 @@
-//! Clip-objective plugins: loading and validation, and the plugin author's tools.
+//! Clip-objective plugins: loading and validation, calling them, and the
+//! plugin author's tools (`host objective check|eval|plot`,
+//! `host install-plugins`, `host bench objective`).
+//!
+//! The ABI itself is `abi/include/cliplab_objective.h` (mirrored in
+//! `abi::ffi`).
 
 pub mod bench;
+pub mod check;
 pub mod cli;
+mod eval;
 pub mod install;
+mod loader;
+pub mod locate;
+mod params;
+mod plot;
+
+pub use eval::{EvalError, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
+pub use loader::{LoadError, Objective};
+pub use params::{ParamError, ParamSpec, parse_override, table_text};
+pub use plot::plot_objectives;

@@ -1,15 +1,335 @@
-use std::process::ExitCode;
+//! `host compare` and `host report`.
 
-#[derive(clap::Args)]
-pub struct CompareArgs {}
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Stdio};
 
-#[derive(clap::Args)]
-pub struct ReportArgs {}
+use anyhow::{Context, bail};
 
-pub fn run_compare(_args: CompareArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+use super::plugin_info;
+use super::report::{ReportFiles, build_report};
+use super::runner::{Invocation, RESERVED_SETS, TrainerProcess, run_study};
+use super::study::{Grid, ParamSweep, PluginRecord};
+
+/// Run a study: every objective x applicable parameter value x piston count x
+/// seed is trained as its own `host train` process; then the report is built.
+#[derive(clap::Args, Debug)]
+pub struct CompareArgs {
+    /// Objective plugins, comma-separated (e.g. plugins/libppo.so,plugins/libalr.so).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub objectives: Vec<PathBuf>,
+    /// Seeds: a range `0..5` (end excluded), `0..=4`, or a list `0,1,7`.
+    #[arg(long, default_value = "0..5")]
+    pub seeds: String,
+    /// Piston counts, comma-separated.
+    #[arg(long = "n-pistons", value_delimiter = ',', default_value = "15,20")]
+    pub n_pistons: Vec<u32>,
+    /// Parameter values to sweep, `name=v1,v2,...`; repeatable. They apply to
+    /// the plugins that declare the parameter; the others run their defaults.
+    #[arg(long = "param", value_name = "NAME=V1,V2")]
+    pub params: Vec<String>,
+    /// Episodes per run (default: the trainer's, or the preset's).
+    #[arg(long)]
+    pub episodes: Option<u64>,
+    /// Trainer preset passed to every cell (cpu or paper).
+    #[arg(long, value_parser = ["cpu", "paper"])]
+    pub preset: Option<String>,
+    /// Extra trainer override `key=value` for every cell; repeatable (e.g.
+    /// `--set train.minibatch=16`). seed, env.n_pistons and episodes are set
+    /// by the study itself.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Training processes at a time (default: the number of cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Study folder (created, or resumed if it holds this study already).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
-pub fn run_report(_args: ReportArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+/// Rebuild a study's report from its stored metrics, without training.
+#[derive(clap::Args, Debug)]
+pub struct ReportArgs {
+    /// The study folder (the --out of `host compare`).
+    pub study: PathBuf,
+}
+
+pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
+    let grid = grid_from_args(&args)?;
+    let jobs = match args.jobs {
+        Some(0) => bail!("--jobs 0 would run nothing; give at least 1"),
+        Some(j) => j,
+        None => std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+    };
+    let exe = std::env::current_exe()
+        .context("cannot find the host executable to start training runs")?;
+    let cwd = std::env::current_dir()
+        .map(|d| d.display().to_string())
+        .unwrap_or_default();
+    let invocation = Invocation {
+        command: std::env::args().collect(),
+        cwd: cwd.clone(),
+        git_commit: git_commit(Path::new(&cwd)),
+    };
+    let cells = grid.cells().len();
+    eprintln!(
+        "study {}: {cells} cells, {jobs} at a time",
+        args.out.display()
+    );
+    let outcome = run_study(
+        &args.out,
+        grid,
+        &invocation,
+        &TrainerProcess { exe },
+        jobs,
+        true,
+    )?;
+    eprintln!(
+        "{} cells trained, {} already finished (skipped), {} crashed",
+        outcome.finished,
+        outcome.skipped,
+        outcome.crashed.len()
+    );
+    let files = build_report(&args.out)?;
+    print_report_files(&files);
+    if outcome.crashed.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "crashed cells: {}. Their stderr tails are in {}/study.json and logs/; \
+             run the same command again to retry them (finished cells are kept).",
+            outcome.crashed.join(", "),
+            args.out.display()
+        );
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+pub fn run_report(args: ReportArgs) -> anyhow::Result<ExitCode> {
+    let files = build_report(&args.study)?;
+    print_report_files(&files);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_report_files(files: &ReportFiles) {
+    for w in &files.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!("{}", files.markdown.display());
+    println!("{}", files.html.display());
+}
+
+/// The study's grid from the command line: plugins identified, seeds and
+/// parameter values parsed and checked against the plugins.
+pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
+    let mut objectives: Vec<PluginRecord> = Vec::new();
+    for given in &args.objectives {
+        let path = std::fs::canonicalize(given).with_context(|| {
+            format!(
+                "objective plugin {} not found (build the plugins with `cargo build --release` and copy them with `host install-plugins`)",
+                given.display()
+            )
+        })?;
+        let record = plugin_info::describe(&path, &given.display().to_string())?;
+        if let Some(other) = objectives.iter().find(|o| o.key == record.key) {
+            bail!(
+                "{} and {} both call themselves {}: give each objective once",
+                other.given_path,
+                record.given_path,
+                record.key
+            );
+        }
+        objectives.push(record);
+    }
+    let seeds = parse_seeds(&args.seeds)?;
+    if args.n_pistons.is_empty() {
+        bail!("--n-pistons is empty; give at least one piston count, e.g. --n-pistons 15,20");
+    }
+    let mut n_pistons = Vec::new();
+    for &n in &args.n_pistons {
+        if n_pistons.contains(&n) {
+            bail!("--n-pistons lists {n} twice");
+        }
+        n_pistons.push(n);
+    }
+    let sweeps = args
+        .params
+        .iter()
+        .map(|p| parse_sweep(p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    for (i, s) in sweeps.iter().enumerate() {
+        if sweeps[..i].iter().any(|t| t.name == s.name) {
+            bail!(
+                "--param {} is given twice; list all its values in one --param {}=v1,v2",
+                s.name,
+                s.name
+            );
+        }
+        if !objectives.iter().any(|o| o.has_param(&s.name)) {
+            let known: Vec<String> = objectives
+                .iter()
+                .map(|o| {
+                    format!(
+                        "{}: {}",
+                        o.key,
+                        o.params
+                            .iter()
+                            .map(|p| p.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                })
+                .collect();
+            bail!(
+                "no objective in the study has a parameter {} (parameters: {})",
+                s.name,
+                known.join("; ")
+            );
+        }
+    }
+    for set in &args.sets {
+        let Some((key, _)) = set.split_once('=') else {
+            bail!("--set {set} is not key=value");
+        };
+        if RESERVED_SETS.contains(&key.trim()) {
+            bail!(
+                "--set {key}=... is set by the study itself; use --seeds, --n-pistons or --episodes instead"
+            );
+        }
+    }
+    if args.episodes == Some(0) {
+        bail!("--episodes 0 would train nothing");
+    }
+    let grid = Grid {
+        objectives,
+        sweeps,
+        n_pistons,
+        seeds,
+        episodes: args.episodes,
+        preset: args.preset.clone(),
+        sets: args.sets.clone(),
+    };
+    for (variant, plugin) in grid.variants() {
+        plugin_info::check_params(plugin, &variant.params)
+            .with_context(|| format!("--param values for objective {}", plugin.key))?;
+    }
+    Ok(grid)
+}
+
+/// `0..5`, `0..=4`, `3`, `0,1,7`, or a mix (`0..3,10`), duplicates refused.
+pub fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
+    let bad = |part: &str| {
+        anyhow::anyhow!(
+            "--seeds {text}: cannot read {part:?}; write a range 0..5 (end excluded), 0..=4, or a list 0,1,7"
+        )
+    };
+    let mut seeds = Vec::new();
+    for part in text.split(',').map(str::trim) {
+        if let Some((a, b)) = part.split_once("..") {
+            let (inclusive, b) = match b.strip_prefix('=') {
+                Some(b) => (true, b),
+                None => (false, b),
+            };
+            let a: u64 = a.trim().parse().map_err(|_| bad(part))?;
+            let b: u64 = b.trim().parse().map_err(|_| bad(part))?;
+            let end = if inclusive {
+                b.checked_add(1).ok_or_else(|| bad(part))?
+            } else {
+                b
+            };
+            if end <= a {
+                bail!("--seeds {text}: the range {part} is empty");
+            }
+            seeds.extend(a..end);
+        } else {
+            seeds.push(part.parse().map_err(|_| bad(part))?);
+        }
+    }
+    for (i, s) in seeds.iter().enumerate() {
+        if seeds[..i].contains(s) {
+            bail!("--seeds {text} lists seed {s} twice");
+        }
+    }
+    Ok(seeds)
+}
+
+/// `eps=0.05,0.2,0.5`.
+pub fn parse_sweep(text: &str) -> anyhow::Result<ParamSweep> {
+    let Some((name, values)) = text.split_once('=') else {
+        bail!("--param {text} is not name=v1,v2,... (e.g. --param eps=0.05,0.2,0.5)");
+    };
+    let name = name.trim();
+    if name.is_empty() {
+        bail!("--param {text} has no parameter name before '='");
+    }
+    let mut parsed = Vec::new();
+    for v in values.split(',').map(str::trim) {
+        let value: f64 = v
+            .parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite())
+            .with_context(|| format!("--param {text}: {v:?} is not a finite number"))?;
+        if parsed.contains(&value) {
+            bail!("--param {text} lists {value} twice");
+        }
+        parsed.push(value);
+    }
+    Ok(ParamSweep {
+        name: name.to_string(),
+        values: parsed,
+    })
+}
+
+/// The checkout's commit (with `-dirty` if tracked files changed), if `cwd`
+/// is in a git work tree and git is installed.
+fn git_commit(cwd: &Path) -> Option<String> {
+    let run = |args: &[&str]| {
+        Command::new("git")
+            .args(args)
+            .current_dir(cwd)
+            .stderr(Stdio::null())
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let commit = run(&["rev-parse", "HEAD"])?;
+    let dirty =
+        run(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    Some(if dirty {
+        format!("{commit}-dirty")
+    } else {
+        commit
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_parse() {
+        assert_eq!(parse_seeds("0..5").unwrap(), vec![0, 1, 2, 3, 4]);
+        assert_eq!(parse_seeds("0..=2,7").unwrap(), vec![0, 1, 2, 7]);
+        assert_eq!(parse_seeds("3").unwrap(), vec![3]);
+        assert!(parse_seeds("5..5").is_err());
+        assert!(parse_seeds("0,0").is_err());
+        assert!(
+            parse_seeds("a..b")
+                .unwrap_err()
+                .to_string()
+                .contains("cannot read")
+        );
+    }
+
+    #[test]
+    fn sweeps_parse() {
+        let s = parse_sweep("eps=0.05, 0.2,0.5").unwrap();
+        assert_eq!(s.name, "eps");
+        assert_eq!(s.values, vec![0.05, 0.2, 0.5]);
+        assert!(parse_sweep("eps").is_err());
+        assert!(parse_sweep("eps=x").is_err());
+        assert!(parse_sweep("eps=inf").is_err());
+    }
 }

@@ -1,3 +1,26 @@
-//! Comparison studies over objectives, parameters, piston counts and seeds.
+//! Comparison studies: `host compare` trains the grid objectives x parameter
+//! values x piston counts x seeds as independent `host train` processes
+//! (resumable, crashes recorded in `study.json`), and `host report` turns the
+//! stored metrics into paper-style tables with bootstrap confidence
+//! intervals, probabilities of improvement and learning curves.
+//!
+//! Layout of a study folder:
+//!
+//! ```text
+//! runs/<study>/study.json        grid, commands, per-cell status and attempts
+//! runs/<study>/cells/<cell id>/  one ordinary training run per cell
+//! runs/<study>/logs/<cell id>.stderr
+//! runs/<study>/report.md, report.html (self-contained), report.json
+//! runs/<study>/report/           figures (SVG and PNG)
+//! ```
 
+pub mod analysis;
 pub mod cli;
+pub mod doc;
+pub mod metrics;
+pub mod plots;
+pub mod plugin_info;
+pub mod report;
+pub mod runner;
+pub mod stats;
+pub mod study;

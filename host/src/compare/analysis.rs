@@ -1,0 +1,495 @@
+//! From the runs' metrics to every number in the report: per-seed summaries,
+//! per-objective means with confidence intervals, learning speed, pairwise
+//! probabilities of improvement with a verdict on seed noise, and the
+//! learning-curve bands. No I/O.
+
+use serde::Serialize;
+
+use super::metrics::RunMetrics;
+use super::stats::{
+    Bootstrap, Interval, ROLLING_WINDOW, bootstrap_mean, bootstrap_poi, episodes_to_reach,
+    full_window, permutation_p_value, rolling_mean, success_auc,
+};
+use super::study::Variant;
+
+/// Success thresholds of the learning-speed table.
+pub const REACH_THRESHOLDS: [f64; 2] = [0.5, 0.9];
+/// Significance level of the permutation test in the seed-noise verdict.
+pub const ALPHA: f64 = 0.05;
+
+/// One finished cell's metrics.
+#[derive(Clone, Debug)]
+pub struct SeedRun {
+    pub seed: u64,
+    pub metrics: RunMetrics,
+}
+
+/// All seeds of one table row at one piston count.
+#[derive(Clone, Debug)]
+pub struct VariantRuns {
+    pub variant: Variant,
+    pub runs: Vec<SeedRun>,
+}
+
+/// Everything trained at one piston count.
+#[derive(Clone, Debug)]
+pub struct PistonRuns {
+    pub n_pistons: u32,
+    pub variants: Vec<VariantRuns>,
+}
+
+/// Average episode length, return and success rate over some episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Averages {
+    pub length: f64,
+    pub ret: f64,
+    pub success: f64,
+}
+
+/// [`Averages`] as mean and interval over seeds.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct AveragesCi {
+    pub length: Interval,
+    pub ret: Interval,
+    pub success: Interval,
+}
+
+/// One seed's summary numbers.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SeedStats {
+    pub seed: u64,
+    pub episodes: usize,
+    /// Episodes in the "last" window: min(100, episodes).
+    pub last_window: usize,
+    pub last: Averages,
+    pub whole: Averages,
+    /// First episode at which the rolling success reaches each of [`REACH_THRESHOLDS`].
+    pub reach: Vec<Option<usize>>,
+    pub auc: f64,
+}
+
+/// Episodes to a success threshold over seeds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReachStats {
+    pub threshold: f64,
+    pub reached: usize,
+    pub of: usize,
+    /// Mean (and interval) over the seeds that reached it.
+    pub episodes: Option<Interval>,
+}
+
+/// One table row.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VariantStats {
+    pub label: String,
+    pub variant: Variant,
+    pub seeds: Vec<SeedStats>,
+    pub last: Option<AveragesCi>,
+    pub whole: Option<AveragesCi>,
+    pub reach: Vec<ReachStats>,
+    pub auc: Option<Interval>,
+}
+
+/// P(A > B) for one pair of rows on one per-seed metric.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PairComparison {
+    pub a: String,
+    pub b: String,
+    pub poi: Interval,
+    /// Two-sided permutation p-value of "A and B do not differ".
+    pub p_value: f64,
+    /// The PoI interval excludes 0.5 and p < [`ALPHA`].
+    pub distinguishable: bool,
+}
+
+/// A per-seed metric the pairwise comparison uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum PairMetric {
+    LastSuccess,
+    SuccessAuc,
+}
+
+impl PairMetric {
+    pub const ALL: [PairMetric; 2] = [PairMetric::LastSuccess, PairMetric::SuccessAuc];
+
+    pub fn description(self) -> &'static str {
+        match self {
+            PairMetric::LastSuccess => "success rate over the last 100 episodes",
+            PairMetric::SuccessAuc => "area under the success curve",
+        }
+    }
+
+    fn of(self, s: &SeedStats) -> f64 {
+        match self {
+            PairMetric::LastSuccess => s.last.success,
+            PairMetric::SuccessAuc => s.auc,
+        }
+    }
+}
+
+/// All comparisons at one piston count on one metric, and the verdict.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PairTable {
+    pub metric: PairMetric,
+    pub pairs: Vec<PairComparison>,
+    pub verdict: String,
+}
+
+/// Everything the report says about one piston count.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PistonStats {
+    pub n_pistons: u32,
+    pub rows: Vec<VariantStats>,
+    pub pair_tables: Vec<PairTable>,
+}
+
+fn averages(m: &RunMetrics, from: usize) -> Averages {
+    let slice = &m.episodes[from..];
+    let n = slice.len().max(1) as f64;
+    Averages {
+        length: slice.iter().map(|e| e.length).sum::<f64>() / n,
+        ret: slice.iter().map(|e| e.ret).sum::<f64>() / n,
+        success: slice.iter().filter(|e| e.success).count() as f64 / n,
+    }
+}
+
+/// One run's numbers; `None` for a run without episodes.
+pub fn seed_stats(seed: u64, m: &RunMetrics) -> Option<SeedStats> {
+    let episodes = m.episodes.len();
+    if episodes == 0 {
+        return None;
+    }
+    let last_window = full_window(ROLLING_WINDOW, episodes);
+    let success = m.successes();
+    Some(SeedStats {
+        seed,
+        episodes,
+        last_window,
+        last: averages(m, episodes - last_window),
+        whole: averages(m, 0),
+        reach: REACH_THRESHOLDS
+            .iter()
+            .map(|&t| episodes_to_reach(&success, ROLLING_WINDOW, t))
+            .collect(),
+        auc: success_auc(&success, ROLLING_WINDOW)?,
+    })
+}
+
+fn averages_ci(
+    seeds: &[SeedStats],
+    pick: impl Fn(&SeedStats) -> Averages,
+    boot: &Bootstrap,
+) -> Option<AveragesCi> {
+    let column =
+        |f: &dyn Fn(Averages) -> f64| -> Vec<f64> { seeds.iter().map(|s| f(pick(s))).collect() };
+    Some(AveragesCi {
+        length: bootstrap_mean(&column(&|a| a.length), boot)?,
+        ret: bootstrap_mean(&column(&|a| a.ret), boot)?,
+        success: bootstrap_mean(&column(&|a| a.success), boot)?,
+    })
+}
+
+/// One row's statistics over its seeds.
+pub fn variant_stats(runs: &VariantRuns, boot: &Bootstrap) -> VariantStats {
+    let seeds: Vec<SeedStats> = runs
+        .runs
+        .iter()
+        .filter_map(|r| seed_stats(r.seed, &r.metrics))
+        .collect();
+    let reach = REACH_THRESHOLDS
+        .iter()
+        .enumerate()
+        .map(|(i, &threshold)| {
+            let hit: Vec<f64> = seeds
+                .iter()
+                .filter_map(|s| s.reach[i])
+                .map(|e| e as f64)
+                .collect();
+            ReachStats {
+                threshold,
+                reached: hit.len(),
+                of: seeds.len(),
+                episodes: bootstrap_mean(&hit, boot),
+            }
+        })
+        .collect();
+    let aucs: Vec<f64> = seeds.iter().map(|s| s.auc).collect();
+    VariantStats {
+        label: runs.variant.label(),
+        variant: runs.variant.clone(),
+        last: averages_ci(&seeds, |s| s.last, boot),
+        whole: averages_ci(&seeds, |s| s.whole, boot),
+        reach,
+        auc: bootstrap_mean(&aucs, boot),
+        seeds,
+    }
+}
+
+/// Every pair (a, b), a listed before b, on `metric`.
+pub fn compare_pairs(
+    rows: &[VariantStats],
+    metric: PairMetric,
+    boot: &Bootstrap,
+) -> Vec<PairComparison> {
+    let mut pairs = Vec::new();
+    for (i, a) in rows.iter().enumerate() {
+        for b in &rows[i + 1..] {
+            let xs: Vec<f64> = a.seeds.iter().map(|s| metric.of(s)).collect();
+            let ys: Vec<f64> = b.seeds.iter().map(|s| metric.of(s)).collect();
+            let (Some(poi), Some(p_value)) = (
+                bootstrap_poi(&xs, &ys, boot),
+                permutation_p_value(&xs, &ys, boot.seed),
+            ) else {
+                continue;
+            };
+            pairs.push(PairComparison {
+                a: a.label.clone(),
+                b: b.label.clone(),
+                poi,
+                p_value,
+                distinguishable: poi.excludes(0.5) && p_value < ALPHA,
+            });
+        }
+    }
+    pairs
+}
+
+/// The plain-language verdict for one piston count and metric.
+pub fn verdict(
+    n_pistons: u32,
+    rows: &[VariantStats],
+    metric: PairMetric,
+    pairs: &[PairComparison],
+) -> String {
+    let seed_counts: Vec<usize> = rows.iter().map(|r| r.seeds.len()).collect();
+    let (min_seeds, max_seeds) = (
+        seed_counts.iter().copied().min().unwrap_or(0),
+        seed_counts.iter().copied().max().unwrap_or(0),
+    );
+    let seeds = if min_seeds == max_seeds {
+        format!("{min_seeds} seeds each")
+    } else {
+        format!("{min_seeds} to {max_seeds} seeds each")
+    };
+    let head = format!("{n_pistons} pistons, {} ({seeds})", metric.description());
+    if pairs.is_empty() {
+        return format!(
+            "{head}: nothing to compare (fewer than two objectives with finished runs)."
+        );
+    }
+    let winner = |p: &PairComparison| {
+        let (hi, lo, poi) = if p.poi.estimate > 0.5 {
+            (&p.a, &p.b, p.poi)
+        } else {
+            (
+                &p.b,
+                &p.a,
+                Interval {
+                    estimate: 1.0 - p.poi.estimate,
+                    lo: 1.0 - p.poi.hi,
+                    hi: 1.0 - p.poi.lo,
+                },
+            )
+        };
+        format!(
+            "{hi} > {lo} (P = {:.2} [{:.2}, {:.2}], p = {:.3})",
+            poi.estimate, poi.lo, poi.hi, p.p_value
+        )
+    };
+    let clear: Vec<String> = pairs
+        .iter()
+        .filter(|p| p.distinguishable)
+        .map(winner)
+        .collect();
+    let unclear = pairs.len() - clear.len();
+    let mut s = head + ": ";
+    if clear.is_empty() {
+        s.push_str(&format!(
+            "no difference is distinguishable from seed noise (all {} pairs have a PoI interval containing 0.5 or p >= {ALPHA}).",
+            pairs.len()
+        ));
+    } else {
+        s.push_str(&format!(
+            "distinguishable from seed noise: {}.",
+            clear.join("; ")
+        ));
+        if unclear > 0 {
+            s.push_str(&format!(
+                " The other {unclear} of {} pairs are not.",
+                pairs.len()
+            ));
+        } else {
+            s.push_str(" Every pair is.");
+        }
+    }
+    if max_seeds <= 3 {
+        // Smallest two-sided permutation p-value is 2 / C(2n, n): 1/3, 1/10 for 2 and 3 seeds.
+        s.push_str(&format!(
+            " With {max_seeds} or fewer seeds per objective the permutation test cannot reach p < {ALPHA}, \
+             so no pair can be called distinguishable: run more seeds."
+        ));
+    }
+    s
+}
+
+/// The statistics of every piston count.
+pub fn analyse(pistons: &[PistonRuns], boot: &Bootstrap) -> Vec<PistonStats> {
+    pistons
+        .iter()
+        .map(|p| {
+            let rows: Vec<VariantStats> =
+                p.variants.iter().map(|v| variant_stats(v, boot)).collect();
+            let pair_tables = PairMetric::ALL
+                .iter()
+                .map(|&metric| {
+                    let pairs = compare_pairs(&rows, metric, boot);
+                    let verdict = verdict(p.n_pistons, &rows, metric, &pairs);
+                    PairTable {
+                        metric,
+                        pairs,
+                        verdict,
+                    }
+                })
+                .collect();
+            PistonStats {
+                n_pistons: p.n_pistons,
+                rows,
+                pair_tables,
+            }
+        })
+        .collect()
+}
+
+/// A learning-curve quantity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CurveMetric {
+    ClipFraction,
+    Length,
+    Return,
+    Success,
+}
+
+impl CurveMetric {
+    pub const ALL: [CurveMetric; 4] = [
+        CurveMetric::ClipFraction,
+        CurveMetric::Length,
+        CurveMetric::Return,
+        CurveMetric::Success,
+    ];
+
+    /// File-name fragment.
+    pub fn slug(self) -> &'static str {
+        match self {
+            CurveMetric::ClipFraction => "clip_fraction",
+            CurveMetric::Length => "length",
+            CurveMetric::Return => "return",
+            CurveMetric::Success => "success",
+        }
+    }
+
+    /// Axis label.
+    pub fn axis(self) -> &'static str {
+        match self {
+            CurveMetric::ClipFraction => "clip fraction (|r - 1| > e)",
+            CurveMetric::Length => "episode length",
+            CurveMetric::Return => "episode return",
+            CurveMetric::Success => "success rate",
+        }
+    }
+
+    /// One seed's per-episode series, smoothed by the trailing rolling mean
+    /// over [`ROLLING_WINDOW`] episodes; `None` before the first update for
+    /// the clip fraction.
+    pub fn series(self, m: &RunMetrics) -> Vec<Option<f64>> {
+        let smooth = |v: Vec<f64>| {
+            rolling_mean(&v, ROLLING_WINDOW)
+                .into_iter()
+                .map(Some)
+                .collect()
+        };
+        match self {
+            CurveMetric::Length => smooth(m.lengths()),
+            CurveMetric::Return => smooth(m.returns()),
+            CurveMetric::Success => smooth(
+                m.successes()
+                    .iter()
+                    .map(|s| f64::from(u8::from(*s)))
+                    .collect(),
+            ),
+            CurveMetric::ClipFraction => {
+                let raw = m.clip_fraction_per_episode();
+                let first = raw.iter().position(Option::is_some).unwrap_or(raw.len());
+                let known: Vec<f64> = raw[first..].iter().map(|v| v.unwrap_or(0.0)).collect();
+                std::iter::repeat_n(None, first)
+                    .chain(rolling_mean(&known, ROLLING_WINDOW).into_iter().map(Some))
+                    .collect()
+            }
+        }
+    }
+}
+
+/// One row's curve: (episode, mean over seeds with interval).
+#[derive(Clone, Debug)]
+pub struct Curve {
+    pub label: String,
+    pub points: Vec<(f64, Interval)>,
+}
+
+/// One piston count's curves.
+#[derive(Clone, Debug)]
+pub struct CurvePanel {
+    pub n_pistons: u32,
+    pub curves: Vec<Curve>,
+}
+
+/// Episodes (1-based) at which curves are drawn: about `max_points` evenly
+/// spaced, always including the last.
+pub fn sample_episodes(episodes: usize, max_points: usize) -> Vec<usize> {
+    if episodes == 0 {
+        return Vec::new();
+    }
+    let step = episodes.div_ceil(max_points.max(1));
+    let mut xs: Vec<usize> = (1..=episodes).step_by(step).collect();
+    if xs.last() != Some(&episodes) {
+        xs.push(episodes);
+    }
+    xs
+}
+
+/// Mean over seeds with a bootstrap band, at sampled episodes, for every row
+/// of every piston count. A point is drawn only where every seed has a value.
+pub fn learning_curves(
+    pistons: &[PistonRuns],
+    metric: CurveMetric,
+    max_points: usize,
+    boot: &Bootstrap,
+) -> Vec<CurvePanel> {
+    pistons
+        .iter()
+        .map(|p| CurvePanel {
+            n_pistons: p.n_pistons,
+            curves: p
+                .variants
+                .iter()
+                .filter(|v| !v.runs.is_empty())
+                .map(|v| {
+                    let series: Vec<Vec<Option<f64>>> =
+                        v.runs.iter().map(|r| metric.series(&r.metrics)).collect();
+                    let episodes = series.iter().map(Vec::len).min().unwrap_or(0);
+                    let points = sample_episodes(episodes, max_points)
+                        .into_iter()
+                        .filter_map(|x| {
+                            let values: Option<Vec<f64>> =
+                                series.iter().map(|s| s[x - 1]).collect();
+                            Some((x as f64, bootstrap_mean(&values?, boot)?))
+                        })
+                        .collect();
+                    Curve {
+                        label: v.variant.label(),
+                        points,
+                    }
+                })
+                .collect(),
+        })
+        .collect()
+}

@@ -1,0 +1,177 @@
+//! Reading a training run's stored metrics: `metrics.jsonl` (every number in
+//! the report is computed from it) and `summary.json` (only to tell whether
+//! the run finished, and which plugin build trained it).
+//!
+//! Parsing is tolerant of extra fields and of row types it does not know, so
+//! the trainer can log more without breaking reports.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use serde::Deserialize;
+
+/// One finished episode.
+#[derive(Clone, Debug, Deserialize)]
+pub struct EpisodeRow {
+    /// 1-based episode number.
+    pub episode: u64,
+    #[serde(default)]
+    pub env_steps: u64,
+    pub length: f64,
+    #[serde(rename = "return")]
+    pub ret: f64,
+    pub success: bool,
+}
+
+/// One policy update.
+#[derive(Clone, Debug, Deserialize)]
+pub struct UpdateRow {
+    #[serde(default)]
+    pub update: u64,
+    /// Episodes completed when the update ran.
+    pub episodes: u64,
+    pub clip_fraction: f64,
+    #[serde(default)]
+    pub active_clip_fraction: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase")]
+enum Row {
+    Episode(EpisodeRow),
+    Update(UpdateRow),
+    #[serde(other)]
+    Other,
+}
+
+/// A run's per-episode and per-update rows, episodes in episode order.
+#[derive(Clone, Debug, Default)]
+pub struct RunMetrics {
+    pub episodes: Vec<EpisodeRow>,
+    pub updates: Vec<UpdateRow>,
+}
+
+impl RunMetrics {
+    pub fn lengths(&self) -> Vec<f64> {
+        self.episodes.iter().map(|e| e.length).collect()
+    }
+
+    pub fn returns(&self) -> Vec<f64> {
+        self.episodes.iter().map(|e| e.ret).collect()
+    }
+
+    pub fn successes(&self) -> Vec<bool> {
+        self.episodes.iter().map(|e| e.success).collect()
+    }
+
+    /// Clip fraction at each episode: that of the latest update that ran at
+    /// or before the episode's end, `None` before the first update.
+    pub fn clip_fraction_per_episode(&self) -> Vec<Option<f64>> {
+        let mut updates = self.updates.iter().peekable();
+        let mut current = None;
+        self.episodes
+            .iter()
+            .map(|e| {
+                while let Some(u) = updates.next_if(|u| u.episodes <= e.episode) {
+                    current = Some(u.clip_fraction);
+                }
+                current
+            })
+            .collect()
+    }
+}
+
+/// Parses `metrics.jsonl` text. Episode rows must be numbered 1, 2, 3, ...
+pub fn parse_metrics(text: &str, origin: &str) -> anyhow::Result<RunMetrics> {
+    let mut metrics = RunMetrics::default();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let row: Row = serde_json::from_str(line)
+            .with_context(|| format!("{origin}:{}: not a metrics row", i + 1))?;
+        match row {
+            Row::Episode(e) => {
+                let expected = metrics.episodes.len() as u64 + 1;
+                if e.episode != expected {
+                    bail!(
+                        "{origin}:{}: episode {} where episode {expected} was expected; \
+                         the file is damaged or was written by two runs",
+                        i + 1,
+                        e.episode
+                    );
+                }
+                metrics.episodes.push(e);
+            }
+            Row::Update(u) => metrics.updates.push(u),
+            Row::Other => {}
+        }
+    }
+    Ok(metrics)
+}
+
+/// Reads `<run_dir>/metrics.jsonl`.
+pub fn read_metrics(run_dir: &Path) -> anyhow::Result<RunMetrics> {
+    let path = run_dir.join("metrics.jsonl");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    parse_metrics(&text, &path.display().to_string())
+}
+
+/// The parts of `summary.json` the study uses.
+#[derive(Clone, Debug, Deserialize)]
+pub struct RunSummary {
+    #[serde(default)]
+    pub completed: bool,
+    #[serde(default)]
+    pub objective: Option<SummaryObjective>,
+    #[serde(default)]
+    pub wall_time_s: Option<f64>,
+    #[serde(default)]
+    pub episodes: Option<u64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub struct SummaryObjective {
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub version: Option<String>,
+    #[serde(default)]
+    pub sha256: Option<String>,
+}
+
+/// `Some(summary)` if the run finished: `summary.json` exists, parses, and says
+/// `"completed": true`. The trainer writes it last, so anything else means the
+/// run crashed or was interrupted.
+pub fn finished_summary(run_dir: &Path) -> Option<RunSummary> {
+    let text = std::fs::read_to_string(run_dir.join("summary.json")).ok()?;
+    let summary: RunSummary = serde_json::from_str(&text).ok()?;
+    summary.completed.then_some(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_rows_and_ignores_unknown_fields_and_types() {
+        let text = r#"{"type":"episode","episode":1,"env_steps":10,"length":10,"return":-1.5,"success":false,"extra":3}
+{"type":"update","update":1,"episodes":1,"env_steps":10,"clip_fraction":0.25,"entropy":1.0}
+{"type":"eval","score":3}
+{"type":"episode","episode":2,"env_steps":20,"length":8,"return":2.0,"success":true}
+"#;
+        let m = parse_metrics(text, "t").unwrap();
+        assert_eq!(m.episodes.len(), 2);
+        assert_eq!(m.updates.len(), 1);
+        assert_eq!(m.returns(), vec![-1.5, 2.0]);
+        assert_eq!(m.clip_fraction_per_episode(), vec![Some(0.25), Some(0.25)]);
+    }
+
+    #[test]
+    fn rejects_gaps_in_episode_numbers() {
+        let text = r#"{"type":"episode","episode":2,"length":1,"return":0,"success":false}"#;
+        let err = parse_metrics(text, "t").unwrap_err();
+        assert!(format!("{err:#}").contains("episode 1 was expected"));
+    }
+}

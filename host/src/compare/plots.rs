@@ -1,0 +1,170 @@
+//! Learning-curve figures in the shape of the paper's Figs. 5-10: one panel
+//! per piston count, one line per objective (mean over seeds) with a shaded
+//! confidence band, written as SVG and PNG.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::analysis::{CurveMetric, CurvePanel};
+use crate::plotting::{FONT_FAMILY, ensure_font};
+
+const PANEL_SIZE: (u32, u32) = (640, 460);
+
+/// Tableau 10, then darker variants: distinct colours for up to 20 rows.
+const COLOURS: [RGBColor; 20] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+    RGBColor(16, 60, 90),
+    RGBColor(128, 64, 7),
+    RGBColor(22, 80, 22),
+    RGBColor(107, 20, 20),
+    RGBColor(74, 52, 95),
+    RGBColor(70, 43, 38),
+    RGBColor(114, 60, 97),
+    RGBColor(64, 64, 64),
+    RGBColor(94, 95, 17),
+    RGBColor(12, 95, 104),
+];
+
+/// Colour of the i-th row, the same in every figure.
+pub fn colour(i: usize) -> RGBColor {
+    COLOURS[i % COLOURS.len()]
+}
+
+/// Writes `<stem>.svg` and `<stem>.png`; returns the two paths.
+pub fn write_curve_figure(
+    panels: &[CurvePanel],
+    metric: CurveMetric,
+    stem: &Path,
+) -> anyhow::Result<(PathBuf, PathBuf)> {
+    ensure_font();
+    let size = (PANEL_SIZE.0 * panels.len().max(1) as u32, PANEL_SIZE.1);
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        draw(&root, panels, metric)?;
+        root.present()
+            .map_err(|e| anyhow!("cannot write {}: {e:?}", svg.display()))?;
+    }
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        draw(&root, panels, metric)?;
+        root.present()
+            .map_err(|e| anyhow!("cannot write {}: {e:?}", png.display()))?;
+    }
+    Ok((svg, png))
+}
+
+fn y_range(panels: &[CurvePanel], metric: CurveMetric) -> (f64, f64) {
+    if metric == CurveMetric::Success {
+        return (0.0, 1.0);
+    }
+    let values = panels
+        .iter()
+        .flat_map(|p| &p.curves)
+        .flat_map(|c| &c.points)
+        .flat_map(|(_, i)| [i.lo, i.hi]);
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if !lo.is_finite() || !hi.is_finite() {
+        return (0.0, 1.0);
+    }
+    let lo = if metric == CurveMetric::ClipFraction {
+        0.0
+    } else {
+        lo
+    };
+    let pad = ((hi - lo) * 0.05).max(1e-3);
+    (if lo == 0.0 { 0.0 } else { lo - pad }, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    panels: &[CurvePanel],
+    metric: CurveMetric,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| {
+        anyhow!("cannot draw the {} curves: {e:?}", metric.slug())
+    };
+    root.fill(&WHITE).map_err(err)?;
+    let (y_lo, y_hi) = y_range(panels, metric);
+    let areas = root.split_evenly((1, panels.len().max(1)));
+    for (panel, area) in panels.iter().zip(&areas) {
+        let x_hi = panel
+            .curves
+            .iter()
+            .flat_map(|c| c.points.last())
+            .map(|(x, _)| *x)
+            .fold(1.0, f64::max);
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{} pistons", panel.n_pistons), (FONT_FAMILY, 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x_hi, y_lo..y_hi)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("episode")
+            .y_desc(metric.axis())
+            .label_style((FONT_FAMILY, 13))
+            .axis_desc_style((FONT_FAMILY, 14))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(err)?;
+        for (i, curve) in panel.curves.iter().enumerate() {
+            let c = colour(i);
+            if curve.points.is_empty() {
+                continue;
+            }
+            let band: Vec<(f64, f64)> = curve
+                .points
+                .iter()
+                .map(|(x, v)| (*x, v.hi))
+                .chain(curve.points.iter().rev().map(|(x, v)| (*x, v.lo)))
+                .collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))
+                .map_err(err)?;
+            chart
+                .draw_series(LineSeries::new(
+                    curve.points.iter().map(|(x, v)| (*x, v.estimate)),
+                    c.stroke_width(2),
+                ))
+                .map_err(err)?
+                .label(curve.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+        }
+        let position = match metric {
+            CurveMetric::Success | CurveMetric::Return => SeriesLabelPosition::UpperLeft,
+            CurveMetric::Length | CurveMetric::ClipFraction => SeriesLabelPosition::UpperRight,
+        };
+        chart
+            .configure_series_labels()
+            .position(position)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.4))
+            .label_font((FONT_FAMILY, 12))
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
+}

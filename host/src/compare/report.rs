@@ -1,0 +1,593 @@
+//! `runs/<study>/report.md`, `report.html` and `report.json`, rebuilt from
+//! the stored metrics of the finished cells (never from the trainer's own
+//! summary arithmetic).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde::Serialize;
+
+use super::analysis::{
+    CurveMetric, PistonRuns, PistonStats, REACH_THRESHOLDS, SeedRun, VariantRuns, analyse,
+    learning_curves,
+};
+use super::doc::{Block, to_html, to_markdown};
+use super::metrics::{finished_summary, read_metrics};
+use super::plots::write_curve_figure;
+use super::plugin_info::plot_objective_curves;
+use super::stats::{
+    Bootstrap, CONFIDENCE, CURVE_RESAMPLES, Interval, ROLLING_WINDOW, TABLE_RESAMPLES,
+};
+use super::study::{CellStatus, Study, format_utc};
+
+/// Folder of the report's figures inside the study folder.
+pub const FIGURES_DIR: &str = "report";
+/// Points per learning curve.
+pub const CURVE_POINTS: usize = 200;
+
+/// The files a report consists of.
+#[derive(Clone, Debug)]
+pub struct ReportFiles {
+    pub markdown: PathBuf,
+    pub html: PathBuf,
+    pub json: PathBuf,
+    pub figures: Vec<PathBuf>,
+    /// Problems found while reading cells (also listed in the report).
+    pub warnings: Vec<String>,
+}
+
+#[derive(Serialize)]
+struct ReportJson<'a> {
+    bootstrap_resamples: usize,
+    curve_resamples: usize,
+    confidence: f64,
+    rolling_window: usize,
+    pistons: &'a [PistonStats],
+}
+
+/// Rebuilds the report of the study in `dir` from its stored metrics.
+pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
+    let study = Study::load_existing(dir)?;
+    let mut warnings = Vec::new();
+    let runs = collect_runs(dir, &study, &mut warnings);
+    let stats = analyse(&runs, &Bootstrap::tables());
+
+    let fig_dir = dir.join(FIGURES_DIR);
+    std::fs::create_dir_all(&fig_dir)
+        .with_context(|| format!("cannot create {}", fig_dir.display()))?;
+    let mut figures = Vec::new();
+    let mut curve_blocks = Vec::new();
+    let any_runs = runs
+        .iter()
+        .any(|p| p.variants.iter().any(|v| !v.runs.is_empty()));
+    if any_runs {
+        for metric in CurveMetric::ALL {
+            let panels = learning_curves(&runs, metric, CURVE_POINTS, &Bootstrap::curves());
+            let stem = fig_dir.join(format!("curves-{}", metric.slug()));
+            let (svg, png) = write_curve_figure(&panels, metric, &stem)?;
+            figures.extend([svg.clone(), png.clone()]);
+            curve_blocks.push(Block::Figure {
+                svg: relative(dir, &svg),
+                png: Some(relative(dir, &png)),
+                caption: format!(
+                    "{} against episodes: trailing mean over the last {ROLLING_WINDOW} episodes of each seed, \
+                     then the mean over seeds (line) with its {:.0}% bootstrap interval (band).",
+                    metric.axis(),
+                    CONFIDENCE * 100.0
+                ),
+            });
+        }
+    }
+
+    let objective_block = objective_curves(dir, &study, &fig_dir, &mut figures, &mut warnings);
+    let blocks = document(
+        dir,
+        &study,
+        &stats,
+        curve_blocks,
+        objective_block,
+        &warnings,
+    );
+
+    let markdown = dir.join("report.md");
+    let html = dir.join("report.html");
+    let json = dir.join("report.json");
+    std::fs::write(&markdown, to_markdown(&blocks))
+        .with_context(|| format!("cannot write {}", markdown.display()))?;
+    let read_svg = |rel: &Path| std::fs::read_to_string(dir.join(rel)).ok();
+    std::fs::write(&html, to_html(&title(dir), &blocks, &read_svg))
+        .with_context(|| format!("cannot write {}", html.display()))?;
+    let report_json = ReportJson {
+        bootstrap_resamples: TABLE_RESAMPLES,
+        curve_resamples: CURVE_RESAMPLES,
+        confidence: CONFIDENCE,
+        rolling_window: ROLLING_WINDOW,
+        pistons: &stats,
+    };
+    std::fs::write(&json, serde_json::to_string_pretty(&report_json)?)
+        .with_context(|| format!("cannot write {}", json.display()))?;
+    Ok(ReportFiles {
+        markdown,
+        html,
+        json,
+        figures,
+        warnings,
+    })
+}
+
+fn title(dir: &Path) -> String {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "study".into());
+    format!("cliplab study {name}")
+}
+
+fn relative(base: &Path, path: &Path) -> PathBuf {
+    path.strip_prefix(base)
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|_| path.to_path_buf())
+}
+
+/// The finished cells' metrics grouped by piston count and table row.
+fn collect_runs(dir: &Path, study: &Study, warnings: &mut Vec<String>) -> Vec<PistonRuns> {
+    let variants = study.grid.variants();
+    study
+        .grid
+        .n_pistons
+        .iter()
+        .map(|&n_pistons| PistonRuns {
+            n_pistons,
+            variants: variants
+                .iter()
+                .map(|(variant, plugin)| {
+                    let mut runs = Vec::new();
+                    for cell in study.cells.iter().filter(|c| c.n_pistons == n_pistons && &c.variant() == variant) {
+                        let run_dir = dir.join(cell.rel_dir());
+                        let Some(summary) = finished_summary(&run_dir) else { continue };
+                        let trained_with = summary.objective.as_ref().and_then(|o| o.sha256.as_deref());
+                        if let Some(sha) = trained_with
+                            && sha != plugin.sha256
+                        {
+                            warnings.push(format!(
+                                "cell {} was trained with a plugin build (sha256 {}) other than the study's ({})",
+                                cell.id,
+                                short(sha),
+                                short(&plugin.sha256)
+                            ));
+                        }
+                        match read_metrics(&run_dir) {
+                            Ok(metrics) if metrics.episodes.is_empty() => {
+                                warnings.push(format!("cell {}: metrics.jsonl has no episodes; left out", cell.id));
+                            }
+                            Ok(metrics) => runs.push(SeedRun { seed: cell.seed, metrics }),
+                            Err(e) => warnings.push(format!("cell {}: {e:#}; left out", cell.id)),
+                        }
+                    }
+                    VariantRuns { variant: variant.clone(), runs }
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+fn objective_curves(
+    dir: &Path,
+    study: &Study,
+    fig_dir: &Path,
+    figures: &mut Vec<PathBuf>,
+    warnings: &mut Vec<String>,
+) -> Block {
+    let stem = fig_dir.join("objectives");
+    let curves: Vec<_> = study
+        .grid
+        .variants()
+        .into_iter()
+        .map(|(v, plugin)| (plugin, v.params))
+        .collect();
+    match plot_objective_curves(&curves, &stem) {
+        Ok(()) => {
+            let svg = stem.with_extension("svg");
+            let png = stem.with_extension("png");
+            figures.extend([svg.clone(), png.clone(), stem.with_extension("csv")]);
+            Block::Figure {
+                svg: relative(dir, &svg),
+                png: Some(relative(dir, &png)),
+                caption: "Objective curves L(r) for A = +1 and A = -1 of every objective and parameter set in the study."
+                    .into(),
+            }
+        }
+        Err(e) => {
+            warnings.push(format!("objective curves not drawn: {e:#}"));
+            Block::Paragraph(format!("The objective curves could not be drawn: {e:#}."))
+        }
+    }
+}
+
+fn short(sha: &str) -> &str {
+    &sha[..sha.len().min(16)]
+}
+
+/// `12.3 [10.1, 14.0]` with `digits` decimals.
+pub fn fmt_interval(i: &Interval, digits: usize) -> String {
+    format!(
+        "{:.d$} [{:.d$}, {:.d$}]",
+        i.estimate,
+        i.lo,
+        i.hi,
+        d = digits
+    )
+}
+
+/// Shell-quotes one argument where needed, so a printed command can be pasted.
+pub fn shell_quote(arg: &str) -> String {
+    let plain = !arg.is_empty()
+        && arg
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+    if plain {
+        arg.to_string()
+    } else {
+        format!("'{}'", arg.replace('\'', "'\\''"))
+    }
+}
+
+fn command_line(args: &[String]) -> String {
+    args.iter()
+        .map(|a| shell_quote(a))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Decimals of the length, return and success columns (as the paper prints them).
+pub const DIGITS: (usize, usize, usize) = (1, 2, 3);
+
+fn document(
+    dir: &Path,
+    study: &Study,
+    stats: &[PistonStats],
+    curve_blocks: Vec<Block>,
+    objective_block: Block,
+    warnings: &[String],
+) -> Vec<Block> {
+    let mut b = vec![Block::Heading(1, title(dir))];
+    let grid = &study.grid;
+    let finished = study
+        .cells
+        .iter()
+        .filter(|c| c.status == CellStatus::Finished)
+        .count();
+    let crashed = study
+        .cells
+        .iter()
+        .filter(|c| c.status == CellStatus::Crashed)
+        .count();
+    let cell_wall: f64 = study
+        .cells
+        .iter()
+        .flat_map(|c| &c.attempts)
+        .filter_map(|a| a.wall_s)
+        .sum();
+
+    b.push(Block::Heading(2, "Study".into()));
+    if let Some(last) = study.sessions.last() {
+        b.push(Block::Paragraph(format!(
+            "Command (latest run, from {}):",
+            last.cwd
+        )));
+        b.push(Block::Code(command_line(&last.command)));
+    }
+    let mut facts = vec![
+        format!(
+            "cliplab {}{}",
+            study.cliplab_version,
+            study
+                .git_commit
+                .as_ref()
+                .map(|c| format!(", git commit {c}"))
+                .unwrap_or_default()
+        ),
+        format!("created {}", format_utc(study.created_unix)),
+        format!(
+            "grid: {} objectives x parameter values = {} rows, piston counts {:?}, seeds {:?}, episodes {}, preset {}{}",
+            grid.objectives.len(),
+            grid.variants().len(),
+            grid.n_pistons,
+            grid.seeds,
+            grid.episodes
+                .map(|e| e.to_string())
+                .unwrap_or_else(|| "trainer default".into()),
+            grid.preset.as_deref().unwrap_or("none"),
+            if grid.sets.is_empty() {
+                String::new()
+            } else {
+                format!(", overrides {}", grid.sets.join(" "))
+            }
+        ),
+        format!(
+            "cells: {finished} finished, {crashed} crashed, {} not run, of {}",
+            study.cells.len() - finished - crashed,
+            study.cells.len()
+        ),
+        format!(
+            "wall time: {:.0} s over {} session(s) of `host compare`; {:.0} s of training summed over cell attempts",
+            study.total_wall_s(),
+            study.sessions.len(),
+            cell_wall
+        ),
+    ];
+    for s in &study.sessions {
+        facts.push(format!(
+            "session {}: {} jobs, {} cells run, {}",
+            format_utc(s.started_unix),
+            s.jobs,
+            s.cells_run,
+            s.wall_s
+                .map(|w| format!("{w:.0} s"))
+                .unwrap_or_else(|| "interrupted".into())
+        ));
+    }
+    b.push(Block::Bullets(facts));
+    b.push(Block::Table {
+        header: [
+            "objective",
+            "plugin name",
+            "version",
+            "file",
+            "sha256 (first 16)",
+            "parameters (defaults)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: grid
+            .objectives
+            .iter()
+            .map(|p| {
+                vec![
+                    p.key.clone(),
+                    p.name.clone(),
+                    p.version.clone(),
+                    p.given_path.clone(),
+                    short(&p.sha256).to_string(),
+                    p.params
+                        .iter()
+                        .map(|q| format!("{}={}", q.name, q.default))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                ]
+            })
+            .collect(),
+    });
+    if !warnings.is_empty() {
+        b.push(Block::Heading(3, "Warnings".into()));
+        b.push(Block::Bullets(warnings.to_vec()));
+    }
+
+    b.push(Block::Heading(2, "Method".into()));
+    b.push(Block::Bullets(vec![
+        format!(
+            "Every number is computed from the cells' metrics.jsonl. \"Last {ROLLING_WINDOW}\" means the last min({ROLLING_WINDOW}, episodes) episodes of a run; \"whole run\" means all its episodes. Averages are per seed first, then over seeds."
+        ),
+        format!(
+            "Intervals: {:.0}% percentile bootstrap over seeds, {TABLE_RESAMPLES} resamples (curves: {CURVE_RESAMPLES} per point), fixed RNG seed, so a rebuilt report gives the same numbers. With few seeds these intervals are narrow for the wrong reason: read them with the seed count.",
+            CONFIDENCE * 100.0
+        ),
+        format!(
+            "Episodes to a success rate: the first episode at which the success rate over the last {ROLLING_WINDOW} episodes (full windows only) reaches the threshold; the mean is over the seeds that reached it."
+        ),
+        format!(
+            "Success AUC: the mean over all episodes of the trailing {ROLLING_WINDOW}-episode success rate (the plotted success curve), so 1 is success from the first episode on."
+        ),
+        "Probability of improvement P(A > B) = P(X > Y) + 0.5 P(X = Y) for X a random seed of A and Y a random seed of B; its interval resamples each objective's seeds independently. A difference is called distinguishable from seed noise when that interval excludes 0.5 and an exact two-sided permutation test of the same statistic gives p < 0.05 (the permutation test keeps two or three seeds from looking decisive).".into(),
+    ]));
+
+    for p in stats {
+        b.push(Block::Heading(2, format!("{} pistons", p.n_pistons)));
+        for (name, pick) in [
+            (format!("Last {ROLLING_WINDOW} episodes"), true),
+            ("Whole run".to_string(), false),
+        ] {
+            b.push(Block::Heading(
+                3,
+                format!("{name} (mean [{:.0}% CI] over seeds)", CONFIDENCE * 100.0),
+            ));
+            b.push(Block::Table {
+                header: [
+                    "objective",
+                    "seeds",
+                    "average episode length",
+                    "average episode return",
+                    "success rate",
+                ]
+                .map(String::from)
+                .to_vec(),
+                rows: p
+                    .rows
+                    .iter()
+                    .map(|r| {
+                        let a = if pick { r.last } else { r.whole };
+                        let mut row = vec![r.label.clone(), r.seeds.len().to_string()];
+                        match a {
+                            Some(a) => row.extend([
+                                fmt_interval(&a.length, DIGITS.0),
+                                fmt_interval(&a.ret, DIGITS.1),
+                                fmt_interval(&a.success, DIGITS.2),
+                            ]),
+                            None => row.extend([
+                                "no finished runs".into(),
+                                String::new(),
+                                String::new(),
+                            ]),
+                        }
+                        row
+                    })
+                    .collect(),
+            });
+        }
+        b.push(Block::Heading(3, "Learning speed".into()));
+        let mut header = vec!["objective".to_string()];
+        for t in REACH_THRESHOLDS {
+            header.push(format!("episodes to success {t}"));
+            header.push(format!("seeds reaching {t}"));
+        }
+        header.push("success AUC".into());
+        b.push(Block::Table {
+            header,
+            rows: p
+                .rows
+                .iter()
+                .map(|r| {
+                    let mut row = vec![r.label.clone()];
+                    for reach in &r.reach {
+                        row.push(
+                            reach
+                                .episodes
+                                .as_ref()
+                                .map(|i| fmt_interval(i, 0))
+                                .unwrap_or_else(|| "-".into()),
+                        );
+                        row.push(format!("{}/{}", reach.reached, reach.of));
+                    }
+                    row.push(
+                        r.auc
+                            .as_ref()
+                            .map(|i| fmt_interval(i, 3))
+                            .unwrap_or_else(|| "-".into()),
+                    );
+                    row
+                })
+                .collect(),
+        });
+        for table in &p.pair_tables {
+            b.push(Block::Heading(
+                3,
+                format!("Probability of improvement: {}", table.metric.description()),
+            ));
+            b.push(Block::Paragraph(table.verdict.clone()));
+            if !table.pairs.is_empty() {
+                b.push(Block::Table {
+                    header: [
+                        "A",
+                        "B",
+                        "P(A > B) [95% CI]",
+                        "permutation p",
+                        "distinguishable",
+                    ]
+                    .map(String::from)
+                    .to_vec(),
+                    rows: table
+                        .pairs
+                        .iter()
+                        .map(|c| {
+                            vec![
+                                c.a.clone(),
+                                c.b.clone(),
+                                fmt_interval(&c.poi, 2),
+                                format!("{:.3}", c.p_value),
+                                if c.distinguishable { "yes" } else { "no" }.into(),
+                            ]
+                        })
+                        .collect(),
+                });
+            }
+        }
+    }
+
+    b.push(Block::Heading(2, "Learning curves".into()));
+    if curve_blocks.is_empty() {
+        b.push(Block::Paragraph("No finished runs yet.".into()));
+    }
+    b.extend(curve_blocks);
+    b.push(Block::Heading(2, "Objective curves".into()));
+    b.push(objective_block);
+
+    b.push(Block::Heading(2, "Per-seed results".into()));
+    b.push(Block::Table {
+        header: [
+            "pistons",
+            "objective",
+            "seed",
+            "episodes",
+            "last-window length",
+            "last-window return",
+            "last-window success",
+            "whole-run success",
+            "success AUC",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: stats
+            .iter()
+            .flat_map(|p| {
+                p.rows.iter().flat_map(move |r| {
+                    r.seeds.iter().map(move |s| {
+                        vec![
+                            p.n_pistons.to_string(),
+                            r.label.clone(),
+                            s.seed.to_string(),
+                            s.episodes.to_string(),
+                            format!("{:.1$}", s.last.length, DIGITS.0),
+                            format!("{:.1$}", s.last.ret, DIGITS.1),
+                            format!("{:.1$}", s.last.success, DIGITS.2),
+                            format!("{:.1$}", s.whole.success, DIGITS.2),
+                            format!("{:.3}", s.auc),
+                        ]
+                    })
+                })
+            })
+            .collect(),
+    });
+
+    b.push(Block::Heading(2, "Cells".into()));
+    b.push(Block::Table {
+        header: [
+            "cell",
+            "status",
+            "attempts",
+            "last exit",
+            "training wall time (s)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: study
+            .cells
+            .iter()
+            .map(|c| {
+                let last = c.attempts.last();
+                vec![
+                    c.id.clone(),
+                    format!("{:?}", c.status).to_lowercase(),
+                    c.attempts.len().to_string(),
+                    last.and_then(|a| a.exit.clone()).unwrap_or_default(),
+                    last.and_then(|a| a.wall_s)
+                        .map(|w| format!("{w:.1}"))
+                        .unwrap_or_default(),
+                ]
+            })
+            .collect(),
+    });
+    let crashes: Vec<String> = study
+        .cells
+        .iter()
+        .flat_map(|c| c.attempts.iter().map(move |a| (c, a)))
+        .filter(|(_, a)| a.outcome == "crashed" || a.outcome == "interrupted")
+        .map(|(c, a)| {
+            let tail = a.stderr_tail.lines().last().unwrap_or("(no stderr)");
+            format!(
+                "{} {} at {} ({}): {tail}",
+                c.id,
+                a.outcome,
+                format_utc(a.started_unix),
+                a.exit.clone().unwrap_or_default()
+            )
+        })
+        .collect();
+    if !crashes.is_empty() {
+        b.push(Block::Heading(
+            3,
+            "Crashes and interruptions (full stderr tails in study.json, logs in logs/)".into(),
+        ));
+        b.push(Block::Bullets(crashes));
+    }
+    b
+}

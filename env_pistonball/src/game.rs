@@ -94,6 +94,12 @@ pub fn ball_pos(ball_x: f32) -> i32 {
     ((ball_x - BALL_RADIUS).trunc() as i32).max(40)
 }
 
+/// The v6 termination test: a first-order look-ahead of one physics step (dt = 1/20,
+/// not the cycle) on the truncated, clipped integer position, with 1 px of slack.
+pub fn look_ahead_terminates(ball_pos: i32, ball_vx: f32) -> bool {
+    ball_pos as f32 + ball_vx * DT <= 41.0
+}
+
 /// What one cycle produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepOutcome {
@@ -291,8 +297,7 @@ impl Game {
         let (ball_x, _) = self.ball_position();
         let (vx, _) = self.ball_velocity();
         let p = ball_pos(ball_x);
-        // First-order look-ahead with dt = one physics step, on the integer position.
-        let terminated = p as f32 + vx * DT <= 41.0;
+        let terminated = look_ahead_terminates(p, vx);
         let mut global = -f64::from(p - self.p_prev) * (100.0 / self.distance);
         if !terminated {
             global += f64::from(self.config.time_penalty);

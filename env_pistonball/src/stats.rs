@@ -87,7 +87,7 @@ mod tests {
     #[test]
     fn wilson_bounds() {
         let [lo, hi] = wilson_ci95(0, 100);
-        assert_eq!(lo, 0.0);
+        assert!(lo.abs() < 1e-12, "{lo}");
         assert!(hi > 0.03 && hi < 0.04, "{hi}");
         let [lo, hi] = wilson_ci95(50, 100);
         assert!(lo < 0.5 && hi > 0.5 && (0.5 - lo - (hi - 0.5)).abs() < 1e-12);

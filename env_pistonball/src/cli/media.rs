@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::Args;
 use env_pistonball::game::Game;
 use env_pistonball::policy::{Policy, PolicyKind};
-use env_pistonball::render::Frame;
+use env_pistonball::render::{Frame, GifRecorder};
 
 use super::ConfigArgs;
 
@@ -77,7 +77,8 @@ pub fn render(args: RenderArgs) -> anyhow::Result<()> {
         Some(args.steps),
         |_| Ok(()),
     )?;
-    save_png(&frame, &args.out)
+    frame
+        .save_png(&args.out)
         .with_context(|| format!("cannot write PNG {}", args.out.display()))?;
     println!(
         "wrote {} ({}x{})",
@@ -90,43 +91,15 @@ pub fn render(args: RenderArgs) -> anyhow::Result<()> {
 
 pub fn record(args: RecordArgs) -> anyhow::Result<()> {
     let config = args.config.build()?;
-    let file = std::fs::File::create(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let width = 80 + 40 * config.n_pistons;
-    let mut encoder = gif::Encoder::new(
-        std::io::BufWriter::new(file),
-        u16::try_from(width)?,
-        u16::try_from(env_pistonball::render::FRAME_HEIGHT)?,
-        &[],
-    )?;
-    encoder.set_repeat(gif::Repeat::Infinite)?;
-    let mut count = 0;
+    let width = env_pistonball::render::Frame::width_for(config.n_pistons);
+    let mut recorder = GifRecorder::new(width, env_pistonball::render::FRAME_HEIGHT)?;
     play(&config, args.policy, args.seed, None, |frame| {
-        let mut gif_frame = gif::Frame::from_rgb_speed(
-            u16::try_from(frame.width)?,
-            u16::try_from(frame.height)?,
-            &frame.rgb,
-            10,
-        );
-        // The reference renders at 20 fps: 5 hundredths of a second per frame.
-        gif_frame.delay = 5;
-        encoder.write_frame(&gif_frame)?;
-        count += 1;
-        Ok(())
+        Ok(recorder.push(frame)?)
     })?;
-    println!("wrote {} ({count} frames)", args.out.display());
-    Ok(())
-}
-
-fn save_png(frame: &Frame, path: &PathBuf) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path)?;
-    let mut encoder = png::Encoder::new(
-        std::io::BufWriter::new(file),
-        u32::try_from(frame.width)?,
-        u32::try_from(frame.height)?,
-    );
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.write_header()?.write_image_data(&frame.rgb)?;
+    let count = recorder.len();
+    recorder
+        .finish(&args.out)
+        .with_context(|| format!("cannot write GIF {}", args.out.display()))?;
+    println!("wrote {} ({count} frames at 20 fps)", args.out.display());
     Ok(())
 }

@@ -1,0 +1,232 @@
+//! Checkpoints: model, optimiser state, value normaliser, counters and the
+//! metrics histories, written atomically.
+//!
+//! Layout under `RUN/checkpoints/`:
+//! - `update-NNNNNN/` with `model.bpk`, `optim.bpk` (burnpack) and `state.json`;
+//!   written into a temporary folder and renamed into place;
+//! - `latest`: the name of the newest complete checkpoint (temp file + rename);
+//! - `actions.bin`: every action taken, one byte per agent, one record of
+//!   `n_envs * n_pistons` bytes per step, append-only. Environments cannot be
+//!   serialised (rapier state), but they are deterministic: a resumed run
+//!   rebuilds them from their seeds and replays these actions to the
+//!   checkpoint's step, which puts them exactly where the original run was.
+//!
+//! There is no separate RNG state: the sampling and shuffling RNGs of update
+//! u are seeded from (seed, u), so the update counter is the RNG state.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, anyhow, bail};
+use burn::module::Module;
+use burn::optim::ModuleOptimizer;
+use serde::{Deserialize, Serialize};
+
+use super::model::ActorCritic;
+use super::returns::ValueNorm;
+use super::runlog::{EpisodeRow, LogOffsets};
+
+pub const CHECKPOINTS: &str = "checkpoints";
+pub const ACTIONS: &str = "actions.bin";
+const LATEST: &str = "latest";
+/// Complete checkpoints kept (older ones are deleted).
+const KEEP: usize = 2;
+
+/// Everything but the tensors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Updates done.
+    pub update: u64,
+    /// Episodes logged.
+    pub episodes: u64,
+    /// Environment steps (summed over environments).
+    pub env_steps: u64,
+    /// Steps of the whole batch (records in `actions.bin`).
+    pub batch_steps: u64,
+    pub value_norm: ValueNorm,
+    pub log_offsets: LogOffsets,
+    pub episode_rows: Vec<EpisodeRow>,
+    pub clip_curve: Vec<(u64, f64)>,
+    /// Wall time of the run so far (all sessions).
+    pub wall_time_s: f64,
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f =
+            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) -> anyhow::Error {
+    let msg = format!("{what} {}", path.display());
+    move |e| anyhow!("{msg}: {e:?}")
+}
+
+/// Saves a complete checkpoint and makes it the latest.
+pub fn save(
+    run_dir: &Path,
+    model: &ActorCritic,
+    optim: &ModuleOptimizer,
+    state: &TrainState,
+) -> anyhow::Result<PathBuf> {
+    let root = run_dir.join(CHECKPOINTS);
+    std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
+    let name = format!("update-{:06}", state.update);
+    let tmp = root.join(format!(".tmp-{name}"));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp)?;
+    }
+    std::fs::create_dir_all(&tmp)?;
+    let model_path = tmp.join("model.bpk");
+    model
+        .clone()
+        .save_file(&model_path)
+        .map_err(burn_err("cannot save the model to", &model_path))?;
+    let optim_path = tmp.join("optim.bpk");
+    optim
+        .save(&optim_path)
+        .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
+    std::fs::write(tmp.join("state.json"), serde_json::to_vec(state)?)?;
+    let dest = root.join(&name);
+    if dest.exists() {
+        std::fs::remove_dir_all(&dest)?;
+    }
+    std::fs::rename(&tmp, &dest)?;
+    write_atomic(&root.join(LATEST), name.as_bytes())?;
+    prune(&root, &name)?;
+    Ok(dest)
+}
+
+fn prune(root: &Path, newest: &str) -> anyhow::Result<()> {
+    let mut names: Vec<String> = std::fs::read_dir(root)?
+        .filter_map(|e| e.ok())
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|n| n.starts_with("update-") && n.as_str() <= newest)
+        .collect();
+    names.sort();
+    let excess = names.len().saturating_sub(KEEP);
+    for n in &names[..excess] {
+        let _ = std::fs::remove_dir_all(root.join(n));
+    }
+    Ok(())
+}
+
+/// The newest complete checkpoint's folder.
+pub fn latest(run_dir: &Path) -> anyhow::Result<PathBuf> {
+    let root = run_dir.join(CHECKPOINTS);
+    let latest = root.join(LATEST);
+    let name = std::fs::read_to_string(&latest).with_context(|| {
+        format!(
+            "{} has no checkpoint yet ({} is missing); start a new run instead",
+            run_dir.display(),
+            latest.display()
+        )
+    })?;
+    let dir = root.join(name.trim());
+    if !dir.is_dir() {
+        bail!(
+            "{} names {}, which does not exist; the run directory is damaged",
+            latest.display(),
+            dir.display()
+        );
+    }
+    Ok(dir)
+}
+
+/// Loads a checkpoint's tensors into `model` (a freshly built network of the
+/// same shape) and `optim`.
+pub fn load(
+    dir: &Path,
+    model: ActorCritic,
+    optim: ModuleOptimizer,
+) -> anyhow::Result<(ActorCritic, ModuleOptimizer, TrainState)> {
+    let model_path = dir.join("model.bpk");
+    let model = model
+        .try_load_file(&model_path)
+        .map_err(burn_err("cannot load the model from", &model_path))?;
+    let optim_path = dir.join("optim.bpk");
+    let optim = optim
+        .load(&optim_path)
+        .map_err(burn_err("cannot load the optimiser from", &optim_path))?;
+    let state_path = dir.join("state.json");
+    let state: TrainState = serde_json::from_slice(
+        &std::fs::read(&state_path)
+            .with_context(|| format!("cannot read {}", state_path.display()))?,
+    )
+    .with_context(|| format!("cannot parse {}", state_path.display()))?;
+    Ok((model, optim, state))
+}
+
+/// The append-only action record.
+pub struct ActionLog {
+    out: BufWriter<File>,
+    step_bytes: usize,
+}
+
+impl ActionLog {
+    /// Creates the file, or reopens it cut to `steps` records (resume).
+    pub fn open(
+        run_dir: &Path,
+        step_bytes: usize,
+        keep_steps: Option<u64>,
+    ) -> anyhow::Result<ActionLog> {
+        let root = run_dir.join(CHECKPOINTS);
+        std::fs::create_dir_all(&root)?;
+        let path = root.join(ACTIONS);
+        let file = match keep_steps {
+            None => {
+                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?
+            }
+            Some(steps) => {
+                let f = OpenOptions::new()
+                    .write(true)
+                    .open(&path)
+                    .with_context(|| format!("cannot reopen {}", path.display()))?;
+                f.set_len(steps * step_bytes as u64)?;
+                OpenOptions::new().append(true).open(&path)?
+            }
+        };
+        Ok(ActionLog {
+            out: BufWriter::new(file),
+            step_bytes,
+        })
+    }
+
+    pub fn push(&mut self, actions: &[u8]) -> anyhow::Result<()> {
+        debug_assert_eq!(actions.len(), self.step_bytes);
+        self.out.write_all(actions)?;
+        Ok(())
+    }
+
+    pub fn flush(&mut self) -> anyhow::Result<()> {
+        self.out.flush()?;
+        Ok(())
+    }
+
+    /// The first `steps` records.
+    pub fn read(run_dir: &Path, step_bytes: usize, steps: u64) -> anyhow::Result<Vec<u8>> {
+        let path = run_dir.join(CHECKPOINTS).join(ACTIONS);
+        let mut f = File::open(&path).with_context(|| format!("cannot open {}", path.display()))?;
+        let want = steps as usize * step_bytes;
+        let mut buf = Vec::with_capacity(want);
+        Read::by_ref(&mut f)
+            .take(want as u64)
+            .read_to_end(&mut buf)?;
+        if buf.len() != want {
+            bail!(
+                "{} holds {} bytes, the checkpoint needs {want}; the run directory is damaged",
+                path.display(),
+                buf.len()
+            );
+        }
+        Ok(buf)
+    }
+}

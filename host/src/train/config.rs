@@ -1,0 +1,604 @@
+//! The trainer's configuration: every setting with its documented default, the
+//! two presets, and setting keys from TOML files and `--set key=value`.
+//!
+//! Keys are dotted paths into [`TrainConfig`]: top-level `seed`, `episodes`,
+//! `threads`, `checkpoint_every`; `env.*` (the environment, see
+//! `env_pistonball::config::Config`), `rollout.*`, `ppo.*` and `model.*`.
+//! Every key is set the same way: the config is turned into a TOML table, the
+//! value is parsed as the type the key already has, and the table is turned
+//! back into a config and validated. So a key that exists in the struct is
+//! settable, and an unknown one is refused with the list of valid keys.
+
+use std::collections::BTreeSet;
+
+use anyhow::{Context, anyhow, bail};
+use env_pistonball::config::{Config as EnvConfig, ObsMode};
+use serde::{Deserialize, Serialize};
+
+/// Named starting points; `--config` files and `--set` apply on top.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Vector observations and an MLP, sized so ALR reaches the learning
+    /// target on a 2-core CPU in minutes.
+    Cpu,
+    /// The paper's setting: pixels64 + CNN, Adam 1e-3 / eps 1e-5, gamma 0.99,
+    /// c1 = c2 = 0.1, minibatch 32, 3 passes, 5000 episodes.
+    Paper,
+}
+
+/// Which implementation of `VecEnv` steps the environments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EnvBackend {
+    /// Worker processes over shared memory (`host::pool::Pool`).
+    Pool,
+    /// In-process, on the trainer's thread (`host::pool::local::LocalVecEnv`).
+    Local,
+}
+
+/// Which network maps observations to action logits and a value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// `mlp` for `vector` observations, `cnn` for `pixels64`.
+    Auto,
+    Mlp,
+    Cnn,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RolloutConfig {
+    /// Environments stepped in lock step. Default (cpu preset): 8.
+    pub n_envs: usize,
+    /// Worker processes of the pool (ignored by `local`). Default: 2.
+    pub n_workers: usize,
+    /// Steps per environment between two updates; one update learns from
+    /// `steps * n_envs * n_pistons` samples. Default (cpu): 64.
+    pub steps: usize,
+    /// `pool` (worker processes, the default) or `local` (in-process).
+    pub backend: EnvBackend,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Adam learning rate. Default (cpu): 1e-3 (the paper's).
+    pub lr: f64,
+    /// Adam epsilon. Default: 1e-5 (the paper's).
+    pub adam_eps: f64,
+    /// Discount. Default: 0.99.
+    pub gamma: f64,
+    /// GAE lambda; 1 gives the paper's n-step return (eq. 23). Default (cpu): 0.95.
+    pub gae_lambda: f64,
+    /// Passes over each rollout. Default (cpu): 4 (paper: 3).
+    pub epochs: usize,
+    /// Samples per minibatch; each minibatch is one gradient step and one
+    /// plugin call. Default (cpu): 1920 (paper: 32).
+    pub minibatch_size: usize,
+    /// c1, weight of the value loss (eq. 24). Default (cpu): 0.5 (paper: 0.1).
+    pub value_coef: f64,
+    /// c2, weight of the entropy bonus (eq. 24). Default (cpu): 0.01 (paper: 0.1).
+    pub entropy_coef: f64,
+    /// Global L2 gradient-norm clip (torch's `clip_grad_norm_`); 0 = off. Default: 0.5.
+    pub max_grad_norm: f64,
+    /// e of the clipped value loss (eq. 20), in normalised-value units when
+    /// `value_norm` is on; 0 = plain squared error. Default: 0.2.
+    pub value_clip: f64,
+    /// Running mean/variance normalisation of value targets (MAPPO's ValueNorm). Default: true.
+    pub value_norm: bool,
+    /// Normalise advantages to mean 0, std 1 per minibatch. Default: true.
+    pub normalize_advantages: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// `auto` (mlp for vector, cnn for pixels64), `mlp` or `cnn`.
+    pub kind: ModelKind,
+    /// MLP hidden width (actor and critic each have their own torso). Default: 64.
+    pub hidden: usize,
+    /// MLP hidden layers. Default: 2.
+    pub layers: usize,
+    /// CNN torso output width (the paper's Linear 512). Default: 512.
+    pub cnn_hidden: usize,
+    /// Orthogonal initialisation (gain sqrt 2; actor head 0.01, critic head 1),
+    /// zero biases, as CleanRL. false: burn's default (Kaiming uniform). Default: true.
+    pub orthogonal_init: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Seeds the network initialisation, the action sampling, the minibatch
+    /// shuffles and (through `seed * 1000 + env`) every environment. Default: 0.
+    pub seed: u64,
+    /// Training length in completed episodes, over all environments. Default
+    /// (cpu): 2000 (paper: 5000).
+    pub episodes: u64,
+    /// Threads of burn's CPU kernels (the rayon global pool); 0 = one per core.
+    /// 1 makes runs bit-reproducible regardless of the machine. Default: 1.
+    pub threads: usize,
+    /// Save a checkpoint every this many updates (a final one is always saved). Default: 20.
+    pub checkpoint_every: u64,
+    pub env: EnvConfig,
+    pub rollout: RolloutConfig,
+    pub ppo: PpoConfig,
+    pub model: ModelConfig,
+}
+
+impl Preset {
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Cpu => "cpu",
+            Preset::Paper => "paper",
+        }
+    }
+
+    pub fn config(self) -> TrainConfig {
+        // Both presets use the paper's environment (15 pistons, discrete
+        // actions, no random drop, random rotation on).
+        let env = EnvConfig::paper();
+        match self {
+            Preset::Cpu => TrainConfig {
+                seed: 0,
+                episodes: 2000,
+                threads: 1,
+                checkpoint_every: 20,
+                env: EnvConfig {
+                    obs_mode: ObsMode::Vector,
+                    ..env
+                },
+                rollout: RolloutConfig {
+                    n_envs: 8,
+                    n_workers: 2,
+                    steps: 64,
+                    backend: EnvBackend::Pool,
+                },
+                ppo: PpoConfig {
+                    lr: 1e-3,
+                    adam_eps: 1e-5,
+                    gamma: 0.99,
+                    gae_lambda: 0.95,
+                    epochs: 4,
+                    minibatch_size: 1920,
+                    value_coef: 0.5,
+                    entropy_coef: 0.01,
+                    max_grad_norm: 0.5,
+                    value_clip: 0.2,
+                    value_norm: true,
+                    normalize_advantages: true,
+                },
+                model: ModelConfig {
+                    kind: ModelKind::Auto,
+                    hidden: 64,
+                    layers: 2,
+                    cnn_hidden: 512,
+                    orthogonal_init: true,
+                },
+            },
+            Preset::Paper => TrainConfig {
+                seed: 0,
+                episodes: 5000,
+                threads: 0,
+                checkpoint_every: 20,
+                env: EnvConfig {
+                    obs_mode: ObsMode::Pixels64,
+                    ..env
+                },
+                // One environment and one episode's worth of steps per update,
+                // as the tutorial the paper follows.
+                rollout: RolloutConfig {
+                    n_envs: 1,
+                    n_workers: 1,
+                    steps: 125,
+                    backend: EnvBackend::Pool,
+                },
+                ppo: PpoConfig {
+                    lr: 1e-3,
+                    adam_eps: 1e-5,
+                    gamma: 0.99,
+                    gae_lambda: 1.0,
+                    epochs: 3,
+                    minibatch_size: 32,
+                    value_coef: 0.1,
+                    entropy_coef: 0.1,
+                    max_grad_norm: 0.5,
+                    value_clip: 0.2,
+                    value_norm: true,
+                    normalize_advantages: true,
+                },
+                model: ModelConfig {
+                    kind: ModelKind::Auto,
+                    hidden: 64,
+                    layers: 2,
+                    cnn_hidden: 512,
+                    orthogonal_init: true,
+                },
+            },
+        }
+    }
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Preset::Cpu.config()
+    }
+}
+
+/// Sections of a resolved `config.toml` that describe the run rather than
+/// configure it; a `--config` file may contain them (so a run's own
+/// `config.toml` can be reused) and they are ignored there.
+pub const RECORD_SECTIONS: [&str; 2] = ["objective", "cliplab"];
+
+fn range_error(key: &str, value: impl std::fmt::Display, allowed: &str) -> anyhow::Error {
+    anyhow!("invalid value {value} for `{key}`: allowed {allowed}")
+}
+
+impl TrainConfig {
+    /// The network this config trains.
+    pub fn model_kind(&self) -> ModelKind {
+        match (self.model.kind, self.env.obs_mode) {
+            (ModelKind::Auto, ObsMode::Pixels64) => ModelKind::Cnn,
+            (ModelKind::Auto, _) => ModelKind::Mlp,
+            (kind, _) => kind,
+        }
+    }
+
+    /// Samples per update: steps x environments x pistons.
+    pub fn batch_size(&self) -> usize {
+        self.rollout.steps * self.rollout.n_envs * self.env.n_pistons
+    }
+
+    /// Checks every field; the error names the key and its allowed range.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        self.env.validate().map_err(|e| anyhow!("env: {e}"))?;
+        if self.env.continuous {
+            bail!(
+                "`env.continuous = true` is not supported by this trainer (its policy is categorical \
+                 over down/hold/up); set env.continuous=false"
+            );
+        }
+        if self.env.obs_mode == ObsMode::Pixels {
+            bail!(
+                "`env.obs_mode = pixels` (457x120x3 crops) has no model; use `vector` (MLP) or \
+                 `pixels64` (the paper's CNN)"
+            );
+        }
+        match (self.model_kind(), self.env.obs_mode) {
+            (ModelKind::Mlp, ObsMode::Vector) | (ModelKind::Cnn, ObsMode::Pixels64) => {}
+            (kind, mode) => bail!(
+                "`model.kind = {}` does not fit `env.obs_mode = {}`: the MLP takes `vector`, the CNN \
+                 `pixels64` (or set model.kind=auto)",
+                model_kind_name(kind),
+                mode.name()
+            ),
+        }
+        if self.episodes == 0 {
+            return Err(range_error("episodes", 0, "an integer >= 1"));
+        }
+        if self.rollout.n_envs == 0 {
+            return Err(range_error("rollout.n_envs", 0, "an integer >= 1"));
+        }
+        if self.rollout.n_workers == 0 || self.rollout.n_workers > self.rollout.n_envs {
+            return Err(range_error(
+                "rollout.n_workers",
+                self.rollout.n_workers,
+                &format!("an integer in 1..=rollout.n_envs ({})", self.rollout.n_envs),
+            ));
+        }
+        if self.rollout.steps == 0 {
+            return Err(range_error("rollout.steps", 0, "an integer >= 1"));
+        }
+        let p = &self.ppo;
+        let positive = [("ppo.lr", p.lr), ("ppo.adam_eps", p.adam_eps)];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(range_error(key, v, "a finite number > 0"));
+            }
+        }
+        let unit = [("ppo.gamma", p.gamma), ("ppo.gae_lambda", p.gae_lambda)];
+        for (key, v) in unit {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(range_error(key, v, "a number in [0, 1]"));
+            }
+        }
+        let non_negative = [
+            ("ppo.value_coef", p.value_coef),
+            ("ppo.entropy_coef", p.entropy_coef),
+            ("ppo.max_grad_norm", p.max_grad_norm),
+            ("ppo.value_clip", p.value_clip),
+        ];
+        for (key, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(range_error(key, v, "a finite number >= 0"));
+            }
+        }
+        if p.epochs == 0 {
+            return Err(range_error("ppo.epochs", 0, "an integer >= 1"));
+        }
+        if p.minibatch_size == 0 {
+            return Err(range_error("ppo.minibatch_size", 0, "an integer >= 1"));
+        }
+        let batch = self.batch_size();
+        if p.minibatch_size > batch {
+            return Err(range_error(
+                "ppo.minibatch_size",
+                p.minibatch_size,
+                &format!(
+                    "at most the samples per update, rollout.steps x rollout.n_envs x env.n_pistons = {batch}"
+                ),
+            ));
+        }
+        let m = &self.model;
+        for (key, v) in [
+            ("model.hidden", m.hidden),
+            ("model.layers", m.layers),
+            ("model.cnn_hidden", m.cnn_hidden),
+        ] {
+            if v == 0 {
+                return Err(range_error(key, v, "an integer >= 1"));
+            }
+        }
+        Ok(())
+    }
+
+    fn to_table(&self) -> anyhow::Result<toml::Table> {
+        toml::Table::try_from(self).context("serialising the training config")
+    }
+
+    fn from_table(table: toml::Table) -> anyhow::Result<TrainConfig> {
+        let config: TrainConfig = table
+            .try_into()
+            .map_err(|e: toml::de::Error| anyhow!("{}", e.message()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Every settable key, dotted, sorted.
+    pub fn keys(&self) -> Vec<String> {
+        let mut out = BTreeSet::new();
+        if let Ok(table) = self.to_table() {
+            collect_leaves(&table, "", &mut out);
+        }
+        out.into_iter().collect()
+    }
+
+    /// Sets one key from text, as `--set key=value` does. Validates the result.
+    pub fn set(&mut self, key: &str, raw: &str) -> anyhow::Result<()> {
+        let key = key.trim();
+        let mut table = self.to_table()?;
+        let slot = leaf_mut(&mut table, key).ok_or_else(|| self.unknown_key(key))?;
+        *slot = parse_like(slot, raw).with_context(|| format!("setting `{key}`"))?;
+        *self = Self::from_table(table).with_context(|| format!("setting `{key}` = {raw}"))?;
+        Ok(())
+    }
+
+    /// Applies a TOML document (a `--config` file) on top of this config. Every
+    /// key it names must exist; sections in [`RECORD_SECTIONS`] are ignored.
+    pub fn apply_toml(&mut self, text: &str) -> anyhow::Result<()> {
+        let doc: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| anyhow!("invalid TOML: {}", e.message()))?;
+        let mut leaves = BTreeSet::new();
+        let mut doc = doc;
+        for section in RECORD_SECTIONS {
+            doc.remove(section);
+        }
+        collect_leaves(&doc, "", &mut leaves);
+        let mut table = self.to_table()?;
+        for key in &leaves {
+            let value = leaf(&doc, key)
+                .cloned()
+                .ok_or_else(|| anyhow!("internal: lost key {key}"))?;
+            let slot = leaf_mut(&mut table, key).ok_or_else(|| self.unknown_key(key))?;
+            // Integers are accepted where a float is expected (`lr = 1` means 1.0).
+            *slot = match (&*slot, value) {
+                (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+                (_, v) => v,
+            };
+        }
+        *self = Self::from_table(table)?;
+        Ok(())
+    }
+
+    fn unknown_key(&self, key: &str) -> anyhow::Error {
+        anyhow!(
+            "unknown config key `{key}`; valid keys: {}",
+            self.keys().join(", ")
+        )
+    }
+
+    /// The canonical TOML form of the training settings.
+    pub fn to_toml_string(&self) -> anyhow::Result<String> {
+        toml::to_string(self).context("serialising the training config")
+    }
+}
+
+fn model_kind_name(kind: ModelKind) -> &'static str {
+    match kind {
+        ModelKind::Auto => "auto",
+        ModelKind::Mlp => "mlp",
+        ModelKind::Cnn => "cnn",
+    }
+}
+
+fn collect_leaves(table: &toml::Table, prefix: &str, out: &mut BTreeSet<String>) {
+    for (name, value) in table {
+        let key = if prefix.is_empty() {
+            name.clone()
+        } else {
+            format!("{prefix}.{name}")
+        };
+        match value {
+            toml::Value::Table(inner) => collect_leaves(inner, &key, out),
+            _ => {
+                out.insert(key);
+            }
+        }
+    }
+}
+
+fn leaf<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let (head, rest) = match key.split_once('.') {
+        Some((h, r)) => (h, Some(r)),
+        None => (key, None),
+    };
+    match (table.get(head)?, rest) {
+        (toml::Value::Table(inner), Some(rest)) => leaf(inner, rest),
+        (toml::Value::Table(_), None) => None,
+        (value, None) => Some(value),
+        (_, Some(_)) => None,
+    }
+}
+
+fn leaf_mut<'a>(table: &'a mut toml::Table, key: &str) -> Option<&'a mut toml::Value> {
+    let (head, rest) = match key.split_once('.') {
+        Some((h, r)) => (h, Some(r)),
+        None => (key, None),
+    };
+    match (table.get_mut(head)?, rest) {
+        (toml::Value::Table(inner), Some(rest)) => leaf_mut(inner, rest),
+        (toml::Value::Table(_), None) => None,
+        (value, None) => Some(value),
+        (_, Some(_)) => None,
+    }
+}
+
+/// Parses `raw` as the TOML type `current` has.
+fn parse_like(current: &toml::Value, raw: &str) -> anyhow::Result<toml::Value> {
+    let raw = raw.trim();
+    Ok(match current {
+        toml::Value::Integer(_) => toml::Value::Integer(
+            raw.parse::<i64>()
+                .map_err(|_| anyhow!("`{raw}` is not an integer"))?,
+        ),
+        toml::Value::Float(_) => {
+            let v = raw
+                .parse::<f64>()
+                .map_err(|_| anyhow!("`{raw}` is not a number"))?;
+            toml::Value::Float(v)
+        }
+        toml::Value::Boolean(_) => toml::Value::Boolean(
+            raw.parse::<bool>()
+                .map_err(|_| anyhow!("`{raw}` is not true or false"))?,
+        ),
+        toml::Value::String(_) => toml::Value::String(raw.to_string()),
+        other => bail!(
+            "keys of type {} cannot be set from the command line",
+            other.type_str()
+        ),
+    })
+}
+
+/// Splits `key=value`.
+pub fn split_assignment(text: &str) -> anyhow::Result<(String, String)> {
+    let (k, v) = text
+        .split_once('=')
+        .ok_or_else(|| anyhow!("`{text}` is not of the form key=value"))?;
+    if k.trim().is_empty() {
+        bail!("`{text}` has an empty key; write key=value");
+    }
+    Ok((k.trim().to_string(), v.trim().to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate_and_use_the_papers_environment() {
+        for preset in [Preset::Cpu, Preset::Paper] {
+            let c = preset.config();
+            c.validate().unwrap();
+            assert_eq!(c.env.n_pistons, 15);
+            assert!(!c.env.continuous);
+            assert!(!c.env.random_drop);
+            assert!(c.env.random_rotate);
+        }
+        assert_eq!(Preset::Cpu.config().model_kind(), ModelKind::Mlp);
+        let paper = Preset::Paper.config();
+        assert_eq!(paper.model_kind(), ModelKind::Cnn);
+        assert_eq!(
+            (paper.ppo.lr, paper.ppo.adam_eps, paper.ppo.gamma),
+            (1e-3, 1e-5, 0.99)
+        );
+        assert_eq!((paper.ppo.value_coef, paper.ppo.entropy_coef), (0.1, 0.1));
+        assert_eq!((paper.ppo.minibatch_size, paper.episodes), (32, 5000));
+    }
+
+    #[test]
+    fn set_parses_each_type_and_reaches_the_env_section() {
+        let mut c = TrainConfig::default();
+        c.set("episodes", "3").unwrap();
+        c.set("seed", "7").unwrap();
+        c.set("ppo.lr", "3e-4").unwrap();
+        c.set("ppo.value_norm", "false").unwrap();
+        c.set("env.n_pistons", "20").unwrap();
+        c.set("rollout.backend", "local").unwrap();
+        assert_eq!((c.episodes, c.seed, c.ppo.lr), (3, 7, 3e-4));
+        assert!(!c.ppo.value_norm);
+        assert_eq!(c.env.n_pistons, 20);
+        assert_eq!(c.rollout.backend, EnvBackend::Local);
+    }
+
+    #[test]
+    fn unknown_key_lists_the_valid_ones() {
+        let mut c = TrainConfig::default();
+        let err = format!("{:#}", c.set("ppo.learning_rate", "1").unwrap_err());
+        assert!(
+            err.contains("unknown config key `ppo.learning_rate`"),
+            "{err}"
+        );
+        assert!(
+            err.contains("ppo.lr") && err.contains("env.n_pistons"),
+            "{err}"
+        );
+        let err = format!("{:#}", c.set("ppo", "1").unwrap_err());
+        assert!(err.contains("unknown config key `ppo`"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_and_unparsable_values_name_the_key() {
+        let mut c = TrainConfig::default();
+        let before = c.clone();
+        let err = format!("{:#}", c.set("ppo.gamma", "1.5").unwrap_err());
+        assert!(err.contains("ppo.gamma") && err.contains("[0, 1]"), "{err}");
+        let err = format!("{:#}", c.set("env.n_pistons", "1").unwrap_err());
+        assert!(err.contains("n_pistons"), "{err}");
+        let err = format!("{:#}", c.set("episodes", "many").unwrap_err());
+        assert!(
+            err.contains("episodes") && err.contains("not an integer"),
+            "{err}"
+        );
+        let err = format!("{:#}", c.set("rollout.backend", "gpu").unwrap_err());
+        assert!(err.contains("rollout.backend"), "{err}");
+        assert_eq!(c, before, "a refused value leaves the config as it was");
+    }
+
+    #[test]
+    fn toml_round_trip_and_file_overrides() {
+        let c = Preset::Paper.config();
+        let text = c.to_toml_string().unwrap();
+        let mut d = Preset::Cpu.config();
+        d.apply_toml(&text).unwrap();
+        assert_eq!(c, d);
+        let mut e = TrainConfig::default();
+        e.apply_toml("episodes = 10\n[ppo]\nlr = 1\n[objective]\nname = \"x\"\n")
+            .unwrap();
+        assert_eq!((e.episodes, e.ppo.lr), (10, 1.0));
+        let err = format!("{:#}", e.apply_toml("[ppo]\nclip = 0.1\n").unwrap_err());
+        assert!(err.contains("unknown config key `ppo.clip`"), "{err}");
+    }
+
+    #[test]
+    fn minibatch_larger_than_the_batch_is_refused() {
+        let mut c = TrainConfig::default();
+        let err = format!("{:#}", c.set("ppo.minibatch_size", "1000000").unwrap_err());
+        assert!(
+            err.contains("ppo.minibatch_size") && err.contains("samples per update"),
+            "{err}"
+        );
+    }
+}

@@ -1,0 +1,151 @@
+//! `host eval RUN`: runs a trained policy (sampled or greedy) for N
+//! episodes in-process and prints length, return and success with 95%
+//! confidence intervals.
+
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use burn::module::Module;
+
+use super::checkpoint;
+use super::cli::{EvalArgs, read_run_config};
+use super::device;
+use super::model::N_ACTIONS;
+use super::rollout::{ObsRows, choose, infer, log_probs};
+use super::trainer::{RNG_ROLLOUT, env_seeds, fresh_model, obs_len, rng_for};
+use crate::pool::local::LocalVecEnv;
+use crate::vecenv::VecEnv;
+
+/// Mean and 95% interval (normal approximation, t ~ 1.96).
+pub fn mean_ci(xs: &[f64]) -> (f64, f64, f64) {
+    let n = xs.len() as f64;
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = if xs.len() > 1 {
+        xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    let half = 1.96 * (var / n).sqrt();
+    (mean, mean - half, mean + half)
+}
+
+/// Wilson score interval for a proportion (95%).
+pub fn wilson(successes: usize, n: usize) -> (f64, f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let (k, n) = (successes as f64, n as f64);
+    let z = 1.96f64;
+    let p = k / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    (p, (centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    if args.record.is_some() {
+        bail!(
+            "--record is not available yet: it needs the renderer's GIF support in the trainer (see the README)"
+        );
+    }
+    let (cfg, _, _, _, _) = read_run_config(&args.run)?;
+    let dev = device::train_device();
+    let (model, optim) = fresh_model(&cfg, obs_len(&cfg), &dev);
+    let dir = checkpoint::latest(&args.run)?;
+    let (model, _, state) = checkpoint::load(&dir, model, optim)?;
+    let model = model.valid();
+    let idev = dev.inner();
+    let n_envs = args.n_envs.clamp(1, args.episodes as usize);
+    // Each environment contributes a fixed quota of episodes, so short
+    // (successful) episodes are not over-represented by finishing first.
+    let quota: Vec<u64> = (0..n_envs as u64)
+        .map(|i| args.episodes / n_envs as u64 + u64::from(i < args.episodes % n_envs as u64))
+        .collect();
+    let mut env = LocalVecEnv::new(&cfg.env, &env_seeds(args.seed, n_envs))
+        .context("building the evaluation environments")?;
+    let spec = env.spec().clone();
+    let len = spec.obs_len();
+    let mut obs = ObsRows::new(spec.obs_dtype);
+    {
+        let view = env.reset()?;
+        for c in &view.chunks {
+            obs.push_bytes(c.obs);
+        }
+    }
+    let mut done = vec![0u64; n_envs];
+    let (mut lengths, mut returns, mut successes) = (Vec::new(), Vec::new(), 0usize);
+    let mut rng = rng_for(args.seed, RNG_ROLLOUT, u64::MAX);
+    let mut actions = vec![0.0f32; n_envs * spec.n_agents];
+    while done.iter().zip(&quota).any(|(d, q)| d < q) {
+        let (logits, _) = infer(&model, &obs, len, &idev)?;
+        for (i, a) in actions.iter_mut().enumerate() {
+            *a = choose(
+                &log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]),
+                args.greedy,
+                &mut rng,
+            ) as f32;
+        }
+        let view = env.step(&actions)?;
+        for ep in &view.episodes {
+            if ep.interrupted || done[ep.env] >= quota[ep.env] {
+                continue;
+            }
+            done[ep.env] += 1;
+            lengths.push(f64::from(ep.length));
+            returns.push(f64::from(ep.ret));
+            successes += usize::from(ep.success);
+        }
+        obs.clear();
+        for c in &view.chunks {
+            obs.push_bytes(c.obs);
+        }
+    }
+    let (lm, llo, lhi) = mean_ci(&lengths);
+    let (rm, rlo, rhi) = mean_ci(&returns);
+    let (sm, slo, shi) = wilson(successes, lengths.len());
+    println!(
+        "{} after {} training episodes (update {}), {} evaluation episodes, {} policy, seed {}:",
+        args.run.display(),
+        state.episodes,
+        state.update,
+        lengths.len(),
+        if args.greedy { "greedy" } else { "sampled" },
+        args.seed
+    );
+    println!("  length   {lm:8.2}  95% CI [{llo:.2}, {lhi:.2}]");
+    println!("  return   {rm:8.2}  95% CI [{rlo:.2}, {rhi:.2}]");
+    println!("  success  {sm:8.3}  95% CI [{slo:.3}, {shi:.3}] (Wilson)");
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intervals_by_hand() {
+        let (m, lo, hi) = mean_ci(&[1.0, 2.0, 3.0, 4.0]);
+        // sd = sqrt(5/3); half = 1.96 * sd / 2.
+        let half = 1.96 * (5.0f64 / 3.0).sqrt() / 2.0;
+        assert!(
+            (m - 2.5).abs() < 1e-12
+                && (hi - m - half).abs() < 1e-12
+                && (m - lo - half).abs() < 1e-12
+        );
+        let (p, lo, hi) = wilson(9, 10);
+        assert!((p - 0.9).abs() < 1e-12);
+        assert!(
+            (lo - 0.5958).abs() < 1e-3 && (hi - 0.9821).abs() < 1e-3,
+            "{lo} {hi}"
+        );
+        let (_, lo, hi) = wilson(0, 10);
+        assert!(lo == 0.0 && hi > 0.2);
+    }
+}

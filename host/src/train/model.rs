@@ -1,0 +1,369 @@
+//! The actor-critic shared by every piston: an MLP for `vector` observations
+//! and the paper's CNN for `pixels64`.
+//!
+//! Models are plain burn 0.22 modules (no backend type parameter): the device
+//! they are created on (`device::train_device()`) decides the backend.
+//!
+//! Weights are initialised from the trainer's own seeded RNG (not burn's
+//! process-global one, whose draws depend on when a lazy parameter is first
+//! touched), so the same seed gives the same network on every backend.
+
+use burn::module::{Module, Param};
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
+use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
+use burn::tensor::activation::{relu, tanh};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::Rng;
+use rand_pcg::Pcg64;
+
+use super::config::{ModelConfig, ModelKind};
+
+/// Actions of discrete Pistonball: down, hold, up.
+pub const N_ACTIONS: usize = 3;
+
+/// Separate actor and critic torsos of `layers` tanh layers each.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    actor: Vec<Linear>,
+    actor_head: Linear,
+    critic: Vec<Linear>,
+    critic_head: Linear,
+}
+
+/// The paper's network: Conv 32/64/128 (3x3, pad 1), each ReLU + MaxPool 2,
+/// flatten (128 x 8 x 8), Linear 512 + ReLU, then the actor and critic heads.
+#[derive(Module, Debug)]
+pub struct Cnn {
+    c1: Conv2d,
+    c2: Conv2d,
+    c3: Conv2d,
+    pool: MaxPool2d,
+    fc: Linear,
+    actor: Linear,
+    critic: Linear,
+}
+
+#[derive(Module, Debug)]
+pub enum ActorCritic {
+    Mlp(Mlp),
+    Cnn(Cnn),
+}
+
+/// The CNN's input: 4 stacked 64 x 64 frames.
+pub const CNN_INPUT: [usize; 3] = [4, 64, 64];
+
+impl ActorCritic {
+    /// A new network for observations of `obs_len` elements.
+    pub fn new(
+        kind: ModelKind,
+        cfg: &ModelConfig,
+        obs_len: usize,
+        rng: &mut Pcg64,
+        dev: &Device,
+    ) -> Self {
+        let mut init = Init {
+            rng,
+            orthogonal: cfg.orthogonal_init,
+            dev,
+        };
+        match kind {
+            ModelKind::Cnn => ActorCritic::Cnn(Cnn::new(cfg.cnn_hidden, &mut init)),
+            ModelKind::Mlp | ModelKind::Auto => {
+                ActorCritic::Mlp(Mlp::new(obs_len, cfg.hidden, cfg.layers, &mut init))
+            }
+        }
+    }
+
+    /// `obs` is `[B, obs_len]` (pixels already scaled to [0, 1]); returns
+    /// action logits `[B, 3]` and values `[B]`.
+    pub fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
+        match self {
+            ActorCritic::Mlp(m) => m.forward(obs),
+            ActorCritic::Cnn(c) => c.forward(obs),
+        }
+    }
+}
+
+const SQRT_2: f64 = std::f64::consts::SQRT_2;
+const ACTOR_HEAD_GAIN: f64 = 0.01;
+const CRITIC_HEAD_GAIN: f64 = 1.0;
+
+impl Mlp {
+    fn new(obs_len: usize, hidden: usize, layers: usize, init: &mut Init) -> Self {
+        let torso = |init: &mut Init| {
+            (0..layers)
+                .map(|i| init.linear(if i == 0 { obs_len } else { hidden }, hidden, SQRT_2))
+                .collect::<Vec<_>>()
+        };
+        let actor = torso(init);
+        let actor_head = init.linear(hidden, N_ACTIONS, ACTOR_HEAD_GAIN);
+        let critic = torso(init);
+        let critic_head = init.linear(hidden, 1, CRITIC_HEAD_GAIN);
+        Mlp {
+            actor,
+            actor_head,
+            critic,
+            critic_head,
+        }
+    }
+
+    fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
+        let n = obs.dims()[0];
+        let mut a = obs.clone();
+        for layer in &self.actor {
+            a = tanh(layer.forward(a));
+        }
+        let mut c = obs;
+        for layer in &self.critic {
+            c = tanh(layer.forward(c));
+        }
+        (
+            self.actor_head.forward(a),
+            self.critic_head.forward(c).reshape([n]),
+        )
+    }
+}
+
+impl Cnn {
+    fn new(hidden: usize, init: &mut Init) -> Self {
+        let c1 = init.conv(CNN_INPUT[0], 32);
+        let c2 = init.conv(32, 64);
+        let c3 = init.conv(64, 128);
+        let fc = init.linear(128 * 8 * 8, hidden, SQRT_2);
+        let actor = init.linear(hidden, N_ACTIONS, ACTOR_HEAD_GAIN);
+        let critic = init.linear(hidden, 1, CRITIC_HEAD_GAIN);
+        Cnn {
+            c1,
+            c2,
+            c3,
+            pool: MaxPool2dConfig::new([2, 2]).init(),
+            fc,
+            actor,
+            critic,
+        }
+    }
+
+    fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
+        let n = obs.dims()[0];
+        let x: Tensor<4> = obs.reshape([n, CNN_INPUT[0], CNN_INPUT[1], CNN_INPUT[2]]);
+        let x = self.pool.forward(relu(self.c1.forward(x)));
+        let x = self.pool.forward(relu(self.c2.forward(x)));
+        let x = self.pool.forward(relu(self.c3.forward(x)));
+        let h = relu(self.fc.forward(x.flatten::<2>(1, 3)));
+        (
+            self.actor.forward(h.clone()),
+            self.critic.forward(h).reshape([n]),
+        )
+    }
+}
+
+/// Builds layers with weights from the trainer's RNG.
+struct Init<'a> {
+    rng: &'a mut Pcg64,
+    orthogonal: bool,
+    dev: &'a Device,
+}
+
+impl Init<'_> {
+    fn linear(&mut self, d_in: usize, d_out: usize, gain: f64) -> Linear {
+        let mut layer = LinearConfig::new(d_in, d_out).init(self.dev);
+        // burn stores Linear weights as [d_in, d_out] (y = x W).
+        let w = if self.orthogonal {
+            orthogonal(d_in, d_out, gain, self.rng)
+        } else {
+            uniform(d_in * d_out, (1.0 / d_in as f64).sqrt(), self.rng)
+        };
+        layer.weight = Param::from_tensor(Tensor::from_data(
+            TensorData::new(w, [d_in, d_out]),
+            self.dev,
+        ));
+        let b = if self.orthogonal {
+            vec![0.0; d_out]
+        } else {
+            uniform(d_out, (1.0 / d_in as f64).sqrt(), self.rng)
+        };
+        layer.bias = Some(Param::from_tensor(Tensor::from_data(
+            TensorData::new(b, [d_out]),
+            self.dev,
+        )));
+        layer
+    }
+
+    fn conv(&mut self, c_in: usize, c_out: usize) -> Conv2d {
+        let mut layer = Conv2dConfig::new([c_in, c_out], [3, 3])
+            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+            .init(self.dev);
+        let fan_in = c_in * 9;
+        // As torch's orthogonal_ on a conv weight: rows are output channels.
+        let w = if self.orthogonal {
+            transpose(&orthogonal(fan_in, c_out, SQRT_2, self.rng), fan_in, c_out)
+        } else {
+            uniform(c_out * fan_in, (1.0 / fan_in as f64).sqrt(), self.rng)
+        };
+        layer.weight = Param::from_tensor(Tensor::from_data(
+            TensorData::new(w, [c_out, c_in, 3, 3]),
+            self.dev,
+        ));
+        let b = if self.orthogonal {
+            vec![0.0; c_out]
+        } else {
+            uniform(c_out, (1.0 / fan_in as f64).sqrt(), self.rng)
+        };
+        layer.bias = Some(Param::from_tensor(Tensor::from_data(
+            TensorData::new(b, [c_out]),
+            self.dev,
+        )));
+        layer
+    }
+}
+
+fn uniform(n: usize, bound: f64, rng: &mut Pcg64) -> Vec<f32> {
+    (0..n)
+        .map(|_| rng.random_range(-bound..bound) as f32)
+        .collect()
+}
+
+/// A standard normal draw (Box-Muller; rand_distr is not a dependency).
+fn normal(rng: &mut Pcg64) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A `rows x cols` row-major matrix with orthonormal columns (rows >= cols)
+/// or orthonormal rows (rows < cols), times `gain`: Gram-Schmidt on a
+/// Gaussian matrix, as torch's `orthogonal_` does with QR.
+pub fn orthogonal(rows: usize, cols: usize, gain: f64, rng: &mut Pcg64) -> Vec<f32> {
+    // Work on the tall orientation: `k` vectors of length `len`, k <= len.
+    let (k, len) = if rows >= cols {
+        (cols, rows)
+    } else {
+        (rows, cols)
+    };
+    let mut vecs: Vec<Vec<f64>> = (0..k)
+        .map(|_| (0..len).map(|_| normal(rng)).collect())
+        .collect();
+    for i in 0..k {
+        for j in 0..i {
+            let dot: f64 = (0..len).map(|t| vecs[i][t] * vecs[j][t]).sum();
+            for t in 0..len {
+                vecs[i][t] -= dot * vecs[j][t];
+            }
+        }
+        let norm = vecs[i].iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
+        vecs[i].iter_mut().for_each(|x| *x /= norm);
+    }
+    let mut out = vec![0.0f32; rows * cols];
+    for r in 0..rows {
+        for c in 0..cols {
+            // Column c is vector c (tall), or row r is vector r (wide).
+            let v = if rows >= cols { vecs[c][r] } else { vecs[r][c] };
+            out[r * cols + c] = (v * gain) as f32;
+        }
+    }
+    out
+}
+
+fn transpose(m: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+    let mut out = vec![0.0; m.len()];
+    for r in 0..rows {
+        for c in 0..cols {
+            out[c * rows + r] = m[r * cols + c];
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn gram(m: &[f32], rows: usize, cols: usize, by_columns: bool) -> Vec<f64> {
+        let k = if by_columns { cols } else { rows };
+        let mut g = vec![0.0; k * k];
+        for i in 0..k {
+            for j in 0..k {
+                g[i * k + j] = if by_columns {
+                    (0..rows)
+                        .map(|r| f64::from(m[r * cols + i]) * f64::from(m[r * cols + j]))
+                        .sum()
+                } else {
+                    (0..cols)
+                        .map(|c| f64::from(m[i * cols + c]) * f64::from(m[j * cols + c]))
+                        .sum()
+                };
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn orthogonal_matrices_have_gain_squared_gram() {
+        let mut rng = Pcg64::seed_from_u64(3);
+        for (rows, cols, by_columns) in [(15, 64, false), (64, 3, true), (64, 64, true)] {
+            let gain = 1.5;
+            let m = orthogonal(rows, cols, gain, &mut rng);
+            let g = gram(&m, rows, cols, by_columns);
+            let k = if by_columns { cols } else { rows };
+            for i in 0..k {
+                for j in 0..k {
+                    let want = if i == j { gain * gain } else { 0.0 };
+                    assert!(
+                        (g[i * k + j] - want).abs() < 1e-4,
+                        "{rows}x{cols} [{i},{j}] = {}",
+                        g[i * k + j]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn same_seed_same_network_and_shapes() {
+        let dev = Device::flex();
+        let cfg = super::super::config::TrainConfig::default().model;
+        let obs = Tensor::<2>::from_data(TensorData::new(vec![0.25f32; 2 * 15], [2, 15]), &dev);
+        let out = |seed| {
+            let net = ActorCritic::new(
+                ModelKind::Mlp,
+                &cfg,
+                15,
+                &mut Pcg64::seed_from_u64(seed),
+                &dev,
+            );
+            let (logits, v) = net.forward(obs.clone());
+            assert_eq!(logits.dims(), [2, 3]);
+            assert_eq!(v.dims(), [2]);
+            let mut all = logits.into_data().try_into_vec::<f32>().unwrap();
+            all.extend(v.into_data().try_into_vec::<f32>().unwrap());
+            all
+        };
+        assert_eq!(out(1), out(1));
+        assert_ne!(out(1), out(2));
+    }
+
+    #[test]
+    fn cnn_shapes() {
+        let dev = Device::flex();
+        let cfg = ModelConfig {
+            cnn_hidden: 16,
+            ..super::super::config::TrainConfig::default().model
+        };
+        let net = ActorCritic::new(
+            ModelKind::Cnn,
+            &cfg,
+            4 * 64 * 64,
+            &mut Pcg64::seed_from_u64(0),
+            &dev,
+        );
+        let obs = Tensor::<2>::from_data(
+            TensorData::new(vec![0.5f32; 2 * 4 * 64 * 64], [2, 4 * 64 * 64]),
+            &dev,
+        );
+        let (logits, v) = net.forward(obs);
+        assert_eq!(logits.dims(), [2, 3]);
+        assert_eq!(v.dims(), [2]);
+    }
+}

@@ -1,0 +1,513 @@
+//! The run directory's record: `metrics.jsonl`, `metrics.csv`,
+//! `summary.json` and `curves.png` / `curves.svg`.
+//!
+//! Both metrics files are append-only; a checkpoint remembers their lengths,
+//! so a resumed run truncates them to the checkpoint and continues, and ends
+//! up byte-identical to an uninterrupted run (apart from the timing columns).
+
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+
+use super::update::UpdateStats;
+use crate::plotting::{FONT_FAMILY, ensure_font};
+
+pub const METRICS_JSONL: &str = "metrics.jsonl";
+pub const METRICS_CSV: &str = "metrics.csv";
+pub const SUMMARY_JSON: &str = "summary.json";
+
+/// The CSV's columns: the union of both row types' fields.
+pub const CSV_COLUMNS: [&str; 18] = [
+    "type",
+    "episode",
+    "env_steps",
+    "length",
+    "return",
+    "success",
+    "update",
+    "episodes",
+    "policy_objective",
+    "value_loss",
+    "entropy",
+    "approx_kl",
+    "clip_fraction",
+    "active_clip_fraction",
+    "ratio_min",
+    "ratio_max",
+    "env_steps_per_s",
+    "update_time_s",
+];
+
+/// One finished episode, as logged.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRow {
+    pub episode: u64,
+    pub env_steps: u64,
+    pub length: u32,
+    pub ret: f32,
+    pub success: bool,
+}
+
+/// One update's row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateRow {
+    pub update: u64,
+    pub episodes: u64,
+    pub env_steps: u64,
+    pub stats: UpdateStats,
+    pub env_steps_per_s: f64,
+    pub update_time_s: f64,
+}
+
+/// Byte lengths of the two metrics files (kept in checkpoints).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogOffsets {
+    pub jsonl: u64,
+    pub csv: u64,
+}
+
+pub struct RunLog {
+    dir: PathBuf,
+    jsonl: File,
+    csv: File,
+    offsets: LogOffsets,
+    /// Every logged episode (summary and curves).
+    pub episodes: Vec<EpisodeRow>,
+    /// (episodes so far, clip fraction) per update, for the curves.
+    pub clip_curve: Vec<(u64, f64)>,
+}
+
+fn number(x: f64) -> serde_json::Value {
+    // JSON has no NaN or inf; the trainer stops before writing one, but keep
+    // the file valid regardless.
+    if x.is_finite() {
+        json!(x)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+impl RunLog {
+    /// Creates fresh files (writing the CSV header).
+    pub fn create(dir: &Path) -> anyhow::Result<RunLog> {
+        let open = |name: &str| {
+            let path = dir.join(name);
+            File::create(&path).with_context(|| format!("cannot create {}", path.display()))
+        };
+        let jsonl = open(METRICS_JSONL)?;
+        let mut csv = open(METRICS_CSV)?;
+        let header = format!("{}\n", CSV_COLUMNS.join(","));
+        csv.write_all(header.as_bytes())?;
+        Ok(RunLog {
+            dir: dir.to_path_buf(),
+            jsonl,
+            csv,
+            offsets: LogOffsets {
+                jsonl: 0,
+                csv: header.len() as u64,
+            },
+            episodes: Vec::new(),
+            clip_curve: Vec::new(),
+        })
+    }
+
+    /// Reopens the files of a run, cut back to a checkpoint's offsets, with
+    /// the checkpoint's episode and clip histories.
+    pub fn resume(
+        dir: &Path,
+        offsets: LogOffsets,
+        episodes: Vec<EpisodeRow>,
+        clip_curve: Vec<(u64, f64)>,
+    ) -> anyhow::Result<RunLog> {
+        let open = |name: &str, len: u64| -> anyhow::Result<File> {
+            let path = dir.join(name);
+            let f = OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .with_context(|| format!("cannot reopen {}", path.display()))?;
+            let actual = f.metadata()?.len();
+            if actual < len {
+                anyhow::bail!(
+                    "{} is shorter ({actual} bytes) than its checkpoint says ({len}); the run directory is damaged",
+                    path.display()
+                );
+            }
+            f.set_len(len)?;
+            let mut f = OpenOptions::new().append(true).open(&path)?;
+            f.flush()?;
+            Ok(f)
+        };
+        Ok(RunLog {
+            dir: dir.to_path_buf(),
+            jsonl: open(METRICS_JSONL, offsets.jsonl)?,
+            csv: open(METRICS_CSV, offsets.csv)?,
+            offsets,
+            episodes,
+            clip_curve,
+        })
+    }
+
+    pub fn offsets(&self) -> LogOffsets {
+        self.offsets
+    }
+
+    fn write_row(
+        &mut self,
+        json_row: serde_json::Value,
+        csv_fields: &[(&str, String)],
+    ) -> anyhow::Result<()> {
+        let line = format!("{json_row}\n");
+        self.jsonl.write_all(line.as_bytes())?;
+        self.offsets.jsonl += line.len() as u64;
+        let mut cells = vec![String::new(); CSV_COLUMNS.len()];
+        for (name, value) in csv_fields {
+            if let Some(i) = CSV_COLUMNS.iter().position(|c| c == name) {
+                cells[i] = value.clone();
+            }
+        }
+        let line = format!("{}\n", cells.join(","));
+        self.csv.write_all(line.as_bytes())?;
+        self.offsets.csv += line.len() as u64;
+        Ok(())
+    }
+
+    pub fn episode(&mut self, row: EpisodeRow) -> anyhow::Result<()> {
+        let j = json!({
+            "type": "episode",
+            "episode": row.episode,
+            "env_steps": row.env_steps,
+            "length": row.length,
+            "return": number(f64::from(row.ret)),
+            "success": row.success,
+        });
+        self.write_row(
+            j,
+            &[
+                ("type", "episode".into()),
+                ("episode", row.episode.to_string()),
+                ("env_steps", row.env_steps.to_string()),
+                ("length", row.length.to_string()),
+                ("return", row.ret.to_string()),
+                ("success", row.success.to_string()),
+            ],
+        )?;
+        self.episodes.push(row);
+        Ok(())
+    }
+
+    pub fn update(&mut self, row: &UpdateRow) -> anyhow::Result<()> {
+        let s = &row.stats;
+        let fields: [(&str, f64); 11] = [
+            ("policy_objective", s.policy_objective),
+            ("value_loss", s.value_loss),
+            ("entropy", s.entropy),
+            ("approx_kl", s.approx_kl),
+            ("clip_fraction", s.clip_fraction),
+            ("active_clip_fraction", s.active_clip_fraction),
+            ("ratio_min", s.ratio_min),
+            ("ratio_max", s.ratio_max),
+            ("env_steps_per_s", row.env_steps_per_s),
+            ("update_time_s", row.update_time_s),
+            ("grad_norm", s.grad_norm),
+        ];
+        let mut j = serde_json::Map::new();
+        j.insert("type".into(), json!("update"));
+        j.insert("update".into(), json!(row.update));
+        j.insert("episodes".into(), json!(row.episodes));
+        j.insert("env_steps".into(), json!(row.env_steps));
+        let mut csv = vec![
+            ("type", "update".to_string()),
+            ("update", row.update.to_string()),
+            ("episodes", row.episodes.to_string()),
+            ("env_steps", row.env_steps.to_string()),
+        ];
+        for (name, v) in fields {
+            j.insert(name.into(), number(v));
+            csv.push((name, v.to_string()));
+        }
+        self.write_row(serde_json::Value::Object(j), &csv)?;
+        self.clip_curve.push((row.episodes, s.clip_fraction));
+        Ok(())
+    }
+
+    /// Flushes both files to the OS (before a checkpoint records their lengths).
+    pub fn flush(&mut self) -> anyhow::Result<()> {
+        self.jsonl.flush()?;
+        self.csv.flush()?;
+        Ok(())
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+}
+
+/// Means of length, return and success over some episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMeans {
+    pub length_mean: f64,
+    pub return_mean: f64,
+    pub success_rate: f64,
+}
+
+pub fn means(episodes: &[EpisodeRow]) -> EpisodeMeans {
+    let n = episodes.len().max(1) as f64;
+    EpisodeMeans {
+        length_mean: episodes.iter().map(|e| f64::from(e.length)).sum::<f64>() / n,
+        return_mean: episodes.iter().map(|e| f64::from(e.ret)).sum::<f64>() / n,
+        success_rate: episodes.iter().filter(|e| e.success).count() as f64 / n,
+    }
+}
+
+/// Rolling means over the last `window` episodes, one per episode.
+pub fn rolling(episodes: &[EpisodeRow], window: usize) -> Vec<EpisodeMeans> {
+    (0..episodes.len())
+        .map(|i| means(&episodes[(i + 1).saturating_sub(window)..=i]))
+        .collect()
+}
+
+/// Writes `curves.png` and `curves.svg`: length, return, success (rolling
+/// means over 100 episodes, raw points faint) and clip fraction, against episodes.
+pub fn draw_curves(
+    dir: &Path,
+    title: &str,
+    episodes: &[EpisodeRow],
+    clip: &[(u64, f64)],
+) -> anyhow::Result<()> {
+    ensure_font();
+    let size = (1400, 900);
+    let svg = dir.join("curves.svg");
+    draw(
+        SVGBackend::new(&svg, size).into_drawing_area(),
+        title,
+        episodes,
+        clip,
+    )
+    .with_context(|| format!("cannot draw {}", svg.display()))?;
+    let png = dir.join("curves.png");
+    draw(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        title,
+        episodes,
+        clip,
+    )
+    .with_context(|| format!("cannot draw {}", png.display()))?;
+    Ok(())
+}
+
+fn draw<DB>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    episodes: &[EpisodeRow],
+    clip: &[(u64, f64)],
+) -> anyhow::Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("{e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, (FONT_FAMILY, 26)).map_err(err)?;
+    let panels = root.split_evenly((2, 2));
+    let roll = rolling(episodes, 100);
+    let x_max = (episodes.len().max(1) as f64).max(clip.last().map_or(1.0, |c| c.0 as f64));
+    type Getter = fn(&EpisodeRow) -> f64;
+    type RollGetter = fn(&EpisodeMeans) -> f64;
+    let series: [(&str, Getter, RollGetter); 3] = [
+        ("episode length", |e| f64::from(e.length), |m| m.length_mean),
+        ("episode return", |e| f64::from(e.ret), |m| m.return_mean),
+        (
+            "success",
+            |e| f64::from(u8::from(e.success)),
+            |m| m.success_rate,
+        ),
+    ];
+    for (panel, (name, raw, smooth)) in panels.iter().zip(series) {
+        let values: Vec<f64> = episodes.iter().map(raw).collect();
+        let (lo, hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        let (lo, hi) = if lo.is_finite() && hi > lo {
+            (lo, hi)
+        } else {
+            (lo.min(0.0).max(-1.0), lo.max(0.0) + 1.0)
+        };
+        let pad = (hi - lo) * 0.05;
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("{name} (points; line: mean of last 100)"),
+                (FONT_FAMILY, 18),
+            )
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("episodes")
+            .label_style((FONT_FAMILY, 13))
+            .axis_desc_style((FONT_FAMILY, 14))
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(
+                values
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| Circle::new(((i + 1) as f64, v), 1, BLUE.mix(0.25).filled())),
+            )
+            .map_err(err)?;
+        chart
+            .draw_series(LineSeries::new(
+                roll.iter()
+                    .enumerate()
+                    .map(|(i, m)| ((i + 1) as f64, smooth(m))),
+                RED.stroke_width(2),
+            ))
+            .map_err(err)?;
+    }
+    let mut chart = ChartBuilder::on(&panels[3])
+        .caption("clip fraction per update (|r - 1| > e)", (FONT_FAMILY, 18))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(
+            0.0..x_max,
+            0.0..clip.iter().fold(0.05f64, |m, c| m.max(c.1 * 1.1)),
+        )
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("episodes")
+        .label_style((FONT_FAMILY, 13))
+        .axis_desc_style((FONT_FAMILY, 14))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            clip.iter().map(|&(e, c)| (e as f64, c)),
+            GREEN.stroke_width(2),
+        ))
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// What `summary.json` says about the objective.
+pub struct SummaryObjective<'a> {
+    pub name: &'a str,
+    pub version: &'a str,
+    pub path: &'a str,
+    pub sha256: &'a str,
+    pub params: &'a [(String, f64)],
+}
+
+/// Writes `summary.json` (atomically: written last, its presence with
+/// `completed = true` means the run finished).
+#[allow(clippy::too_many_arguments)]
+pub fn write_summary(
+    dir: &Path,
+    objective: &SummaryObjective,
+    seed: u64,
+    n_pistons: usize,
+    episodes: &[EpisodeRow],
+    env_steps: u64,
+    wall_time_s: f64,
+) -> anyhow::Result<()> {
+    let params: serde_json::Map<String, serde_json::Value> = objective
+        .params
+        .iter()
+        .map(|(n, v)| (n.clone(), number(*v)))
+        .collect();
+    let last = &episodes[episodes.len().saturating_sub(100)..];
+    let summary = json!({
+        "completed": true,
+        "objective": {
+            "name": objective.name,
+            "version": objective.version,
+            "path": objective.path,
+            "sha256": objective.sha256,
+            "params": params,
+        },
+        "seed": seed,
+        "n_pistons": n_pistons,
+        "episodes": episodes.len(),
+        "env_steps": env_steps,
+        "wall_time_s": wall_time_s,
+        "whole_run": means(episodes),
+        "last_100": means(last),
+    });
+    let text = serde_json::to_string_pretty(&summary)?;
+    super::checkpoint::write_atomic(&dir.join(SUMMARY_JSON), text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ep(i: u64, len: u32, ret: f32, success: bool) -> EpisodeRow {
+        EpisodeRow {
+            episode: i,
+            env_steps: u64::from(len) * i,
+            length: len,
+            ret,
+            success,
+        }
+    }
+
+    #[test]
+    fn rows_csv_union_and_resume_truncation() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = RunLog::create(dir.path()).unwrap();
+        log.episode(ep(1, 100, 5.5, true)).unwrap();
+        log.flush().unwrap();
+        let at = log.offsets();
+        let episodes = log.episodes.clone();
+        log.episode(ep(2, 125, -3.0, false)).unwrap();
+        log.flush().unwrap();
+        drop(log);
+        let jsonl = std::fs::read_to_string(dir.path().join(METRICS_JSONL)).unwrap();
+        assert_eq!(jsonl.lines().count(), 2);
+        let first: serde_json::Value = serde_json::from_str(jsonl.lines().next().unwrap()).unwrap();
+        assert_eq!(first["type"], "episode");
+        assert_eq!(first["return"], 5.5);
+        assert_eq!(first["success"], true);
+        let csv = std::fs::read_to_string(dir.path().join(METRICS_CSV)).unwrap();
+        let line = csv.lines().nth(1).unwrap();
+        assert_eq!(line.split(',').count(), CSV_COLUMNS.len());
+        assert!(line.starts_with("episode,1,100,100,5.5,true,,"), "{line}");
+        // Resume at the first row: the second disappears.
+        let mut log = RunLog::resume(dir.path(), at, episodes, Vec::new()).unwrap();
+        log.episode(ep(2, 90, 1.0, true)).unwrap();
+        log.flush().unwrap();
+        let jsonl = std::fs::read_to_string(dir.path().join(METRICS_JSONL)).unwrap();
+        assert_eq!(jsonl.lines().count(), 2);
+        assert!(jsonl.lines().nth(1).unwrap().contains("\"length\":90"));
+        assert_eq!(log.episodes.len(), 2);
+    }
+
+    #[test]
+    fn means_over_last_episodes() {
+        let eps: Vec<EpisodeRow> = (1..=4)
+            .map(|i| ep(i, 10 * i as u32, i as f32, i % 2 == 0))
+            .collect();
+        let m = means(&eps);
+        assert_eq!(
+            (m.length_mean, m.return_mean, m.success_rate),
+            (25.0, 2.5, 0.5)
+        );
+        let r = rolling(&eps, 2);
+        assert_eq!(r[0].length_mean, 10.0);
+        assert_eq!(r[3].length_mean, 35.0);
+        assert_eq!(r[3].success_rate, 0.5);
+    }
+}

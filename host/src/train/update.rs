@@ -1,0 +1,658 @@
+//! One PPO update: several epochs of shuffled minibatches, each one gradient
+//! step with one call of the clipping objective.
+//!
+//! The loss of a minibatch (eq. 24):
+//!
+//! ```text
+//! loss = -mean(detach(dL/dr) * r) + c1 * L_value - c2 * entropy
+//! ```
+//!
+//! The objective (a plugin) returns L and dL/dr for the host-computed ratios
+//! r = exp(logp_new - logp_old); `-mean(detach(g) * r)` has the gradient of
+//! `-mean(L)`, so no plugin code runs inside the autodiff graph. L_value is the
+//! clipped value loss of eq. 20. Gradients are clipped by their global L2
+//! norm (burn's own `GradientClipping::Norm` clips each tensor separately).
+
+use anyhow::{Context, anyhow};
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::activation::{log_softmax, softmax};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use rand::seq::SliceRandom;
+use rand_pcg::Pcg64;
+
+use super::config::PpoConfig;
+use super::model::ActorCritic;
+use super::objective::ClipObjective;
+use super::returns::normalize_in_place;
+
+/// A non-finite number stopped the update; `what` says where.
+#[derive(Debug, thiserror::Error)]
+#[error("non-finite value in {what} during update {update}")]
+pub struct NonFinite {
+    pub what: String,
+    pub update: u64,
+}
+
+/// One minibatch, host side. `obs` is `[n, obs_len]` row-major, pixels
+/// already scaled to [0, 1]; values and targets are in normalised units.
+pub struct Minibatch {
+    pub obs: Vec<f32>,
+    pub obs_len: usize,
+    pub actions: Vec<i64>,
+    pub old_logp: Vec<f32>,
+    pub adv: Vec<f32>,
+    pub old_values: Vec<f32>,
+    pub targets: Vec<f32>,
+}
+
+impl Minibatch {
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+}
+
+/// What one minibatch's loss measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MinibatchStats {
+    pub n: usize,
+    /// mean(L) from the objective.
+    pub policy_objective: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    /// mean((r - 1) - log r).
+    pub approx_kl: f64,
+    /// mean(|r - 1| > e).
+    pub clip_fraction: f64,
+    /// mean(active flag from the objective).
+    pub active_clip_fraction: f64,
+    pub ratio_min: f64,
+    pub ratio_max: f64,
+    /// Seconds spent in the objective's eval (the benchmark's breakdown).
+    pub objective_s: f64,
+}
+
+/// An update's statistics: sample-weighted means over its minibatches, the
+/// extremes of the ratio.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateStats {
+    pub policy_objective: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_fraction: f64,
+    pub active_clip_fraction: f64,
+    pub ratio_min: f64,
+    pub ratio_max: f64,
+    /// Mean global gradient norm before clipping.
+    pub grad_norm: f64,
+    pub minibatches: usize,
+}
+
+fn host_vec(t: Tensor<1>, what: &str) -> anyhow::Result<Vec<f32>> {
+    t.into_data()
+        .try_into_vec::<f32>()
+        .map_err(|e| anyhow!("reading {what} back from the device: {e:?}"))
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    f64::from(t.into_scalar::<f32>())
+}
+
+fn finite_or(what: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(what.to_string())
+    }
+}
+
+/// Builds the minibatch loss on `dev` (an autodiff device when training).
+/// Errors name the first non-finite quantity ("ratio", "objective output",
+/// "value loss", ...); the caller adds the update number.
+pub fn minibatch_loss(
+    model: &ActorCritic,
+    mb: &Minibatch,
+    objective: &dyn ClipObjective,
+    cfg: &PpoConfig,
+    dev: &Device,
+) -> anyhow::Result<(Tensor<1>, MinibatchStats)> {
+    let n = mb.len();
+    let obs = Tensor::<2>::from_data(TensorData::new(mb.obs.clone(), [n, mb.obs_len]), dev);
+    let actions = Tensor::<2, Int>::from_data(TensorData::new(mb.actions.clone(), [n, 1]), dev);
+    let old_logp = Tensor::<1>::from_data(TensorData::new(mb.old_logp.clone(), [n]), dev);
+    let (logits, values) = model.forward(obs);
+    let logp_all = log_softmax(logits.clone(), 1);
+    let logp: Tensor<1> = logp_all.clone().gather(1, actions).reshape([n]);
+    let entropy = (softmax(logits, 1) * logp_all).sum_dim(1).neg().mean();
+    let ratio = (logp - old_logp).exp();
+
+    // The objective runs on the host, outside the graph: one call per minibatch.
+    let r_host = host_vec(ratio.clone().detach(), "ratios")?;
+    if let Some(i) = r_host.iter().position(|r| !r.is_finite()) {
+        return Err(anyhow!(
+            "ratio (sample {i} of the minibatch: {})",
+            r_host[i]
+        ))
+        .context(NonFiniteMarker);
+    }
+    let mut l = vec![0.0f32; n];
+    let mut g = vec![0.0f32; n];
+    let mut active = vec![0u8; n];
+    let t_objective = std::time::Instant::now();
+    objective
+        .eval(&r_host, &mb.adv, &mut l, &mut g, &mut active)
+        .with_context(|| format!("objective `{}`", objective.name()))?;
+    let objective_s = t_objective.elapsed().as_secs_f64();
+    if let Some(i) = l.iter().chain(&g).position(|x| !x.is_finite()) {
+        return Err(anyhow!("objective output (sample {})", i % n)).context(NonFiniteMarker);
+    }
+    let g = Tensor::<1>::from_data(TensorData::new(g, [n]), dev).detach();
+    let policy_term = (g * ratio).mean().neg();
+
+    let targets = Tensor::<1>::from_data(TensorData::new(mb.targets.clone(), [n]), dev);
+    let value_loss = if cfg.value_clip > 0.0 {
+        let old_v = Tensor::<1>::from_data(TensorData::new(mb.old_values.clone(), [n]), dev);
+        let e = cfg.value_clip as f32;
+        let clipped = old_v.clone() + (values.clone() - old_v).clamp(-e, e);
+        let plain = (values - targets.clone()).powi_scalar(2);
+        plain.max_pair((clipped - targets).powi_scalar(2)).mean()
+    } else {
+        (values - targets).powi_scalar(2).mean()
+    };
+    let loss = policy_term + value_loss.clone().mul_scalar(cfg.value_coef)
+        - entropy.clone().mul_scalar(cfg.entropy_coef);
+
+    let e = objective.clip_range();
+    let nf = n as f64;
+    let mut stats = MinibatchStats {
+        n,
+        policy_objective: l.iter().map(|&x| f64::from(x)).sum::<f64>() / nf,
+        value_loss: scalar(value_loss.detach()),
+        entropy: scalar(entropy.detach()),
+        approx_kl: r_host
+            .iter()
+            .map(|&r| f64::from(r) - 1.0 - f64::from(r).ln())
+            .sum::<f64>()
+            / nf,
+        clip_fraction: r_host
+            .iter()
+            .filter(|&&r| (f64::from(r) - 1.0).abs() > e)
+            .count() as f64
+            / nf,
+        active_clip_fraction: active.iter().filter(|&&a| a != 0).count() as f64 / nf,
+        ratio_min: r_host
+            .iter()
+            .fold(f64::INFINITY, |m, &r| m.min(f64::from(r))),
+        ratio_max: r_host
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, &r| m.max(f64::from(r))),
+        objective_s,
+    };
+    for (what, v) in [("value loss", stats.value_loss), ("entropy", stats.entropy)] {
+        finite_or(what, v)
+            .map_err(|w| anyhow!("{w}"))
+            .context(NonFiniteMarker)?;
+    }
+    stats.approx_kl = stats.approx_kl.max(0.0);
+    Ok((loss, stats))
+}
+
+/// Marks errors that are a non-finite number (as opposed to a plugin failure).
+#[derive(Debug)]
+pub struct NonFiniteMarker;
+
+impl std::fmt::Display for NonFiniteMarker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("non-finite value")
+    }
+}
+
+/// The global L2 norm of every float gradient of `model`.
+pub fn global_grad_norm(model: &ActorCritic, grads: &GradientsParams) -> f64 {
+    struct SumSquares<'a> {
+        grads: &'a GradientsParams,
+        sum: f64,
+    }
+    impl ModuleVisitor for SumSquares<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if let Some(g) = self.grads.get::<D>(param.id) {
+                self.sum += f64::from(g.powi_scalar(2).sum().into_scalar::<f32>());
+            }
+        }
+    }
+    let mut v = SumSquares { grads, sum: 0.0 };
+    model.visit(&mut v);
+    v.sum.sqrt()
+}
+
+/// Scales every gradient by `factor`.
+pub fn scale_grads(model: &ActorCritic, grads: &mut GradientsParams, factor: f64) {
+    struct Scale<'a> {
+        grads: &'a mut GradientsParams,
+        factor: f64,
+    }
+    impl ModuleVisitor for Scale<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if let Some(g) = self.grads.remove::<D>(param.id) {
+                self.grads
+                    .register::<D>(param.id, g.mul_scalar(self.factor));
+            }
+        }
+    }
+    model.visit(&mut Scale { grads, factor });
+}
+
+/// Every float gradient of `model`, flattened, in visiting order (tests).
+pub fn collect_grads(model: &ActorCritic, grads: &GradientsParams) -> Vec<Vec<f32>> {
+    struct Collect<'a> {
+        grads: &'a GradientsParams,
+        out: Vec<Vec<f32>>,
+    }
+    impl ModuleVisitor for Collect<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if let Some(g) = self.grads.get::<D>(param.id) {
+                self.out
+                    .push(g.into_data().try_into_vec::<f32>().unwrap_or_default());
+            }
+        }
+    }
+    let mut c = Collect {
+        grads,
+        out: Vec::new(),
+    };
+    model.visit(&mut c);
+    c.out
+}
+
+/// Samples an update learns from, host side; all per-sample arrays have the
+/// same length. Values and targets are normalised.
+pub struct Batch<'a> {
+    /// Returns sample i's observation, scaled, appended to `out`.
+    pub obs: &'a dyn Fn(usize, &mut Vec<f32>),
+    pub obs_len: usize,
+    pub actions: &'a [i64],
+    pub logp: &'a [f32],
+    pub adv: &'a [f32],
+    pub values: &'a [f32],
+    pub targets: &'a [f32],
+}
+
+/// Timing of an update's parts, in seconds (the training benchmark's breakdown).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct UpdateTiming {
+    pub forward_s: f64,
+    pub objective_s: f64,
+    pub backward_s: f64,
+    pub optimizer_s: f64,
+}
+
+/// Runs `cfg.epochs` passes of shuffled minibatches. Returns the new model and
+/// the statistics; on a non-finite number returns [`NonFinite`] (the caller
+/// still holds the pre-update model and optimiser to save).
+#[allow(clippy::too_many_arguments)]
+pub fn update(
+    mut model: ActorCritic,
+    optim: &mut ModuleOptimizer,
+    batch: &Batch,
+    objective: &dyn ClipObjective,
+    cfg: &PpoConfig,
+    dev: &Device,
+    rng: &mut Pcg64,
+    update_index: u64,
+    timing: &mut UpdateTiming,
+) -> anyhow::Result<(ActorCritic, UpdateStats)> {
+    let n = batch.actions.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut acc = MinibatchStats {
+        ratio_min: f64::INFINITY,
+        ratio_max: f64::NEG_INFINITY,
+        ..Default::default()
+    };
+    let mut grad_norm_sum = 0.0;
+    let mut minibatches = 0usize;
+    let non_finite = |what: String| NonFinite {
+        what,
+        update: update_index,
+    };
+    for _epoch in 0..cfg.epochs {
+        order.shuffle(rng);
+        for idx in order.chunks(cfg.minibatch_size) {
+            let t0 = std::time::Instant::now();
+            let mb = gather(batch, idx, cfg.normalize_advantages);
+            let (loss, stats) = match minibatch_loss(&model, &mb, objective, cfg, dev) {
+                Ok(x) => x,
+                Err(e) if e.downcast_ref::<NonFiniteMarker>().is_some() => {
+                    return Err(non_finite(format!("{}", e.root_cause())).into());
+                }
+                Err(e) => return Err(e.context(format!("update {update_index}"))),
+            };
+            let t1 = std::time::Instant::now();
+            let loss_value = f64::from(loss.clone().detach().into_scalar::<f32>());
+            if !loss_value.is_finite() {
+                return Err(non_finite("loss".into()).into());
+            }
+            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+            let norm = global_grad_norm(&model, &grads);
+            if !norm.is_finite() {
+                return Err(non_finite("gradient".into()).into());
+            }
+            if cfg.max_grad_norm > 0.0 && norm > cfg.max_grad_norm {
+                scale_grads(&model, &mut grads, cfg.max_grad_norm / (norm + 1e-6));
+            }
+            let t2 = std::time::Instant::now();
+            model = optim.step(cfg.lr, model, grads);
+            let t3 = std::time::Instant::now();
+            timing.forward_s += (t1 - t0).as_secs_f64() - stats.objective_s;
+            timing.objective_s += stats.objective_s;
+            timing.backward_s += (t2 - t1).as_secs_f64();
+            timing.optimizer_s += (t3 - t2).as_secs_f64();
+            accumulate(&mut acc, &stats);
+            grad_norm_sum += norm;
+            minibatches += 1;
+        }
+    }
+    let total = acc.n.max(1) as f64;
+    Ok((
+        model,
+        UpdateStats {
+            policy_objective: acc.policy_objective / total,
+            value_loss: acc.value_loss / total,
+            entropy: acc.entropy / total,
+            approx_kl: acc.approx_kl / total,
+            clip_fraction: acc.clip_fraction / total,
+            active_clip_fraction: acc.active_clip_fraction / total,
+            ratio_min: acc.ratio_min,
+            ratio_max: acc.ratio_max,
+            grad_norm: grad_norm_sum / minibatches.max(1) as f64,
+            minibatches,
+        },
+    ))
+}
+
+fn accumulate(acc: &mut MinibatchStats, s: &MinibatchStats) {
+    let w = s.n as f64;
+    acc.n += s.n;
+    acc.policy_objective += s.policy_objective * w;
+    acc.value_loss += s.value_loss * w;
+    acc.entropy += s.entropy * w;
+    acc.approx_kl += s.approx_kl * w;
+    acc.clip_fraction += s.clip_fraction * w;
+    acc.active_clip_fraction += s.active_clip_fraction * w;
+    acc.ratio_min = acc.ratio_min.min(s.ratio_min);
+    acc.ratio_max = acc.ratio_max.max(s.ratio_max);
+}
+
+/// Copies the samples `idx` out of the batch, normalising their advantages.
+pub fn gather(batch: &Batch, idx: &[usize], normalize_advantages: bool) -> Minibatch {
+    let mut obs = Vec::with_capacity(idx.len() * batch.obs_len);
+    for &i in idx {
+        (batch.obs)(i, &mut obs);
+    }
+    let pick_f = |xs: &[f32]| idx.iter().map(|&i| xs[i]).collect::<Vec<f32>>();
+    let mut adv = pick_f(batch.adv);
+    if normalize_advantages && adv.len() > 1 {
+        normalize_in_place(&mut adv);
+    }
+    Minibatch {
+        obs,
+        obs_len: batch.obs_len,
+        actions: idx.iter().map(|&i| batch.actions[i]).collect(),
+        old_logp: pick_f(batch.logp),
+        adv,
+        old_values: pick_f(batch.values),
+        targets: pick_f(batch.targets),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::config::{ModelKind, TrainConfig};
+    use super::super::objective::InlinePpoClip;
+    use super::super::returns::clipped_value_loss;
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn setup(n: usize, seed: u64) -> (ActorCritic, Minibatch, Device) {
+        let dev = Device::flex().autodiff();
+        let cfg = TrainConfig::default();
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let obs_len = 15;
+        let model = ActorCritic::new(ModelKind::Mlp, &cfg.model, obs_len, &mut rng, &dev);
+        let obs: Vec<f32> = (0..n * obs_len)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let actions: Vec<i64> = (0..n).map(|_| rng.random_range(0..3)).collect();
+        // Old log-probs: the current ones shifted by up to +-0.5, so ratios
+        // spread over both sides of the clip range.
+        let obs_t = Tensor::<2>::from_data(
+            TensorData::new(obs.clone(), [n, obs_len]),
+            &dev.clone().inner(),
+        );
+        let (logits, _) = model.valid().forward(obs_t);
+        let lp = log_softmax(logits, 1)
+            .into_data()
+            .try_into_vec::<f32>()
+            .unwrap();
+        let old_logp = (0..n)
+            .map(|i| lp[i * 3 + actions[i] as usize] + rng.random_range(-0.5..0.5))
+            .collect();
+        let adv = (0..n)
+            .map(|i| {
+                if i % 17 == 0 {
+                    0.0
+                } else {
+                    rng.random_range(-2.0..2.0)
+                }
+            })
+            .collect();
+        let old_values = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let targets = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        (
+            model,
+            Minibatch {
+                obs,
+                obs_len,
+                actions,
+                old_logp,
+                adv,
+                old_values,
+                targets,
+            },
+            dev,
+        )
+    }
+
+    /// The PPO clip loss written directly in burn (autodiff through min/clamp).
+    fn direct_ppo_loss(model: &ActorCritic, mb: &Minibatch, eps: f32, dev: &Device) -> Tensor<1> {
+        let n = mb.len();
+        let obs = Tensor::<2>::from_data(TensorData::new(mb.obs.clone(), [n, mb.obs_len]), dev);
+        let actions = Tensor::<2, Int>::from_data(TensorData::new(mb.actions.clone(), [n, 1]), dev);
+        let old = Tensor::<1>::from_data(TensorData::new(mb.old_logp.clone(), [n]), dev);
+        let adv = Tensor::<1>::from_data(TensorData::new(mb.adv.clone(), [n]), dev);
+        let (logits, _) = model.forward(obs);
+        let logp: Tensor<1> = log_softmax(logits, 1).gather(1, actions).reshape([n]);
+        let ratio = (logp - old).exp();
+        let unclipped = ratio.clone() * adv.clone();
+        let clipped = ratio.clamp(1.0 - eps, 1.0 + eps) * adv;
+        unclipped.min_pair(clipped).mean().neg()
+    }
+
+    #[test]
+    fn injected_gradient_equals_the_direct_ppo_gradient() {
+        let (model, mb, dev) = setup(512, 11);
+        let eps = 0.2;
+        let objective = InlinePpoClip { eps };
+        // Policy term only: value and entropy weights 0.
+        let cfg = PpoConfig {
+            value_coef: 0.0,
+            entropy_coef: 0.0,
+            ..TrainConfig::default().ppo
+        };
+        let (loss, stats) = minibatch_loss(&model, &mb, &objective, &cfg, &dev).unwrap();
+        assert!(
+            stats.active_clip_fraction > 0.05,
+            "the test must exercise clipped samples: {stats:?}"
+        );
+        assert!(stats.clip_fraction > stats.active_clip_fraction);
+        let injected = collect_grads(
+            &model,
+            &GradientsParams::from_grads(loss.backward(), &model),
+        );
+        let direct_loss = direct_ppo_loss(&model, &mb, eps, &dev);
+        // The objective value agrees too.
+        let direct_value = f64::from(direct_loss.clone().into_scalar::<f32>());
+        assert!(
+            (direct_value + stats.policy_objective).abs() < 1e-5,
+            "{direct_value} vs {}",
+            stats.policy_objective
+        );
+        let direct = collect_grads(
+            &model,
+            &GradientsParams::from_grads(direct_loss.backward(), &model),
+        );
+        // Actor parameters only receive gradients (critic: none from the policy term).
+        assert_eq!(injected.len(), direct.len());
+        assert!(!injected.is_empty());
+        let mut max_diff = 0.0f32;
+        let mut max_abs = 0.0f32;
+        for (a, b) in injected.iter().zip(&direct) {
+            assert_eq!(a.len(), b.len());
+            for (x, y) in a.iter().zip(b) {
+                max_diff = max_diff.max((x - y).abs());
+                max_abs = max_abs.max(y.abs());
+            }
+        }
+        assert!(max_abs > 1e-3, "gradients must be non-trivial: {max_abs}");
+        assert!(max_diff <= 1e-5, "max abs difference {max_diff}");
+    }
+
+    #[test]
+    fn value_loss_tensor_matches_the_host_formula() {
+        let (model, mb, dev) = setup(64, 5);
+        let cfg = PpoConfig {
+            value_clip: 0.2,
+            ..TrainConfig::default().ppo
+        };
+        let (_, stats) =
+            minibatch_loss(&model, &mb, &InlinePpoClip { eps: 0.2 }, &cfg, &dev).unwrap();
+        let obs = Tensor::<2>::from_data(
+            TensorData::new(mb.obs.clone(), [mb.len(), mb.obs_len]),
+            &dev,
+        );
+        let v = model
+            .forward(obs)
+            .1
+            .into_data()
+            .try_into_vec::<f32>()
+            .unwrap();
+        let want: f64 = (0..mb.len())
+            .map(|i| {
+                f64::from(clipped_value_loss(
+                    v[i],
+                    mb.old_values[i],
+                    mb.targets[i],
+                    0.2,
+                ))
+            })
+            .sum::<f64>()
+            / mb.len() as f64;
+        assert!(
+            (stats.value_loss - want).abs() < 1e-5,
+            "{} vs {want}",
+            stats.value_loss
+        );
+    }
+
+    #[test]
+    fn global_norm_clipping_scales_every_tensor_by_one_factor() {
+        let (model, mb, dev) = setup(128, 2);
+        let cfg = TrainConfig::default().ppo;
+        let (loss, _) =
+            minibatch_loss(&model, &mb, &InlinePpoClip { eps: 0.2 }, &cfg, &dev).unwrap();
+        let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+        let before = collect_grads(&model, &grads);
+        let norm = global_grad_norm(&model, &grads);
+        let by_hand = before
+            .iter()
+            .flatten()
+            .map(|&x| f64::from(x).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!((norm - by_hand).abs() < 1e-4 * by_hand.max(1.0));
+        scale_grads(&model, &mut grads, 0.5 / norm);
+        assert!((global_grad_norm(&model, &grads) - 0.5).abs() < 1e-4);
+        let after = collect_grads(&model, &grads);
+        for (a, b) in before.iter().zip(&after) {
+            for (x, y) in a.iter().zip(b) {
+                assert!((f64::from(*x) * 0.5 / norm - f64::from(*y)).abs() < 1e-6);
+            }
+        }
+    }
+
+    struct NanObjective;
+    impl ClipObjective for NanObjective {
+        fn name(&self) -> String {
+            "nan".into()
+        }
+        fn clip_range(&self) -> f64 {
+            0.2
+        }
+        fn eval(
+            &self,
+            _: &[f32],
+            _: &[f32],
+            l: &mut [f32],
+            g: &mut [f32],
+            _: &mut [u8],
+        ) -> anyhow::Result<()> {
+            l.fill(0.0);
+            g.fill(0.0);
+            g[3] = f32::NAN;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn non_finite_objective_output_names_where_and_the_update() {
+        let (model, mb, dev) = setup(32, 1);
+        let cfg = TrainConfig::default().ppo;
+        let mut optim = burn::optim::AdamConfig::new().init();
+        let n = mb.len();
+        let obs_fn =
+            |i: usize, out: &mut Vec<f32>| out.extend_from_slice(&mb.obs[i * 15..(i + 1) * 15]);
+        let batch = Batch {
+            obs: &obs_fn,
+            obs_len: 15,
+            actions: &mb.actions,
+            logp: &mb.old_logp,
+            adv: &mb.adv,
+            values: &mb.old_values,
+            targets: &mb.targets,
+        };
+        let cfg = PpoConfig {
+            minibatch_size: n,
+            ..cfg
+        };
+        let mut rng = Pcg64::seed_from_u64(0);
+        let err = update(
+            model,
+            &mut optim,
+            &batch,
+            &NanObjective,
+            &cfg,
+            &dev,
+            &mut rng,
+            7,
+            &mut Default::default(),
+        )
+        .err()
+        .unwrap();
+        let nf = err.downcast_ref::<NonFinite>().expect("a NonFinite error");
+        assert_eq!(nf.update, 7);
+        assert!(nf.what.contains("objective output"), "{}", nf.what);
+    }
+}

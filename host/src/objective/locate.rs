@@ -27,12 +27,14 @@ pub fn built_plugin_dir() -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot find the running executable's path")?;
     let mut candidates = Vec::new();
     if let Some(dir) = exe.parent() {
-        candidates.push(dir.to_path_buf());
+        // Prefer target/<profile>/ over its deps/ (which holds copies of the
+        // cdylibs too, but not the `host` binary under its plain name).
         if dir.file_name().is_some_and(|n| n == "deps")
             && let Some(parent) = dir.parent()
         {
             candidates.push(parent.to_path_buf());
         }
+        candidates.push(dir.to_path_buf());
     }
     if let Some(target) = std::env::var_os("CARGO_TARGET_DIR") {
         candidates.push(Path::new(&target).join("release"));

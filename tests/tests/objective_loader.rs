@@ -1,0 +1,452 @@
+//! Bad plugins, each built here from C (or, for a panic, the workspace's
+//! `fixture_panic` SDK plugin): every load-time and call-time failure gives
+//! its own error, and the message names the file and the problem.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use host::objective::{EvalError, LoadError, Objective, locate};
+
+/// A correct PPO plugin, with switches that break one thing each.
+const BAD_PLUGIN_C: &str = r#"
+#include <math.h>
+#include <stdio.h>
+#include "cliplab_objective.h"
+
+#ifndef MAJOR
+#define MAJOR CLIPLAB_ABI_MAJOR
+#endif
+#ifndef STRUCT_SIZE
+#define STRUCT_SIZE sizeof(cliplab_objective)
+#endif
+#ifndef P_DEFAULT
+#define P_DEFAULT 0.2
+#endif
+#ifndef P_MIN
+#define P_MIN 0.0
+#endif
+#ifndef P_MAX
+#define P_MAX 1.0
+#endif
+#ifndef NAME
+#define NAME "bad"
+#endif
+#ifndef MODE
+#define MODE 0
+#endif
+
+static const cliplab_param_desc PARAMS[1] = {
+    {"eps", "clip range", P_DEFAULT, P_MIN, P_MAX,
+     CLIPLAB_PARAM_MIN_EXCLUSIVE | CLIPLAB_PARAM_MAX_EXCLUSIVE, 0},
+};
+
+__attribute__((unused)) static cliplab_status eval(const cliplab_eval_args *a) {
+    if (a == NULL || a->struct_size < CLIPLAB_EVAL_ARGS_V1_SIZE || a->n_params != 1)
+        return CLIPLAB_STATUS_INVALID_ARGUMENT;
+    double e = a->params[0];
+    if (!(e > 0.0 && e < 1.0)) return CLIPLAB_STATUS_INVALID_ARGUMENT;
+    if (MODE == 4) {
+        snprintf(a->error_message, a->error_message_capacity, "bad: cannot do r = %g", a->ratio[0]);
+        return CLIPLAB_STATUS_NUMERIC_ERROR;
+    }
+    if (MODE == 5) return 77;
+    float lo = (float)(1.0 - e), hi = (float)(1.0 + e);
+    size_t n = MODE == 2 ? a->n / 2 : a->n;   /* MODE 2: leave the rest unwritten */
+    for (size_t i = 0; i < n; i++) {
+        float r = a->ratio[i];
+        double adv = a->advantage[i], v = r, s = 1.0;
+        int active = 0;
+        if (adv == 0.0) { v = 0.0; s = 0.0; }
+        else if (adv > 0.0 && r > hi) { v = 1.0 + e; s = 0.0; active = 1; }
+        else if (adv < 0.0 && r < lo) { v = 1.0 - e; s = 0.0; active = 1; }
+        a->loss[i] = (float)(adv * v);
+        a->dloss_dratio[i] = (float)(MODE == 3 ? -adv * s : adv * s); /* MODE 3: wrong sign */
+        if (MODE == 1 && i == 3) a->loss[i] = NAN;                    /* MODE 1: NaN */
+        if (a->active_clip) a->active_clip[i] = (uint8_t)(MODE == 6 ? 7 : active);
+    }
+    return CLIPLAB_STATUS_OK;
+}
+
+#ifdef NULL_EVAL
+#define EVAL_FN NULL
+#else
+#define EVAL_FN eval
+#endif
+
+static const cliplab_objective DESCRIPTOR = {
+    MAJOR, CLIPLAB_ABI_MINOR, STRUCT_SIZE, sizeof(cliplab_param_desc),
+    NAME, "0.0.1", "test plugin", PARAMS, 1, EVAL_FN,
+};
+
+#ifdef NO_ENTRY
+CLIPLAB_EXPORT const cliplab_objective *some_other_symbol(void) { return &DESCRIPTOR; }
+#else
+CLIPLAB_EXPORT const cliplab_objective *cliplab_objective_entry(void) { return &DESCRIPTOR; }
+#endif
+"#;
+
+/// Compiles the bad plugin with `defines` into `dir/lib<stem>.so`.
+fn build(dir: &Path, stem: &str, defines: &[&str]) -> PathBuf {
+    let source = dir.join(format!("{stem}.c"));
+    std::fs::write(&source, BAD_PLUGIN_C).unwrap();
+    let lib = dir.join(format!("lib{stem}.so"));
+    let compiler = cc::Build::new()
+        .target(abi::BUILD_TARGET)
+        .host(abi::BUILD_HOST)
+        .opt_level(1)
+        .cargo_metadata(false)
+        .try_get_compiler()
+        .expect("a C compiler (cc)");
+    let mut cmd = compiler.to_command();
+    cmd.args(["-shared", "-fPIC", "-std=c11", "-I", abi::ffi::HEADER_DIR]);
+    for d in defines {
+        cmd.arg(format!("-D{d}"));
+    }
+    let status = cmd
+        .arg(&source)
+        .arg("-o")
+        .arg(&lib)
+        .arg("-lm")
+        .status()
+        .unwrap();
+    assert!(status.success(), "building {stem}");
+    lib
+}
+
+fn load_error(path: &Path) -> (LoadError, String) {
+    let err = Objective::load(path).expect_err("the plugin must be refused");
+    let message = err.to_string();
+    assert!(
+        message.contains(&path.display().to_string()),
+        "message must name the file: {message}"
+    );
+    (err, message)
+}
+
+fn eval_error(objective: &Objective, ratio: &[f32]) -> (EvalError, String) {
+    let n = ratio.len();
+    let adv = vec![1.0f32; n];
+    let (mut loss, mut dloss, mut active) = (vec![0.0; n], vec![0.0; n], vec![0u8; n]);
+    let err = objective
+        .eval(
+            ratio,
+            &adv,
+            &[0.2],
+            &mut loss,
+            &mut dloss,
+            Some(&mut active),
+        )
+        .expect_err("the call must fail");
+    let message = err.to_string();
+    (err, message)
+}
+
+#[test]
+fn the_baseline_test_plugin_is_good() {
+    let dir = tempfile::tempdir().unwrap();
+    let objective = Objective::load(&build(dir.path(), "good", &[])).unwrap();
+    assert_eq!(
+        (
+            objective.name(),
+            objective.version(),
+            objective.params().len()
+        ),
+        ("bad", "0.0.1", 1)
+    );
+    let (mut loss, mut dloss) = ([0.0f32; 2], [0.0f32; 2]);
+    objective
+        .eval(
+            &[1.0, 1.5],
+            &[1.0, 1.0],
+            &[0.2],
+            &mut loss,
+            &mut dloss,
+            None,
+        )
+        .unwrap();
+    assert_eq!(loss, [1.0, 1.2]);
+}
+
+#[test]
+fn missing_file() {
+    let (err, msg) = load_error(Path::new("/nonexistent/libnothing.so"));
+    assert!(matches!(err, LoadError::NotFound { .. }), "{err:?}");
+    assert!(msg.contains("no such file"), "{msg}");
+}
+
+#[test]
+fn not_a_library() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("libtext.so");
+    std::fs::write(&path, "this is not an ELF file\n").unwrap();
+    let (err, msg) = load_error(&path);
+    assert!(matches!(err, LoadError::NotALibrary { .. }), "{err:?}");
+    assert!(msg.contains("not a loadable shared library"), "{msg}");
+}
+
+#[test]
+fn library_without_the_entry_symbol() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, msg) = load_error(&build(dir.path(), "noentry", &["NO_ENTRY"]));
+    assert!(matches!(err, LoadError::MissingEntry { .. }), "{err:?}");
+    assert!(
+        msg.contains("does not export the entry symbol `cliplab_objective_entry`"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn wrong_major_version() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, msg) = load_error(&build(dir.path(), "major2", &["MAJOR=2u"]));
+    assert!(
+        matches!(
+            err,
+            LoadError::AbiMajorMismatch {
+                found: 2,
+                expected: 1,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    assert!(
+        msg.contains("ABI major version 2, this host speaks 1"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn too_small_struct_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, msg) = load_error(&build(dir.path(), "small", &["STRUCT_SIZE=16"]));
+    assert!(
+        matches!(err, LoadError::DescriptorTooSmall { size: 16, .. }),
+        "{err:?}"
+    );
+    assert!(msg.contains("struct_size is 16 bytes"), "{msg}");
+}
+
+#[test]
+fn parameter_with_min_above_max() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, msg) = load_error(&build(
+        dir.path(),
+        "minmax",
+        &["P_MIN=1.0", "P_MAX=0.0", "P_DEFAULT=0.5"],
+    ));
+    assert!(matches!(err, LoadError::BadParam { .. }), "{err:?}");
+    assert!(msg.contains("parameter \"eps\": min 1 > max 0"), "{msg}");
+}
+
+#[test]
+fn parameter_with_nan_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, msg) = load_error(&build(dir.path(), "nandefault", &["P_DEFAULT=NAN"]));
+    assert!(matches!(err, LoadError::BadParam { .. }), "{err:?}");
+    assert!(
+        msg.contains("default is NaN; min, default and max must be finite"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn default_outside_an_open_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, msg) = load_error(&build(dir.path(), "openmin", &["P_DEFAULT=0.0"]));
+    assert!(
+        msg.contains("default 0 is outside the declared range (0, 1)"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn name_that_is_not_utf8() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, msg) = load_error(&build(dir.path(), "badutf8", &["NAME=\"\\xff\\xfe\""]));
+    assert!(matches!(err, LoadError::InvalidUtf8 { .. }), "{err:?}");
+    assert!(
+        msg.contains("descriptor's name is not valid UTF-8"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn null_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, msg) = load_error(&build(dir.path(), "nulleval", &["NULL_EVAL"]));
+    assert!(matches!(err, LoadError::NullEval { .. }), "{err:?}");
+    assert!(msg.contains("eval is NULL"), "{msg}");
+}
+
+#[test]
+fn eval_that_writes_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let objective = Objective::load(&build(dir.path(), "nan", &["MODE=1"])).unwrap();
+    let (err, msg) = eval_error(&objective, &[1.0; 8]);
+    assert!(
+        matches!(
+            err,
+            EvalError::NonFinite {
+                index: 3,
+                output: "loss",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    assert!(
+        msg.contains("plugin bad (") && msg.contains("non-finite loss[3] = NaN"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn eval_that_leaves_outputs_unwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    let objective = Objective::load(&build(dir.path(), "lazy", &["MODE=2"])).unwrap();
+    let (err, msg) = eval_error(&objective, &[1.0; 10]);
+    assert!(
+        matches!(
+            err,
+            EvalError::Unwritten {
+                index: 5,
+                output: "loss",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    assert!(msg.contains("left loss[5] unwritten"), "{msg}");
+}
+
+#[test]
+fn eval_that_reports_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let objective = Objective::load(&build(dir.path(), "numeric", &["MODE=4"])).unwrap();
+    let (err, msg) = eval_error(&objective, &[2.5]);
+    assert!(
+        matches!(err, EvalError::Failed { status: 2, .. }),
+        "{err:?}"
+    );
+    assert!(
+        msg.contains("status 2 (numeric error): bad: cannot do r = 2.5"),
+        "{msg}"
+    );
+    let objective = Objective::load(&build(dir.path(), "status77", &["MODE=5"])).unwrap();
+    let (_, msg) = eval_error(&objective, &[2.5]);
+    assert!(msg.contains("status 77 (unknown status code)"), "{msg}");
+}
+
+#[test]
+fn eval_with_an_invalid_active_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let objective = Objective::load(&build(dir.path(), "flag7", &["MODE=6"])).unwrap();
+    let (err, msg) = eval_error(&objective, &[1.0; 4]);
+    assert!(
+        matches!(
+            err,
+            EvalError::BadActiveFlag {
+                index: 0,
+                value: 7,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    assert!(msg.contains("active_clip[0] = 7"), "{msg}");
+}
+
+#[test]
+fn eval_that_panics_is_reported_and_the_host_survives() {
+    let objective = Objective::load(&locate::built_plugin("fixture_panic").unwrap()).unwrap();
+    let (err, msg) = eval_error(&objective, &[1.0, -1.0]);
+    assert!(matches!(err, EvalError::Panicked { .. }), "{err:?}");
+    assert!(msg.contains("fixture_panic: ratio -1 is negative"), "{msg}");
+    // Still alive, and the plugin still works.
+    let (mut loss, mut dloss) = ([0.0f32; 2], [0.0f32; 2]);
+    objective
+        .eval(
+            &[1.0, 1.5],
+            &[1.0, 1.0],
+            &[0.2],
+            &mut loss,
+            &mut dloss,
+            None,
+        )
+        .unwrap();
+    assert_eq!(loss, [1.0, 1.2]);
+}
+
+#[test]
+fn call_time_argument_checks() {
+    let objective = Objective::load(&locate::built_plugin("alr").unwrap()).unwrap();
+    let (mut loss, mut dloss) = ([0.0f32; 2], [0.0f32; 3]);
+    let err = objective
+        .eval(
+            &[1.0, 1.0],
+            &[1.0, 1.0],
+            &[0.2, 0.3],
+            &mut loss,
+            &mut dloss,
+            None,
+        )
+        .unwrap_err();
+    assert!(err.to_string().contains("array lengths differ"), "{err}");
+    let mut dloss = [0.0f32; 2];
+    let err = objective
+        .eval(
+            &[1.0, 1.0],
+            &[1.0, 1.0],
+            &[0.2, 0.0],
+            &mut loss,
+            &mut dloss,
+            None,
+        )
+        .unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("alpha = 0 is outside its range (0, 10]") && msg.contains("rollback strength"),
+        "{msg}"
+    );
+    let err = objective
+        .resolve_params(&[("epsilon".into(), 0.1)])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("no parameter named \"epsilon\"")
+            && err.contains("eps ")
+            && err.contains("alpha"),
+        "{err}"
+    );
+    assert_eq!(
+        objective.resolve_params(&[("alpha".into(), 1.0)]).unwrap(),
+        vec![0.2, 1.0]
+    );
+}
+
+/// `host objective check` fails on a plugin whose dL/dr has the wrong sign,
+/// and passes on the same plugin built right.
+#[test]
+fn check_fails_on_a_wrong_derivative() {
+    let dir = tempfile::tempdir().unwrap();
+    let host = locate::built_plugin_dir().unwrap().join("host");
+    let run = |lib: &Path| {
+        Command::new(&host)
+            .args(["objective", "check"])
+            .arg(lib)
+            .output()
+            .unwrap()
+    };
+    let good = run(&build(dir.path(), "good", &[]));
+    let stdout = String::from_utf8_lossy(&good.stdout);
+    assert!(good.status.success(), "{stdout}");
+    let wrong = run(&build(dir.path(), "wrongsign", &["MODE=3"]));
+    let stdout = String::from_utf8_lossy(&wrong.stdout);
+    assert!(!wrong.status.success(), "{stdout}");
+    assert!(stdout.contains("FAIL derivative"), "{stdout}");
+    assert!(
+        stdout.contains("PASS finite") && stdout.contains("1 of 5 checks FAILED"),
+        "{stdout}"
+    );
+}

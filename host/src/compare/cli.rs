@@ -70,7 +70,8 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let invocation = Invocation {
         command: std::env::args().collect(),
         cwd: cwd.clone(),
-        git_commit: git_commit(Path::new(&cwd)),
+        // The checkout the study runs in, else the one the host binary is in.
+        git_commit: git_commit(Path::new(&cwd)).or_else(|| exe.parent().and_then(git_commit)),
     };
     let cells = grid.cells().len();
     eprintln!(

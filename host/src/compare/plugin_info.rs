@@ -4,42 +4,74 @@
 
 use std::path::Path;
 
-use anyhow::bail;
+use anyhow::Context;
 
-use super::study::{ParamValue, PluginRecord};
+use super::study::{ParamRecord, ParamValue, PluginRecord, file_safe};
+use crate::objective::{Objective, plot_objectives};
 
-/// Loads the plugin at `path` and describes it. `path` must be absolute.
+/// Loads the plugin at `path` (absolute) and describes it; `given` is the
+/// path as the user wrote it.
 pub fn describe(path: &Path, given: &str) -> anyhow::Result<PluginRecord> {
-    let _ = (path, given);
-    bail!("the objective-plugin loader (host::objective::Objective) is not in this build yet")
+    let objective = Objective::load(path)?;
+    Ok(PluginRecord {
+        key: file_safe(objective.name()),
+        name: objective.name().to_string(),
+        version: objective.version().to_string(),
+        given_path: given.to_string(),
+        path: path.to_path_buf(),
+        sha256: objective.sha256(),
+        params: objective
+            .params()
+            .iter()
+            .map(|p| ParamRecord {
+                name: p.name.clone(),
+                default: p.default,
+                min: Some(p.min),
+                max: Some(p.max),
+                help: p.help.clone(),
+            })
+            .collect(),
+    })
 }
 
-/// Checks that `values` are accepted by the plugin (names and ranges).
+fn overrides(values: &[ParamValue]) -> Vec<(String, f64)> {
+    values.iter().map(|v| (v.name.clone(), v.value)).collect()
+}
+
+/// Checks that the plugin accepts `values` (names and declared ranges),
+/// asking the plugin's own parameter table.
 pub fn check_params(plugin: &PluginRecord, values: &[ParamValue]) -> anyhow::Result<()> {
-    for v in values {
-        let Some(spec) = plugin.params.iter().find(|p| p.name == v.name) else {
-            bail!("plugin {} has no parameter {}", plugin.name, v.name);
-        };
-        if spec.min.is_some_and(|m| v.value < m) || spec.max.is_some_and(|m| v.value > m) {
-            bail!(
-                "{}={} is outside the range plugin {} accepts ({:?} to {:?})",
-                v.name,
-                v.value,
-                plugin.name,
-                spec.min,
-                spec.max
-            );
-        }
-    }
+    let objective = Objective::load(&plugin.path)?;
+    objective.resolve_params(&overrides(values))?;
     Ok(())
 }
 
 /// Draws L(r) for A = +1 and -1 of every (plugin, parameter values) pair to
-/// `<stem>.svg/.png/.csv`.
+/// `<stem>.svg/.png/.csv`, with the plugin tool's plotter. The plugins are
+/// loaded from the paths recorded in the study, so they must still exist.
 pub fn plot_objective_curves(
     curves: &[(&PluginRecord, Vec<ParamValue>)],
     stem: &Path,
 ) -> anyhow::Result<()> {
-    let _ = (curves, stem);
-    bail!("the objective-curve plotter (host::objective::plot_objectives) is not in this build yet")
+    let mut loaded = Vec::with_capacity(curves.len());
+    for (plugin, values) in curves {
+        let objective = Objective::load(&plugin.path).with_context(|| {
+            format!(
+                "plugin {} is no longer at {}",
+                plugin.key,
+                plugin.path.display()
+            )
+        })?;
+        if objective.sha256() != plugin.sha256 {
+            anyhow::bail!(
+                "plugin {} at {} changed since the study ran (sha256 differs); its curves would not be the trained objective's",
+                plugin.key,
+                plugin.path.display()
+            );
+        }
+        let resolved = objective.resolve_params(&overrides(values))?;
+        loaded.push((objective, resolved));
+    }
+    let refs: Vec<(&Objective, Vec<f64>)> = loaded.iter().map(|(o, v)| (o, v.clone())).collect();
+    plot_objectives(&refs, stem)
 }

@@ -357,10 +357,8 @@ fn worker(
                 );
             }
         }
-        if let Err(e) = exit {
-            // The trainer cannot be started at all: every other cell would fail the same way.
-            return Err(e);
-        }
+        // The trainer cannot be started at all: every other cell would fail the same way.
+        exit?;
     }
 }
 

@@ -17,7 +17,7 @@ pub const TABLE_RESAMPLES: usize = 10_000;
 /// hundred points per curve, so fewer resamples keep the report fast).
 pub const CURVE_RESAMPLES: usize = 1_000;
 /// Fixed RNG seed of every bootstrap in the report.
-pub const REPORT_SEED: u64 = 0x636c_6970_6c61_62; // "cliplab"
+pub const REPORT_SEED: u64 = 0x0063_6c69_706c_6162; // "cliplab" in ASCII
 /// Confidence level of every interval.
 pub const CONFIDENCE: f64 = 0.95;
 /// Rolling window of the success curve (episodes), as in the paper's tables.
@@ -177,13 +177,15 @@ pub fn permutation_p_value(xs: &[f64], ys: &[f64], seed: u64) -> Option<f64> {
     let pooled: Vec<f64> = xs.iter().chain(ys).copied().collect();
     let (n, k) = (pooled.len(), xs.len());
     let as_extreme = |mask: &[bool]| {
-        let (a, b): (Vec<(f64, bool)>, Vec<(f64, bool)>) = pooled
-            .iter()
-            .copied()
-            .zip(mask.iter().copied())
-            .partition(|(_, m)| *m);
-        let a: Vec<f64> = a.into_iter().map(|(v, _)| v).collect();
-        let b: Vec<f64> = b.into_iter().map(|(v, _)| v).collect();
+        let pick = |side: bool| -> Vec<f64> {
+            pooled
+                .iter()
+                .zip(mask)
+                .filter(|(_, m)| **m == side)
+                .map(|(v, _)| *v)
+                .collect()
+        };
+        let (a, b) = (pick(true), pick(false));
         let stat = (probability_of_improvement(&a, &b).unwrap_or(0.5) - 0.5).abs();
         stat >= observed - 1e-12
     };

@@ -136,28 +136,30 @@ fn stack_keeps_the_last_four_oldest_first() {
 
 #[test]
 fn pushing_drawn_frames_matches_a_fresh_stack() {
-    // Whatever work is shared or skipped between pushes, the newest plane
-    // must equal the preprocessing of that frame from scratch.
+    // Whatever work is shared or skipped between pushes, the stack must hold
+    // the preprocessing of the last four frames, each from scratch.
     let n = 6;
     let mut frame = Frame::new(n);
     let mut ys: Vec<f32> = (0..n).map(|i| 491.0 - 4.0 * (i % 8) as f32).collect();
     let mut stack = GrayStack64::new(n);
-    let (mut bx, mut by) = (150.0f32, 300.0f32);
     let v = FrameView {
         n_pistons: n,
-        ball_x: bx,
-        ball_y: by,
+        ball_x: 150.0,
+        ball_y: 300.0,
         ball_angle: 0.0,
         piston_y: &ys,
     };
     frame.draw_reset(&v);
     stack.reset(&frame);
+    let first: Vec<Vec<u8>> = (0..n).map(|p| expected_small(&frame, p)).collect();
+    let mut history: Vec<Vec<Vec<u8>>> = vec![first.clone(), first.clone(), first.clone(), first];
     for step in 0..40 {
         for (i, y) in ys.iter_mut().enumerate() {
             *y = (*y + [(-4.0f32), 0.0, 4.0][(step + i) % 3]).clamp(427.0, 491.0);
         }
-        bx = 60.0 + (step as f32 * 37.3) % 300.0;
-        by = 70.0 + (step as f32 * 23.9) % 400.0;
+        // Wanders over the whole frame, so some steps repaint the background.
+        let bx = 60.0 + (step as f32 * 37.3) % 300.0;
+        let by = 70.0 + (step as f32 * 23.9) % 400.0;
         let v = FrameView {
             n_pistons: n,
             ball_x: bx,
@@ -166,12 +168,22 @@ fn pushing_drawn_frames_matches_a_fresh_stack() {
             piston_y: &ys,
         };
         frame.draw(&v);
+        if step % 7 == 3 {
+            // The same paint pushed twice is a frame that did not change.
+            stack.push(&frame);
+            history.remove(0);
+            history.push((0..n).map(|p| expected_small(&frame, p)).collect());
+        }
         stack.push(&frame);
+        history.remove(0);
+        history.push((0..n).map(|p| expected_small(&frame, p)).collect());
         for piston in 0..n {
-            let got = stack_of(&stack, piston);
-            assert_eq!(
-                &got[3 * PLANE..],
-                &expected_small(&frame, piston)[..],
+            let expected: Vec<u8> = history
+                .iter()
+                .flat_map(|planes| planes[piston].clone())
+                .collect();
+            assert!(
+                stack_of(&stack, piston) == expected,
                 "step {step} piston {piston}"
             );
         }

@@ -24,8 +24,9 @@
 //! converted to grey, and the vertical blend of a frame row is shared by all
 //! pistons (their crops overlap by 80 columns and use the same row weights).
 
-use super::scene::PLAY_TOP;
-use super::{CROP_COLS, CROP_ROWS, Frame, SMALL_SIDE, STACK};
+use super::raster::Rect;
+use super::scene::{Changed, PLAY_TOP};
+use super::{CROP_COLS, CROP_ROWS, Frame, PISTON_STRIDE, SMALL_SIDE, STACK};
 
 const SMALL_PIXELS: usize = SMALL_SIDE * SMALL_SIDE;
 
@@ -69,7 +70,26 @@ fn normalized_table() -> [f32; 256] {
     std::array::from_fn(|v| v as f32 * scale)
 }
 
+/// Converts one RGB row to tinyscaler-normalised grey. Frames are made of
+/// long runs of one colour, so the last colour's value is reused.
+fn grey_row(rgb: &[u8], out: &mut [f32], normalized: &[f32; 256]) {
+    let mut last = [rgb[0], rgb[1], rgb[2]];
+    let mut value = normalized[gray(last) as usize];
+    for (o, px) in out.iter_mut().zip(rgb.chunks_exact(3)) {
+        let color = [px[0], px[1], px[2]];
+        if color != last {
+            last = color;
+            value = normalized[gray(color) as usize];
+        }
+        *o = value;
+    }
+}
+
 /// Per piston, the last 4 preprocessed frames.
+///
+/// Pushing the next paint of the same [`Frame`] recomputes only the output
+/// rows and pistons that the paint's changed rectangles reach; any other
+/// frame is processed in full. Both give the same bytes.
 pub struct GrayStack64 {
     n_pistons: usize,
     frame_width: usize,
@@ -86,6 +106,10 @@ pub struct GrayStack64 {
     slots: Vec<u8>,
     /// Slot index (0..STACK) of the newest frame.
     newest: usize,
+    /// Per piston, a bit per output row to recompute in this push.
+    dirty_rows: Vec<u64>,
+    /// (frame id, generation) that `blended` and the newest slot describe.
+    source: Option<(u64, u64)>,
 }
 
 impl GrayStack64 {
@@ -102,6 +126,8 @@ impl GrayStack64 {
             blended: vec![0.0; SMALL_SIDE * frame_width],
             slots: vec![0; n_pistons * STACK * SMALL_PIXELS],
             newest: STACK - 1,
+            dirty_rows: vec![0; n_pistons],
+            source: None,
         }
     }
 
@@ -118,64 +144,145 @@ impl GrayStack64 {
         );
     }
 
-    /// Fills every slot with this frame.
-    pub fn reset(&mut self, frame: &Frame) {
-        self.push(frame);
+    /// Sets every slot of every piston other than the newest with `fill`
+    /// (None: a copy of the newest).
+    fn fill_older_slots(&mut self, fill: Option<u8>) {
         for piston in 0..self.n_pistons {
             let at = piston * STACK * SMALL_PIXELS;
             let piston_slots = &mut self.slots[at..at + STACK * SMALL_PIXELS];
             let src = self.newest * SMALL_PIXELS;
-            for slot in 0..STACK {
-                if slot != self.newest {
-                    piston_slots.copy_within(src..src + SMALL_PIXELS, slot * SMALL_PIXELS);
+            for slot in (0..STACK).filter(|&s| s != self.newest) {
+                let dst = slot * SMALL_PIXELS;
+                match fill {
+                    Some(v) => piston_slots[dst..dst + SMALL_PIXELS].fill(v),
+                    None => piston_slots.copy_within(src..src + SMALL_PIXELS, dst),
                 }
             }
         }
     }
 
-    /// SuperSuit's reset: the older slots hold zeros, the newest this frame.
-    pub fn reset_zeroed(&mut self, frame: &Frame) {
-        self.slots.fill(0);
+    /// Fills every slot with this frame.
+    pub fn reset(&mut self, frame: &Frame) {
         self.push(frame);
+        self.fill_older_slots(None);
+    }
+
+    /// SuperSuit's reset (`frame_stack_v1` starts from zeros): the older
+    /// slots hold zeros, the newest this frame.
+    pub fn reset_zeroed(&mut self, frame: &Frame) {
+        self.push(frame);
+        self.fill_older_slots(Some(0));
     }
 
     /// Pushes a new frame, dropping the oldest.
     pub fn push(&mut self, frame: &Frame) {
         self.check_frame(frame);
-        self.blend_rows(frame);
-        let slot = (self.newest + 1) % STACK;
+        // Incremental only when `blended` holds this frame's previous paint
+        // (or this very paint, pushed again).
+        let follows: Option<&[Rect]> = match (self.source, &frame.changed) {
+            (Some((id, generation)), Changed::Rects(rects))
+                if id == frame.id && generation + 1 == frame.generation =>
+            {
+                Some(rects)
+            }
+            (Some((id, generation)), _) if id == frame.id && generation == frame.generation => {
+                Some(&[])
+            }
+            _ => None,
+        };
+        self.dirty_rows.fill(0);
+        match follows {
+            Some(rects) => {
+                for rect in rects {
+                    self.update_rect(frame, rect);
+                }
+            }
+            None => {
+                let all = Rect::xywh(0, 0, frame.width as i32, frame.height as i32);
+                self.update_rect(frame, &all);
+            }
+        }
+        let previous = self.newest;
+        let slot = (previous + 1) % STACK;
         for piston in 0..self.n_pistons {
+            let base = piston * STACK * SMALL_PIXELS;
+            self.slots.copy_within(
+                base + previous * SMALL_PIXELS..base + (previous + 1) * SMALL_PIXELS,
+                base + slot * SMALL_PIXELS,
+            );
             self.resample_columns(piston, slot);
         }
         self.newest = slot;
+        self.source = Some((frame.id, frame.generation));
     }
 
-    /// Converts the source rows each output row reads to normalised grey and
-    /// blends them vertically, for the whole frame width.
-    fn blend_rows(&mut self, frame: &Frame) {
-        let width = self.frame_width;
+    /// Recomputes the vertical blend wherever `rect` (frame pixels) reaches
+    /// and marks the output rows of the pistons that see it.
+    fn update_rect(&mut self, frame: &Frame, rect: &Rect) {
+        let width = self.frame_width as i32;
+        let x0 = rect.x0.clamp(0, width) as usize;
+        let x1 = rect.x1.clamp(0, width) as usize;
+        let r0 = rect.y0 - PLAY_TOP;
+        let r1 = rect.y1 - PLAY_TOP;
+        if x0 >= x1 || r1 <= 0 || r0 >= CROP_ROWS as i32 {
+            return;
+        }
+        let reads = |row: usize| (r0..r1).contains(&(row as i32));
+        let mut rows = 0u64;
         for (oy, tap) in self.row_taps.iter().enumerate() {
-            let row = PLAY_TOP as usize + tap.index;
-            for (dst, src_row) in [(&mut self.upper, row), (&mut self.lower, row + 1)] {
-                let rgb = &frame.rgb[src_row * width * 3..(src_row + 1) * width * 3];
-                for (value, px) in dst.iter_mut().zip(rgb.chunks_exact(3)) {
-                    *value = self.normalized[gray([px[0], px[1], px[2]]) as usize];
-                }
+            if reads(tap.index) || reads(tap.index + 1) {
+                rows |= 1 << oy;
             }
-            let out = &mut self.blended[oy * width..(oy + 1) * width];
-            for ((o, &a), &b) in out.iter_mut().zip(&self.upper).zip(&self.lower) {
-                *o = a * tap.weight_low + b * tap.weight_high;
+        }
+        if rows == 0 {
+            return;
+        }
+        for oy in (0..SMALL_SIDE).filter(|oy| rows >> oy & 1 == 1) {
+            self.blend_row(frame, oy, x0, x1);
+        }
+        for (piston, dirty) in self.dirty_rows.iter_mut().enumerate() {
+            let c0 = piston * PISTON_STRIDE;
+            if c0 < x1 && x0 < c0 + CROP_COLS {
+                *dirty |= rows;
             }
         }
     }
 
-    /// Blends piston `piston`'s columns horizontally into `slot`.
+    /// Converts the two source rows of output row `oy` to normalised grey
+    /// over columns [x0, x1) and blends them vertically.
+    fn blend_row(&mut self, frame: &Frame, oy: usize, x0: usize, x1: usize) {
+        let width = self.frame_width;
+        let tap = self.row_taps[oy];
+        let row = PLAY_TOP as usize + tap.index;
+        for (dst, src_row) in [(&mut self.upper, row), (&mut self.lower, row + 1)] {
+            let at = src_row * width * 3;
+            grey_row(
+                &frame.rgb[at + x0 * 3..at + x1 * 3],
+                &mut dst[x0..x1],
+                &self.normalized,
+            );
+        }
+        let out = &mut self.blended[oy * width + x0..oy * width + x1];
+        for ((o, &a), &b) in out
+            .iter_mut()
+            .zip(&self.upper[x0..x1])
+            .zip(&self.lower[x0..x1])
+        {
+            *o = a * tap.weight_low + b * tap.weight_high;
+        }
+    }
+
+    /// Blends piston `piston`'s marked rows horizontally into `slot`.
     fn resample_columns(&mut self, piston: usize, slot: usize) {
         let width = self.frame_width;
-        let x0 = piston * super::PISTON_STRIDE;
+        let x0 = piston * PISTON_STRIDE;
         let at = (piston * STACK + slot) * SMALL_PIXELS;
         let out = &mut self.slots[at..at + SMALL_PIXELS];
+        let rows = self.dirty_rows[piston];
         for (oy, out_row) in out.chunks_exact_mut(SMALL_SIDE).enumerate() {
+            if rows >> oy & 1 == 0 {
+                continue;
+            }
             let row = &self.blended[oy * width + x0..oy * width + x0 + CROP_COLS];
             for (o, tap) in out_row.iter_mut().zip(&self.col_taps) {
                 let v = row[tap.index] * tap.weight_low + row[tap.index + 1] * tap.weight_high;

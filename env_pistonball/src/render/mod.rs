@@ -19,6 +19,7 @@ pub mod gray64;
 pub mod palette;
 pub mod raster;
 pub mod scene;
+pub mod timing;
 
 use std::io;
 use std::path::Path;
@@ -69,7 +70,6 @@ pub struct Frame {
     pub height: usize,
     pub rgb: Vec<u8>,
     /// Unique per `Frame` value, so a consumer can tell frames apart.
-    #[allow(dead_code)] // read by the incremental grey path (in progress)
     id: u64,
     /// Incremented by every paint.
     generation: u64,
@@ -174,9 +174,12 @@ impl Frame {
             canvas.fill_rect(rect, palette::PLAY_AREA);
         }
         let painted = scene::paint_moving_parts(&mut canvas, view);
-        let mut changed: Vec<Rect> = erased.to_vec();
-        changed.push(painted.ball.intersect(&bounds));
-        changed.push(painted.pistons.intersect(&bounds));
+        // The old and new boxes of the ball (and of the piston band) overlap
+        // almost entirely from one step to the next: report their unions.
+        let mut changed = vec![
+            erased[0].union(&painted.ball.intersect(&bounds)),
+            erased[1].union(&painted.pistons.intersect(&bounds)),
+        ];
         changed.retain(|r| !r.is_empty());
         self.painted = Some(painted);
         self.changed = Changed::Rects(changed);

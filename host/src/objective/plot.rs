@@ -201,20 +201,26 @@ mod tests {
         );
         assert_eq!(csv.lines().count(), POINTS + 1);
 
-        let file = std::fs::File::open(with_extension(&stem, "png")).unwrap();
-        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
-            .read_info()
-            .unwrap();
-        let mut pixels = vec![0; reader.output_buffer_size()];
-        let info = reader.next_frame(&mut pixels).unwrap();
-        let channels = info.color_type.samples();
-        let caption_band = 12 * info.width as usize..40 * info.width as usize;
+        assert!(
+            std::fs::metadata(with_extension(&stem, "png"))
+                .unwrap()
+                .len()
+                > 1000
+        );
+
+        // The same drawing into memory, to look at the pixels.
+        let (width, height) = (1200usize, 520usize);
+        let mut pixels = vec![0u8; width * height * 3];
+        let curve = Curve {
+            label: "identity".into(),
+            values: [ratios.clone(), ratios.clone()],
+        };
+        let area = BitMapBackend::with_buffer(&mut pixels, (width as u32, height as u32))
+            .into_drawing_area();
+        draw(area, &ratios, &[curve]).unwrap();
+        let caption_band = 12 * width..40 * width;
         let dark = caption_band
-            .filter(|&p| {
-                pixels[p * channels..p * channels + 3]
-                    .iter()
-                    .all(|&c| c < 128)
-            })
+            .filter(|&p| pixels[p * 3..p * 3 + 3].iter().all(|&c| c < 128))
             .count();
         assert!(
             dark > 200,

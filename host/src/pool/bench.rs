@@ -1,8 +1,349 @@
-use std::process::ExitCode;
+//! `host bench transport`: the pool over iceoryx2 versus the same protocol
+//! over a Unix domain socket, and the pool versus stepping in-process.
+//!
+//! For each observation mode it measures, side by side in one run:
+//! - the round trip of one step of the whole batch (send actions, receive
+//!   every observation), median and p99, over iceoryx2 (pool, 1 worker) and
+//!   over a Unix socket (`env-pistonball serve --uds`, same headers, layout
+//!   and batch work, plus the copies a socket needs);
+//! - the transport overhead: round trip minus the worker's time in the
+//!   environments (which the worker measures and reports in each reply);
+//! - environment steps/s in-process on one thread, through a pool of one
+//!   worker, and through a pool of two workers.
 
-#[derive(clap::Args)]
-pub struct BenchArgs {}
+use std::io::{Read, Write};
+use std::os::unix::net::UnixStream;
+use std::path::PathBuf;
+use std::process::{Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
 
-pub fn run(_args: BenchArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+use abi::wire::{self, ReplyHeader, RequestHeader, RequestKind};
+use anyhow::{Context, bail};
+use env_pistonball::config::Config;
+
+use super::{LocalVecEnv, Pool, PoolConfig, find_worker_exe};
+use crate::vecenv::VecEnv;
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Pistons (agents) per environment.
+    #[arg(long, default_value_t = 20)]
+    pub n_pistons: usize,
+    /// Environments in the batch.
+    #[arg(long, default_value_t = 8)]
+    pub n_envs: usize,
+    /// Measured steps per mode and variant.
+    #[arg(long, default_value_t = 200)]
+    pub steps: usize,
+    /// Unmeasured steps before each measurement.
+    #[arg(long, default_value_t = 10)]
+    pub warmup: usize,
+    /// Observation modes, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "vector,pixels,pixels64")]
+    pub modes: Vec<String>,
+    /// The env-pistonball binary (default: next to this one, or $CLIPLAB_ENV_EXE).
+    #[arg(long)]
+    pub worker_exe: Option<PathBuf>,
+}
+
+/// Per-step samples of one variant.
+struct Timings {
+    round_trip: Vec<Duration>,
+    overhead: Vec<Duration>,
+    wall: Duration,
+}
+
+impl Timings {
+    fn new(steps: usize) -> Self {
+        Timings {
+            round_trip: Vec::with_capacity(steps),
+            overhead: Vec::with_capacity(steps),
+            wall: Duration::ZERO,
+        }
+    }
+    fn push(&mut self, round_trip: Duration, env: Duration) {
+        self.round_trip.push(round_trip);
+        self.overhead.push(round_trip.saturating_sub(env));
+    }
+    fn env_steps_per_s(&self, n_envs: usize) -> f64 {
+        (self.round_trip.len() * n_envs) as f64 / self.wall.as_secs_f64()
+    }
+}
+
+fn quantile(samples: &[Duration], q: f64) -> Duration {
+    let mut sorted = samples.to_vec();
+    sorted.sort();
+    if sorted.is_empty() {
+        return Duration::ZERO;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn us(d: Duration) -> String {
+    format!("{:.1}", d.as_secs_f64() * 1e6)
+}
+
+fn ms(d: Duration) -> String {
+    format!("{:.2}", d.as_secs_f64() * 1e3)
+}
+
+/// Actions that keep the pistons moving (discrete 0/1/2, fixed sequence).
+fn bench_actions(n: usize, t: usize) -> Vec<f32> {
+    (0..n).map(|i| ((i * 7 + t * 13) % 3) as f32).collect()
+}
+
+pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
+    if args.steps == 0 || args.n_envs == 0 {
+        bail!("--steps and --n-envs must be at least 1");
+    }
+    let exe = find_worker_exe(args.worker_exe.as_deref())?;
+    println!(
+        "host bench transport: n_pistons {}, E = {} environments, {} measured steps (+{} warm-up) per variant",
+        args.n_pistons, args.n_envs, args.steps, args.warmup
+    );
+    println!(
+        "times per step of the whole batch; overhead = round trip - worker's environment time\n"
+    );
+    let mut rows = Vec::new();
+    for mode in &args.modes {
+        let mut config = Config::default();
+        config
+            .set("obs_mode", mode)
+            .with_context(|| format!("--modes {mode}"))?;
+        config.n_pistons = args.n_pistons;
+        config.continuous = false;
+        config.validate().context("invalid benchmark config")?;
+        rows.push(measure_mode(&args, &config, &exe)?);
+    }
+    println!(
+        "| mode | payload/step | iox2 RTT p50 / p99 (ms) | UDS RTT p50 / p99 (ms) | iox2 overhead p50 / p99 (us) | UDS overhead p50 (us) | UDS/iox2 overhead | in-process env-steps/s | pool(1) env-steps/s | pool(2) env-steps/s |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for row in &rows {
+        println!("{row}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn measure_mode(
+    args: &BenchArgs,
+    config: &Config,
+    exe: &std::path::Path,
+) -> anyhow::Result<String> {
+    let seeds: Vec<u64> = (0..args.n_envs as u64).map(|s| 1000 + s).collect();
+    let n_actions = args.n_envs * config.n_pistons;
+    let layout = env_pistonball::serve::step_layout(config, args.n_envs);
+    let name = config.obs_mode.name();
+    eprintln!("[{name}] in-process ...");
+    let local = measure_vecenv(
+        &mut LocalVecEnv::new(config, &seeds)?,
+        args,
+        n_actions,
+        |_| Duration::ZERO,
+    )?;
+    eprintln!("[{name}] pool, 1 worker ...");
+    let pool1 = {
+        let mut cfg = PoolConfig::new(
+            format!("bench-{}-{name}-1", std::process::id()),
+            config.clone(),
+            seeds.clone(),
+            1,
+        );
+        cfg.worker_exe = Some(exe.to_path_buf());
+        let mut pool = Pool::start(cfg)?;
+        measure_vecenv(&mut pool, args, n_actions, |p| p.last_env_time())?
+    };
+    eprintln!("[{name}] pool, 2 workers ...");
+    let pool2 = if args.n_envs >= 2 {
+        let mut cfg = PoolConfig::new(
+            format!("bench-{}-{name}-2", std::process::id()),
+            config.clone(),
+            seeds.clone(),
+            2,
+        );
+        cfg.worker_exe = Some(exe.to_path_buf());
+        let mut pool = Pool::start(cfg)?;
+        Some(measure_vecenv(&mut pool, args, n_actions, |p| {
+            p.last_env_time()
+        })?)
+    } else {
+        None
+    };
+    eprintln!("[{name}] Unix socket ...");
+    let uds = measure_uds(args, config, exe, &seeds)?;
+    let ratio = |t: &Timings| t.env_steps_per_s(args.n_envs) / local.env_steps_per_s(args.n_envs);
+    let payload_mb = layout.total_len() as f64 / 1e6;
+    let iox_over = quantile(&pool1.overhead, 0.5);
+    let uds_over = quantile(&uds.overhead, 0.5);
+    Ok(format!(
+        "| {name} | {payload_mb:.2} MB | {} / {} | {} / {} | {} / {} | {} | {:.0}x | {:.0} | {:.0} ({:.0}%) | {} |",
+        ms(quantile(&pool1.round_trip, 0.5)),
+        ms(quantile(&pool1.round_trip, 0.99)),
+        ms(quantile(&uds.round_trip, 0.5)),
+        ms(quantile(&uds.round_trip, 0.99)),
+        us(iox_over),
+        us(quantile(&pool1.overhead, 0.99)),
+        us(uds_over),
+        uds_over.as_secs_f64() / iox_over.as_secs_f64().max(1e-9),
+        local.env_steps_per_s(args.n_envs),
+        pool1.env_steps_per_s(args.n_envs),
+        100.0 * ratio(&pool1),
+        pool2.map_or("-".to_string(), |t| format!(
+            "{:.0} ({:.0}%)",
+            t.env_steps_per_s(args.n_envs),
+            100.0 * ratio(&t)
+        )),
+    ))
+}
+
+/// Steps a `VecEnv`; `env_time` gives the environment work inside a step.
+fn measure_vecenv<V: VecEnv>(
+    env: &mut V,
+    args: &BenchArgs,
+    n_actions: usize,
+    env_time: impl Fn(&V) -> Duration,
+) -> anyhow::Result<Timings> {
+    env.reset()?;
+    let actions: Vec<Vec<f32>> = (0..16).map(|t| bench_actions(n_actions, t)).collect();
+    for t in 0..args.warmup {
+        env.step(&actions[t % actions.len()])?;
+    }
+    let mut timings = Timings::new(args.steps);
+    let wall = Instant::now();
+    for t in 0..args.steps {
+        let started = Instant::now();
+        let view = env.step(&actions[t % actions.len()])?;
+        // Touch one byte per chunk, as a consumer at least would.
+        std::hint::black_box(
+            view.chunks
+                .iter()
+                .map(|c| c.obs.first().copied().unwrap_or(0))
+                .sum::<u8>(),
+        );
+        drop(view);
+        let round_trip = started.elapsed();
+        timings.push(round_trip, env_time(env));
+    }
+    timings.wall = wall.elapsed();
+    Ok(timings)
+}
+
+/// The same protocol over a Unix socket, against `env-pistonball serve --uds`.
+fn measure_uds(
+    args: &BenchArgs,
+    config: &Config,
+    exe: &std::path::Path,
+    seeds: &[u64],
+) -> anyhow::Result<Timings> {
+    let dir = std::env::temp_dir().join(format!("cliplab-uds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join(format!("{}.sock", config.obs_mode.name()));
+    let _ = std::fs::remove_file(&path);
+    let mut server = Command::new(exe)
+        .args([
+            "serve",
+            "--run-name",
+            "uds-bench",
+            "--n-envs",
+            &args.n_envs.to_string(),
+            "--config-toml",
+        ])
+        .arg(config.to_toml_string())
+        .arg("--uds")
+        .arg(&path)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .with_context(|| format!("cannot start {}", exe.display()))?;
+    let result = drive_uds(args, config, seeds, &path);
+    let _ = server.kill();
+    let _ = server.wait();
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
+
+fn drive_uds(
+    args: &BenchArgs,
+    config: &Config,
+    seeds: &[u64],
+    path: &std::path::Path,
+) -> anyhow::Result<Timings> {
+    let started = Instant::now();
+    let mut stream = loop {
+        match UnixStream::connect(path) {
+            Ok(s) => break s,
+            Err(_) if started.elapsed() < Duration::from_secs(10) => {
+                std::thread::sleep(Duration::from_millis(10))
+            }
+            Err(e) => bail!(
+                "cannot connect to the socket server at {}: {e}",
+                path.display()
+            ),
+        }
+    };
+    let layout = env_pistonball::serve::step_layout(config, args.n_envs);
+    let mut reply = vec![0u8; layout.total_len()];
+    let mut seq = 0u64;
+    let mut round =
+        |kind: RequestKind, payload: &[u8], reply: &mut [u8]| -> anyhow::Result<Duration> {
+            seq += 1;
+            let header = RequestHeader {
+                protocol_version: wire::PROTOCOL_VERSION,
+                kind: kind as u32,
+                seq,
+                host_pid: std::process::id(),
+                worker_id: 0,
+                payload_len: payload.len() as u64,
+            };
+            stream.write_all(bytemuck::bytes_of(&header))?;
+            stream.write_all(payload)?;
+            let mut back = ReplyHeader::default();
+            stream.read_exact(bytemuck::bytes_of_mut(&mut back))?;
+            stream.read_exact(reply)?;
+            if back.seq != seq {
+                bail!("socket server answered seq {} to {seq}", back.seq);
+            }
+            Ok(Duration::from_nanos(back.env_ns))
+        };
+    let seed_bytes: Vec<u8> = seeds.iter().flat_map(|s| s.to_le_bytes()).collect();
+    round(RequestKind::Reset, &seed_bytes, &mut reply)?;
+    let n_actions = args.n_envs * config.n_pistons;
+    let actions: Vec<Vec<u8>> = (0..16)
+        .map(|t| {
+            bench_actions(n_actions, t)
+                .iter()
+                .flat_map(|a| a.to_ne_bytes())
+                .collect()
+        })
+        .collect();
+    for t in 0..args.warmup {
+        round(RequestKind::Step, &actions[t % actions.len()], &mut reply)?;
+    }
+    let mut timings = Timings::new(args.steps);
+    let wall = Instant::now();
+    for t in 0..args.steps {
+        let started = Instant::now();
+        let env = round(RequestKind::Step, &actions[t % actions.len()], &mut reply)?;
+        std::hint::black_box(reply[reply.len() / 2]);
+        timings.push(started.elapsed(), env);
+    }
+    timings.wall = wall.elapsed();
+    Ok(timings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_pick_from_the_sorted_samples() {
+        let samples: Vec<Duration> = [5u64, 1, 3, 2, 4]
+            .iter()
+            .map(|&n| Duration::from_micros(n))
+            .collect();
+        assert_eq!(quantile(&samples, 0.5), Duration::from_micros(3));
+        assert_eq!(quantile(&samples, 1.0), Duration::from_micros(5));
+        assert_eq!(quantile(&samples, 0.0), Duration::from_micros(1));
+    }
 }

@@ -1,0 +1,166 @@
+//! The in-process batch: `env_pistonball::batch::BatchEnv` behind the
+//! `VecEnv` trait. The baseline the pool is tested and benchmarked against.
+
+use anyhow::{Context, bail};
+use env_pistonball::batch::{BatchEnv, EpisodeStats, StepBuffers};
+use env_pistonball::config::Config;
+
+use crate::vecenv::{Chunk, EnvSpec, EpisodeEnd, StepView, VecEnv};
+
+pub struct LocalVecEnv {
+    spec: EnvSpec,
+    batch: BatchEnv,
+    obs: Vec<u8>,
+    final_obs: Vec<u8>,
+    rewards: Vec<f32>,
+    /// The batch reports flags per agent; the trait wants them per env.
+    agent_terminated: Vec<u8>,
+    agent_truncated: Vec<u8>,
+    terminated: Vec<u8>,
+    truncated: Vec<u8>,
+    finished: Vec<EpisodeStats>,
+    was_reset: bool,
+}
+
+/// The trainer-facing description of a batch of `n_envs` environments.
+pub fn env_spec(config: &Config, n_envs: usize) -> EnvSpec {
+    let layout = config.obs_layout();
+    EnvSpec {
+        n_envs,
+        n_agents: config.n_pistons,
+        obs_shape: layout.shape.clone(),
+        obs_dtype: match layout.dtype {
+            env_pistonball::config::ObsDtype::U8 => crate::vecenv::ObsDtype::U8,
+            env_pistonball::config::ObsDtype::F32 => crate::vecenv::ObsDtype::F32,
+        },
+        n_actions: if config.continuous {
+            1
+        } else {
+            Config::N_DISCRETE_ACTIONS
+        },
+        continuous: config.continuous,
+    }
+}
+
+impl LocalVecEnv {
+    /// One environment per seed.
+    pub fn new(config: &Config, seeds: &[u64]) -> anyhow::Result<LocalVecEnv> {
+        let batch = BatchEnv::new(config, seeds).context("cannot build the in-process batch")?;
+        let spec = env_spec(config, seeds.len());
+        let agents = spec.n_envs * spec.n_agents;
+        let obs = agents * spec.obs_bytes();
+        Ok(LocalVecEnv {
+            spec,
+            batch,
+            obs: vec![0; obs],
+            final_obs: vec![0; obs],
+            rewards: vec![0.0; agents],
+            agent_terminated: vec![0; agents],
+            agent_truncated: vec![0; agents],
+            terminated: vec![0; seeds.len()],
+            truncated: vec![0; seeds.len()],
+            finished: Vec::new(),
+            was_reset: false,
+        })
+    }
+
+    fn view(&self, episodes: Vec<EpisodeEnd>) -> StepView<'_> {
+        StepView {
+            chunks: vec![Chunk {
+                first_env: 0,
+                n_envs: self.spec.n_envs,
+                obs: &self.obs,
+                final_obs: &self.final_obs,
+                rewards: &self.rewards,
+                terminated: &self.terminated,
+                truncated: &self.truncated,
+            }],
+            episodes,
+        }
+    }
+
+    fn per_env_flags(&mut self) {
+        let n = self.spec.n_agents;
+        for env in 0..self.spec.n_envs {
+            self.terminated[env] = self.agent_terminated[env * n];
+            self.truncated[env] = self.agent_truncated[env * n];
+        }
+    }
+}
+
+impl VecEnv for LocalVecEnv {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
+        // Borrow the batch and the buffers separately.
+        let LocalVecEnv {
+            batch,
+            obs,
+            final_obs,
+            rewards,
+            agent_terminated,
+            agent_truncated,
+            ..
+        } = self;
+        batch.reset(StepBuffers {
+            obs,
+            final_obs,
+            rewards,
+            terminated: agent_terminated,
+            truncated: agent_truncated,
+        });
+        self.per_env_flags();
+        self.was_reset = true;
+        Ok(self.view(Vec::new()))
+    }
+
+    fn step(&mut self, actions: &[f32]) -> anyhow::Result<StepView<'_>> {
+        if !self.was_reset {
+            bail!("step() before reset(): call reset() first");
+        }
+        let expected = self.spec.n_envs * self.spec.n_agents;
+        if actions.len() != expected {
+            bail!(
+                "step() got {} actions, expected {expected} (n_envs x n_agents)",
+                actions.len()
+            );
+        }
+        let mut finished = std::mem::take(&mut self.finished);
+        finished.clear();
+        let LocalVecEnv {
+            batch,
+            obs,
+            final_obs,
+            rewards,
+            agent_terminated,
+            agent_truncated,
+            ..
+        } = self;
+        batch.step(
+            actions,
+            StepBuffers {
+                obs,
+                final_obs,
+                rewards,
+                terminated: agent_terminated,
+                truncated: agent_truncated,
+            },
+            &mut finished,
+        );
+        self.per_env_flags();
+        let episodes = finished
+            .iter()
+            .map(|e| EpisodeEnd {
+                env: e.env,
+                length: e.length,
+                ret: e.ret,
+                success: e.success,
+                interrupted: false,
+            })
+            .collect();
+        self.finished = finished;
+        Ok(self.view(episodes))
+    }
+}

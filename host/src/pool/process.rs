@@ -1,0 +1,203 @@
+//! Worker processes: finding the `env-pistonball` binary, spawning it with a
+//! parent-death signal, watching it, and keeping the tail of its stderr for
+//! error messages.
+
+use std::collections::VecDeque;
+use std::io::{BufRead, BufReader};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+
+use anyhow::{Context, bail};
+
+/// Environment variable that overrides where the worker binary is.
+pub const ENV_EXE_VAR: &str = "CLIPLAB_ENV_EXE";
+const EXE_NAME: &str = "env-pistonball";
+/// Lines of a worker's stderr kept for error messages.
+const TAIL_LINES: usize = 12;
+
+/// Finds the worker binary: `explicit`, else `$CLIPLAB_ENV_EXE`, else next to
+/// the current executable or one folder up (tests run from `target/release/deps/`).
+pub fn find_worker_exe(explicit: Option<&Path>) -> anyhow::Result<PathBuf> {
+    if let Some(path) = explicit {
+        if path.is_file() {
+            return Ok(path.to_path_buf());
+        }
+        bail!(
+            "worker binary {} does not exist: fix PoolConfig::worker_exe",
+            path.display()
+        );
+    }
+    if let Some(path) = std::env::var_os(ENV_EXE_VAR) {
+        let path = PathBuf::from(path);
+        if path.is_file() {
+            return Ok(path);
+        }
+        bail!(
+            "{ENV_EXE_VAR}={} does not name a file: fix or unset it",
+            path.display()
+        );
+    }
+    let exe = std::env::current_exe().context("cannot locate the current executable")?;
+    let mut tried = Vec::new();
+    for dir in exe.ancestors().skip(1).take(2) {
+        let candidate = dir.join(EXE_NAME);
+        if candidate.is_file() {
+            return Ok(candidate);
+        }
+        tried.push(candidate.display().to_string());
+    }
+    bail!(
+        "cannot find the {EXE_NAME} binary (looked at {}): build it with \
+         `cargo build --release -p env_pistonball` or set {ENV_EXE_VAR}",
+        tried.join(", ")
+    )
+}
+
+/// A worker's process: spawned by this host, or started by hand and attached.
+pub enum WorkerProcess {
+    Spawned {
+        child: Child,
+        stderr_tail: Arc<Mutex<VecDeque<String>>>,
+    },
+    Attached {
+        pid: u32,
+    },
+}
+
+/// What to start: `exe serve --run-name .. --worker-id .. --n-envs .. --config-toml .. --host-pid ..`.
+pub struct SpawnSpec<'a> {
+    pub exe: &'a Path,
+    pub run_name: &'a str,
+    pub worker_id: usize,
+    pub n_envs: usize,
+    pub config_toml: &'a str,
+    pub extra_args: &'a [String],
+}
+
+impl WorkerProcess {
+    pub fn spawn(spec: &SpawnSpec<'_>) -> anyhow::Result<WorkerProcess> {
+        let parent = std::process::id();
+        let mut cmd = Command::new(spec.exe);
+        cmd.arg("serve")
+            .args(["--run-name", spec.run_name])
+            .args(["--worker-id", &spec.worker_id.to_string()])
+            .args(["--n-envs", &spec.n_envs.to_string()])
+            .args(["--config-toml", spec.config_toml])
+            .args(["--host-pid", &parent.to_string()])
+            .args(spec.extra_args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        // SAFETY: the closure runs in the forked child before exec and only
+        // calls async-signal-safe functions (prctl, getppid, _exit).
+        unsafe {
+            cmd.pre_exec(move || {
+                // The kernel kills the worker when the spawning thread dies,
+                // however the host dies (SIGKILL included).
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The parent may have died before prctl took effect.
+                if libc::getppid() as u32 != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+        let mut child = cmd.spawn().with_context(|| {
+            format!(
+                "cannot start worker {} ({})",
+                spec.worker_id,
+                spec.exe.display()
+            )
+        })?;
+        let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
+        if let Some(stderr) = child.stderr.take() {
+            let tail = Arc::clone(&stderr_tail);
+            let prefix = format!("[worker {} pid {}] ", spec.worker_id, child.id());
+            // Forwards the worker's log lines and keeps the last few.
+            std::thread::Builder::new()
+                .name(format!("worker-{}-stderr", spec.worker_id))
+                .spawn(move || {
+                    for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                        eprintln!("{prefix}{line}");
+                        if let Ok(mut tail) = tail.lock() {
+                            if tail.len() == TAIL_LINES {
+                                tail.pop_front();
+                            }
+                            tail.push_back(line);
+                        }
+                    }
+                })
+                .context("cannot start a thread for a worker's stderr")?;
+        }
+        Ok(WorkerProcess::Spawned { child, stderr_tail })
+    }
+
+    pub fn pid(&self) -> u32 {
+        match self {
+            WorkerProcess::Spawned { child, .. } => child.id(),
+            WorkerProcess::Attached { pid } => *pid,
+        }
+    }
+
+    /// `Some(description)` once the process has exited (reaping it).
+    pub fn exited(&mut self) -> Option<String> {
+        match self {
+            WorkerProcess::Spawned { child, .. } => match child.try_wait() {
+                Ok(Some(status)) => Some(status.to_string()),
+                Ok(None) => None,
+                Err(e) => Some(format!("unknown status ({e})")),
+            },
+            WorkerProcess::Attached { pid } => {
+                (!env_pistonball::serve::process_alive(*pid)).then(|| "gone".to_string())
+            }
+        }
+    }
+
+    /// Kills the process (SIGKILL) and reaps it.
+    pub fn kill(&mut self) {
+        match self {
+            WorkerProcess::Spawned { child, .. } => {
+                let _ = child.kill();
+                let _ = child.wait();
+            }
+            WorkerProcess::Attached { pid } => {
+                if let Ok(pid) = i32::try_from(*pid) {
+                    // SAFETY: plain kill(2) on a pid this run's handshake announced.
+                    unsafe { libc::kill(pid, libc::SIGKILL) };
+                }
+            }
+        }
+    }
+
+    /// Waits up to `limit` for the process to exit by itself; kills it after.
+    pub fn wait_or_kill(&mut self, limit: std::time::Duration) {
+        let deadline = std::time::Instant::now() + limit;
+        while self.exited().is_none() {
+            if std::time::Instant::now() >= deadline {
+                self.kill();
+                return;
+            }
+            // A short sleep, not a spin: this only runs at shutdown.
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+
+    /// The last lines the worker wrote to stderr, for error messages.
+    pub fn stderr_tail(&self) -> String {
+        match self {
+            WorkerProcess::Spawned { stderr_tail, .. } => {
+                // Give the forwarding thread a moment to read the final lines.
+                std::thread::sleep(std::time::Duration::from_millis(20));
+                stderr_tail
+                    .lock()
+                    .map(|t| t.iter().cloned().collect::<Vec<_>>().join("\n"))
+                    .unwrap_or_default()
+            }
+            WorkerProcess::Attached { .. } => String::new(),
+        }
+    }
+}

@@ -1,0 +1,293 @@
+//! Faults: a worker SIGKILLed mid-rollout, a hung (SIGSTOPped) worker, the
+//! host SIGKILLed, workers that cannot start, handshake mismatches.
+
+#[path = "pool_support.rs"]
+mod support;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use env_pistonball::config::ObsMode;
+use host::pool::{LocalVecEnv, Pool, PoolConfig, PoolEvent};
+use host::vecenv::VecEnv;
+use support::*;
+
+#[test]
+fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
+    let run = run_name("kill-worker");
+    let cfg = small_config(ObsMode::Vector);
+    let seeds = vec![1, 2, 3, 4];
+    let mut pool = Pool::start(PoolConfig::new(&run, cfg.clone(), seeds.clone(), 2)).unwrap();
+    // Worker 0 holds envs 0..2, which an in-process batch of seeds[0..2]
+    // must keep matching through worker 1's crash.
+    let mut local0 = LocalVecEnv::new(&cfg, &seeds[..2]).unwrap();
+    let env_obs = pool.spec().n_agents * pool.spec().obs_bytes();
+    let n_act = 4 * 3;
+    pool.reset().unwrap();
+    local0.reset().unwrap();
+    let mut before = None;
+    for t in 0..4 {
+        let act = actions(n_act, t);
+        before = Some(Owned::from_view(&pool.step(&act).unwrap(), env_obs));
+        local0.step(&act[..6]).unwrap();
+    }
+    let before = before.unwrap();
+    let victim = pool.worker_pids()[1];
+    signal(victim, libc::SIGKILL);
+    let act = actions(n_act, 4);
+    let started = Instant::now();
+    let after = Owned::from_view(&pool.step(&act).unwrap(), env_obs);
+    let recovery = started.elapsed();
+    let expected0 = Owned::from_view(&local0.step(&act[..6]).unwrap(), env_obs);
+
+    // Noticed, cleaned and replaced well within a second or two.
+    assert!(
+        recovery < Duration::from_secs(3),
+        "recovery took {recovery:?}"
+    );
+    assert!(
+        matches!(pool.events()[0], PoolEvent::WorkerDied { worker: 1, pid, .. } if pid == victim)
+    );
+    assert!(
+        matches!(pool.events()[1], PoolEvent::WorkerReplaced { worker: 1, old_pid, new_pid } if old_pid == victim && new_pid != victim)
+    );
+    assert_ne!(pool.worker_pids()[1], victim);
+    // Worker 1's envs (2, 3): truncated, interrupted, reward 0, final_obs =
+    // the observation the actions were chosen on.
+    assert_eq!(after.truncated[2..], [1, 1]);
+    assert_eq!(after.terminated[2..], [0, 0]);
+    assert!(after.reward_bits[6..].iter().all(|&r| r == 0));
+    assert_eq!(after.final_obs[2 * env_obs..], before.obs[2 * env_obs..]);
+    let interrupted: Vec<_> = after
+        .episodes
+        .iter()
+        .filter(|e| e.interrupted)
+        .map(|e| e.env)
+        .collect();
+    assert_eq!(interrupted, vec![2, 3]);
+    assert!(
+        after
+            .episodes
+            .iter()
+            .filter(|e| e.interrupted)
+            .all(|e| e.length == 4 && !e.success)
+    );
+    // Worker 0's envs are untouched by the crash.
+    assert_eq!(after.obs[..2 * env_obs], expected0.obs[..]);
+    assert_eq!(after.reward_bits[..6], expected0.reward_bits[..]);
+    assert_eq!(after.truncated[..2], expected0.truncated[..]);
+    // Training goes on with the new worker.
+    for t in 5..12 {
+        let act = actions(n_act, t);
+        let view = Owned::from_view(&pool.step(&act).unwrap(), env_obs);
+        let expected0 = Owned::from_view(&local0.step(&act[..6]).unwrap(), env_obs);
+        assert_eq!(view.obs[..2 * env_obs], expected0.obs[..]);
+    }
+    assert!(!running(victim));
+    drop(pool);
+    assert_run_clean(&run);
+}
+
+#[test]
+fn hung_worker_is_detected_killed_and_replaced() {
+    let run = run_name("hang");
+    let mut pool_cfg = PoolConfig::new(&run, small_config(ObsMode::Vector), vec![5, 6], 2);
+    pool_cfg.step_timeout = Duration::from_millis(400);
+    let mut pool = Pool::start(pool_cfg).unwrap();
+    pool.reset().unwrap();
+    pool.step(&actions(6, 0)).unwrap();
+    let victim = pool.worker_pids()[0];
+    signal(victim, libc::SIGSTOP);
+    let started = Instant::now();
+    let view = pool.step(&actions(6, 1)).unwrap();
+    assert_eq!(view.chunks[0].truncated, &[1]);
+    assert!(view.episodes.iter().any(|e| e.env == 0 && e.interrupted));
+    let took = started.elapsed();
+    assert!(
+        took >= Duration::from_millis(400) && took < Duration::from_secs(3),
+        "took {took:?}"
+    );
+    assert!(matches!(pool.events()[0], PoolEvent::WorkerHung { worker: 0, pid } if pid == victim));
+    assert!(matches!(
+        pool.events()[1],
+        PoolEvent::WorkerReplaced { worker: 0, .. }
+    ));
+    assert!(
+        wait_gone(&[victim], Duration::from_secs(1)).is_some(),
+        "the hung worker still runs"
+    );
+    pool.step(&actions(6, 2)).unwrap();
+    drop(pool);
+    assert_run_clean(&run);
+}
+
+/// Not a test on its own: the small host process `host_killed_workers_exit_and_next_run_starts_cleanly`
+/// starts and SIGKILLs. Starts a pool, prints its worker pids, then waits.
+#[test]
+#[ignore = "helper process for host_killed_workers_exit_and_next_run_starts_cleanly"]
+fn host_process_helper() {
+    let Ok(run) = std::env::var("CLIPLAB_POOL_HELPER_RUN") else {
+        return;
+    };
+    let mut pool = Pool::start(PoolConfig::new(
+        &run,
+        small_config(ObsMode::Vector),
+        vec![1, 2],
+        2,
+    ))
+    .unwrap();
+    pool.reset().unwrap();
+    let pids: Vec<String> = pool.worker_pids().iter().map(u32::to_string).collect();
+    println!("PIDS {}", pids.join(" "));
+    // Wait to be killed (stdin closes only if the test itself dies).
+    let _ = std::io::stdin().read_line(&mut String::new());
+}
+
+#[test]
+fn host_killed_workers_exit_and_next_run_starts_cleanly() {
+    let run = run_name("kill-host");
+    let mut helper = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--ignored",
+            "--exact",
+            "host_process_helper",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
+        .env("CLIPLAB_POOL_HELPER_RUN", &run)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = BufReader::new(helper.stdout.take().unwrap());
+    let pids: Vec<u32> = stdout
+        .lines()
+        .map_while(Result::ok)
+        .find_map(|l| {
+            l.strip_prefix("PIDS ")
+                .map(|p| p.split(' ').map(|x| x.parse().unwrap()).collect())
+        })
+        .expect("helper printed no worker pids");
+    assert_eq!(pids.len(), 2);
+    assert!(pids.iter().all(|&p| running(p)));
+    helper.kill().unwrap(); // SIGKILL
+    helper.wait().unwrap();
+    let gone = wait_gone(&pids, Duration::from_secs(2));
+    assert!(
+        gone.is_some(),
+        "workers {pids:?} still run 2 s after the host died"
+    );
+    // The dead run left files; a new pool of the same name removes them and works.
+    assert!(abi::wire::run_root(&run).exists());
+    let cfg = small_config(ObsMode::Vector);
+    let mut pool = Pool::start(PoolConfig::new(&run, cfg.clone(), vec![1, 2], 2)).unwrap();
+    let mut local = LocalVecEnv::new(&cfg, &[1, 2]).unwrap();
+    let env_obs = local.spec().n_agents * local.spec().obs_bytes();
+    assert_eq!(
+        Owned::from_view(&pool.reset().unwrap(), env_obs),
+        Owned::from_view(&local.reset().unwrap(), env_obs)
+    );
+    let act = actions(6, 0);
+    assert_eq!(
+        Owned::from_view(&pool.step(&act).unwrap(), env_obs),
+        Owned::from_view(&local.step(&act).unwrap(), env_obs)
+    );
+    drop(pool);
+    assert_run_clean(&run);
+}
+
+fn start_err(test: &str, edit: impl FnOnce(&mut PoolConfig)) -> String {
+    let run = run_name(test);
+    let mut cfg = PoolConfig::new(&run, small_config(ObsMode::Vector), vec![1, 2], 1);
+    cfg.start_timeout = Duration::from_secs(5);
+    edit(&mut cfg);
+    let started = Instant::now();
+    let err = match Pool::start(cfg) {
+        Ok(_) => panic!("{test}: the pool started"),
+        Err(e) => format!("{e:#}"),
+    };
+    assert!(
+        started.elapsed() < Duration::from_secs(4),
+        "{test}: took {:?}",
+        started.elapsed()
+    );
+    assert_run_clean(&run);
+    err
+}
+
+#[test]
+fn bad_worker_path_is_a_clear_error() {
+    let err = start_err("bad-exe", |c| {
+        c.worker_exe = Some("/nonexistent/env-pistonball".into())
+    });
+    assert!(
+        err.contains("/nonexistent/env-pistonball") && err.contains("does not exist"),
+        "{err}"
+    );
+}
+
+#[test]
+fn worker_with_bad_config_is_a_clear_error() {
+    let err = start_err("bad-config", |c| {
+        c.extra_worker_args = vec!["--set".into(), "n_pistons=1".into()]
+    });
+    assert!(err.contains("exited") && err.contains("n_pistons"), "{err}");
+}
+
+#[test]
+fn invalid_host_config_is_rejected_before_spawning() {
+    let err = start_err("bad-host-config", |c| c.env.max_cycles = 0);
+    assert!(err.contains("max_cycles"), "{err}");
+    let err = start_err("bad-workers", |c| c.n_workers = 3);
+    assert!(err.contains("3 workers for 2 environments"), "{err}");
+}
+
+#[test]
+fn protocol_version_mismatch_names_both_versions() {
+    let err = start_err("proto", |c| {
+        c.extra_worker_args = vec!["--announce-protocol-version".into(), "999".into()]
+    });
+    let ours = abi::wire::PROTOCOL_VERSION.to_string();
+    assert!(
+        err.contains("version 999") && err.contains(&format!("version {ours}")),
+        "{err}"
+    );
+}
+
+#[test]
+fn config_mismatch_names_both_configs() {
+    let err = start_err("config-mismatch", |c| {
+        c.extra_worker_args = vec!["--set".into(), "max_cycles=77".into()]
+    });
+    assert!(err.contains("different environment config"), "{err}");
+    assert!(
+        err.contains("max_cycles = 77") && err.contains("max_cycles = 9"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_live_run_name_is_not_taken_over() {
+    let run = run_name("in-use");
+    let pool = Pool::start(PoolConfig::new(
+        &run,
+        small_config(ObsMode::Vector),
+        vec![1],
+        1,
+    ))
+    .unwrap();
+    let err = match Pool::start(PoolConfig::new(
+        &run,
+        small_config(ObsMode::Vector),
+        vec![1],
+        1,
+    )) {
+        Ok(_) => panic!("a second pool took over a live run"),
+        Err(e) => format!("{e:#}"),
+    };
+    assert!(err.contains("in use by live processes"), "{err}");
+    drop(pool);
+    assert_run_clean(&run);
+}

@@ -1,0 +1,153 @@
+//! The pool returns exactly what an in-process batch returns, in every
+//! observation mode, and two pools run side by side without interfering.
+
+#[path = "pool_support.rs"]
+mod support;
+
+use env_pistonball::config::ObsMode;
+use host::pool::{LocalVecEnv, Pool, PoolConfig};
+use host::vecenv::VecEnv;
+use support::*;
+
+const STEPS: usize = 25;
+
+fn assert_same_as_local(mode: ObsMode, n_workers: usize, seeds: Vec<u64>, test: &str) {
+    let run = run_name(test);
+    let cfg = small_config(mode);
+    let mut local = LocalVecEnv::new(&cfg, &seeds).unwrap();
+    let mut pool = Pool::start(PoolConfig::new(&run, cfg.clone(), seeds, n_workers)).unwrap();
+    assert_eq!(pool.spec(), local.spec());
+    let env_obs = local.spec().n_agents * local.spec().obs_bytes();
+    let n_actions = local.spec().n_envs * local.spec().n_agents;
+    let a = Owned::from_view(&local.reset().unwrap(), env_obs);
+    let b = Owned::from_view(&pool.reset().unwrap(), env_obs);
+    assert_eq!(a, b, "{mode:?}: reset differs");
+    let mut episodes = 0;
+    for t in 0..STEPS {
+        let act = actions(n_actions, t);
+        let a = Owned::from_view(&local.step(&act).unwrap(), env_obs);
+        let b = Owned::from_view(&pool.step(&act).unwrap(), env_obs);
+        assert!(a == b, "{mode:?}: step {t} differs");
+        episodes += a.episodes.len();
+    }
+    // max_cycles 9 over 25 steps: every environment finished at least twice,
+    // so final_obs and the episode statistics were compared too.
+    assert!(
+        episodes >= 2 * local.spec().n_envs,
+        "only {episodes} episodes ended"
+    );
+    drop(pool);
+    assert_run_clean(&run);
+}
+
+#[test]
+fn vector_obs_bit_identical_to_in_process() {
+    assert_same_as_local(ObsMode::Vector, 2, vec![11, 12, 13], "ident-vector");
+}
+
+#[test]
+fn pixels_obs_bit_identical_to_in_process() {
+    assert_same_as_local(ObsMode::Pixels, 2, vec![21, 22, 23], "ident-pixels");
+}
+
+#[test]
+fn pixels64_obs_bit_identical_to_in_process() {
+    assert_same_as_local(ObsMode::Pixels64, 1, vec![31, 32], "ident-pixels64");
+}
+
+#[test]
+fn two_pools_at_once_do_not_interfere() {
+    let (run_a, run_b) = (run_name("two-a"), run_name("two-b"));
+    let cfg_a = small_config(ObsMode::Vector);
+    let mut cfg_b = small_config(ObsMode::Vector);
+    cfg_b.n_pistons = 4;
+    let (seeds_a, seeds_b) = (vec![1, 2], vec![3, 4, 5]);
+    let mut pool_a =
+        Pool::start(PoolConfig::new(&run_a, cfg_a.clone(), seeds_a.clone(), 2)).unwrap();
+    let mut pool_b =
+        Pool::start(PoolConfig::new(&run_b, cfg_b.clone(), seeds_b.clone(), 2)).unwrap();
+    let mut local_a = LocalVecEnv::new(&cfg_a, &seeds_a).unwrap();
+    let mut local_b = LocalVecEnv::new(&cfg_b, &seeds_b).unwrap();
+    let obs_a = local_a.spec().n_agents * local_a.spec().obs_bytes();
+    let obs_b = local_b.spec().n_agents * local_b.spec().obs_bytes();
+    assert_eq!(
+        Owned::from_view(&pool_a.reset().unwrap(), obs_a),
+        Owned::from_view(&local_a.reset().unwrap(), obs_a)
+    );
+    assert_eq!(
+        Owned::from_view(&pool_b.reset().unwrap(), obs_b),
+        Owned::from_view(&local_b.reset().unwrap(), obs_b)
+    );
+    for t in 0..12 {
+        let act_a = actions(2 * 3, t);
+        let act_b = actions(3 * 4, t + 100);
+        let pa = Owned::from_view(&pool_a.step(&act_a).unwrap(), obs_a);
+        let pb = Owned::from_view(&pool_b.step(&act_b).unwrap(), obs_b);
+        assert_eq!(
+            pa,
+            Owned::from_view(&local_a.step(&act_a).unwrap(), obs_a),
+            "run a, step {t}"
+        );
+        assert_eq!(
+            pb,
+            Owned::from_view(&local_b.step(&act_b).unwrap(), obs_b),
+            "run b, step {t}"
+        );
+    }
+    // Each run's files carry only its own prefix.
+    assert!(!abi::wire::run_shm_files(&run_a).is_empty());
+    assert!(
+        abi::wire::run_shm_files(&run_a)
+            .iter()
+            .all(|p| !p.to_string_lossy().contains(&run_b))
+    );
+    drop(pool_a);
+    assert_run_clean(&run_a);
+    // Dropping one pool leaves the other working.
+    assert!(pool_b.step(&actions(12, 999)).is_ok());
+    drop(pool_b);
+    assert_run_clean(&run_b);
+}
+
+#[test]
+fn attaches_to_a_worker_started_by_hand() {
+    let run = run_name("attach");
+    let cfg = small_config(ObsMode::Vector);
+    let exe = host::pool::find_worker_exe(None).unwrap();
+    let mut worker = std::process::Command::new(exe)
+        .args([
+            "serve",
+            "--run-name",
+            &run,
+            "--worker-id",
+            "0",
+            "--n-envs",
+            "2",
+            "--config-toml",
+        ])
+        .arg(cfg.to_toml_string())
+        .spawn()
+        .unwrap();
+    let mut pool_cfg = PoolConfig::new(&run, cfg.clone(), vec![7, 8], 1);
+    pool_cfg.mode = host::pool::WorkerMode::Attach;
+    let mut pool = Pool::start(pool_cfg).unwrap();
+    assert_eq!(pool.worker_pids(), vec![worker.id()]);
+    let mut local = LocalVecEnv::new(&cfg, &[7, 8]).unwrap();
+    let env_obs = local.spec().n_agents * local.spec().obs_bytes();
+    assert_eq!(
+        Owned::from_view(&pool.reset().unwrap(), env_obs),
+        Owned::from_view(&local.reset().unwrap(), env_obs)
+    );
+    for t in 0..10 {
+        let act = actions(6, t);
+        assert_eq!(
+            Owned::from_view(&pool.step(&act).unwrap(), env_obs),
+            Owned::from_view(&local.step(&act).unwrap(), env_obs)
+        );
+    }
+    drop(pool);
+    // The pool asked the attached worker to shut down.
+    let status = worker.wait().unwrap();
+    assert!(status.success(), "worker exited with {status}");
+    assert_run_clean(&run);
+}

@@ -65,7 +65,7 @@ mod solver {
     /// One sub-step per physics step: Chipmunk's 10 iterations are Gauss-Seidel
     /// sweeps within one step, not sub-steps; rapier's PGS iterations play that role.
     pub const NUM_SOLVER_ITERATIONS: usize = 1;
-    pub const NUM_INTERNAL_PGS_ITERATIONS: usize = 4;
+    pub const NUM_INTERNAL_PGS_ITERATIONS: usize = 1;
 }
 
 /// Piston i's body x (its left end; the capsule covers [40 + 40 i, 80 + 40 i]).
@@ -114,7 +114,8 @@ pub struct Game {
     rng: Pcg64,
     world: PhysicsWorld,
     ball: RigidBodyHandle,
-    pistons: Vec<RigidBodyHandle>,
+    /// One parentless (static) collider per piston, see `build_world`.
+    pistons: Vec<ColliderHandle>,
     piston_y: Vec<f32>,
     frames: u32,
     p_prev: i32,
@@ -206,7 +207,6 @@ impl Game {
         };
 
         let w = screen_width(n);
-        let walls = world.insert_body(RigidBodyBuilder::fixed());
         let (l, r, t, b) = (40.0, w - 40.0, 40.0, 520.0);
         for (a, z) in [
             ((l, t), (r, t)),
@@ -219,23 +219,24 @@ impl Game {
                 Vector::new(z.0, z.1),
                 WALL_RADIUS,
             );
-            world.insert_collider(static_shape(shape), Some(walls));
+            world.insert_collider(static_shape(shape), None);
         }
 
         self.pistons.clear();
         for i in 0..n {
-            // Kinematic, moved only by `set_translation` (a teleport: rapier's
-            // position-based kinematic bodies derive their velocity from
-            // next_position - position, and `set_translation` sets both).
-            let body = RigidBodyBuilder::kinematic_position_based()
-                .translation(Vector::new(piston_body_x(i), self.piston_y[i]));
-            // A segment (0,0)-(30,0) of radius 5: a capsule.
+            // The reference's pistons are kinematic bodies that are only ever
+            // teleported, so they always have zero velocity. Here each piston is a
+            // parentless (static) collider moved by `Collider::set_translation`: the
+            // same teleport with zero velocity by construction, and cheaper than 20
+            // kinematic bodies, which rapier would integrate and refit every sub-step.
+            // A segment (0,0)-(30,0) of radius 5 at the body position: a capsule.
             let shape = ColliderBuilder::capsule_from_endpoints(
                 Vector::new(0.0, 0.0),
                 Vector::new(30.0, 0.0),
                 PISTON_RADIUS,
-            );
-            let (handle, _) = world.insert(body, static_shape(shape));
+            )
+            .translation(Vector::new(piston_body_x(i), self.piston_y[i]));
+            let handle = world.insert_collider(static_shape(shape), None);
             self.pistons.push(handle);
         }
 
@@ -283,8 +284,8 @@ impl Game {
             let y = (self.piston_y[i] - v * PIXELS_PER_POSITION).clamp(PISTON_Y_MIN, PISTON_Y_MAX);
             if y != self.piston_y[i] {
                 self.piston_y[i] = y;
-                if let Some(body) = self.world.bodies.get_mut(self.pistons[i]) {
-                    body.set_translation(Vector::new(piston_body_x(i), y), true);
+                if let Some(piston) = self.world.colliders.get_mut(self.pistons[i]) {
+                    piston.set_translation(Vector::new(piston_body_x(i), y));
                 }
             }
             self.world.step();
@@ -401,8 +402,8 @@ impl Game {
     pub fn set_piston_y(&mut self, i: usize, y: f32) {
         let y = y.clamp(PISTON_Y_MIN, PISTON_Y_MAX);
         self.piston_y[i] = y;
-        if let Some(body) = self.world.bodies.get_mut(self.pistons[i]) {
-            body.set_translation(Vector::new(piston_body_x(i), y), true);
+        if let Some(piston) = self.world.colliders.get_mut(self.pistons[i]) {
+            piston.set_translation(Vector::new(piston_body_x(i), y));
         }
     }
 

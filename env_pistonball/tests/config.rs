@@ -54,11 +54,15 @@ fn every_invalid_value_is_rejected() {
 
 #[test]
 fn validate_catches_direct_edits() {
-    let mut c = Config::default();
-    c.time_penalty = f32::NAN;
+    let c = Config {
+        time_penalty: f32::NAN,
+        ..Config::default()
+    };
     assert_eq!(field_of(&c.validate().unwrap_err()), "time_penalty");
-    let mut c = Config::default();
-    c.n_pistons = 1;
+    let c = Config {
+        n_pistons: 1,
+        ..Config::default()
+    };
     assert_eq!(field_of(&c.validate().unwrap_err()), "n_pistons");
     // The batch refuses an invalid config too.
     assert!(BatchEnv::new(&c, &[0]).is_err());

@@ -55,7 +55,7 @@ fn initial_heights_are_in_the_lower_half() {
     for _ in 0..20 {
         for &y in game.piston_y() {
             let d = PISTON_Y_MAX - y;
-            assert!(d >= 0.0 && d <= 28.0 && d % 4.0 == 0.0, "offset {d}");
+            assert!((0.0..=28.0).contains(&d) && d % 4.0 == 0.0, "offset {d}");
             seen[(d / 4.0) as usize] = true;
         }
         game.reset();

@@ -71,10 +71,13 @@ pub fn resolve_config(args: &TrainArgs) -> anyhow::Result<TrainConfig> {
         cfg.apply_toml(&text)
             .with_context(|| format!("in --config {}", path.display()))?;
     }
-    for assignment in &args.set {
-        let (key, value) = split_assignment(assignment).context("--set")?;
-        cfg.set(&key, &value).context("--set")?;
-    }
+    let assignments = args
+        .set
+        .iter()
+        .map(|a| split_assignment(a))
+        .collect::<anyhow::Result<Vec<_>>>()
+        .context("--set")?;
+    cfg.set_many(&assignments).context("--set")?;
     Ok(cfg)
 }
 

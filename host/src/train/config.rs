@@ -367,11 +367,25 @@ impl TrainConfig {
 
     /// Sets one key from text, as `--set key=value` does. Validates the result.
     pub fn set(&mut self, key: &str, raw: &str) -> anyhow::Result<()> {
-        let key = key.trim();
+        self.set_many(&[(key.to_string(), raw.to_string())])
+    }
+
+    /// Sets several keys, then validates once (so `--set` order does not
+    /// matter for settings checked against each other, such as the minibatch
+    /// size against the rollout size). On error nothing changes.
+    pub fn set_many(&mut self, assignments: &[(String, String)]) -> anyhow::Result<()> {
         let mut table = self.to_table()?;
-        let slot = leaf_mut(&mut table, key).ok_or_else(|| self.unknown_key(key))?;
-        *slot = parse_like(slot, raw).with_context(|| format!("setting `{key}`"))?;
-        *self = Self::from_table(table).with_context(|| format!("setting `{key}` = {raw}"))?;
+        for (key, raw) in assignments {
+            let key = key.trim();
+            let slot = leaf_mut(&mut table, key).ok_or_else(|| self.unknown_key(key))?;
+            *slot = parse_like(slot, raw).with_context(|| format!("setting `{key}`"))?;
+        }
+        let shown: Vec<String> = assignments
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        *self = Self::from_table(table)
+            .with_context(|| format!("after setting {}", shown.join(" ")))?;
         Ok(())
     }
 
@@ -590,6 +604,16 @@ mod tests {
         assert_eq!((e.episodes, e.ppo.lr), (10, 1.0));
         let err = format!("{:#}", e.apply_toml("[ppo]\nclip = 0.1\n").unwrap_err());
         assert!(err.contains("unknown config key `ppo.clip`"), "{err}");
+    }
+
+    #[test]
+    fn settings_checked_together_are_validated_after_all_assignments() {
+        let mut c = TrainConfig::default();
+        // Alone, steps = 10 would make the default minibatch too large.
+        let pairs = [("rollout.steps", "10"), ("ppo.minibatch_size", "100")];
+        c.set_many(&pairs.map(|(k, v)| (k.to_string(), v.to_string())))
+            .unwrap();
+        assert_eq!((c.rollout.steps, c.ppo.minibatch_size), (10, 100));
     }
 
     #[test]

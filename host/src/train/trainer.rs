@@ -90,7 +90,7 @@ pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn Ve
     Ok(match cfg.rollout.backend {
         EnvBackend::Local => Box::new(LocalVecEnv::new(&cfg.env, &seeds)?),
         EnvBackend::Pool => {
-            let run_name = format!("train-{}-{}", std::process::id(), now_millis());
+            let run_name = format!("tr{}-{}", std::process::id(), now_millis() % 1_000_000);
             Box::new(
                 Pool::start(PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers))
                     .context("starting the environment workers (use --set rollout.backend=local to run in-process)")?,
@@ -403,7 +403,11 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
             state.episode_rows = log.episodes.clone();
             state.clip_curve = log.clip_curve.clone();
             state.wall_time_s = wall_before + timing.total_s;
-            checkpoint::save(&req.run_dir, &model, &optim, &state)?;
+            // The final checkpoint is the last update boundary too (its model
+            // is the final one): `--resume --set episodes=N` then continues
+            // exactly as a run to N episodes would have.
+            boundary.wall_time_s = state.wall_time_s;
+            checkpoint::save(&req.run_dir, &model, &optim, &boundary)?;
             bar.finish();
             if req.finish_files {
                 let title = format!(

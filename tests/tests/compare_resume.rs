@@ -76,6 +76,7 @@ fn invocation() -> Invocation {
         command: vec!["host".into(), "compare".into()],
         cwd: "/tmp".into(),
         git_commit: None,
+        host_sha256: None,
     }
 }
 
@@ -187,21 +188,46 @@ fn a_cell_left_running_by_a_killed_study_is_recorded_as_interrupted_and_rerun() 
 }
 
 #[test]
-fn resuming_with_another_grid_is_refused_with_the_difference() {
+fn a_study_grows_by_more_seeds_without_retraining_but_refuses_other_settings() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("study");
+    let first = FakeTrainer::new(usize::MAX);
     run_study(
         &dir,
         synthetic_grid(&[15], &[0], 20),
         &invocation(),
-        &FakeTrainer::new(usize::MAX),
+        &first,
         1,
         false,
     )
     .unwrap();
-    let err = run_study(
+    assert_eq!(first.calls().len(), 3);
+
+    // One more seed: only the new seed's cells train.
+    let more = FakeTrainer::new(usize::MAX);
+    let out = run_study(
         &dir,
         synthetic_grid(&[15], &[0, 1], 20),
+        &invocation(),
+        &more,
+        1,
+        false,
+    )
+    .unwrap();
+    assert_eq!((out.skipped, out.finished), (3, 3));
+    assert!(
+        more.calls().iter().all(|id| id.ends_with("-s1")),
+        "{:?}",
+        more.calls()
+    );
+    let study = load(&dir);
+    assert_eq!(study.grid.seeds, vec![0, 1]);
+    assert_eq!(study.cells.len(), 6);
+
+    // Other training settings would make the finished cells incomparable.
+    let err = run_study(
+        &dir,
+        synthetic_grid(&[15], &[0, 1], 30),
         &invocation(),
         &FakeTrainer::new(0),
         1,
@@ -210,7 +236,14 @@ fn resuming_with_another_grid_is_refused_with_the_difference() {
     .unwrap_err();
     let msg = format!("{err:#}");
     assert!(
-        msg.contains("different grid") && msg.contains("--seeds [0, 1] instead of [0]"),
+        msg.contains("other settings") && msg.contains("--episodes Some(30) instead of Some(20)"),
         "{msg}"
+    );
+    let mut rebuilt = synthetic_grid(&[15], &[0, 1], 20);
+    rebuilt.objectives[0].sha256 = "f".repeat(64);
+    let err = run_study(&dir, rebuilt, &invocation(), &FakeTrainer::new(0), 1, false).unwrap_err();
+    assert!(
+        format!("{err:#}").contains("plugin good changed since the study began"),
+        "{err:#}"
     );
 }

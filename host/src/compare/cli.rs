@@ -72,6 +72,7 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
         cwd: cwd.clone(),
         // The checkout the study runs in, else the one the host binary is in.
         git_commit: git_commit(Path::new(&cwd)).or_else(|| exe.parent().and_then(git_commit)),
+        host_sha256: file_sha256(&exe),
     };
     let cells = grid.cells().len();
     eprintln!(
@@ -280,6 +281,18 @@ pub fn parse_sweep(text: &str) -> anyhow::Result<ParamSweep> {
         name: name.to_string(),
         values: parsed,
     })
+}
+
+/// Hex SHA-256 of a file, `None` if unreadable.
+fn file_sha256(path: &Path) -> Option<String> {
+    use sha2::{Digest, Sha256};
+    let bytes = std::fs::read(path).ok()?;
+    Some(
+        Sha256::digest(&bytes)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect(),
+    )
 }
 
 /// The checkout's commit (with `-dirty` if tracked files changed), if `cwd`

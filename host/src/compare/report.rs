@@ -318,13 +318,17 @@ fn document(
     ];
     for s in &study.sessions {
         facts.push(format!(
-            "session {}: {} jobs, {} cells run, {}",
+            "session {}: {} jobs, {} cells run, {}{}",
             format_utc(s.started_unix),
             s.jobs,
             s.cells_run,
             s.wall_s
                 .map(|w| format!("{w:.0} s"))
-                .unwrap_or_else(|| "interrupted".into())
+                .unwrap_or_else(|| "interrupted".into()),
+            s.host_sha256
+                .as_deref()
+                .map(|h| format!(", host binary sha256 {}", short(h)))
+                .unwrap_or_default()
         ));
     }
     b.push(Block::Bullets(facts));

@@ -164,11 +164,15 @@ pub struct Invocation {
     pub command: Vec<String>,
     pub cwd: String,
     pub git_commit: Option<String>,
+    /// SHA-256 of the trainer executable.
+    pub host_sha256: Option<String>,
 }
 
 /// Creates or resumes the study in `dir` for `grid` and trains every cell
-/// that is not finished, `jobs` at a time. A study folder made for another
-/// grid is refused (its finished cells would not belong to this one).
+/// that is not finished, `jobs` at a time. A study may grow or shrink its
+/// objectives, parameter values, piston counts and seeds between sessions,
+/// but a study trained with other settings or plugin builds is refused (its
+/// finished cells would not be comparable).
 pub fn run_study(
     dir: &Path,
     grid: Grid,
@@ -181,8 +185,17 @@ pub fn run_study(
         .and_then(|_| std::fs::create_dir_all(dir.join(LOGS_DIR)))
         .with_context(|| format!("cannot create the study folder {}", dir.display()))?;
     let mut study = match Study::load(dir)? {
-        Some(existing) => {
-            check_same_grid(&existing.grid, &grid, dir)?;
+        Some(mut existing) => {
+            check_compatible(&existing.grid, &grid, dir)?;
+            if existing.grid != grid {
+                let dropped = adopt_grid(&mut existing, grid);
+                if log_progress && dropped > 0 {
+                    eprintln!(
+                        "{dropped} cells of the study's earlier grid are not in this one: \
+                         left out of the report, their runs kept in {CELLS_DIR}/"
+                    );
+                }
+            }
             existing
         }
         None => Study::new(grid, invocation.git_commit.clone()),
@@ -222,6 +235,7 @@ pub fn run_study(
         wall_s: None,
         jobs,
         cells_run: 0,
+        host_sha256: invocation.host_sha256.clone(),
     });
     study.save(dir)?;
 
@@ -362,51 +376,23 @@ fn worker(
     }
 }
 
-fn check_same_grid(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Result<()> {
-    if existing == requested {
-        return Ok(());
-    }
+/// Whether a study made for `existing` can continue as `requested`: the same
+/// training settings (episodes, preset, `--set` overrides) and the same build
+/// of every plugin both name. Objectives, parameter values, piston counts and
+/// seeds may change: a study grows by adding seeds, say, without retraining.
+fn check_compatible(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Result<()> {
     let mut diffs = Vec::new();
-    let plugins = |g: &Grid| -> Vec<(String, String)> {
-        g.objectives
-            .iter()
-            .map(|p| (p.key.clone(), p.sha256.clone()))
-            .collect()
-    };
-    if plugins(existing) != plugins(requested) {
-        let names = |g: &Grid| {
-            g.objectives
-                .iter()
-                .map(|p| p.key.clone())
-                .collect::<Vec<_>>()
-                .join(",")
-        };
-        if names(existing) == names(requested) {
-            diffs.push(
-                "a plugin file changed since the study began (its sha256 differs)".to_string(),
-            );
-        } else {
+    for old in &existing.objectives {
+        if let Some(new) = requested.objectives.iter().find(|p| p.key == old.key)
+            && new.sha256 != old.sha256
+        {
             diffs.push(format!(
-                "objectives {} instead of {}",
-                names(requested),
-                names(existing)
+                "plugin {} changed since the study began (sha256 {} then, {} now)",
+                old.key,
+                &old.sha256[..old.sha256.len().min(16)],
+                &new.sha256[..new.sha256.len().min(16)]
             ));
         }
-    }
-    if existing.sweeps != requested.sweeps {
-        diffs.push("different --param values".to_string());
-    }
-    if existing.n_pistons != requested.n_pistons {
-        diffs.push(format!(
-            "--n-pistons {:?} instead of {:?}",
-            requested.n_pistons, existing.n_pistons
-        ));
-    }
-    if existing.seeds != requested.seeds {
-        diffs.push(format!(
-            "--seeds {:?} instead of {:?}",
-            requested.seeds, existing.seeds
-        ));
     }
     if existing.episodes != requested.episodes {
         diffs.push(format!(
@@ -427,12 +413,34 @@ fn check_same_grid(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Res
         ));
     }
     if diffs.is_empty() {
-        diffs.push("plugin metadata differs".to_string());
+        return Ok(());
     }
     bail!(
-        "{} holds a study with a different grid ({}); resume it with its original arguments \
-         (see its study.json) or choose a new --out",
+        "{} holds a study trained with other settings ({}); its finished cells would not be \
+         comparable. Resume it with its original settings (see its study.json; objectives, \
+         --param values, piston counts and seeds may change) or choose a new --out",
         dir.display(),
         diffs.join("; ")
     )
+}
+
+/// The study continued as `grid`: cells both grids share keep their status
+/// and attempts, new cells start pending. Returns how many earlier cells are
+/// no longer in the grid (their runs stay in cells/ and count again if a
+/// later grid includes them).
+fn adopt_grid(study: &mut Study, grid: Grid) -> usize {
+    let mut old: Vec<Cell> = std::mem::take(&mut study.cells);
+    study.cells = grid
+        .cells()
+        .into_iter()
+        .map(|new| match old.iter().position(|c| c.id == new.id) {
+            Some(i) => Cell {
+                plugin_path: new.plugin_path,
+                ..old.swap_remove(i)
+            },
+            None => new,
+        })
+        .collect();
+    study.grid = grid;
+    old.len()
 }

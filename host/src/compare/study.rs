@@ -244,6 +244,9 @@ pub struct Session {
     pub jobs: usize,
     #[serde(default)]
     pub cells_run: usize,
+    /// SHA-256 of the `host` executable that trained this session's cells.
+    #[serde(default)]
+    pub host_sha256: Option<String>,
 }
 
 /// The whole manifest.

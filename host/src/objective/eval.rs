@@ -114,23 +114,23 @@ impl Objective {
         }
         self.check_floats("loss", loss, ratio, adv)?;
         self.check_floats("dloss_dr", dloss_dr, ratio, adv)?;
-        if let Some(active) = active.as_deref() {
-            if let Some(index) = active.iter().position(|&v| v > 1) {
-                if active[index] == UNWRITTEN_FLAG {
-                    return Err(EvalError::Unwritten {
-                        plugin: self.label(),
-                        output: "active_clip",
-                        index,
-                        ratio: ratio[index],
-                        advantage: adv[index],
-                    });
-                }
-                return Err(EvalError::BadActiveFlag {
+        if let Some(active) = active.as_deref()
+            && let Some(index) = active.iter().position(|&v| v > 1)
+        {
+            if active[index] == UNWRITTEN_FLAG {
+                return Err(EvalError::Unwritten {
                     plugin: self.label(),
+                    output: "active_clip",
                     index,
-                    value: active[index],
+                    ratio: ratio[index],
+                    advantage: adv[index],
                 });
             }
+            return Err(EvalError::BadActiveFlag {
+                plugin: self.label(),
+                index,
+                value: active[index],
+            });
         }
         Ok(())
     }

@@ -557,7 +557,7 @@ mod tests {
     #[test]
     fn civil_dates() {
         assert_eq!(civil_from_days(0), (1970, 1, 1));
-        assert_eq!(civil_from_days(20_802), (2026, 12, 14));
+        assert_eq!(civil_from_days(20_801), (2026, 12, 14));
         assert_eq!(civil_from_days(11_016), (2000, 2, 29));
     }
 

@@ -246,18 +246,18 @@ pub fn scale_grads(model: &ActorCritic, grads: &mut GradientsParams, factor: f64
     model.visit(&mut Scale { grads, factor });
 }
 
-/// Every float gradient of `model`, flattened, in visiting order (tests).
-pub fn collect_grads(model: &ActorCritic, grads: &GradientsParams) -> Vec<Vec<f32>> {
+/// Every float parameter's gradient, flattened, in visiting order; `None`
+/// where a parameter got no gradient (tests).
+pub fn collect_grads(model: &ActorCritic, grads: &GradientsParams) -> Vec<Option<Vec<f32>>> {
     struct Collect<'a> {
         grads: &'a GradientsParams,
-        out: Vec<Vec<f32>>,
+        out: Vec<Option<Vec<f32>>>,
     }
     impl ModuleVisitor for Collect<'_> {
         fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            if let Some(g) = self.grads.get::<D>(param.id) {
-                self.out
-                    .push(g.into_data().try_into_vec::<f32>().unwrap_or_default());
-            }
+            let g = self.grads.get::<D>(param.id);
+            self.out
+                .push(g.map(|g| g.into_data().try_into_vec::<f32>().unwrap_or_default()));
         }
     }
     let mut c = Collect {
@@ -514,18 +514,37 @@ mod tests {
             &model,
             &GradientsParams::from_grads(direct_loss.backward(), &model),
         );
-        // Actor parameters only receive gradients (critic: none from the policy term).
+        // Same parameters in the same order; the critic gets no gradient from
+        // the direct loss and an exactly zero one from the injected loss
+        // (whose value and entropy terms are weighted 0).
         assert_eq!(injected.len(), direct.len());
-        assert!(!injected.is_empty());
         let mut max_diff = 0.0f32;
         let mut max_abs = 0.0f32;
+        let mut compared = 0;
         for (a, b) in injected.iter().zip(&direct) {
-            assert_eq!(a.len(), b.len());
-            for (x, y) in a.iter().zip(b) {
-                max_diff = max_diff.max((x - y).abs());
-                max_abs = max_abs.max(y.abs());
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    assert_eq!(a.len(), b.len());
+                    compared += 1;
+                    for (x, y) in a.iter().zip(b) {
+                        max_diff = max_diff.max((x - y).abs());
+                        max_abs = max_abs.max(y.abs());
+                    }
+                }
+                (Some(a), None) => assert!(
+                    a.iter().all(|&x| x == 0.0),
+                    "a parameter outside the policy moved"
+                ),
+                (None, Some(_)) => {
+                    panic!("the injected loss misses a parameter the direct loss reaches")
+                }
+                (None, None) => {}
             }
         }
+        assert_eq!(
+            compared, 6,
+            "the actor torso (2 layers) and head: 3 weights + 3 biases"
+        );
         assert!(max_abs > 1e-3, "gradients must be non-trivial: {max_abs}");
         assert!(max_diff <= 1e-5, "max abs difference {max_diff}");
     }
@@ -579,6 +598,7 @@ mod tests {
         let by_hand = before
             .iter()
             .flatten()
+            .flatten()
             .map(|&x| f64::from(x).powi(2))
             .sum::<f64>()
             .sqrt();
@@ -586,7 +606,7 @@ mod tests {
         scale_grads(&model, &mut grads, 0.5 / norm);
         assert!((global_grad_norm(&model, &grads) - 0.5).abs() < 1e-4);
         let after = collect_grads(&model, &grads);
-        for (a, b) in before.iter().zip(&after) {
+        for (a, b) in before.iter().flatten().zip(after.iter().flatten()) {
             for (x, y) in a.iter().zip(b) {
                 assert!((f64::from(*x) * 0.5 / norm - f64::from(*y)).abs() < 1e-6);
             }

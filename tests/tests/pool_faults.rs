@@ -27,9 +27,17 @@ fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
     pool.reset().unwrap();
     local0.reset().unwrap();
     let mut before = None;
+    // Steps of each environment's running episode, to check what the
+    // interrupted episodes report.
+    let mut running_len = [0u32; 4];
     for t in 0..4 {
         let act = actions(n_act, t);
-        before = Some(Owned::from_view(&pool.step(&act).unwrap(), env_obs));
+        let view = Owned::from_view(&pool.step(&act).unwrap(), env_obs);
+        for (e, len) in running_len.iter_mut().enumerate() {
+            let ended = view.terminated[e] != 0 || view.truncated[e] != 0;
+            *len = if ended { 0 } else { *len + 1 };
+        }
+        before = Some(view);
         local0.step(&act[..6]).unwrap();
     }
     let before = before.unwrap();
@@ -71,7 +79,9 @@ fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
             .episodes
             .iter()
             .filter(|e| e.interrupted)
-            .all(|e| e.length == 4 && !e.success)
+            .all(|e| e.length == running_len[e.env] && !e.success),
+        "{:?}",
+        after.episodes
     );
     // Worker 0's envs are untouched by the crash.
     assert_eq!(after.obs[..2 * env_obs], expected0.obs[..]);
@@ -165,9 +175,10 @@ fn host_killed_workers_exit_and_next_run_starts_cleanly() {
     let pids: Vec<u32> = stdout
         .lines()
         .map_while(Result::ok)
+        // The harness may print "test host_process_helper ... " on the same line.
         .find_map(|l| {
-            l.strip_prefix("PIDS ")
-                .map(|p| p.split(' ').map(|x| x.parse().unwrap()).collect())
+            l.split_once("PIDS ")
+                .map(|(_, p)| p.split(' ').map(|x| x.parse().unwrap()).collect())
         })
         .expect("helper printed no worker pids");
     assert_eq!(pids.len(), 2);

@@ -373,7 +373,7 @@ macro_rules! export_objective {
             unsafe {
                 $crate::sdk::dispatch(args, __CLIPLAB_PARAMS, |mut buffers| {
                     let prepared = $prepare(buffers.params);
-                    buffers.fill(|r, a| $sample(r, a, &prepared));
+                    buffers.fill(#[inline(always)] |r, a| $sample(r, a, &prepared));
                     Ok(())
                 })
             }
@@ -392,7 +392,7 @@ macro_rules! export_objective {
             unsafe {
                 $crate::sdk::dispatch(args, __CLIPLAB_PARAMS, |mut buffers| {
                     let params = buffers.params;
-                    buffers.fill(|r, a| $sample(r, a, params));
+                    buffers.fill(#[inline(always)] |r, a| $sample(r, a, params));
                     Ok(())
                 })
             }

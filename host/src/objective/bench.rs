@@ -44,9 +44,15 @@ macro_rules! inline_fn {
     ($family:path) => {
         |ratio, adv, params, loss, dloss, active| {
             let prepared = ClipParams::from_params(params);
-            fill_samples(ratio, adv, loss, dloss, active, |r, a| {
-                $family.sample(&prepared, r, a)
-            });
+            fill_samples(
+                ratio,
+                adv,
+                loss,
+                dloss,
+                active,
+                #[inline(always)]
+                |r, a| $family.sample(&prepared, r, a),
+            );
         }
     };
 }
@@ -119,6 +125,10 @@ fn median(mut values: Vec<f64>) -> f64 {
 }
 
 /// Median samples/s of (inline, raw plugin, checked plugin).
+///
+/// Each call takes the next of several input windows, so that the branch
+/// predictor cannot learn a small batch by heart (a trainer never passes the
+/// same batch twice).
 fn measure(
     objective: &Objective,
     inline: InlineFn,
@@ -126,27 +136,53 @@ fn measure(
     args: &BenchArgs,
 ) -> anyhow::Result<[f64; 3]> {
     let params: Vec<f64> = objective.params().iter().map(|p| p.default).collect();
-    let (ratio, adv) = inputs(n);
+    let windows = (1usize << 16).div_ceil(n).max(1);
+    let (ratio, adv) = inputs(windows * n);
+    let window = |k: usize| (k % windows) * n..(k % windows + 1) * n;
     let mut bufs: [Buffers; 3] = std::array::from_fn(|_| Buffers {
         loss: vec![0.0; n],
         dloss: vec![0.0; n],
         active: vec![0; n],
     });
     let [b_inline, b_raw, b_checked] = &mut bufs;
-    // Fail early, outside the timed loops, if the plugin misbehaves.
+
+    // Fail early, outside the timed loops, if the plugin misbehaves or does
+    // not compute what the inline formula computes.
+    let w = window(0);
     objective.eval(
-        &ratio,
-        &adv,
+        &ratio[w.clone()],
+        &adv[w.clone()],
         &params,
         &mut b_checked.loss,
         &mut b_checked.dloss,
         Some(&mut b_checked.active),
     )?;
+    inline(
+        &ratio[w.clone()],
+        &adv[w],
+        &params,
+        &mut b_inline.loss,
+        &mut b_inline.dloss,
+        Some(&mut b_inline.active),
+    );
+    if b_inline.loss != b_checked.loss
+        || b_inline.dloss != b_checked.dloss
+        || b_inline.active != b_checked.active
+    {
+        bail!(
+            "plugin {} and its inline formula disagree; the benchmark would compare different code",
+            objective.label()
+        );
+    }
+
+    let (mut k_inline, mut k_raw, mut k_checked) = (0usize, 0usize, 0usize);
     let mut paths: [Box<dyn FnMut() + '_>; 3] = [
         Box::new(|| {
+            let w = window(k_inline);
+            k_inline += 1;
             inline(
-                black_box(&ratio),
-                &adv,
+                black_box(&ratio[w.clone()]),
+                &adv[w],
                 &params,
                 &mut b_inline.loss,
                 &mut b_inline.dloss,
@@ -155,9 +191,11 @@ fn measure(
             black_box(&b_inline.loss);
         }),
         Box::new(|| {
+            let w = window(k_raw);
+            k_raw += 1;
             let outcome = objective.call_raw(
-                black_box(&ratio),
-                &adv,
+                black_box(&ratio[w.clone()]),
+                &adv[w],
                 &params,
                 &mut b_raw.loss,
                 &mut b_raw.dloss,
@@ -166,9 +204,11 @@ fn measure(
             black_box(&outcome.is_ok());
         }),
         Box::new(|| {
+            let w = window(k_checked);
+            k_checked += 1;
             let result = objective.eval(
-                black_box(&ratio),
-                &adv,
+                black_box(&ratio[w.clone()]),
+                &adv[w],
                 &params,
                 &mut b_checked.loss,
                 &mut b_checked.dloss,
@@ -187,16 +227,6 @@ fn measure(
         for (k, f) in paths.iter_mut().enumerate() {
             timings[k].push(time_calls(iters[k], f.as_mut()));
         }
-    }
-    drop(paths);
-    if b_inline.loss != b_checked.loss
-        || b_inline.dloss != b_checked.dloss
-        || b_inline.active != b_checked.active
-    {
-        bail!(
-            "plugin {} and its inline formula disagree; the benchmark compares different code",
-            objective.label()
-        );
     }
     Ok(timings.map(|t| n as f64 / median(t)))
 }

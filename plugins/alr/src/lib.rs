@@ -10,6 +10,7 @@
 
 use abi::clip::{ALR, ClipParams, Sample};
 
+#[inline(always)]
 fn sample(r: f32, advantage: f32, params: &ClipParams) -> Sample {
     ALR.sample(params, r, advantage)
 }

@@ -10,6 +10,7 @@
 
 use abi::clip::{ClipParams, PPO, Sample};
 
+#[inline(always)]
 fn sample(r: f32, advantage: f32, params: &ClipParams) -> Sample {
     PPO.sample(params, r, advantage)
 }

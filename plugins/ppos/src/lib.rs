@@ -10,6 +10,7 @@
 
 use abi::clip::{ClipParams, PPOS, Sample};
 
+#[inline(always)]
 fn sample(r: f32, advantage: f32, params: &ClipParams) -> Sample {
     PPOS.sample(params, r, advantage)
 }

@@ -10,6 +10,7 @@
 
 use abi::clip::{ClipParams, RB_ALR, Sample};
 
+#[inline(always)]
 fn sample(r: f32, advantage: f32, params: &ClipParams) -> Sample {
     RB_ALR.sample(params, r, advantage)
 }

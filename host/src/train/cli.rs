@@ -215,6 +215,7 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         quiet: args.quiet,
         resume,
         finish_files: true,
+        max_updates: None,
     })?;
     match result.outcome {
         Outcome::Interrupted => Ok(ExitCode::from(130)),

@@ -143,6 +143,8 @@ pub struct TrainRequest<'a> {
     pub resume: bool,
     /// Write summary and curves at the end (the benchmark turns this off).
     pub finish_files: bool,
+    /// Stop after this many updates (the benchmark); None: run to `episodes`.
+    pub max_updates: Option<u64>,
 }
 
 pub struct TrainResult {
@@ -376,6 +378,9 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
         }
         if interrupted() {
             outcome = Outcome::Interrupted;
+            break;
+        }
+        if req.max_updates.is_some_and(|m| state.update >= m) {
             break;
         }
     }

@@ -334,6 +334,19 @@ mod tests {
     }
 
     #[test]
+    fn canonical_form_is_readable_and_stable() {
+        let s = Config::paper().to_toml_string();
+        assert!(s.starts_with("n_pistons = 15\n"), "{s}");
+        assert!(
+            s.contains("time_penalty = -0.1\n"),
+            "shortest float form: {s}"
+        );
+        assert!(s.contains("obs_mode = \"vector\""), "{s}");
+        // The fingerprint is a pure function of this text (FNV-1a, no random keys).
+        assert_eq!(Config::paper().fingerprint(), Config::paper().fingerprint());
+    }
+
+    #[test]
     fn partial_toml_takes_defaults() {
         let c = Config::from_toml_str("n_pistons = 7\nobs_mode = \"pixels64\"\n").unwrap();
         assert_eq!(c.n_pistons, 7);

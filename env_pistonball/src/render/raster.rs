@@ -76,8 +76,13 @@ impl Canvas<'_> {
         if r.is_empty() {
             return;
         }
-        for y in r.y0..r.y1 {
-            self.fill_span(r.x0 as usize, r.x1 as usize, y as usize, color);
+        let (x0, x1) = (r.x0 as usize * 3, r.x1 as usize * 3);
+        let pitch = self.width * 3;
+        let first = r.y0 as usize * pitch;
+        self.fill_span(r.x0 as usize, r.x1 as usize, r.y0 as usize, color);
+        // The other rows are copies of the first one.
+        for y in r.y0 as usize + 1..r.y1 as usize {
+            self.rgb.copy_within(first + x0..first + x1, y * pitch + x0);
         }
     }
 
@@ -88,9 +93,18 @@ impl Canvas<'_> {
         if color[0] == color[1] && color[1] == color[2] {
             // Grey levels (white above all) fill as a plain memset.
             span.fill(color[0]);
-        } else {
+        } else if span.len() <= 48 {
             for px in span.chunks_exact_mut(3) {
                 px.copy_from_slice(&color);
+            }
+        } else {
+            // Long spans: one pixel, then copies doubling the filled part.
+            span[..3].copy_from_slice(&color);
+            let mut filled = 3;
+            while filled < span.len() {
+                let n = filled.min(span.len() - filled);
+                span.copy_within(..n, filled);
+                filled += n;
             }
         }
     }

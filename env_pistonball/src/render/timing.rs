@@ -23,6 +23,12 @@ pub struct RenderTimings {
     pub gray_push: Duration,
     /// `GrayStack64::write` for every piston (the `pixels64` observation).
     pub gray_write: Duration,
+    /// For comparison: `Frame::draw_reset` (everything repainted) of the
+    /// same state.
+    pub draw_full: Duration,
+    /// For comparison: `GrayStack64::push` of a frame that is not the next
+    /// paint of the last one pushed (everything recomputed).
+    pub gray_push_full: Duration,
 }
 
 /// A small deterministic generator (PCG-style LCG), enough for a trajectory.
@@ -64,7 +70,9 @@ pub fn measure(n_pistons: usize, steps: usize) -> RenderTimings {
     };
     frame.draw_reset(&view);
     stack.reset(&frame);
-    let mut samples = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+    let mut full_frame = Frame::new(n);
+    let mut full_stack = GrayStack64::new(n);
+    let mut samples: [Vec<Duration>; 6] = Default::default();
     for _ in 0..steps {
         for y in ys.iter_mut() {
             let action = (rng.next_unit() * 3.0).floor() - 1.0;
@@ -94,12 +102,25 @@ pub fn measure(n_pistons: usize, steps: usize) -> RenderTimings {
             stack.write(piston, &mut small);
         }
         let t4 = Instant::now();
-        for (s, d) in samples.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2, t4 - t3]) {
+        full_frame.draw_reset(&view);
+        let t5 = Instant::now();
+        full_frame.mark_all_changed();
+        full_stack.push(&full_frame);
+        let t6 = Instant::now();
+        let stages = [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5];
+        for (s, d) in samples.iter_mut().zip(stages) {
             s.push(d);
         }
         std::hint::black_box((&crop, &small));
     }
-    let [draw, crops, gray_push, gray_write] = samples.map(median);
+    let [
+        draw,
+        crops,
+        gray_push,
+        gray_write,
+        draw_full,
+        gray_push_full,
+    ] = samples.map(median);
     RenderTimings {
         n_pistons: n,
         steps,
@@ -107,5 +128,7 @@ pub fn measure(n_pistons: usize, steps: usize) -> RenderTimings {
         crops,
         gray_push,
         gray_write,
+        draw_full,
+        gray_push_full,
     }
 }

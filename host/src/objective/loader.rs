@@ -363,3 +363,9 @@ fn read_params(path: &Path, desc: &ObjectiveDescriptor) -> Result<Vec<ParamSpec>
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
+
+// The trainer shares one Objective between threads.
+const _: () = {
+    const fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<Objective>();
+};

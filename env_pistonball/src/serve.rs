@@ -58,6 +58,10 @@ pub struct ServeArgs {
     /// (the transport benchmark's baseline).
     #[arg(long, hide = true)]
     pub uds: Option<PathBuf>,
+    /// Answer every reset and step without touching the environments (the
+    /// payload is left as it is): measures the transport alone.
+    #[arg(long, hide = true)]
+    pub no_env: bool,
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<()> {
@@ -71,7 +75,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(path) = &args.uds {
-        return uds::serve(path, &config, args.n_envs);
+        return uds::serve(path, &config, args.n_envs, args.no_env);
     }
     let mut server = Server::new(&args, config)?;
     server.serve()
@@ -312,6 +316,7 @@ struct Server {
     stepper: Stepper,
     host_pid: Option<u32>,
     idle_exit: Option<Duration>,
+    no_env: bool,
     // Ports before services before the node: fields drop in this order.
     requests: wire::RequestSubscriber,
     replies: wire::ReplyPublisher,
@@ -351,6 +356,7 @@ impl Server {
             config,
             host_pid: args.host_pid,
             idle_exit: (args.idle_exit_s > 0).then(|| Duration::from_secs(args.idle_exit_s)),
+            no_env: args.no_env,
             requests: wire::request_subscriber(&request_service)?,
             replies: wire::reply_publisher(&reply_service, capacity)?,
             wake_me: wire::listener(&wake_service)?,
@@ -465,11 +471,13 @@ impl Server {
         // bytes of earlier samples, so every byte is initialised memory; u8
         // has no invalid bit patterns. The batch overwrites every part the
         // wire contract defines (obs, rewards, flags; final_obs only where an
-        // episode ended, which is all the contract promises).
+        // episode ended, which is all the contract promises); with --no-env
+        // the old bytes stay.
         let bytes: &mut [u8] =
             unsafe { &mut *(uninit as *mut [std::mem::MaybeUninit<u8>] as *mut [u8]) };
         let started = Instant::now();
         match kind {
+            _ if self.no_env => {}
             RequestKind::Reset => {
                 if payload.len() != self.n_envs * 8 {
                     bail!(

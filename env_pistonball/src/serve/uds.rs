@@ -17,7 +17,7 @@ use crate::config::Config;
 
 /// Accepts one connection on `path` and serves it until it closes or asks to
 /// shut down.
-pub fn serve(path: &Path, config: &Config, n_envs: usize) -> anyhow::Result<()> {
+pub fn serve(path: &Path, config: &Config, n_envs: usize, no_env: bool) -> anyhow::Result<()> {
     let listener =
         UnixListener::bind(path).with_context(|| format!("cannot bind {}", path.display()))?;
     let (mut stream, _) = listener
@@ -52,6 +52,7 @@ pub fn serve(path: &Path, config: &Config, n_envs: usize) -> anyhow::Result<()> 
             &mut bytemuck::cast_slice_mut(&mut reply_words)[..layout.total_len()];
         let started = Instant::now();
         match RequestKind::from_u32(req.kind) {
+            Some(RequestKind::Reset | RequestKind::Step) if no_env => {}
             Some(RequestKind::Reset) => {
                 let seeds: Vec<u64> = request[..len]
                     .chunks_exact(8)

@@ -116,20 +116,34 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         rows.push(measure_mode(&args, &config, &exe)?);
     }
     println!(
-        "| mode | payload/step | iox2 RTT p50 / p99 (ms) | UDS RTT p50 / p99 (ms) | iox2 overhead p50 / p99 (us) | UDS overhead p50 (us) | UDS/iox2 overhead | in-process env-steps/s | pool(1) env-steps/s | pool(2) env-steps/s |"
+        "Transport only (workers answer without stepping; payload not written), round trip in us:\n"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    for row in &rows {
-        println!("{row}");
+    println!(
+        "| mode | payload/step | iceoryx2 p50 / p99 | Unix socket p50 / p99 | socket / iceoryx2 (p50) |"
+    );
+    println!("|---|---|---|---|---|");
+    for (transport, _) in &rows {
+        println!("{transport}");
+    }
+    println!(
+        "\nFull steps (overhead = round trip - worker's environment time; env-steps/s = E x batch steps/s):\n"
+    );
+    println!(
+        "| mode | iceoryx2 RTT p50 / p99 (ms) | socket RTT p50 / p99 (ms) | iceoryx2 overhead p50 / p99 (us) | socket overhead p50 (us) | socket / iceoryx2 overhead | in-process env-steps/s | pool(1) env-steps/s (vs in-process) | pool(2) env-steps/s (vs in-process) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for (_, step) in &rows {
+        println!("{step}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// One mode's (transport-only row, full-step row).
 fn measure_mode(
     args: &BenchArgs,
     config: &Config,
     exe: &std::path::Path,
-) -> anyhow::Result<String> {
+) -> anyhow::Result<(String, String)> {
     let seeds: Vec<u64> = (0..args.n_envs as u64).map(|s| 1000 + s).collect();
     let n_actions = args.n_envs * config.n_pistons;
     let layout = env_pistonball::serve::step_layout(config, args.n_envs);
@@ -141,42 +155,46 @@ fn measure_mode(
         n_actions,
         |_| Duration::ZERO,
     )?;
-    eprintln!("[{name}] pool, 1 worker ...");
-    let pool1 = {
-        let mut cfg = PoolConfig::new(
-            format!("bench-{}-{name}-1", std::process::id()),
-            config.clone(),
-            seeds.clone(),
-            1,
-        );
+    let pool_run = |workers: usize, no_env: bool| -> anyhow::Result<Timings> {
+        let tag = if no_env { "t" } else { "s" };
+        let run = format!("bench-{}-{name}-{workers}{tag}", std::process::id());
+        let mut cfg = PoolConfig::new(run, config.clone(), seeds.clone(), workers);
         cfg.worker_exe = Some(exe.to_path_buf());
+        if no_env {
+            cfg.extra_worker_args = vec!["--no-env".into()];
+        }
         let mut pool = Pool::start(cfg)?;
-        measure_vecenv(&mut pool, args, n_actions, |p| p.last_env_time())?
+        measure_vecenv(&mut pool, args, n_actions, |p| p.last_env_time())
     };
+    eprintln!("[{name}] transport only (no environment work): iceoryx2, Unix socket ...");
+    let pure_iox = pool_run(1, true)?;
+    let pure_uds = measure_uds(args, config, exe, &seeds, true)?;
+    eprintln!("[{name}] pool, 1 worker ...");
+    let pool1 = pool_run(1, false)?;
     eprintln!("[{name}] pool, 2 workers ...");
     let pool2 = if args.n_envs >= 2 {
-        let mut cfg = PoolConfig::new(
-            format!("bench-{}-{name}-2", std::process::id()),
-            config.clone(),
-            seeds.clone(),
-            2,
-        );
-        cfg.worker_exe = Some(exe.to_path_buf());
-        let mut pool = Pool::start(cfg)?;
-        Some(measure_vecenv(&mut pool, args, n_actions, |p| {
-            p.last_env_time()
-        })?)
+        Some(pool_run(2, false)?)
     } else {
         None
     };
     eprintln!("[{name}] Unix socket ...");
-    let uds = measure_uds(args, config, exe, &seeds)?;
+    let uds = measure_uds(args, config, exe, &seeds, false)?;
     let ratio = |t: &Timings| t.env_steps_per_s(args.n_envs) / local.env_steps_per_s(args.n_envs);
     let payload_mb = layout.total_len() as f64 / 1e6;
     let iox_over = quantile(&pool1.overhead, 0.5);
     let uds_over = quantile(&uds.overhead, 0.5);
-    Ok(format!(
-        "| {name} | {payload_mb:.2} MB | {} / {} | {} / {} | {} / {} | {} | {:.0}x | {:.0} | {:.0} ({:.0}%) | {} |",
+    let pure_iox_p50 = quantile(&pure_iox.round_trip, 0.5);
+    let pure_uds_p50 = quantile(&pure_uds.round_trip, 0.5);
+    let transport = format!(
+        "| {name} | {payload_mb:.2} MB | {} / {} | {} / {} | {:.0}x |",
+        us(pure_iox_p50),
+        us(quantile(&pure_iox.round_trip, 0.99)),
+        us(pure_uds_p50),
+        us(quantile(&pure_uds.round_trip, 0.99)),
+        pure_uds_p50.as_secs_f64() / pure_iox_p50.as_secs_f64().max(1e-9),
+    );
+    let step = format!(
+        "| {name} | {} / {} | {} / {} | {} / {} | {} | {:.0}x | {:.0} | {:.0} ({:.0}%) | {} |",
         ms(quantile(&pool1.round_trip, 0.5)),
         ms(quantile(&pool1.round_trip, 0.99)),
         ms(quantile(&uds.round_trip, 0.5)),
@@ -193,7 +211,8 @@ fn measure_mode(
             t.env_steps_per_s(args.n_envs),
             100.0 * ratio(&t)
         )),
-    ))
+    );
+    Ok((transport, step))
 }
 
 /// Steps a `VecEnv`; `env_time` gives the environment work inside a step.
@@ -234,6 +253,7 @@ fn measure_uds(
     config: &Config,
     exe: &std::path::Path,
     seeds: &[u64],
+    no_env: bool,
 ) -> anyhow::Result<Timings> {
     let dir = std::env::temp_dir().join(format!("cliplab-uds-{}", std::process::id()));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -251,6 +271,7 @@ fn measure_uds(
         .arg(config.to_toml_string())
         .arg("--uds")
         .arg(&path)
+        .args(no_env.then_some("--no-env"))
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())

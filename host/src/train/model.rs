@@ -44,6 +44,9 @@ pub struct Cnn {
     critic: Linear,
 }
 
+// The CNN variant is larger; there is one network per trainer, so boxing
+// would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
 pub enum ActorCritic {
     Mlp(Mlp),
@@ -245,14 +248,14 @@ pub fn orthogonal(rows: usize, cols: usize, gain: f64, rng: &mut Pcg64) -> Vec<f
         .map(|_| (0..len).map(|_| normal(rng)).collect())
         .collect();
     for i in 0..k {
-        for j in 0..i {
-            let dot: f64 = (0..len).map(|t| vecs[i][t] * vecs[j][t]).sum();
-            for t in 0..len {
-                vecs[i][t] -= dot * vecs[j][t];
-            }
+        let (done, rest) = vecs.split_at_mut(i);
+        let v = &mut rest[0];
+        for u in done.iter() {
+            let dot: f64 = v.iter().zip(u).map(|(a, b)| a * b).sum();
+            v.iter_mut().zip(u).for_each(|(a, b)| *a -= dot * b);
         }
-        let norm = vecs[i].iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
-        vecs[i].iter_mut().for_each(|x| *x /= norm);
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
+        v.iter_mut().for_each(|x| *x /= norm);
     }
     let mut out = vec![0.0f32; rows * cols];
     for r in 0..rows {

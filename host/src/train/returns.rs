@@ -42,7 +42,7 @@ pub fn gae(r: &Rollout, gamma: f64, lambda: f64) -> (Vec<f32>, Vec<f32>) {
     let s_n = r.streams;
     let n = r.rewards.len();
     assert!(
-        s_n > 0 && n % s_n == 0,
+        s_n > 0 && n.is_multiple_of(s_n),
         "rollout length {n} is not a multiple of {s_n} streams"
     );
     let steps = n / s_n;

@@ -335,10 +335,13 @@ where
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
                 (l.min(v), h.max(v))
             });
-        let (lo, hi) = if lo.is_finite() && hi > lo {
+        // No episodes yet: a unit range; a constant series: a unit band around it.
+        let (lo, hi) = if !lo.is_finite() {
+            (0.0, 1.0)
+        } else if hi > lo {
             (lo, hi)
         } else {
-            (lo.min(0.0).max(-1.0), lo.max(0.0) + 1.0)
+            (lo - 0.5, hi + 0.5)
         };
         let pad = (hi - lo) * 0.05;
         let mut chart = ChartBuilder::on(panel)

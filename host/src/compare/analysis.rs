@@ -107,15 +107,22 @@ pub struct PairComparison {
 pub enum PairMetric {
     LastSuccess,
     SuccessAuc,
+    WholeReturn,
 }
 
 impl PairMetric {
-    pub const ALL: [PairMetric; 2] = [PairMetric::LastSuccess, PairMetric::SuccessAuc];
+    pub const ALL: [PairMetric; 3] = [
+        PairMetric::LastSuccess,
+        PairMetric::SuccessAuc,
+        PairMetric::WholeReturn,
+    ];
 
     pub fn description(self) -> &'static str {
         match self {
             PairMetric::LastSuccess => "success rate over the last 100 episodes",
             PairMetric::SuccessAuc => "area under the success curve",
+            // Success and speed together: every step costs the time penalty.
+            PairMetric::WholeReturn => "average episode return over the whole run",
         }
     }
 
@@ -123,6 +130,7 @@ impl PairMetric {
         match self {
             PairMetric::LastSuccess => s.last.success,
             PairMetric::SuccessAuc => s.auc,
+            PairMetric::WholeReturn => s.whole.ret,
         }
     }
 }

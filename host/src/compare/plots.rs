@@ -122,6 +122,7 @@ where
         chart
             .configure_mesh()
             .x_desc("episode")
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .y_desc(metric.axis())
             .label_style((FONT_FAMILY, 13))
             .axis_desc_style((FONT_FAMILY, 14))
@@ -154,7 +155,8 @@ where
                 });
         }
         let position = match metric {
-            CurveMetric::Success | CurveMetric::Return => SeriesLabelPosition::UpperLeft,
+            // Success and return rise to the top: the legend goes where the curves are not.
+            CurveMetric::Success | CurveMetric::Return => SeriesLabelPosition::LowerRight,
             CurveMetric::Length | CurveMetric::ClipFraction => SeriesLabelPosition::UpperRight,
         };
         chart

@@ -462,6 +462,19 @@ fn document(
                 })
                 .collect(),
         });
+        // Full windows only: a threshold met within the first window shows as that window's end.
+        let floor = p
+            .rows
+            .iter()
+            .flat_map(|r| &r.seeds)
+            .find(|s| s.reach.contains(&Some(s.last_window)))
+            .map(|s| s.last_window);
+        if let Some(floor) = floor {
+            b.push(Block::Paragraph(format!(
+                "Episode {floor} is the end of the first full window, the earliest a threshold can be seen: \
+                 a value of {floor} means the threshold was met by then, possibly earlier."
+            )));
+        }
         for table in &p.pair_tables {
             b.push(Block::Heading(
                 3,

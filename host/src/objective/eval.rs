@@ -115,7 +115,7 @@ impl Objective {
         self.check_floats("loss", loss, ratio, adv)?;
         self.check_floats("dloss_dr", dloss_dr, ratio, adv)?;
         if let Some(active) = active.as_deref()
-            && let Some(index) = active.iter().position(|&v| v > 1)
+            && let Some(index) = first_index(active, |&v| v > 1)
         {
             if active[index] == UNWRITTEN_FLAG {
                 return Err(EvalError::Unwritten {
@@ -215,7 +215,7 @@ impl Objective {
         ratio: &[f32],
         adv: &[f32],
     ) -> Result<(), EvalError> {
-        let Some(index) = values.iter().position(|v| !v.is_finite()) else {
+        let Some(index) = first_index(values, |v| !v.is_finite()) else {
             return Ok(());
         };
         let value = values[index];
@@ -239,4 +239,18 @@ impl Objective {
             })
         }
     }
+}
+
+/// The first index where `bad` holds. Scans in branch-free chunks (which the
+/// compiler vectorises) and only searches inside a chunk that has a hit, so
+/// that checking every output costs little next to computing it.
+fn first_index<T>(values: &[T], bad: impl Fn(&T) -> bool) -> Option<usize> {
+    const CHUNK: usize = 1024;
+    for (c, chunk) in values.chunks(CHUNK).enumerate() {
+        let any = chunk.iter().fold(false, |acc, v| acc | bad(v));
+        if any {
+            return chunk.iter().position(&bad).map(|i| c * CHUNK + i);
+        }
+    }
+    None
 }

@@ -13,6 +13,8 @@
 //! runs/<study>/report.md, report.html (self-contained), report.json
 //! runs/<study>/report/           figures (SVG and PNG)
 //! ```
+//!
+//! `RESULTS.md` next to this file reports the six-objective cpu-preset study.
 
 pub mod analysis;
 pub mod cli;

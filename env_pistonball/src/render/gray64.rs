@@ -18,7 +18,10 @@
 //!   the same order, so it matches tinyscaler 1.2.8 bit for bit (checked on
 //!   random and on palette images).
 //! - `frame_stack_v1` keeps the last 4 frames, oldest first (the tutorial then
-//!   moves the stack axis first: 4 x 64 x 64).
+//!   moves the stack axis first: 4 x 64 x 64). At reset SuperSuit starts from
+//!   zeros, so the first observation of an episode is [0, 0, 0, frame]:
+//!   that is [`GrayStack64::reset_zeroed`]. [`GrayStack64::reset`] (the
+//!   renderer's contract) instead repeats the first frame in all 4 slots.
 //!
 //! Only the 128 source rows and the columns that bilinear sampling reads are
 //! converted to grey, and the vertical blend of a frame row is shared by all

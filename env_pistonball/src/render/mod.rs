@@ -10,9 +10,15 @@
 //! change: the ball and the pistons (the white play area under them), and the
 //! whole background only when the reference repaints it.
 //!
+//! Checked against the real reference (PettingZoo 1.28.0 with pygame-ce
+//! 2.5.8): every pixel outside the sprite boxes is identical, frame after
+//! frame, and the 64 x 64 stacks equal SuperSuit's bytes; see
+//! `reference_check/README.md` and `tests/render_reference.rs`.
+//!
 //! Submodules: [`raster`] (pygame-exact primitives), [`palette`] (colours and
 //! sprite stand-ins), [`scene`] (the paint order), [`gray64`] (the paper's
-//! preprocessing), [`export`] (PNG and GIF).
+//! preprocessing), [`export`] (PNG and GIF), [`timing`] (a per-stage timing
+//! hook for bench subcommands).
 
 pub mod export;
 pub mod gray64;

@@ -14,12 +14,13 @@ pub fn run_name(test: &str) -> String {
 
 /// A small, fast config whose episodes end within a few steps.
 pub fn small_config(mode: ObsMode) -> Config {
-    let mut cfg = Config::default();
-    cfg.n_pistons = 3;
-    cfg.continuous = false;
-    cfg.max_cycles = 9;
-    cfg.obs_mode = mode;
-    cfg
+    Config {
+        n_pistons: 3,
+        continuous: false,
+        max_cycles: 9,
+        obs_mode: mode,
+        ..Config::default()
+    }
 }
 
 /// Deterministic discrete actions (0, 1, 2) for step `t`.

@@ -13,7 +13,7 @@ pub type ReplySample = Sample<ipc::Service, [u8], ReplyHeader>;
 /// What arrived from a worker.
 pub enum Reply {
     /// A hello: its header and the worker's config as TOML.
-    Hello(ReplyHeader, String),
+    Hello(Box<ReplyHeader>, String),
     /// The step reply to the awaited request; now held in `current`.
     Step,
     /// The worker could not serve the awaited request.
@@ -116,7 +116,7 @@ impl WorkerLink {
             match ReplyKind::from_u32(header.kind) {
                 Some(ReplyKind::Hello) => {
                     let toml = String::from_utf8_lossy(&sample.payload()[..len]).into_owned();
-                    return Ok(Some(Reply::Hello(header, toml)));
+                    return Ok(Some(Reply::Hello(Box::new(header), toml)));
                 }
                 Some(ReplyKind::Step) if header.seq == self.awaited => {
                     if len < self.layout.total_len() {

@@ -119,10 +119,12 @@ fn short_run_through_the_pool_writes_the_whole_run_directory() {
     }
 
     // The run's policy evaluates.
+    let gif = dir.path().join("episode.gif");
     let eval = host()
         .args(["eval"])
         .arg(&run)
-        .args(["--episodes", "4", "--n-envs", "2"])
+        .args(["--episodes", "4", "--n-envs", "2", "--record"])
+        .arg(&gif)
         .output()
         .unwrap();
     ok(&eval);

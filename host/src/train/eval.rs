@@ -50,11 +50,6 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    if args.record.is_some() {
-        bail!(
-            "--record is not available yet: it needs the renderer's GIF support in the trainer (see the README)"
-        );
-    }
     let (cfg, _, _, _, _) = read_run_config(&args.run)?;
     let dev = device::train_device();
     let (model, optim) = fresh_model(&cfg, obs_len(&cfg), &dev);
@@ -107,6 +102,13 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
             obs.push_bytes(c.obs);
         }
     }
+    if let Some(path) = &args.record {
+        let frames = record_episode(&model, &cfg, args.seed, args.greedy, &idev, path)?;
+        println!(
+            "wrote {} ({frames} frames of one episode at 20 fps)",
+            path.display()
+        );
+    }
     let (lm, llo, lhi) = mean_ci(&lengths);
     let (rm, rlo, rhi) = mean_ci(&returns);
     let (sm, slo, shi) = wilson(successes, lengths.len());
@@ -123,6 +125,63 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     println!("  return   {rm:8.2}  95% CI [{rlo:.2}, {rhi:.2}]");
     println!("  success  {sm:8.3}  95% CI [{slo:.3}, {shi:.3}] (Wilson)");
     Ok(ExitCode::SUCCESS)
+}
+
+/// Plays one episode of a single environment (seeded `seed`) with the
+/// policy and writes every frame, from the reset to the last step before
+/// the episode ends, to an animated GIF. Returns the frame count.
+fn record_episode(
+    model: &super::model::ActorCritic,
+    cfg: &super::config::TrainConfig,
+    seed: u64,
+    greedy: bool,
+    dev: &burn::tensor::Device,
+    path: &std::path::Path,
+) -> anyhow::Result<usize> {
+    use env_pistonball::batch::{BatchEnv, OwnedBuffers};
+    use env_pistonball::render::{FRAME_HEIGHT, Frame, GifRecorder};
+    let mut batch =
+        BatchEnv::new(&cfg.env, &[seed]).context("building the recording environment")?;
+    let mut bufs = OwnedBuffers::for_batch(&batch);
+    batch.reset(bufs.view());
+    let n = cfg.env.n_pistons;
+    let mut frame = Frame::new(n);
+    frame.draw_reset(&batch.game(0).frame_view());
+    let mut gif =
+        GifRecorder::new(Frame::width_for(n), FRAME_HEIGHT).context("starting the GIF")?;
+    gif.push(&frame).context("encoding a GIF frame")?;
+    let dtype = match cfg.env.obs_layout().dtype {
+        env_pistonball::config::ObsDtype::U8 => crate::vecenv::ObsDtype::U8,
+        env_pistonball::config::ObsDtype::F32 => crate::vecenv::ObsDtype::F32,
+    };
+    let len = obs_len(cfg);
+    let mut rng = rng_for(seed, RNG_ROLLOUT, u64::MAX - 1);
+    let mut finished = Vec::new();
+    let mut actions = vec![0.0f32; n];
+    for _ in 0..cfg.env.max_cycles {
+        let mut obs = ObsRows::new(dtype);
+        obs.push_bytes(&bufs.obs);
+        let (logits, _) = infer(model, &obs, len, dev)?;
+        for (i, a) in actions.iter_mut().enumerate() {
+            *a = choose(
+                &log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]),
+                greedy,
+                &mut rng,
+            ) as f32;
+        }
+        finished.clear();
+        batch.step(&actions, bufs.view(), &mut finished);
+        if !finished.is_empty() {
+            // The game has already reset for the next episode.
+            break;
+        }
+        frame.draw(&batch.game(0).frame_view());
+        gif.push(&frame).context("encoding a GIF frame")?;
+    }
+    let frames = gif.len();
+    gif.finish(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(frames)
 }
 
 #[cfg(test)]

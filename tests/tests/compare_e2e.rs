@@ -83,6 +83,9 @@ fn compare(host: &Path, out: &Path) -> std::process::Output {
         .unwrap()
 }
 
+/// Picks one number out of an episode.
+type Column = fn(&Episode) -> f64;
+
 struct Episode {
     length: f64,
     ret: f64,
@@ -158,7 +161,7 @@ fn tiny_real_study_runs_end_to_end_and_its_report_matches_the_metrics() {
         assert_eq!(last[row][0], *objective);
         assert_eq!(last[row][1], "2");
         // Fewer than 100 episodes: "last 100" is the whole run, so both tables agree.
-        let columns: [(fn(&Episode) -> f64, usize); 3] = [
+        let columns: [(Column, usize); 3] = [
             (|e| e.length, 1),
             (|e| e.ret, 2),
             (|e| f64::from(u8::from(e.success)), 3),

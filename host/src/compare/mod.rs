@@ -14,7 +14,7 @@
 //! runs/<study>/report/           figures (SVG and PNG)
 //! ```
 //!
-//! `RESULTS.md` next to this file reports the six-objective cpu-preset study.
+//! `docs/study-six-objectives-cpu.md` at the repository root reports the six-objective cpu-preset study.
 
 pub mod analysis;
 pub mod cli;

@@ -146,7 +146,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         let median = runs[runs.len() / 2];
         if !args.json {
             println!(
-                "{:6} {:>9.0} env steps/s (median of {}, {} updates each, {} env steps in {:.1} s)",
+                "{:6} {:>9.2} env steps/s (median of {}, {} updates each, {} env steps in {:.1} s)",
                 preset.name(),
                 median.env_steps_per_s,
                 runs.len(),

@@ -8,7 +8,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "host", version, about = "cliplab: compare PPO clipping objectives on Pistonball")]
+#[command(
+    name = "host",
+    version,
+    about = "cliplab: compare PPO clipping objectives on Pistonball"
+)]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]

@@ -40,6 +40,24 @@ fn assert_same_as_local(mode: ObsMode, n_workers: usize, seeds: Vec<u64>, test: 
     assert_run_clean(&run);
 }
 
+/// Run names up to the documented maximum work end to end (names of 25
+/// characters used to fail when iceoryx2 made its event sockets).
+#[test]
+fn longest_run_name_works() {
+    let prefix = run_name("long-");
+    let run = format!(
+        "{prefix}{}",
+        "x".repeat(abi::wire::MAX_RUN_NAME_LEN - prefix.len())
+    );
+    assert_eq!(run.len(), abi::wire::MAX_RUN_NAME_LEN);
+    let cfg = small_config(ObsMode::Vector);
+    let mut pool = Pool::start(PoolConfig::new(&run, cfg, vec![1, 2], 1)).unwrap();
+    pool.reset().unwrap();
+    pool.step(&actions(2 * pool.spec().n_agents, 0)).unwrap();
+    drop(pool);
+    assert_run_clean(&run);
+}
+
 #[test]
 fn vector_obs_bit_identical_to_in_process() {
     assert_same_as_local(ObsMode::Vector, 2, vec![11, 12, 13], "ident-vector");

@@ -4,7 +4,8 @@
 use std::path::Path;
 
 use super::objective::ClipObjective;
-use crate::objective::{Objective, parse_override};
+use super::update::NonFiniteMarker;
+use crate::objective::{EvalError, Objective, parse_override};
 
 /// Clip range used for the clip-fraction statistic when a plugin has no
 /// parameter named `eps` (the paper's default).
@@ -65,6 +66,16 @@ impl ClipObjective for PluginObjective {
     ) -> anyhow::Result<()> {
         self.objective
             .eval(ratio, adv, &self.values, loss, dloss_dr, Some(active))
-            .map_err(anyhow::Error::new)
+            .map_err(|e| {
+                // A plugin's NaN/inf is a non-finite number like any other:
+                // the trainer stops and saves the last good state.
+                let non_finite = matches!(e, EvalError::NonFinite { .. });
+                let err = anyhow::Error::new(e);
+                if non_finite {
+                    err.context(NonFiniteMarker)
+                } else {
+                    err
+                }
+            })
     }
 }

@@ -9,8 +9,9 @@ use crate::observe::Observer;
 /// little-endian with `to_le_bytes` (the buffer need not be 4-byte aligned).
 /// Per-agent arrays are env-major: index `env * n_agents + agent`.
 ///
-/// Sizes: `obs` and `final_obs` are `n_envs * n_agents * bytes_per_agent`, the
-/// others `n_envs * n_agents`.
+/// Sizes: `obs` and `final_obs` are `n_envs * n_agents * bytes_per_agent`,
+/// `rewards` `n_envs * n_agents`, and the flags `n_envs` (all pistons end an
+/// episode together).
 pub struct StepBuffers<'a> {
     pub obs: &'a mut [u8],
     /// Written only for environments that finished on this step (their last
@@ -131,13 +132,13 @@ impl BatchEnv {
         );
         assert_eq!(
             out.terminated.len(),
-            agents,
-            "terminated buffer: n_envs * n_agents"
+            self.n_envs(),
+            "terminated buffer: n_envs (all pistons end an episode together)"
         );
         assert_eq!(
             out.truncated.len(),
-            agents,
-            "truncated buffer: n_envs * n_agents"
+            self.n_envs(),
+            "truncated buffer: n_envs (all pistons end an episode together)"
         );
     }
 
@@ -184,8 +185,8 @@ impl BatchEnv {
             .zip(out.obs.chunks_exact_mut(env_bytes))
             .zip(out.final_obs.chunks_exact_mut(env_bytes))
             .zip(out.rewards.chunks_exact_mut(n))
-            .zip(out.terminated.chunks_exact_mut(n))
-            .zip(out.truncated.chunks_exact_mut(n));
+            .zip(out.terminated.iter_mut())
+            .zip(out.truncated.iter_mut());
         for (env, ((((((slot, act), obs), final_obs), rewards), terminated), truncated)) in
             per_env.enumerate()
         {
@@ -194,8 +195,8 @@ impl BatchEnv {
             for (ret, &r) in slot.returns.iter_mut().zip(rewards.iter()) {
                 *ret += f64::from(r);
             }
-            terminated.fill(u8::from(outcome.terminated));
-            truncated.fill(u8::from(outcome.truncated));
+            *terminated = u8::from(outcome.terminated);
+            *truncated = u8::from(outcome.truncated);
             if outcome.terminated || outcome.truncated {
                 slot.observer.write(&slot.game, final_obs);
                 let mean = slot.returns.iter().sum::<f64>() / n as f64;
@@ -230,8 +231,8 @@ impl OwnedBuffers {
             obs: vec![0; obs],
             final_obs: vec![0; obs],
             rewards: vec![0.0; agents],
-            terminated: vec![0; agents],
-            truncated: vec![0; agents],
+            terminated: vec![0; batch.n_envs()],
+            truncated: vec![0; batch.n_envs()],
         }
     }
 

@@ -144,23 +144,17 @@ pub(crate) struct Stepper {
     batch: Option<BatchEnv>,
     seeds: Vec<u64>,
     running: Vec<Running>,
-    /// The batch reports flags per agent; the wire carries them per env.
-    agent_terminated: Vec<u8>,
-    agent_truncated: Vec<u8>,
     finished: Vec<EpisodeStats>,
 }
 
 impl Stepper {
     pub(crate) fn new(config: Config, n_envs: usize) -> Self {
-        let agents = n_envs * config.n_pistons;
         Stepper {
             config,
             n_envs,
             batch: None,
             seeds: Vec::new(),
             running: vec![Running::default(); n_envs],
-            agent_terminated: vec![0; agents],
-            agent_truncated: vec![0; agents],
             finished: Vec::new(),
         }
     }
@@ -195,11 +189,9 @@ impl Stepper {
             obs: parts.obs,
             final_obs: parts.final_obs,
             rewards: parts.rewards,
-            terminated: &mut self.agent_terminated,
-            truncated: &mut self.agent_truncated,
+            terminated: parts.terminated,
+            truncated: parts.truncated,
         });
-        parts.terminated.fill(0);
-        parts.truncated.fill(0);
         self.running.fill(Running::default());
         self.fill_statuses(header, &[]);
         Ok(())
@@ -233,14 +225,12 @@ impl Stepper {
                 obs: parts.obs,
                 final_obs: parts.final_obs,
                 rewards: parts.rewards,
-                terminated: &mut self.agent_terminated,
-                truncated: &mut self.agent_truncated,
+                terminated: parts.terminated,
+                truncated: parts.truncated,
             },
             &mut self.finished,
         );
         for env in 0..self.n_envs {
-            parts.terminated[env] = self.agent_terminated[env * n_agents];
-            parts.truncated[env] = self.agent_truncated[env * n_agents];
             let rewards = &parts.rewards[env * n_agents..(env + 1) * n_agents];
             let running = &mut self.running[env];
             running.length += 1;

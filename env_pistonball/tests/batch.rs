@@ -130,8 +130,8 @@ fn batch_equals_single_games() {
         for (e, g) in singles.iter_mut().enumerate() {
             let out = g.step(&actions[e * 6..(e + 1) * 6], &mut r);
             assert_eq!(&buf.rewards[e * 6..(e + 1) * 6], &r[..]);
-            assert_eq!(buf.terminated[e * 6], u8::from(out.terminated));
-            assert_eq!(buf.truncated[e * 6], u8::from(out.truncated));
+            assert_eq!(buf.terminated[e], u8::from(out.terminated));
+            assert_eq!(buf.truncated[e], u8::from(out.truncated));
             vector_obs::write(g, &mut obs);
             if out.terminated || out.truncated {
                 assert_eq!(
@@ -173,7 +173,7 @@ fn episode_stats_match_the_rewards() {
         for s in &finished[before..] {
             assert_eq!(s.length, lengths[s.env]);
             assert!((f64::from(s.ret) - sums[s.env]).abs() < 1e-4);
-            assert_eq!(s.success, buf.terminated[s.env * 3] == 1);
+            assert_eq!(s.success, buf.terminated[s.env] == 1);
             sums[s.env] = 0.0;
             lengths[s.env] = 0;
         }

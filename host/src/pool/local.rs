@@ -13,9 +13,6 @@ pub struct LocalVecEnv {
     obs: Vec<u8>,
     final_obs: Vec<u8>,
     rewards: Vec<f32>,
-    /// The batch reports flags per agent; the trait wants them per env.
-    agent_terminated: Vec<u8>,
-    agent_truncated: Vec<u8>,
     terminated: Vec<u8>,
     truncated: Vec<u8>,
     finished: Vec<EpisodeStats>,
@@ -55,8 +52,6 @@ impl LocalVecEnv {
             obs: vec![0; obs],
             final_obs: vec![0; obs],
             rewards: vec![0.0; agents],
-            agent_terminated: vec![0; agents],
-            agent_truncated: vec![0; agents],
             terminated: vec![0; seeds.len()],
             truncated: vec![0; seeds.len()],
             finished: Vec::new(),
@@ -78,14 +73,6 @@ impl LocalVecEnv {
             episodes,
         }
     }
-
-    fn per_env_flags(&mut self) {
-        let n = self.spec.n_agents;
-        for env in 0..self.spec.n_envs {
-            self.terminated[env] = self.agent_terminated[env * n];
-            self.truncated[env] = self.agent_truncated[env * n];
-        }
-    }
 }
 
 impl VecEnv for LocalVecEnv {
@@ -100,18 +87,17 @@ impl VecEnv for LocalVecEnv {
             obs,
             final_obs,
             rewards,
-            agent_terminated,
-            agent_truncated,
+            terminated,
+            truncated,
             ..
         } = self;
         batch.reset(StepBuffers {
             obs,
             final_obs,
             rewards,
-            terminated: agent_terminated,
-            truncated: agent_truncated,
+            terminated,
+            truncated,
         });
-        self.per_env_flags();
         self.was_reset = true;
         Ok(self.view(Vec::new()))
     }
@@ -134,8 +120,8 @@ impl VecEnv for LocalVecEnv {
             obs,
             final_obs,
             rewards,
-            agent_terminated,
-            agent_truncated,
+            terminated,
+            truncated,
             ..
         } = self;
         batch.step(
@@ -144,12 +130,11 @@ impl VecEnv for LocalVecEnv {
                 obs,
                 final_obs,
                 rewards,
-                terminated: agent_terminated,
-                truncated: agent_truncated,
+                terminated,
+                truncated,
             },
             &mut finished,
         );
-        self.per_env_flags();
         let episodes = finished
             .iter()
             .map(|e| EpisodeEnd {

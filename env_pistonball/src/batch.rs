@@ -45,6 +45,17 @@ struct Slot {
 }
 
 impl Slot {
+    fn new(config: &Config, seed: u64) -> Slot {
+        let game = Game::new(config, seed);
+        let mut observer = Observer::new(config);
+        observer.on_reset(&game);
+        Slot {
+            game,
+            observer,
+            returns: vec![0.0; config.n_pistons],
+        }
+    }
+
     fn restart(&mut self) {
         self.game.reset();
         self.observer.on_reset(&self.game);
@@ -69,19 +80,7 @@ impl BatchEnv {
                 "no seeds: give one seed per environment".into(),
             ));
         }
-        let slots: Vec<Slot> = seeds
-            .iter()
-            .map(|&seed| {
-                let game = Game::new(config, seed);
-                let mut observer = Observer::new(config);
-                observer.on_reset(&game);
-                Slot {
-                    game,
-                    observer,
-                    returns: vec![0.0; config.n_pistons],
-                }
-            })
-            .collect();
+        let slots: Vec<Slot> = seeds.iter().map(|&seed| Slot::new(config, seed)).collect();
         let bytes_per_agent = config.obs_layout().bytes_per_agent;
         Ok(BatchEnv {
             config: config.clone(),
@@ -158,6 +157,23 @@ impl BatchEnv {
         out.rewards.fill(0.0);
         out.terminated.fill(0);
         out.truncated.fill(0);
+    }
+
+    /// Replaces environment `env` by a new stream seeded with `seed` and starts
+    /// its first episode: afterwards it is exactly environment 0 of a batch
+    /// built on `[seed]` and reset (what a restarted worker holds). Writes
+    /// its first observation to `obs` (`n_agents * bytes_per_agent` bytes).
+    pub fn reseed(&mut self, env: usize, seed: u64, obs: &mut [u8]) {
+        assert!(env < self.n_envs(), "environment {env} is not in the batch");
+        assert_eq!(
+            obs.len(),
+            self.n_agents() * self.bytes_per_agent,
+            "obs buffer: one environment's n_agents * bytes_per_agent bytes"
+        );
+        let slot = &mut self.slots[env];
+        *slot = Slot::new(&self.config, seed);
+        slot.restart();
+        slot.observer.write(&slot.game, obs);
     }
 
     /// actions: n_envs * n_agents, env-major (discrete: 0.0/1.0/2.0; continuous:

@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use abi::wire::{self, ReplyHeader, ReplyKind, RequestKind, StepLayout};
 use anyhow::{Context, bail};
+use iceoryx2::port::listener::ListenerWaitError;
 use tracing::{debug, info, warn};
 
 use crate::batch::{BatchEnv, EpisodeStats, StepBuffers};
@@ -62,6 +63,29 @@ pub struct ServeArgs {
     /// payload is left as it is): measures the transport alone.
     #[arg(long, hide = true)]
     pub no_env: bool,
+    /// With --no-env: stay busy this many microseconds per reset or step, in
+    /// place of the environments' work, so that the transport benchmark can
+    /// tell the cost of the host waking after a long wait from the cost of
+    /// moving the payload.
+    #[arg(long, hide = true, default_value_t = 0, requires = "no_env")]
+    pub simulated_work_us: u64,
+    /// With --no-env: also write as many bytes as the whole reply payload
+    /// each time, inside the measured work: into the payload (as the
+    /// environments would) or into this process's private memory (to tell
+    /// cache effects from shared-memory effects).
+    #[arg(long, hide = true, value_enum, requires = "no_env")]
+    pub simulated_write: Option<SimulatedWrite>,
+    /// Fault injection for tests: abort (as a crash would) on receiving the
+    /// step request after this many answered ones.
+    #[arg(long, hide = true)]
+    pub crash_after_steps: Option<u64>,
+}
+
+/// Where `--simulated-write` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SimulatedWrite {
+    Payload,
+    Private,
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<()> {
@@ -286,6 +310,35 @@ pub(crate) fn identity(
     header.obs_bytes_per_agent = layout.bytes_per_agent as u32;
 }
 
+/// What a `--no-env` worker does in place of stepping (the transport
+/// benchmark's stand-in for environment work).
+struct SimulatedWork {
+    busy: Duration,
+    write: Option<SimulatedWrite>,
+    /// The target of `SimulatedWrite::Private`.
+    scratch: Vec<u8>,
+}
+
+impl SimulatedWork {
+    /// Keeps this thread busy (as stepping would: a spin on the clock, not a
+    /// sleep, so the core stays in use), then writes if asked to.
+    fn run(&mut self, payload: &mut [u8], seq: u64) {
+        let started = Instant::now();
+        while started.elapsed() < self.busy {
+            std::hint::spin_loop();
+        }
+        match self.write {
+            Some(SimulatedWrite::Payload) => payload.fill(seq as u8),
+            Some(SimulatedWrite::Private) => {
+                self.scratch.resize(payload.len(), 0);
+                self.scratch.fill(seq as u8);
+                std::hint::black_box(&self.scratch);
+            }
+            None => {}
+        }
+    }
+}
+
 /// True while process `pid` exists.
 pub fn process_alive(pid: u32) -> bool {
     let Ok(pid) = i32::try_from(pid) else {
@@ -306,7 +359,10 @@ struct Server {
     stepper: Stepper,
     host_pid: Option<u32>,
     idle_exit: Option<Duration>,
-    no_env: bool,
+    /// `--no-env`: answer without touching the environments.
+    simulated: Option<SimulatedWork>,
+    crash_after_steps: Option<u64>,
+    steps_answered: u64,
     // Ports before services before the node: fields drop in this order.
     requests: wire::RequestSubscriber,
     replies: wire::ReplyPublisher,
@@ -346,7 +402,13 @@ impl Server {
             config,
             host_pid: args.host_pid,
             idle_exit: (args.idle_exit_s > 0).then(|| Duration::from_secs(args.idle_exit_s)),
-            no_env: args.no_env,
+            simulated: args.no_env.then(|| SimulatedWork {
+                busy: Duration::from_micros(args.simulated_work_us),
+                write: args.simulated_write,
+                scratch: Vec::new(),
+            }),
+            crash_after_steps: args.crash_after_steps,
+            steps_answered: 0,
             requests: wire::request_subscriber(&request_service)?,
             replies: wire::reply_publisher(&reply_service, capacity)?,
             wake_me: wire::listener(&wake_service)?,
@@ -374,9 +436,11 @@ impl Server {
         self.send_hello(0)?;
         let mut last_request = Instant::now();
         loop {
-            self.wake_me
-                .timed_wait(|_| {}, HOST_CHECK)
-                .map_err(|e| anyhow::anyhow!("waiting for requests failed: {e:?}"))?;
+            match self.wake_me.timed_wait(|_| {}, HOST_CHECK) {
+                // A signal cut the wait short: poll, then wait again.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => bail!("waiting for requests failed: {e:?}"),
+            }
             while let Some(sample) = self
                 .requests
                 .receive()
@@ -466,9 +530,9 @@ impl Server {
         let bytes: &mut [u8] =
             unsafe { &mut *(uninit as *mut [std::mem::MaybeUninit<u8>] as *mut [u8]) };
         let started = Instant::now();
-        match kind {
-            _ if self.no_env => {}
-            RequestKind::Reset => {
+        match (kind, self.simulated.as_mut()) {
+            (_, Some(sim)) => sim.run(bytes, seq),
+            (RequestKind::Reset, None) => {
                 if payload.len() != self.n_envs * 8 {
                     bail!(
                         "reset payload has {} bytes, expected {} seeds",
@@ -482,12 +546,24 @@ impl Server {
                     .collect();
                 self.stepper.reset(&seeds, bytes, &mut header)?;
             }
-            RequestKind::Step => {
+            (RequestKind::Step, None) => {
+                if self.crash_after_steps == Some(self.steps_answered) {
+                    warn!(
+                        worker = self.worker_id,
+                        pid = std::process::id(),
+                        "--crash-after-steps {}: aborting",
+                        self.steps_answered
+                    );
+                    std::process::abort();
+                }
+                self.steps_answered += 1;
                 let actions: &[f32] = bytemuck::try_cast_slice(payload)
                     .map_err(|e| anyhow::anyhow!("step payload is not a slice of f32: {e:?}"))?;
                 self.stepper.step(actions, bytes, &mut header)?;
             }
-            RequestKind::Hello | RequestKind::Shutdown => bail!("{kind:?} has no step reply"),
+            (RequestKind::Hello | RequestKind::Shutdown, None) => {
+                bail!("{kind:?} has no step reply")
+            }
         }
         header.env_ns = started.elapsed().as_nanos() as u64;
         *sample.user_header_mut() = header;

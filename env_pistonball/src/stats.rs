@@ -44,7 +44,9 @@ pub fn summarize(values: &[f64]) -> Summary {
     }
 }
 
-fn median(values: &[f64]) -> f64 {
+/// The median (the mean of the two middle values for an even count).
+/// Panics on no values.
+pub fn median(values: &[f64]) -> f64 {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
     let m = sorted.len() / 2;

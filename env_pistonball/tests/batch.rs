@@ -201,3 +201,66 @@ fn same_physics_in_every_observation_mode() {
         );
     }
 }
+
+/// `reseed` puts one environment exactly where a fresh batch on the new seed
+/// starts (what a restarted worker holds), in every observation mode, and
+/// leaves the other environments alone.
+#[test]
+fn reseed_equals_a_fresh_batch_on_the_new_seed() {
+    for mode in [ObsMode::Vector, ObsMode::Pixels64] {
+        let config = short(4, mode);
+        let mut batch = BatchEnv::new(&config, &[1, 2]).unwrap();
+        let mut buf = OwnedBuffers::for_batch(&batch);
+        batch.reset(buf.view());
+        let mut finished = vec![];
+        for step in 0..7 {
+            batch.step(&actions_for(&[1, 2], step, 4), buf.view(), &mut finished);
+        }
+        let env_bytes = 4 * batch.bytes_per_agent();
+        let untouched = buf.obs[..env_bytes].to_vec();
+        batch.reseed(1, 99, &mut buf.obs[env_bytes..]);
+        assert_eq!(&buf.obs[..env_bytes], &untouched[..]);
+
+        let mut fresh = BatchEnv::new(&config, &[99]).unwrap();
+        let mut fbuf = OwnedBuffers::for_batch(&fresh);
+        fresh.reset(fbuf.view());
+        assert_eq!(
+            &buf.obs[env_bytes..],
+            &fbuf.obs[..],
+            "{mode:?}: first observation"
+        );
+        let mut fresh_finished = vec![];
+        for step in 0..20 {
+            // Environment 1 gets the actions the fresh batch's env 0 gets.
+            let mut actions = actions_for(&[1], step, 4);
+            actions.extend(actions_for(&[99], step, 4));
+            batch.step(&actions, buf.view(), &mut finished);
+            fresh.step(
+                &actions_for(&[99], step, 4),
+                fbuf.view(),
+                &mut fresh_finished,
+            );
+            assert_eq!(
+                &buf.obs[env_bytes..],
+                &fbuf.obs[..],
+                "{mode:?}: step {step}"
+            );
+            assert_eq!(
+                &buf.rewards[4..],
+                &fbuf.rewards[..],
+                "{mode:?}: step {step}"
+            );
+        }
+        // Its episodes continue the new stream (episode statistics included).
+        assert!(!fresh_finished.is_empty());
+        let env1: Vec<EpisodeStats> = finished
+            .iter()
+            .filter(|e| e.env == 1)
+            .map(|e| EpisodeStats { env: 0, ..*e })
+            .collect();
+        assert!(
+            env1.ends_with(&fresh_finished),
+            "{env1:?} vs {fresh_finished:?}"
+        );
+    }
+}

@@ -6,5 +6,6 @@ pub mod logging;
 pub mod objective;
 pub mod plotting;
 pub mod pool;
+pub mod splitmix;
 pub mod train;
 pub mod vecenv;

@@ -50,6 +50,10 @@ enum BenchCmd {
     Transport(host::pool::bench::BenchArgs),
     /// Training throughput and where the time goes.
     Train(host::train::bench::BenchArgs),
+    /// The networks' training step and inference on each compiled-in burn backend.
+    Backend(host::train::backend_bench::BenchArgs),
+    /// Rollout collection in lock step versus double buffered (two worker groups).
+    DoubleBuffer(host::train::double_buffer_bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +69,10 @@ fn main() -> ExitCode {
         Some(Command::Bench(BenchCmd::Objective(args))) => host::objective::bench::run(args),
         Some(Command::Bench(BenchCmd::Transport(args))) => host::pool::bench::run(args),
         Some(Command::Bench(BenchCmd::Train(args))) => host::train::bench::run(args),
+        Some(Command::Bench(BenchCmd::Backend(args))) => host::train::backend_bench::run(args),
+        Some(Command::Bench(BenchCmd::DoubleBuffer(args))) => {
+            host::train::double_buffer_bench::run(args)
+        }
         Some(Command::InstallPlugins(args)) => host::objective::install::run(args),
     };
     match result {

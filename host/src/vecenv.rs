@@ -19,7 +19,12 @@
 //!   `truncated = 1`, `EpisodeEnd::interrupted = true`, reward 0, and
 //!   `final_obs` equal to the observation the actions were chosen on; their
 //!   `obs` is the first observation of a fresh episode. No data from a dead
-//!   worker is ever returned after its death.
+//!   worker is ever returned after its death. The replacement runs its
+//!   environments on new seeds, listed in `StepView::restarts`;
+//!   `VecEnv::restart` does the same to a healthy batch, which is how a
+//!   resumed run replays the crash.
+
+use std::ops::Range;
 
 /// Element type of the observation bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,6 +98,14 @@ pub struct Chunk<'a> {
     pub truncated: &'a [u8],
 }
 
+/// An environment that was restarted on a new seed (its worker was
+/// replaced): its next episode is the first of the stream seeded by `seed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Restart {
+    pub env: usize,
+    pub seed: u64,
+}
+
 /// One step's results, borrowed from the environments until the next call.
 #[derive(Debug)]
 pub struct StepView<'a> {
@@ -100,6 +113,8 @@ pub struct StepView<'a> {
     pub chunks: Vec<Chunk<'a>>,
     /// Episodes that ended in this step.
     pub episodes: Vec<EpisodeEnd>,
+    /// Environments restarted on new seeds in this step (a worker crash).
+    pub restarts: Vec<Restart>,
 }
 
 /// A batch of environments stepped in lock step.
@@ -111,4 +126,35 @@ pub trait VecEnv {
     /// `actions` has `n_envs * n_agents` entries: 0.0, 1.0 or 2.0 in discrete
     /// mode, a value in [-1, 1] in continuous mode.
     fn step(&mut self, actions: &[f32]) -> anyhow::Result<StepView<'_>>;
+    /// Restarts environments on the given seeds, as a crash's replacement
+    /// worker did (`StepView::restarts`): a resumed run replays the recorded
+    /// actions and, at the step where the crash happened, these restarts.
+    /// Returns every environment's current observation (the restarted ones'
+    /// first of their new episode); its other fields are unspecified.
+    fn restart(&mut self, restarts: &[Restart]) -> anyhow::Result<StepView<'_>>;
+
+    /// Double buffering: how many groups of environments can step while the
+    /// caller works on another group (1: the batch steps only as a whole).
+    fn n_groups(&self) -> usize {
+        1
+    }
+    /// The environments of group `group` (consecutive; the groups in order
+    /// cover 0..n_envs).
+    fn group_envs(&self, group: usize) -> Range<usize> {
+        let _ = group;
+        0..self.spec().n_envs
+    }
+    /// Sends group `group` its actions (`group_envs(group).len() * n_agents`
+    /// of them) and returns while it steps.
+    fn begin_step(&mut self, group: usize, actions: &[f32]) -> anyhow::Result<()> {
+        let _ = (group, actions);
+        anyhow::bail!("this batch of environments cannot step a group on its own (n_groups = 1)")
+    }
+    /// Waits for group `group`'s step and returns its data: chunks for the
+    /// group's environments only (the other groups' data are not touched);
+    /// episodes and restarts of the group.
+    fn finish_step(&mut self, group: usize) -> anyhow::Result<StepView<'_>> {
+        let _ = group;
+        anyhow::bail!("this batch of environments cannot step a group on its own (n_groups = 1)")
+    }
 }

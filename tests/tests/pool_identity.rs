@@ -169,3 +169,59 @@ fn attaches_to_a_worker_started_by_hand() {
     assert!(status.success(), "worker exited with {status}");
     assert_run_clean(&run);
 }
+
+/// Double buffering: stepping the two halves of the workers one after the
+/// other, each while the caller works, gives exactly the data of stepping
+/// them all at once; misuse is refused with a clear error.
+#[test]
+fn group_steps_equal_whole_steps() {
+    let run = run_name("groups");
+    let cfg = small_config(ObsMode::Vector);
+    let seeds = vec![41, 42, 43];
+    let mut local = LocalVecEnv::new(&cfg, &seeds).unwrap();
+    let mut pool = Pool::start(PoolConfig::new(&run, cfg, seeds, 3)).unwrap();
+    assert_eq!(local.n_groups(), 1);
+    assert_eq!(pool.n_groups(), 2);
+    // 3 workers of one environment each: the first group holds worker 0,
+    // the second workers 1 and 2.
+    assert_eq!(pool.group_envs(0), 0..1);
+    assert_eq!(pool.group_envs(1), 1..3);
+    let n_agents = local.spec().n_agents;
+    let env_obs = n_agents * local.spec().obs_bytes();
+    local.reset().unwrap();
+    pool.reset().unwrap();
+    let split = n_agents;
+    let mut episodes = 0;
+    for t in 0..STEPS {
+        let act = actions(3 * n_agents, t);
+        let want = Owned::from_view(&local.step(&act).unwrap(), env_obs);
+        pool.begin_step(0, &act[..split]).unwrap();
+        pool.begin_step(1, &act[split..]).unwrap();
+        // The groups are finished in the other order on odd steps: each
+        // group's data must not depend on when the other is read.
+        let (first, second) = if t % 2 == 0 { (0, 1) } else { (1, 0) };
+        let starts = [pool.group_envs(0).start, pool.group_envs(1).start];
+        let a = Owned::from_view_at(&pool.finish_step(first).unwrap(), env_obs, starts[first]);
+        let b = Owned::from_view_at(&pool.finish_step(second).unwrap(), env_obs, starts[second]);
+        let (mut got, rest) = if first == 0 { (a, b) } else { (b, a) };
+        got.append(rest);
+        assert!(got == want, "step {t} differs");
+        episodes += want.episodes.len();
+    }
+    assert!(episodes >= 3, "only {episodes} episodes ended");
+    let msg = |r: anyhow::Result<()>| format!("{:#}", r.unwrap_err());
+    let e = pool.finish_step(0).map(|_| ()).unwrap_err();
+    assert!(format!("{e:#}").contains("no step in flight"), "{e:#}");
+    pool.begin_step(0, &actions(n_agents, 0)).unwrap();
+    let e = msg(pool.begin_step(0, &actions(n_agents, 0)));
+    assert!(e.contains("still stepping"), "{e}");
+    let e = msg(pool.step(&actions(3 * n_agents, 0)).map(|_| ()));
+    assert!(e.contains("still stepping"), "{e}");
+    pool.finish_step(0).unwrap();
+    let e = msg(pool.begin_step(1, &actions(n_agents, 0)));
+    assert!(e.contains("expected"), "{e}");
+    let e = msg(pool.begin_step(2, &actions(n_agents, 0)));
+    assert!(e.contains("does not exist"), "{e}");
+    drop(pool);
+    assert_run_clean(&run);
+}

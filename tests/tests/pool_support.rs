@@ -49,6 +49,12 @@ impl Owned {
     /// Copies a view; `final_obs` only where an episode ended (elsewhere it
     /// is unspecified), zeros elsewhere.
     pub fn from_view(view: &StepView<'_>, env_obs_bytes: usize) -> Owned {
+        Self::from_view_at(view, env_obs_bytes, 0)
+    }
+
+    /// As `from_view`, for a view whose chunks start at `first_env` (a
+    /// group's step).
+    pub fn from_view_at(view: &StepView<'_>, env_obs_bytes: usize, first_env: usize) -> Owned {
         let mut out = Owned {
             obs: Vec::new(),
             final_obs: Vec::new(),
@@ -57,7 +63,7 @@ impl Owned {
             truncated: Vec::new(),
             episodes: view.episodes.clone(),
         };
-        let mut next_env = 0;
+        let mut next_env = first_env;
         for chunk in &view.chunks {
             assert_eq!(
                 chunk.first_env, next_env,
@@ -79,6 +85,16 @@ impl Owned {
             }
         }
         out
+    }
+
+    /// Appends the next environments' data (a later group's step).
+    pub fn append(&mut self, other: Owned) {
+        self.obs.extend(other.obs);
+        self.final_obs.extend(other.final_obs);
+        self.reward_bits.extend(other.reward_bits);
+        self.terminated.extend(other.terminated);
+        self.truncated.extend(other.truncated);
+        self.episodes.extend(other.episodes);
     }
 }
 

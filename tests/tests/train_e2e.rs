@@ -240,3 +240,25 @@ fn ctrl_c_saves_a_checkpoint_and_the_run_resumes_to_the_same_metrics() {
     ok(&train(&full, &args));
     assert_eq!(metrics_without_timing(&full), metrics_without_timing(&cut));
 }
+
+/// Double buffering changes when the workers step, not what they compute:
+/// the same metrics as lock step, and as in-process environments.
+#[test]
+fn double_buffered_lock_step_and_in_process_runs_give_the_same_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, sets: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["--set", "episodes=6", "--set", "seed=2"];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        ok(&train(&out, &args));
+        metrics_without_timing(&out)
+    };
+    let double = run("double", &["rollout.double_buffer=true"]);
+    let lock = run("lock", &["rollout.double_buffer=false"]);
+    let local = run("local", &["rollout.backend=local"]);
+    assert!(double.iter().filter(|r| r["type"] == "update").count() >= 2);
+    assert_eq!(double, lock, "double buffering changed the metrics");
+    assert_eq!(double, local, "the pool and in-process runs differ");
+}

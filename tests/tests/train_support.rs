@@ -41,7 +41,8 @@ pub const SMALL: [&str; 12] = [
     "checkpoint_every=2",
 ];
 
-pub fn train(out: &Path, extra: &[&str]) -> Output {
+/// The command of a tiny ALR training into `out` (not started).
+pub fn train_cmd(out: &Path, extra: &[&str]) -> Command {
     let mut cmd = host();
     cmd.arg("train")
         .arg("--objective")
@@ -51,7 +52,11 @@ pub fn train(out: &Path, extra: &[&str]) -> Output {
         .arg(out)
         .arg("--quiet")
         .args(extra);
-    cmd.output().unwrap()
+    cmd
+}
+
+pub fn train(out: &Path, extra: &[&str]) -> Output {
+    train_cmd(out, extra).output().unwrap()
 }
 
 pub fn ok(out: &Output) {

@@ -20,6 +20,7 @@ use anyhow::bail;
 
 use super::Objective;
 use super::locate::{built_plugin_dir, library_file_name};
+use env_pistonball::stats::median;
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
@@ -111,16 +112,6 @@ fn calibrate(min: Duration, f: &mut dyn FnMut()) -> usize {
             return ((min.as_secs_f64() / per.max(1e-12)).ceil() as usize).max(1);
         }
         iters *= 2;
-    }
-}
-
-fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let mid = values.len() / 2;
-    if values.len() % 2 == 1 {
-        values[mid]
-    } else {
-        (values[mid - 1] + values[mid]) / 2.0
     }
 }
 
@@ -228,7 +219,7 @@ fn measure(
             timings[k].push(time_calls(iters[k], f.as_mut()));
         }
     }
-    Ok(timings.map(|t| n as f64 / median(t)))
+    Ok(timings.map(|t| n as f64 / median(&t)))
 }
 
 fn default_plugins() -> anyhow::Result<Vec<PathBuf>> {

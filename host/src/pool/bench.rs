@@ -8,6 +8,10 @@
 //!   and batch work, plus the copies a socket needs);
 //! - the transport overhead: round trip minus the worker's time in the
 //!   environments (which the worker measures and reports in each reply);
+//! - a wake-up check: transport only, the worker busy a while before it
+//!   answers (and then writing the payload's size of bytes, into the
+//!   payload or into private memory), which separates the host's cost of
+//!   waking after a long wait and of a polluted cache from the transport's;
 //! - environment steps/s in-process on one thread, through a pool of one
 //!   worker, and through a pool of two workers.
 
@@ -41,6 +45,14 @@ pub struct BenchArgs {
     /// Observation modes, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "vector,pixels,pixels64")]
     pub modes: Vec<String>,
+    /// Simulated environment work per step (microseconds, comma-separated)
+    /// for the wake-up check: transport only, the worker busy this long per
+    /// step; then the longest of them with the worker also writing the
+    /// payload's size of bytes, into the payload and into private memory.
+    /// The first shows the host's cost of waking after a long wait, the
+    /// others what a large write costs the host afterwards.
+    #[arg(long, value_delimiter = ',', default_value = "500,2000,5000")]
+    pub simulated_work_us: Vec<u64>,
     /// The env-pistonball binary (default: next to this one, or $CLIPLAB_ENV_EXE).
     #[arg(long)]
     pub worker_exe: Option<PathBuf>,
@@ -116,12 +128,24 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         rows.push(measure_mode(&args, &config, &exe)?);
     }
     println!(
-        "Transport only (workers answer without stepping; payload not written), round trip in us:\n"
+        "Transport only (workers answer without stepping; payload not written), round trip in us;\n\
+         the last columns: overhead when the worker stays busy (simulated work) before answering:\n"
     );
+    let longest = args.simulated_work_us.iter().copied().max().unwrap_or(0);
+    let woken_head: String = args
+        .simulated_work_us
+        .iter()
+        .map(|us| format!(" overhead p50, worker busy {us} us |"))
+        .chain([
+            format!(" busy {longest} us + payload written |"),
+            format!(" busy {longest} us + as many bytes written to private memory |"),
+        ])
+        .collect();
+    let woken_rule = "---|".repeat(args.simulated_work_us.len() + 2);
     println!(
-        "| mode | payload/step | iceoryx2 p50 / p99 | Unix socket p50 / p99 | socket / iceoryx2 (p50) |"
+        "| mode | payload/step | iceoryx2 p50 / p99 | Unix socket p50 / p99 | socket / iceoryx2 (p50) | iceoryx2 overhead p50 |{woken_head}"
     );
-    println!("|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|{woken_rule}");
     for (transport, _) in &rows {
         println!("{transport}");
     }
@@ -155,25 +179,47 @@ fn measure_mode(
         n_actions,
         |_| Duration::ZERO,
     )?;
-    let pool_run = |workers: usize, no_env: bool| -> anyhow::Result<Timings> {
-        let tag = if no_env { "t" } else { "s" };
+    // `no_env`: None steps the environments; Some((us, write)) answers
+    // without touching them, busy for `us` microseconds instead, and then
+    // writing the payload's size of bytes where `write` says ("payload",
+    // "private"; "" for not at all).
+    let pool_run = |workers: usize, no_env: Option<(u64, &str)>| -> anyhow::Result<Timings> {
+        let tag = no_env.map_or("s".to_string(), |(us, w)| format!("t{us}{w}"));
         let run = format!("bench-{}-{name}-{workers}{tag}", std::process::id());
         let mut cfg = PoolConfig::new(run, config.clone(), seeds.clone(), workers);
         cfg.worker_exe = Some(exe.to_path_buf());
-        if no_env {
-            cfg.extra_worker_args = vec!["--no-env".into()];
+        if let Some((us, write)) = no_env {
+            cfg.extra_worker_args = vec!["--no-env".into(), format!("--simulated-work-us={us}")];
+            if !write.is_empty() {
+                cfg.extra_worker_args
+                    .push(format!("--simulated-write={write}"));
+            }
         }
         let mut pool = Pool::start(cfg)?;
         measure_vecenv(&mut pool, args, n_actions, |p| p.last_env_time())
     };
     eprintln!("[{name}] transport only (no environment work): iceoryx2, Unix socket ...");
-    let pure_iox = pool_run(1, true)?;
+    let pure_iox = pool_run(1, Some((0, "")))?;
     let pure_uds = measure_uds(args, config, exe, &seeds, true)?;
+    eprintln!(
+        "[{name}] wake-up check: transport only, simulated work {:?} us ...",
+        args.simulated_work_us
+    );
+    let mut woken = Vec::new();
+    for &us in &args.simulated_work_us {
+        woken.push(pool_run(1, Some((us, "")))?);
+    }
+    // The longest wait again, with the payload's size of bytes written into
+    // the payload, then into the worker's private memory.
+    let longest = args.simulated_work_us.iter().copied().max().unwrap_or(0);
+    for write in ["payload", "private"] {
+        woken.push(pool_run(1, Some((longest, write)))?);
+    }
     eprintln!("[{name}] pool, 1 worker ...");
-    let pool1 = pool_run(1, false)?;
+    let pool1 = pool_run(1, None)?;
     eprintln!("[{name}] pool, 2 workers ...");
     let pool2 = if args.n_envs >= 2 {
-        Some(pool_run(2, false)?)
+        Some(pool_run(2, None)?)
     } else {
         None
     };
@@ -185,13 +231,18 @@ fn measure_mode(
     let uds_over = quantile(&uds.overhead, 0.5);
     let pure_iox_p50 = quantile(&pure_iox.round_trip, 0.5);
     let pure_uds_p50 = quantile(&pure_uds.round_trip, 0.5);
+    let woken_cells: String = woken
+        .iter()
+        .map(|t| format!(" {} |", us(quantile(&t.overhead, 0.5))))
+        .collect();
     let transport = format!(
-        "| {name} | {payload_mb:.2} MB | {} / {} | {} / {} | {:.0}x |",
+        "| {name} | {payload_mb:.2} MB | {} / {} | {} / {} | {:.0}x | {} |{woken_cells}",
         us(pure_iox_p50),
         us(quantile(&pure_iox.round_trip, 0.99)),
         us(pure_uds_p50),
         us(quantile(&pure_uds.round_trip, 0.99)),
         pure_uds_p50.as_secs_f64() / pure_iox_p50.as_secs_f64().max(1e-9),
+        us(quantile(&pure_iox.overhead, 0.5)),
     );
     let step = format!(
         "| {name} | {} / {} | {} / {} | {} / {} | {} | {:.0}x | {:.0} | {:.0} ({:.0}%) | {} |",

@@ -5,7 +5,7 @@ use anyhow::{Context, bail};
 use env_pistonball::batch::{BatchEnv, EpisodeStats, StepBuffers};
 use env_pistonball::config::Config;
 
-use crate::vecenv::{Chunk, EnvSpec, EpisodeEnd, StepView, VecEnv};
+use crate::vecenv::{Chunk, EnvSpec, EpisodeEnd, Restart, StepView, VecEnv};
 
 pub struct LocalVecEnv {
     spec: EnvSpec,
@@ -71,6 +71,7 @@ impl LocalVecEnv {
                 truncated: &self.truncated,
             }],
             episodes,
+            restarts: Vec::new(),
         }
     }
 }
@@ -147,5 +148,21 @@ impl VecEnv for LocalVecEnv {
             .collect();
         self.finished = finished;
         Ok(self.view(episodes))
+    }
+
+    fn restart(&mut self, restarts: &[Restart]) -> anyhow::Result<StepView<'_>> {
+        let env_bytes = self.spec.n_agents * self.spec.obs_bytes();
+        for r in restarts {
+            if r.env >= self.spec.n_envs {
+                bail!(
+                    "restart of environment {}, the batch has {}",
+                    r.env,
+                    self.spec.n_envs
+                );
+            }
+            let obs = &mut self.obs[r.env * env_bytes..(r.env + 1) * env_bytes];
+            self.batch.reseed(r.env, r.seed, obs);
+        }
+        Ok(self.view(Vec::new()))
     }
 }

@@ -3,8 +3,10 @@
 //! [`Pool`] runs W worker processes (`env-pistonball serve`), each holding a
 //! consecutive slice of the E environments, and steps them in lock step:
 //! it sends every worker its actions, then waits (event-driven, no spin)
-//! until each has answered. The trainer reads each worker's observations in
-//! place, as a borrowed slice of the worker's shared-memory sample.
+//! until each has answered. For double buffering, `VecEnv::begin_step` and
+//! `finish_step` do the same for one half of the workers at a time. The
+//! trainer reads each worker's observations in place, as a borrowed slice of
+//! the worker's shared-memory sample.
 //!
 //! Faults: a worker that dies is noticed within [`wire::LIVENESS_TICK`] of
 //! its death, one that stops answering after [`PoolConfig::step_timeout`].
@@ -20,6 +22,7 @@ mod link;
 pub mod local;
 mod process;
 
+use std::ops::Range;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -30,7 +33,8 @@ use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc;
 use tracing::{info, warn};
 
-use crate::vecenv::{Chunk, EnvSpec, EpisodeEnd, StepView, VecEnv};
+use crate::splitmix::splitmix64;
+use crate::vecenv::{Chunk, EnvSpec, EpisodeEnd, Restart, StepView, VecEnv};
 use link::{Reply, WorkerLink};
 pub use local::{LocalVecEnv, env_spec};
 pub use process::{ENV_EXE_VAR, find_worker_exe};
@@ -68,6 +72,10 @@ pub struct PoolConfig {
     pub max_respawns: usize,
     /// Extra arguments for `env-pistonball serve` (e.g. `--set k=v`).
     pub extra_worker_args: Vec<String>,
+    /// Fault injection for tests, `(worker, steps)`: the first process of
+    /// that worker slot aborts on the step request after `steps` answered
+    /// ones (its replacement does not).
+    pub inject_crash: Option<(usize, u64)>,
 }
 
 impl PoolConfig {
@@ -88,6 +96,7 @@ impl PoolConfig {
             start_timeout: Duration::from_secs(10),
             max_respawns: 8,
             extra_worker_args: Vec::new(),
+            inject_crash: None,
         }
     }
 }
@@ -123,14 +132,20 @@ struct Slot {
     link: WorkerLink,
     process: Option<WorkerProcess>,
     seeds: Vec<u64>,
-    generation: u64,
     respawns: usize,
     statuses: Vec<EnvStatus>,
     env_ns: u64,
     recovered: Option<Recovered>,
+    /// A step was sent by `begin_step` and not yet finished.
+    in_flight: bool,
 }
 
 impl Slot {
+    /// The environments this slot holds.
+    fn envs(&self) -> Range<usize> {
+        self.link.first_env..self.link.first_env + self.link.n_envs
+    }
+
     fn pid(&self) -> u32 {
         self.process.as_ref().map_or(0, WorkerProcess::pid)
     }
@@ -200,11 +215,11 @@ impl Pool {
                 link,
                 process: None,
                 seeds: pool.cfg.seeds[first_env..first_env + n_envs].to_vec(),
-                generation: 0,
                 respawns: 0,
                 statuses: vec![EnvStatus::default(); n_envs],
                 env_ns: 0,
                 recovered: None,
+                in_flight: false,
             });
             first_env += n_envs;
         }
@@ -244,11 +259,12 @@ impl Pool {
 
     fn wait_for_wakeup(&self) -> anyhow::Result<()> {
         let ports = self.ports.as_ref().context("pool is shut down")?;
-        ports
-            .listener
-            .timed_wait(|_| {}, wire::LIVENESS_TICK)
-            .map_err(|e| anyhow::anyhow!("waiting for workers failed: {e:?}"))?;
-        Ok(())
+        match ports.listener.timed_wait(|_| {}, wire::LIVENESS_TICK) {
+            // A signal (the trainer's Ctrl-C handler) cut the wait short: the
+            // callers poll and wait again; the trainer checks its flag.
+            Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(anyhow::anyhow!("waiting for workers failed: {e:?}")),
+        }
     }
 
     /// Starts slot `w`'s process (spawn mode); attach mode learns the pid from the hello.
@@ -257,13 +273,20 @@ impl Pool {
             return Ok(());
         };
         let slot = &self.slots[w];
+        let mut extra_args = self.cfg.extra_worker_args.clone();
+        if let Some((victim, steps)) = self.cfg.inject_crash
+            && victim == w
+            && slot.respawns == 0
+        {
+            extra_args.push(format!("--crash-after-steps={steps}"));
+        }
         let process = WorkerProcess::spawn(&SpawnSpec {
             exe,
             run_name: &self.cfg.run_name,
             worker_id: w,
             n_envs: slot.link.n_envs,
             config_toml: &self.cfg.env.to_toml_string(),
-            extra_args: &self.cfg.extra_worker_args,
+            extra_args: &extra_args,
         })?;
         info!(worker = w, pid = process.pid(), "worker started");
         self.slots[w].process = Some(process);
@@ -421,27 +444,133 @@ impl Pool {
         actions: &[f32],
         interrupted: &mut Vec<EpisodeEnd>,
     ) -> anyhow::Result<()> {
-        let n_agents = self.spec.n_agents;
-        for w in 0..self.slots.len() {
-            let slot = &mut self.slots[w];
-            slot.recovered = None;
-            match kind {
-                RequestKind::Step => {
-                    let first = slot.link.first_env * n_agents;
-                    let part = &actions[first..first + slot.link.n_envs * n_agents];
-                    slot.link.send(kind, bytemuck::cast_slice(part))?;
-                }
-                _ => {
-                    let seeds = seed_bytes(&slot.seeds);
-                    slot.link.send(kind, &seeds)?;
+        let all = 0..self.slots.len();
+        match kind {
+            RequestKind::Step => self.send_steps(all.clone(), actions)?,
+            _ => {
+                for slot in &mut self.slots {
+                    slot.recovered = None;
+                    slot.link.send(kind, &seed_bytes(&slot.seeds))?;
                 }
             }
         }
-        let all: Vec<usize> = (0..self.slots.len()).collect();
-        for (w, loss) in self.await_replies(&all)? {
-            self.replace(w, loss, kind == RequestKind::Step, interrupted)?;
+        self.finish_round(all, kind, interrupted)
+    }
+
+    /// Sends step requests to the slots `group`; `actions` covers exactly
+    /// their environments.
+    fn send_steps(&mut self, group: Range<usize>, actions: &[f32]) -> anyhow::Result<()> {
+        let n_agents = self.spec.n_agents;
+        let base = self.slots[group.start].link.first_env * n_agents;
+        for slot in &mut self.slots[group] {
+            slot.recovered = None;
+            let first = slot.link.first_env * n_agents - base;
+            let part = &actions[first..first + slot.link.n_envs * n_agents];
+            slot.link
+                .send(RequestKind::Step, bytemuck::cast_slice(part))?;
+            slot.in_flight = true;
         }
         Ok(())
+    }
+
+    /// Waits for the slots `group` to answer, replacing the lost ones.
+    fn finish_round(
+        &mut self,
+        group: Range<usize>,
+        kind: RequestKind,
+        interrupted: &mut Vec<EpisodeEnd>,
+    ) -> anyhow::Result<()> {
+        let which: Vec<usize> = group.clone().collect();
+        for (w, loss) in self.await_replies(&which)? {
+            self.replace(w, loss, kind == RequestKind::Step, interrupted)?;
+        }
+        for slot in &mut self.slots[group] {
+            slot.in_flight = false;
+        }
+        Ok(())
+    }
+
+    /// The episodes of the slots `group` that ended in their last step, after
+    /// the interrupted ones, in environment order.
+    fn ended_episodes(&self, group: Range<usize>, interrupted: Vec<EpisodeEnd>) -> Vec<EpisodeEnd> {
+        let mut episodes = interrupted;
+        for slot in &self.slots[group] {
+            if slot.recovered.is_some() {
+                continue;
+            }
+            for (i, s) in slot
+                .statuses
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.ended != 0)
+            {
+                episodes.push(EpisodeEnd {
+                    env: slot.link.first_env + i,
+                    length: s.ended_length,
+                    ret: s.ended_ret,
+                    success: s.ended_success != 0,
+                    interrupted: false,
+                });
+            }
+        }
+        episodes.sort_by_key(|e| e.env);
+        episodes
+    }
+
+    /// Checks a step request for the slots `group`.
+    fn check_step(&self, group: &Range<usize>, actions: &[f32]) -> anyhow::Result<()> {
+        if !self.was_reset {
+            bail!("step() before reset(): call reset() first");
+        }
+        self.ensure_idle(group.clone(), "sending another")?;
+        let n_envs: usize = self.slots[group.clone()]
+            .iter()
+            .map(|s| s.link.n_envs)
+            .sum();
+        let expected = n_envs * self.spec.n_agents;
+        if actions.len() != expected {
+            bail!(
+                "step got {} actions for workers {group:?}, expected {expected} (their environments x n_agents)",
+                actions.len()
+            );
+        }
+        Ok(())
+    }
+
+    /// The environments that the slots `group` (not empty) hold.
+    fn worker_envs(&self, group: Range<usize>) -> Range<usize> {
+        self.slots[group.start].envs().start..self.slots[group.end - 1].envs().end
+    }
+
+    /// An error unless no slot of `group` has a step in flight.
+    fn ensure_idle(&self, group: Range<usize>, before: &str) -> anyhow::Result<()> {
+        match group.into_iter().find(|&w| self.slots[w].in_flight) {
+            Some(w) => bail!("worker {w} is still stepping: finish its step before {before}"),
+            None => Ok(()),
+        }
+    }
+
+    /// The worker slots of double-buffering group `group`: the first half of
+    /// the workers, or the second.
+    fn group_workers(&self, group: usize) -> anyhow::Result<Range<usize>> {
+        let w = self.slots.len();
+        match (self.n_groups(), group) {
+            (2, 0) => Ok(0..w / 2),
+            (2, 1) => Ok(w / 2..w),
+            (n, g) => bail!("worker group {g} does not exist: this pool has {n} group(s)"),
+        }
+    }
+
+    /// Waits for the workers `group` sent to by `begin_step` (replacing lost
+    /// ones, as `step` does) and returns their data.
+    fn finish_workers(&mut self, group: Range<usize>) -> anyhow::Result<StepView<'_>> {
+        if let Some(w) = group.clone().find(|&w| !self.slots[w].in_flight) {
+            bail!("worker {w} has no step in flight: call begin_step first");
+        }
+        let mut interrupted = Vec::new();
+        self.finish_round(group.clone(), RequestKind::Step, &mut interrupted)?;
+        let episodes = self.ended_episodes(group.clone(), interrupted);
+        self.view(group, episodes)
     }
 
     /// Replaces slot `w`'s lost worker with a fresh one, reset on new seeds.
@@ -520,12 +649,7 @@ impl Pool {
                 "removed dead nodes"
             );
             let slot = &mut self.slots[w];
-            slot.generation += 1;
-            let first = slot.link.first_env;
-            slot.seeds = respawn_seeds(
-                &self.cfg.seeds[first..first + slot.link.n_envs],
-                slot.generation,
-            );
+            slot.seeds = respawn_seeds(&slot.seeds);
             self.launch(w)?;
             self.await_hello(w)?;
             let new_pid = self.slots[w].pid();
@@ -546,9 +670,17 @@ impl Pool {
         }
     }
 
-    fn view(&self, episodes: Vec<EpisodeEnd>) -> anyhow::Result<StepView<'_>> {
-        let mut chunks = Vec::with_capacity(self.slots.len());
-        for (w, slot) in self.slots.iter().enumerate() {
+    fn view(&self, group: Range<usize>, episodes: Vec<EpisodeEnd>) -> anyhow::Result<StepView<'_>> {
+        let mut chunks = Vec::with_capacity(group.len());
+        let mut restarts = Vec::new();
+        for w in group {
+            let slot = &self.slots[w];
+            if slot.recovered.is_some() {
+                restarts.extend(slot.seeds.iter().enumerate().map(|(i, &seed)| Restart {
+                    env: slot.link.first_env + i,
+                    seed,
+                }));
+            }
             let (_, parts) = slot
                 .link
                 .current_parts()
@@ -575,7 +707,11 @@ impl Pool {
             };
             chunks.push(chunk);
         }
-        Ok(StepView { chunks, episodes })
+        Ok(StepView {
+            chunks,
+            episodes,
+            restarts,
+        })
     }
 }
 
@@ -585,47 +721,92 @@ impl VecEnv for Pool {
     }
 
     fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
+        self.ensure_idle(0..self.slots.len(), "a reset")?;
         let mut ignored = Vec::new();
         self.round(RequestKind::Reset, &[], &mut ignored)?;
         self.was_reset = true;
-        self.view(Vec::new())
+        self.view(0..self.slots.len(), Vec::new())
     }
 
     fn step(&mut self, actions: &[f32]) -> anyhow::Result<StepView<'_>> {
-        if !self.was_reset {
-            bail!("step() before reset(): call reset() first");
-        }
-        let expected = self.spec.n_envs * self.spec.n_agents;
-        if actions.len() != expected {
-            bail!(
-                "step() got {} actions, expected {expected} (n_envs x n_agents)",
-                actions.len()
-            );
-        }
+        let all = 0..self.slots.len();
+        self.check_step(&all, actions)?;
         let mut interrupted = Vec::new();
         self.round(RequestKind::Step, actions, &mut interrupted)?;
-        let mut episodes = interrupted;
-        for slot in &self.slots {
-            if slot.recovered.is_some() {
-                continue;
-            }
-            for (i, s) in slot
-                .statuses
+        let episodes = self.ended_episodes(all.clone(), interrupted);
+        self.view(all, episodes)
+    }
+
+    /// Two groups (the halves of the workers) when there are at least two
+    /// workers.
+    fn n_groups(&self) -> usize {
+        if self.slots.len() >= 2 { 2 } else { 1 }
+    }
+
+    fn group_envs(&self, group: usize) -> Range<usize> {
+        self.group_workers(group)
+            .map_or(0..0, |workers| self.worker_envs(workers))
+    }
+
+    fn begin_step(&mut self, group: usize, actions: &[f32]) -> anyhow::Result<()> {
+        let workers = self.group_workers(group)?;
+        self.check_step(&workers, actions)?;
+        self.send_steps(workers, actions)
+    }
+
+    fn finish_step(&mut self, group: usize) -> anyhow::Result<StepView<'_>> {
+        let workers = self.group_workers(group)?;
+        self.finish_workers(workers)
+    }
+
+    fn restart(&mut self, restarts: &[Restart]) -> anyhow::Result<StepView<'_>> {
+        self.ensure_idle(0..self.slots.len(), "a restart")?;
+        let mut touched = Vec::new();
+        for r in restarts {
+            let w = self
+                .slots
                 .iter()
-                .enumerate()
-                .filter(|(_, s)| s.ended != 0)
-            {
-                episodes.push(EpisodeEnd {
-                    env: slot.link.first_env + i,
-                    length: s.ended_length,
-                    ret: s.ended_ret,
-                    success: s.ended_success != 0,
-                    interrupted: false,
-                });
+                .position(|s| s.envs().contains(&r.env))
+                .with_context(|| {
+                    format!(
+                        "restart of environment {}, the pool has {}",
+                        r.env, self.spec.n_envs
+                    )
+                })?;
+            if !touched.contains(&w) {
+                touched.push(w);
             }
         }
-        episodes.sort_by_key(|e| e.env);
-        self.view(episodes)
+        // A worker resets all its environments at once: each touched worker
+        // must restart all of them, as a replaced worker does.
+        for &w in &touched {
+            let range = self.slots[w].envs();
+            if let Some(e) = range
+                .clone()
+                .find(|e| !restarts.iter().any(|r| r.env == *e))
+            {
+                bail!(
+                    "the restarts cover only part of worker {w}'s environments {range:?} \
+                     (not {e}): a resumed run needs the same rollout.n_envs and \
+                     rollout.n_workers as the run it continues"
+                );
+            }
+        }
+        for &w in &touched {
+            let slot = &mut self.slots[w];
+            let envs = slot.envs();
+            for r in restarts.iter().filter(|r| envs.contains(&r.env)) {
+                slot.seeds[r.env - envs.start] = r.seed;
+            }
+            slot.recovered = None;
+            slot.link
+                .send(RequestKind::Reset, &seed_bytes(&slot.seeds))?;
+        }
+        let mut ignored = Vec::new();
+        for (w, loss) in self.await_replies(&touched)? {
+            self.replace(w, loss, false, &mut ignored)?;
+        }
+        self.view(0..self.slots.len(), Vec::new())
     }
 }
 
@@ -714,13 +895,12 @@ fn split_envs(n_envs: usize, n_workers: usize) -> Vec<usize> {
         .collect()
 }
 
-/// Seeds for a slot's `generation`-th replacement: new episodes, still a
-/// pure function of the configured seeds.
-fn respawn_seeds(seeds: &[u64], generation: u64) -> Vec<u64> {
-    seeds
-        .iter()
-        .map(|&s| s ^ generation.wrapping_mul(0x9E37_79B9_7F4A_7C15))
-        .collect()
+/// Seeds for a replaced worker's environments, from the seeds they ran on:
+/// new episodes, still a pure function of the configured seeds and the
+/// number of crashes (a SplitMix64 step of each seed). Reported in
+/// `StepView::restarts`, so a resumed run can replay them.
+fn respawn_seeds(seeds: &[u64]) -> Vec<u64> {
+    seeds.iter().map(|&s| splitmix64(s)).collect()
 }
 
 fn seed_bytes(seeds: &[u64]) -> Vec<u8> {
@@ -747,9 +927,17 @@ mod tests {
     }
 
     #[test]
-    fn respawn_seeds_change_per_generation_only() {
-        assert_eq!(respawn_seeds(&[1, 2], 0), vec![1, 2]);
-        assert_ne!(respawn_seeds(&[1, 2], 1), vec![1, 2]);
-        assert_eq!(respawn_seeds(&[1, 2], 1), respawn_seeds(&[1, 2], 1));
+    fn respawn_seeds_are_new_distinct_and_a_pure_function() {
+        let once = respawn_seeds(&[1, 2]);
+        assert_ne!(once[0], 1);
+        assert_ne!(once[1], 2);
+        assert_ne!(once[0], once[1]);
+        assert_eq!(once, respawn_seeds(&[1, 2]));
+        let twice = respawn_seeds(&once);
+        assert!(
+            twice
+                .iter()
+                .all(|s| !once.contains(s) && ![1, 2].contains(s))
+        );
     }
 }

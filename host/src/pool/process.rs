@@ -91,9 +91,14 @@ impl WorkerProcess {
             .stdout(Stdio::null())
             .stderr(Stdio::piped());
         // SAFETY: the closure runs in the forked child before exec and only
-        // calls async-signal-safe functions (prctl, getppid, _exit).
+        // calls async-signal-safe functions (signal, prctl, getppid, _exit).
         unsafe {
             cmd.pre_exec(move || {
+                // Ctrl-C in a terminal signals the whole process group: the
+                // host saves a checkpoint and shuts its workers down, so they
+                // must not die of the same SIGINT first (an ignored signal
+                // stays ignored across exec).
+                libc::signal(libc::SIGINT, libc::SIG_IGN);
                 // The kernel kills the worker when the spawning thread dies,
                 // however the host dies (SIGKILL included).
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) != 0 {

@@ -40,6 +40,7 @@ pub struct BenchArgs {
 
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 struct Measurement {
+    device: &'static str,
     env_steps: u64,
     samples: u64,
     seconds: f64,
@@ -94,6 +95,7 @@ fn measure(
         + t.update.forward_s
         + t.update.optimizer_s;
     Ok(Measurement {
+        device: cfg.device.name(),
         env_steps: result.state.env_steps,
         samples: result.state.env_steps * cfg.env.n_pistons as u64,
         seconds: total,
@@ -146,9 +148,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         let median = runs[runs.len() / 2];
         if !args.json {
             println!(
-                "{:6} {:>9.2} env steps/s (median of {}, {} updates each, {} env steps in {:.1} s)",
+                "{:6} {:>9.2} env steps/s on {} (median of {}, {} updates each, {} env steps in {:.1} s)",
                 preset.name(),
                 median.env_steps_per_s,
+                median.device,
                 runs.len(),
                 updates,
                 median.env_steps,
@@ -169,7 +172,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             "preset": preset.name(),
             "updates": updates,
             "repeats": runs.len(),
-            "backend": super::device::backend_name(),
+            "device": median.device,
             "median": median,
             "runs": runs,
         }));

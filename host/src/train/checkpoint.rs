@@ -10,6 +10,8 @@
 //!   serialised (rapier state), but they are deterministic: a resumed run
 //!   rebuilds them from their seeds and replays these actions to the
 //!   checkpoint's step, which puts them exactly where the original run was.
+//!   A worker crash restarts its environments on new seeds; `state.json`
+//!   records those restarts with their step, and the replay repeats them.
 //!
 //! There is no separate RNG state: the sampling and shuffling RNGs of update
 //! u are seeded from (seed, u), so the update counter is the RNG state.
@@ -26,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use super::model::ActorCritic;
 use super::returns::ValueNorm;
 use super::runlog::{EpisodeRow, LogOffsets};
+use crate::vecenv::Restart;
 
 pub const CHECKPOINTS: &str = "checkpoints";
 pub const ACTIONS: &str = "actions.bin";
@@ -50,6 +53,11 @@ pub struct TrainState {
     pub clip_curve: Vec<(u64, f64)>,
     /// Wall time of the run so far (all sessions).
     pub wall_time_s: f64,
+    /// Environments a worker crash restarted on new seeds, with the index
+    /// of the batch step after which it happened; a resume replays them
+    /// with the actions.
+    #[serde(default)]
+    pub restarts: Vec<(u64, Restart)>,
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename.

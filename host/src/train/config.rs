@@ -2,7 +2,7 @@
 //! two presets, and setting keys from TOML files and `--set key=value`.
 //!
 //! Keys are dotted paths into [`TrainConfig`]: top-level `seed`, `episodes`,
-//! `threads`, `checkpoint_every`; `env.*` (the environment, see
+//! `threads`, `checkpoint_every`, `device`; `env.*` (the environment, see
 //! `env_pistonball::config::Config`), `rollout.*`, `ppo.*` and `model.*`.
 //! Every key is set the same way: the config is turned into a TOML table, the
 //! value is parsed as the type the key already has, and the table is turned
@@ -14,6 +14,8 @@ use std::collections::BTreeSet;
 use anyhow::{Context, anyhow, bail};
 use env_pistonball::config::{Config as EnvConfig, ObsMode};
 use serde::{Deserialize, Serialize};
+
+use super::device::Backend;
 
 /// Named starting points; `--config` files and `--set` apply on top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -59,6 +61,12 @@ pub struct RolloutConfig {
     pub steps: usize,
     /// `pool` (worker processes, the default) or `local` (in-process).
     pub backend: EnvBackend,
+    /// Double buffering: with two or more workers, each half of them steps
+    /// while the policy chooses the other half's actions (`host bench
+    /// double-buffer` measures the gain). Without effect on `local` and on a
+    /// single worker. Default: true (false in runs made before it existed).
+    #[serde(default)]
+    pub double_buffer: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -92,6 +100,18 @@ pub struct PpoConfig {
     pub normalize_advantages: bool,
 }
 
+/// How the MLP computes tanh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TanhImpl {
+    /// 2 sigmoid(2x) - 1: one `expf` per element instead of libm's `tanhf`
+    /// (`host bench backend`: the MLP's training step 1.6-1.8x faster on flex).
+    Sigmoid,
+    /// burn's tanh (libm's `tanhf` per element on flex): what every run
+    /// made before this setting existed used.
+    Libm,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelConfig {
@@ -101,6 +121,11 @@ pub struct ModelConfig {
     pub hidden: usize,
     /// MLP hidden layers. Default: 2.
     pub layers: usize,
+    /// How the MLP computes tanh: `sigmoid` (2 sigmoid(2x) - 1, the default)
+    /// or `libm` (burn's exact tanh, slower; the one of runs made before
+    /// this setting existed, which therefore reproduce bit for bit).
+    #[serde(default = "TanhImpl::legacy")]
+    pub tanh: TanhImpl,
     /// CNN torso output width (the paper's Linear 512). Default: 512.
     pub cnn_hidden: usize,
     /// Orthogonal initialisation (gain sqrt 2; actor head 0.01, critic head 1),
@@ -122,10 +147,23 @@ pub struct TrainConfig {
     pub threads: usize,
     /// Save a checkpoint every this many updates (a final one is always saved). Default: 20.
     pub checkpoint_every: u64,
+    /// burn backend the networks run on: `flex` (CPU, the default), or
+    /// `ndarray`, `cuda`, `wgpu` when the host is built with that feature (a
+    /// host built with a GPU feature defaults to it). Runs of one seed on
+    /// different backends need not match bit for bit (different kernels).
+    #[serde(default = "Backend::build_default")]
+    pub device: Backend,
     pub env: EnvConfig,
     pub rollout: RolloutConfig,
     pub ppo: PpoConfig,
     pub model: ModelConfig,
+}
+
+impl TanhImpl {
+    /// The value of configs written before the setting existed.
+    fn legacy() -> TanhImpl {
+        TanhImpl::Libm
+    }
 }
 
 impl Preset {
@@ -146,6 +184,7 @@ impl Preset {
                 episodes: 2000,
                 threads: 1,
                 checkpoint_every: 20,
+                device: Backend::build_default(),
                 env: EnvConfig {
                     obs_mode: ObsMode::Vector,
                     ..env
@@ -155,6 +194,7 @@ impl Preset {
                     n_workers: 2,
                     steps: 64,
                     backend: EnvBackend::Pool,
+                    double_buffer: true,
                 },
                 ppo: PpoConfig {
                     lr: 1e-3,
@@ -174,6 +214,7 @@ impl Preset {
                     kind: ModelKind::Auto,
                     hidden: 64,
                     layers: 2,
+                    tanh: TanhImpl::Sigmoid,
                     cnn_hidden: 512,
                     orthogonal_init: true,
                 },
@@ -183,6 +224,7 @@ impl Preset {
                 episodes: 5000,
                 threads: 0,
                 checkpoint_every: 20,
+                device: Backend::build_default(),
                 env: EnvConfig {
                     obs_mode: ObsMode::Pixels64,
                     ..env
@@ -194,6 +236,7 @@ impl Preset {
                     n_workers: 1,
                     steps: 125,
                     backend: EnvBackend::Pool,
+                    double_buffer: true,
                 },
                 ppo: PpoConfig {
                     lr: 1e-3,
@@ -213,6 +256,7 @@ impl Preset {
                     kind: ModelKind::Auto,
                     hidden: 64,
                     layers: 2,
+                    tanh: TanhImpl::Sigmoid,
                     cnn_hidden: 512,
                     orthogonal_init: true,
                 },
@@ -253,6 +297,7 @@ impl TrainConfig {
 
     /// Checks every field; the error names the key and its allowed range.
     pub fn validate(&self) -> anyhow::Result<()> {
+        self.device.check_compiled()?;
         self.env.validate().map_err(|e| anyhow!("env: {e}"))?;
         if self.env.continuous {
             bail!(

@@ -9,7 +9,6 @@ use burn::module::Module;
 
 use super::checkpoint;
 use super::cli::{EvalArgs, read_run_config};
-use super::device;
 use super::model::N_ACTIONS;
 use super::rollout::{ObsRows, choose, infer, log_probs};
 use super::trainer::{RNG_ROLLOUT, env_seeds, fresh_model, obs_len, rng_for};
@@ -51,7 +50,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         bail!("--episodes must be at least 1");
     }
     let (cfg, _, _, _, _) = read_run_config(&args.run)?;
-    let dev = device::train_device();
+    let dev = cfg.device.train_device()?;
     let (model, optim) = fresh_model(&cfg, obs_len(&cfg), &dev);
     let dir = checkpoint::latest(&args.run)?;
     let (model, _, state) = checkpoint::load(&dir, model, optim)?;
@@ -150,10 +149,7 @@ fn record_episode(
     let mut gif =
         GifRecorder::new(Frame::width_for(n), FRAME_HEIGHT).context("starting the GIF")?;
     gif.push(&frame).context("encoding a GIF frame")?;
-    let dtype = match cfg.env.obs_layout().dtype {
-        env_pistonball::config::ObsDtype::U8 => crate::vecenv::ObsDtype::U8,
-        env_pistonball::config::ObsDtype::F32 => crate::vecenv::ObsDtype::F32,
-    };
+    let dtype = crate::pool::env_spec(&cfg.env, 1).obs_dtype;
     let len = obs_len(cfg);
     let mut rng = rng_for(seed, RNG_ROLLOUT, u64::MAX - 1);
     let mut finished = Vec::new();

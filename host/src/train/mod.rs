@@ -3,11 +3,13 @@
 //! `returns` and `update` its steps; `runlog` and `checkpoint` the run
 //! directory; `config` the settings.
 
+pub mod backend_bench;
 pub mod bench;
 pub mod checkpoint;
 pub mod cli;
 pub mod config;
 pub mod device;
+pub mod double_buffer_bench;
 pub mod eval;
 pub mod model;
 pub mod objective;

@@ -12,12 +12,12 @@ use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
 use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
-use burn::tensor::activation::{relu, tanh};
+use burn::tensor::activation::{relu, sigmoid, tanh};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_pcg::Pcg64;
 
-use super::config::{ModelConfig, ModelKind};
+use super::config::{ModelConfig, ModelKind, TanhImpl};
 
 /// Actions of discrete Pistonball: down, hold, up.
 pub const N_ACTIONS: usize = 3;
@@ -29,6 +29,21 @@ pub struct Mlp {
     actor_head: Linear,
     critic: Vec<Linear>,
     critic_head: Linear,
+    #[module(skip)]
+    tanh: TanhImpl,
+}
+
+/// tanh as `tanh` computes it: burn-flex evaluates it with libm's scalar
+/// `tanhf`, which took about 70% of the MLP's training step (perf), while
+/// its sigmoid costs one `expf` per element.
+fn tanh_of<const D: usize>(x: Tensor<D>, how: TanhImpl) -> Tensor<D> {
+    match how {
+        TanhImpl::Libm => tanh(x),
+        // tanh(x) = 2 sigmoid(2x) - 1; autodiff differentiates it through
+        // sigmoid's own backward. Absolute error near 1e-7 (f32 rounding
+        // near sigmoid's 0.5), exactly +-1 where sigmoid saturates.
+        TanhImpl::Sigmoid => sigmoid(x.mul_scalar(2.0)).mul_scalar(2.0).sub_scalar(1.0),
+    }
 }
 
 /// The paper's network: Conv 32/64/128 (3x3, pad 1), each ReLU + MaxPool 2,
@@ -72,9 +87,7 @@ impl ActorCritic {
         };
         match kind {
             ModelKind::Cnn => ActorCritic::Cnn(Cnn::new(cfg.cnn_hidden, &mut init)),
-            ModelKind::Mlp | ModelKind::Auto => {
-                ActorCritic::Mlp(Mlp::new(obs_len, cfg.hidden, cfg.layers, &mut init))
-            }
+            ModelKind::Mlp | ModelKind::Auto => ActorCritic::Mlp(Mlp::new(obs_len, cfg, &mut init)),
         }
     }
 
@@ -93,7 +106,8 @@ const ACTOR_HEAD_GAIN: f64 = 0.01;
 const CRITIC_HEAD_GAIN: f64 = 1.0;
 
 impl Mlp {
-    fn new(obs_len: usize, hidden: usize, layers: usize, init: &mut Init) -> Self {
+    fn new(obs_len: usize, cfg: &ModelConfig, init: &mut Init) -> Self {
+        let (hidden, layers) = (cfg.hidden, cfg.layers);
         let torso = |init: &mut Init| {
             (0..layers)
                 .map(|i| init.linear(if i == 0 { obs_len } else { hidden }, hidden, SQRT_2))
@@ -108,6 +122,7 @@ impl Mlp {
             actor_head,
             critic,
             critic_head,
+            tanh: cfg.tanh,
         }
     }
 
@@ -115,11 +130,11 @@ impl Mlp {
         let n = obs.dims()[0];
         let mut a = obs.clone();
         for layer in &self.actor {
-            a = tanh(layer.forward(a));
+            a = tanh_of(layer.forward(a), self.tanh);
         }
         let mut c = obs;
         for layer in &self.critic {
-            c = tanh(layer.forward(c));
+            c = tanh_of(layer.forward(c), self.tanh);
         }
         (
             self.actor_head.forward(a),
@@ -345,6 +360,52 @@ mod tests {
         };
         assert_eq!(out(1), out(1));
         assert_ne!(out(1), out(2));
+    }
+
+    #[test]
+    fn sigmoid_tanh_matches_tanh_and_its_gradient() {
+        let dev = Device::flex().autodiff();
+        let xs: Vec<f32> = (-2000..=2000).map(|i| i as f32 * 0.01).collect();
+        let n = xs.len();
+        let values_and_grads = |how: TanhImpl| {
+            let x = Tensor::<1>::from_data(TensorData::new(xs.clone(), [n]), &dev).require_grad();
+            let y = tanh_of(x.clone(), how);
+            let grads = y.clone().sum().backward();
+            let g = x
+                .grad(&grads)
+                .unwrap()
+                .into_data()
+                .try_into_vec::<f32>()
+                .unwrap();
+            (y.into_data().try_into_vec::<f32>().unwrap(), g)
+        };
+        let (y_fast, g_fast) = values_and_grads(TanhImpl::Sigmoid);
+        let (y_exact, g_exact) = values_and_grads(TanhImpl::Libm);
+        for i in 0..n {
+            let exact = f64::from(xs[i]).tanh();
+            assert!(
+                (f64::from(y_exact[i]) - exact).abs() < 1e-7,
+                "libm at {}",
+                xs[i]
+            );
+            assert!(
+                (f64::from(y_fast[i]) - exact).abs() < 3e-7,
+                "sigmoid tanh at {}: {} vs {exact}",
+                xs[i],
+                y_fast[i]
+            );
+            let slope = 1.0 - exact * exact;
+            for (what, g) in [("libm", g_exact[i]), ("sigmoid", g_fast[i])] {
+                assert!(
+                    (f64::from(g) - slope).abs() < 1e-6,
+                    "{what} gradient at {}: {g} vs {slope}",
+                    xs[i]
+                );
+            }
+        }
+        // Saturation is exact, not NaN.
+        assert_eq!(y_fast[0], -1.0);
+        assert_eq!(y_fast[n - 1], 1.0);
     }
 
     #[test]

@@ -3,6 +3,8 @@
 //! backend), stepping, and bookkeeping of rewards, episode ends and the
 //! bootstrap values of truncated episodes.
 
+use std::ops::Range;
+
 use anyhow::{Context, anyhow, bail};
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
@@ -11,7 +13,7 @@ use rand_pcg::Pcg64;
 
 use super::model::{ActorCritic, N_ACTIONS};
 use super::returns::ValueNorm;
-use crate::vecenv::{EpisodeEnd, ObsDtype, StepView, VecEnv};
+use crate::vecenv::{EpisodeEnd, ObsDtype, Restart, StepView, VecEnv};
 
 /// Observations of many agents, stored as the environment sends them (u8
 /// pixels stay u8 until they are batched, a quarter of the memory).
@@ -33,6 +35,38 @@ impl ObsRows {
         match self {
             ObsRows::F32(v) => v.clear(),
             ObsRows::U8(v) => v.clear(),
+        }
+    }
+
+    pub fn dtype(&self) -> ObsDtype {
+        match self {
+            ObsRows::F32(_) => ObsDtype::F32,
+            ObsRows::U8(_) => ObsDtype::U8,
+        }
+    }
+
+    /// Keeps the first `rows` rows.
+    pub fn truncate_rows(&mut self, rows: usize, len: usize) {
+        match self {
+            ObsRows::F32(v) => v.truncate(rows * len),
+            ObsRows::U8(v) => v.truncate(rows * len),
+        }
+    }
+
+    /// Overwrites the rows from `first_row` on (rows of `len` elements) with
+    /// observation bytes, read as `push_bytes` reads them; the rows must exist.
+    pub fn overwrite_rows(&mut self, first_row: usize, len: usize, bytes: &[u8]) {
+        let start = first_row * len;
+        match self {
+            ObsRows::F32(v) => {
+                for (x, b) in v[start..start + bytes.len() / 4]
+                    .iter_mut()
+                    .zip(bytes.chunks_exact(4))
+                {
+                    *x = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                }
+            }
+            ObsRows::U8(v) => v[start..start + bytes.len()].copy_from_slice(bytes),
         }
     }
 
@@ -74,11 +108,12 @@ impl ObsRows {
         }
     }
 
-    /// Every row, as f32.
-    pub fn to_f32(&self) -> Vec<f32> {
+    /// The rows `rows` (of `len` elements), as f32 (pixels / 255).
+    pub fn rows_f32(&self, rows: Range<usize>, len: usize) -> Vec<f32> {
+        let range = rows.start * len..rows.end * len;
         match self {
-            ObsRows::F32(v) => v.clone(),
-            ObsRows::U8(v) => v.iter().map(|&p| f32::from(p) / 255.0).collect(),
+            ObsRows::F32(v) => v[range].to_vec(),
+            ObsRows::U8(v) => v[range].iter().map(|&p| f32::from(p) / 255.0).collect(),
         }
     }
 }
@@ -91,11 +126,25 @@ pub fn infer(
     obs_len: usize,
     dev: &Device,
 ) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
-    let n = obs.rows(obs_len);
+    infer_rows(model, obs, 0..obs.rows(obs_len), obs_len, dev)
+}
+
+/// As [`infer`], for the rows `rows` of `obs` only.
+pub fn infer_rows(
+    model: &ActorCritic,
+    obs: &ObsRows,
+    rows: Range<usize>,
+    obs_len: usize,
+    dev: &Device,
+) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
+    let n = rows.len();
     if n == 0 {
         return Ok((Vec::new(), Vec::new()));
     }
-    let x = Tensor::<2>::from_data(TensorData::new(obs.to_f32(), [n, obs_len]), dev);
+    let x = Tensor::<2>::from_data(
+        TensorData::new(obs.rows_f32(rows, obs_len), [n, obs_len]),
+        dev,
+    );
     let (logits, values) = model.forward(x);
     let logits = logits
         .into_data()
@@ -168,8 +217,39 @@ pub struct RolloutBuffer {
 }
 
 impl RolloutBuffer {
+    fn with_capacity(streams: usize, obs_len: usize, dtype: ObsDtype, steps: usize) -> Self {
+        let n = steps * streams;
+        RolloutBuffer {
+            streams,
+            obs_len,
+            obs: ObsRows::new(dtype),
+            actions: Vec::with_capacity(n),
+            logp: Vec::with_capacity(n),
+            values_norm: Vec::with_capacity(n),
+            rewards: Vec::with_capacity(n),
+            terminated: Vec::with_capacity(n),
+            truncated: Vec::with_capacity(n),
+            truncated_values: Vec::with_capacity(n),
+            last_values: Vec::new(),
+        }
+    }
+
     pub fn steps(&self) -> usize {
         self.actions.len() / self.streams.max(1)
+    }
+
+    /// Drops everything past the first `steps` steps (choices made for a
+    /// step that was never completed).
+    fn keep_steps(&mut self, steps: usize) {
+        let n = steps * self.streams;
+        self.obs.truncate_rows(n, self.obs_len);
+        self.actions.truncate(n);
+        self.logp.truncate(n);
+        self.values_norm.truncate(n);
+        self.rewards.truncate(n);
+        self.terminated.truncate(n);
+        self.truncated.truncate(n);
+        self.truncated_values.truncate(n);
     }
 }
 
@@ -183,11 +263,14 @@ pub struct Collector {
 }
 
 /// What one environment step produced, for the caller's logs.
+#[derive(Debug, Default)]
 pub struct StepOutcome {
     /// Real episode ends (crash-interrupted ones left out), in env order.
     pub episodes: Vec<EpisodeEnd>,
     /// Episodes cut short by a worker crash.
     pub interrupted: usize,
+    /// Environments restarted on new seeds by that crash (to record for resume).
+    pub restarts: Vec<Restart>,
 }
 
 impl Collector {
@@ -223,19 +306,35 @@ impl Collector {
         }
     }
 
-    /// Replays recorded actions (resume): steps the environments without
-    /// inference, leaving them where the recorded run left them.
-    pub fn replay(&mut self, env: &mut dyn VecEnv, actions: &[u8]) -> anyhow::Result<()> {
+    /// Replays a recorded run (resume): steps the environments with the
+    /// recorded actions, without inference, and after step `i` restarts the
+    /// environments that a worker crash restarted then (`restarts` holds
+    /// `(i, restart)` pairs). This leaves them exactly where the recorded run
+    /// left them, crashes included.
+    pub fn replay(
+        &mut self,
+        env: &mut dyn VecEnv,
+        actions: &[u8],
+        restarts: &[(u64, Restart)],
+    ) -> anyhow::Result<()> {
         let s = self.streams();
         let mut a = vec![0.0f32; s];
-        for step in actions.chunks_exact(s) {
+        for (i, step) in actions.chunks_exact(s).enumerate() {
             for (x, &b) in a.iter_mut().zip(step) {
                 *x = f32::from(b);
             }
             let view = env.step(&a).context("replaying recorded actions")?;
-            self.current.clear();
-            for chunk in &view.chunks {
-                self.current.push_bytes(chunk.obs);
+            self.read_obs(&view);
+            let due: Vec<Restart> = restarts
+                .iter()
+                .filter(|(at, _)| *at == i as u64)
+                .map(|(_, r)| *r)
+                .collect();
+            if !due.is_empty() {
+                let view = env
+                    .restart(&due)
+                    .with_context(|| format!("replaying the worker crash of step {i}"))?;
+                self.read_obs(&view);
             }
         }
         Ok(())
@@ -244,6 +343,13 @@ impl Collector {
     /// Collects up to `steps` steps. `on_step` gets each step's outcome and
     /// the actions taken, and returns false to stop early (the training
     /// target was reached, or Ctrl-C); the buffer then holds fewer steps.
+    ///
+    /// With `double_buffer` and an environment batch of two or more groups
+    /// (the pool's two halves of its workers), each group steps while the
+    /// policy chooses the other group's actions; otherwise the whole batch
+    /// steps at once. Both give the same actions from the same RNG stream
+    /// (groups are sampled in environment order, step by step); only the
+    /// network's rounding may differ, as it runs on half batches.
     #[allow(clippy::too_many_arguments)]
     pub fn collect(
         &mut self,
@@ -251,119 +357,225 @@ impl Collector {
         model: &ActorCritic,
         norm: &ValueNorm,
         steps: usize,
+        double_buffer: bool,
         rng: &mut Pcg64,
         dev: &Device,
         timing: &mut CollectTiming,
         on_step: &mut dyn FnMut(&StepOutcome, &[u8]) -> anyhow::Result<bool>,
     ) -> anyhow::Result<(RolloutBuffer, bool)> {
         let s = self.streams();
-        let mut buf = RolloutBuffer {
-            streams: s,
-            obs_len: self.obs_len,
-            obs: ObsRows::new(match self.current {
-                ObsRows::F32(_) => ObsDtype::F32,
-                ObsRows::U8(_) => ObsDtype::U8,
-            }),
-            actions: Vec::with_capacity(steps * s),
-            logp: Vec::with_capacity(steps * s),
-            values_norm: Vec::with_capacity(steps * s),
-            rewards: Vec::with_capacity(steps * s),
-            terminated: Vec::with_capacity(steps * s),
-            truncated: Vec::with_capacity(steps * s),
-            truncated_values: Vec::with_capacity(steps * s),
-            last_values: Vec::new(),
-        };
+        let mut buf = RolloutBuffer::with_capacity(s, self.obs_len, self.current.dtype(), steps);
         let infer_model = model.valid();
-        let mut actions_f = vec![0.0f32; s];
-        let mut actions_u8 = vec![0u8; s];
-        let mut finals = ObsRows::new(ObsDtype::F32);
+        let groups: Vec<Range<usize>> = if double_buffer && env.n_groups() >= 2 {
+            (0..env.n_groups()).map(|g| env.group_envs(g)).collect()
+        } else {
+            std::iter::once(0..self.n_envs).collect()
+        };
+        let mut ctx = StepCtx {
+            model: &infer_model,
+            norm,
+            dev,
+            rng,
+            timing,
+        };
+        // Every group is started on step 0, then each group, as soon as its
+        // step t is back, is started on step t + 1: while one group's
+        // actions are chosen, the other groups step.
+        let mut group_steps = GroupSteps {
+            split: groups.len() > 1,
+            pending: vec![Vec::new(); groups.len()],
+        };
+        for (g, envs) in groups.iter().enumerate() {
+            let actions = self.choose(envs.clone(), &mut buf, &mut ctx)?;
+            group_steps.begin(env, g, actions)?;
+        }
+        let mut trunc_values = vec![0.0f32; s];
+        let mut outcome = StepOutcome::default();
+        let mut taken = Vec::with_capacity(s);
         let mut stopped = false;
-        for _ in 0..steps {
-            let t0 = std::time::Instant::now();
-            let (logits, values) = infer(&infer_model, &self.current, self.obs_len, dev)?;
-            if let Some(i) = logits.iter().chain(&values).position(|x| !x.is_finite()) {
-                bail!(
-                    "non-finite network output during collection (agent {})",
-                    i % s
-                );
-            }
-            for i in 0..s {
-                let lp = log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]);
-                let a = choose(&lp, false, rng);
-                actions_f[i] = a as f32;
-                actions_u8[i] = a as u8;
-                buf.actions.push(a as i64);
-                buf.logp.push(lp[a] as f32);
-            }
-            buf.values_norm.extend_from_slice(&values);
-            buf.obs.extend_rows(&self.current, 0, s, self.obs_len);
-            let t1 = std::time::Instant::now();
-            let view = env.step(&actions_f).context("stepping the environments")?;
-            let t2 = std::time::Instant::now();
-            // Rewards and flags (per env -> per agent).
-            let mut ended_truncated = Vec::new();
-            for chunk in &view.chunks {
-                buf.rewards.extend_from_slice(chunk.rewards);
-                for e in 0..chunk.n_envs {
-                    let term = chunk.terminated[e];
-                    let trunc = u8::from(chunk.truncated[e] != 0 && term == 0);
-                    for _ in 0..self.n_agents {
-                        buf.terminated.push(term);
-                        buf.truncated.push(trunc);
-                    }
-                    if trunc != 0 {
-                        ended_truncated.push((chunk.first_env + e, chunk, e));
-                    }
+        for t in 0..steps {
+            for (g, envs) in groups.iter().enumerate() {
+                let waited = std::time::Instant::now();
+                let view = group_steps
+                    .finish(env, g)
+                    .context("stepping the environments")?;
+                let absorbed = std::time::Instant::now();
+                ctx.timing.env_s += (absorbed - waited).as_secs_f64();
+                self.absorb(&view, &mut buf, &mut trunc_values, &mut outcome, &mut ctx)?;
+                drop(view);
+                ctx.timing.inference_s += absorbed.elapsed().as_secs_f64();
+                if t + 1 < steps {
+                    let actions = self.choose(envs.clone(), &mut buf, &mut ctx)?;
+                    group_steps.begin(env, g, actions)?;
                 }
             }
-            // Bootstrap values of truncated episodes from their final observations.
-            let mut trunc_values = vec![0.0f32; s];
-            if !ended_truncated.is_empty() {
-                finals = ObsRows::new(match self.current {
-                    ObsRows::F32(_) => ObsDtype::F32,
-                    ObsRows::U8(_) => ObsDtype::U8,
-                });
-                let per_env = self.n_agents * self.obs_bytes;
-                for &(_, chunk, e) in &ended_truncated {
-                    finals.push_bytes(&chunk.final_obs[e * per_env..(e + 1) * per_env]);
-                }
-                let (_, v) = infer(&infer_model, &finals, self.obs_len, dev)?;
-                for (k, &(env_index, _, _)) in ended_truncated.iter().enumerate() {
-                    for a in 0..self.n_agents {
-                        trunc_values[env_index * self.n_agents + a] =
-                            norm.denormalize(v[k * self.n_agents + a]);
-                    }
-                }
-            }
+            // Step t is complete in every group.
             buf.truncated_values.extend_from_slice(&trunc_values);
-            let interrupted = view.episodes.iter().filter(|e| e.interrupted).count();
-            let episodes: Vec<EpisodeEnd> = view
-                .episodes
-                .iter()
-                .filter(|e| !e.interrupted)
-                .copied()
-                .collect();
-            self.read_obs(&view);
-            let t3 = std::time::Instant::now();
-            timing.inference_s += (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64();
-            timing.env_s += (t2 - t1).as_secs_f64();
-            if !on_step(
-                &StepOutcome {
-                    episodes,
-                    interrupted,
-                },
-                &actions_u8,
-            )? {
+            trunc_values.fill(0.0);
+            taken.clear();
+            taken.extend(buf.actions[t * s..(t + 1) * s].iter().map(|&a| a as u8));
+            if !on_step(&std::mem::take(&mut outcome), &taken)? {
                 stopped = true;
+                // Groups already sent step t + 1 finish it; its data are dropped
+                // with the actions chosen for it.
+                if group_steps.split && t + 1 < steps {
+                    for g in 0..groups.len() {
+                        group_steps.finish(env, g)?;
+                    }
+                }
+                buf.keep_steps(t + 1);
                 break;
             }
         }
-        drop(finals);
         let t0 = std::time::Instant::now();
         let (_, last) = infer(&infer_model, &self.current, self.obs_len, dev)?;
         buf.last_values = last.iter().map(|&v| norm.denormalize(v)).collect();
-        timing.inference_s += t0.elapsed().as_secs_f64();
+        ctx.timing.inference_s += t0.elapsed().as_secs_f64();
         Ok((buf, stopped))
+    }
+
+    /// Chooses the actions of the environments `envs` from their current
+    /// observations and records the choice (observation, action, its
+    /// log-probability, the value) in `buf`. Returns the actions.
+    fn choose(
+        &self,
+        envs: Range<usize>,
+        buf: &mut RolloutBuffer,
+        ctx: &mut StepCtx,
+    ) -> anyhow::Result<Vec<f32>> {
+        let started = std::time::Instant::now();
+        let rows = envs.start * self.n_agents..envs.end * self.n_agents;
+        let (logits, values) = infer_rows(
+            ctx.model,
+            &self.current,
+            rows.clone(),
+            self.obs_len,
+            ctx.dev,
+        )?;
+        if let Some(i) = logits.iter().chain(&values).position(|x| !x.is_finite()) {
+            // Index i runs over the logits (3 per row), then the values.
+            let row = if i < logits.len() {
+                i / N_ACTIONS
+            } else {
+                i - logits.len()
+            };
+            bail!(
+                "non-finite network output during collection (agent {})",
+                (rows.start + row) % self.n_agents
+            );
+        }
+        let mut actions = Vec::with_capacity(rows.len());
+        for i in 0..rows.len() {
+            let lp = log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]);
+            let a = choose(&lp, false, ctx.rng);
+            actions.push(a as f32);
+            buf.actions.push(a as i64);
+            buf.logp.push(lp[a] as f32);
+        }
+        buf.values_norm.extend_from_slice(&values);
+        buf.obs
+            .extend_rows(&self.current, rows.start, rows.len(), self.obs_len);
+        ctx.timing.inference_s += started.elapsed().as_secs_f64();
+        Ok(actions)
+    }
+
+    /// Takes in one group's step: rewards and flags into `buf`, the bootstrap
+    /// values of its truncated episodes into `trunc_values`, its episode ends
+    /// into `outcome`, and its new observations as current.
+    fn absorb(
+        &mut self,
+        view: &StepView,
+        buf: &mut RolloutBuffer,
+        trunc_values: &mut [f32],
+        outcome: &mut StepOutcome,
+        ctx: &mut StepCtx,
+    ) -> anyhow::Result<()> {
+        // Rewards and flags (per env -> per agent).
+        let mut ended_truncated = Vec::new();
+        for chunk in &view.chunks {
+            buf.rewards.extend_from_slice(chunk.rewards);
+            for e in 0..chunk.n_envs {
+                let term = chunk.terminated[e];
+                let trunc = u8::from(chunk.truncated[e] != 0 && term == 0);
+                for _ in 0..self.n_agents {
+                    buf.terminated.push(term);
+                    buf.truncated.push(trunc);
+                }
+                if trunc != 0 {
+                    ended_truncated.push((chunk.first_env + e, chunk, e));
+                }
+            }
+        }
+        // Bootstrap values of truncated episodes from their final observations.
+        if !ended_truncated.is_empty() {
+            let mut finals = ObsRows::new(self.current.dtype());
+            let per_env = self.n_agents * self.obs_bytes;
+            for &(_, chunk, e) in &ended_truncated {
+                finals.push_bytes(&chunk.final_obs[e * per_env..(e + 1) * per_env]);
+            }
+            let (_, v) = infer(ctx.model, &finals, self.obs_len, ctx.dev)?;
+            for (k, &(env_index, _, _)) in ended_truncated.iter().enumerate() {
+                for a in 0..self.n_agents {
+                    trunc_values[env_index * self.n_agents + a] =
+                        ctx.norm.denormalize(v[k * self.n_agents + a]);
+                }
+            }
+        }
+        outcome.interrupted += view.episodes.iter().filter(|e| e.interrupted).count();
+        outcome
+            .episodes
+            .extend(view.episodes.iter().filter(|e| !e.interrupted).copied());
+        outcome.restarts.extend_from_slice(&view.restarts);
+        for chunk in &view.chunks {
+            self.current
+                .overwrite_rows(chunk.first_env * self.n_agents, self.obs_len, chunk.obs);
+        }
+        Ok(())
+    }
+}
+
+/// What choosing and absorbing need besides the collector.
+struct StepCtx<'a> {
+    model: &'a ActorCritic,
+    norm: &'a ValueNorm,
+    dev: &'a Device,
+    rng: &'a mut Pcg64,
+    timing: &'a mut CollectTiming,
+}
+
+/// Sends and receives one group's step: through the environments' own
+/// groups when split, else (one group, the whole batch) by holding the
+/// actions until the step is asked for and then stepping the whole batch.
+struct GroupSteps {
+    split: bool,
+    pending: Vec<Vec<f32>>,
+}
+
+impl GroupSteps {
+    fn begin(
+        &mut self,
+        env: &mut dyn VecEnv,
+        group: usize,
+        actions: Vec<f32>,
+    ) -> anyhow::Result<()> {
+        if self.split {
+            env.begin_step(group, &actions)
+        } else {
+            self.pending[group] = actions;
+            Ok(())
+        }
+    }
+
+    fn finish<'e>(
+        &mut self,
+        env: &'e mut dyn VecEnv,
+        group: usize,
+    ) -> anyhow::Result<StepView<'e>> {
+        if self.split {
+            env.finish_step(group)
+        } else {
+            env.step(&self.pending[group])
+        }
     }
 }
 
@@ -409,6 +621,7 @@ mod tests {
         assert_eq!(out, vec![1.5, -2.0, 0.25]);
         let mut px = ObsRows::new(ObsDtype::U8);
         px.push_bytes(&[0, 255, 51]);
-        assert_eq!(px.to_f32(), vec![0.0, 1.0, 0.2]);
+        assert_eq!(px.rows_f32(0..3, 1), vec![0.0, 1.0, 0.2]);
+        assert_eq!(px.rows_f32(1..3, 1), vec![1.0, 0.2]);
     }
 }

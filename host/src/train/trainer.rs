@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use anyhow::{Context, anyhow};
+use anyhow::{Context, anyhow, bail};
 use burn::optim::{AdamConfig, ModuleOptimizer};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
@@ -13,7 +13,6 @@ use rand_pcg::Pcg64;
 
 use super::checkpoint::{self, ActionLog, TrainState};
 use super::config::{EnvBackend, TrainConfig};
-use super::device;
 use super::model::ActorCritic;
 use super::objective::ClipObjective;
 use super::returns::{Rollout, ValueNorm, gae};
@@ -22,6 +21,7 @@ use super::runlog::{self, EpisodeRow, RunLog, SummaryObjective, UpdateRow};
 use super::update::{Batch, NonFinite, UpdateTiming, update};
 use crate::pool::local::LocalVecEnv;
 use crate::pool::{Pool, PoolConfig};
+use crate::splitmix::splitmix64;
 use crate::vecenv::VecEnv;
 
 /// The plugin as the run records it.
@@ -65,13 +65,7 @@ fn interrupted() -> bool {
 
 /// Independent, reproducible RNG streams: (seed, purpose, index) -> Pcg64.
 pub fn rng_for(seed: u64, purpose: u64, index: u64) -> Pcg64 {
-    fn splitmix(mut z: u64) -> u64 {
-        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    Pcg64::seed_from_u64(splitmix(seed ^ splitmix((purpose << 56) ^ index)))
+    Pcg64::seed_from_u64(splitmix64(seed ^ splitmix64((purpose << 56) ^ index)))
 }
 
 pub const RNG_INIT: u64 = 1;
@@ -91,12 +85,40 @@ pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn Ve
         EnvBackend::Local => Box::new(LocalVecEnv::new(&cfg.env, &seeds)?),
         EnvBackend::Pool => {
             let run_name = format!("tr{}-{}", std::process::id(), now_millis() % 1_000_000);
+            let mut pool_cfg =
+                PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers);
+            pool_cfg.inject_crash = injected_crash()?;
             Box::new(
-                Pool::start(PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers))
+                Pool::start(pool_cfg)
                     .context("starting the environment workers (use --set rollout.backend=local to run in-process)")?,
             )
         }
     })
+}
+
+/// Fault injection for the end-to-end tests (a worker crash at a chosen step
+/// of a real training): `CLIPLAB_INJECT_WORKER_CRASH=W:N` makes worker W's
+/// first process abort on its step request after N answered ones.
+pub const INJECT_CRASH_VAR: &str = "CLIPLAB_INJECT_WORKER_CRASH";
+
+fn injected_crash() -> anyhow::Result<Option<(usize, u64)>> {
+    let Ok(text) = std::env::var(INJECT_CRASH_VAR) else {
+        return Ok(None);
+    };
+    let parsed = text
+        .split_once(':')
+        .and_then(|(w, n)| Some((w.trim().parse().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some(x) => {
+            tracing::warn!(
+                "{INJECT_CRASH_VAR}={text}: worker {} will crash after {} steps",
+                x.0,
+                x.1
+            );
+            Ok(Some(x))
+        }
+        None => bail!("{INJECT_CRASH_VAR}={text:?}: expected WORKER:STEPS, e.g. 1:20"),
+    }
 }
 
 fn now_millis() -> u128 {
@@ -157,7 +179,7 @@ pub struct TrainResult {
 pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
     let cfg = &req.config;
     let started = Instant::now();
-    let dev = device::train_device();
+    let dev = cfg.device.train_device()?;
     let idev = dev.clone().inner();
     let obs_len = obs_len(cfg);
     let (mut model, mut optim) = fresh_model(cfg, obs_len, &dev);
@@ -173,7 +195,7 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
         optim = o;
         let recorded = ActionLog::read(&req.run_dir, streams, state.batch_steps)?;
         collector
-            .replay(env.as_mut(), &recorded)
+            .replay(env.as_mut(), &recorded, &state.restarts)
             .context("replaying to the checkpoint")?;
         let log = RunLog::resume(
             &req.run_dir,
@@ -206,6 +228,7 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
             episode_rows: Vec::new(),
             clip_curve: Vec::new(),
             wall_time_s: 0.0,
+            restarts: Vec::new(),
         };
         (
             state,
@@ -228,6 +251,9 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
         let mut on_step =
             |step: &super::rollout::StepOutcome, taken: &[u8]| -> anyhow::Result<bool> {
                 actions.push(taken)?;
+                state
+                    .restarts
+                    .extend(step.restarts.iter().map(|r| (state.batch_steps, *r)));
                 state.batch_steps += 1;
                 state.env_steps += n_envs;
                 for ep in &step.episodes {
@@ -257,6 +283,7 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
             &model,
             &state.value_norm,
             cfg.rollout.steps,
+            cfg.rollout.double_buffer,
             &mut rng,
             &idev,
             &mut timing.collect,
@@ -546,7 +573,6 @@ pub fn resolved_config_toml(
     if let Some(commit) = git_commit() {
         meta.insert("git_commit".into(), commit.into());
     }
-    meta.insert("backend".into(), device::backend_name().into());
     meta.insert("preset".into(), preset.into());
     table.insert("cliplab".into(), toml::Value::Table(meta));
     let body = toml::to_string(&table).map_err(|e| anyhow!("serialising config.toml: {e}"))?;

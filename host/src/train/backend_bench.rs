@@ -1,0 +1,328 @@
+//! `host bench backend`: the trainer's two networks on each burn backend
+//! compiled into this host (flex always; ndarray with `--features ndarray`;
+//! a GPU backend with its feature), side by side in one run.
+//!
+//! Each workload is the trainer's own code on synthetic data: a training step
+//! is one `update::update` pass over exactly one minibatch (forward, the
+//! inline PPO objective, backward, global-norm clipping, Adam), an inference
+//! is `rollout::infer` on a batch of the rollout's size. Repeats interleave the
+//! backends (backend A, backend B, A, B, ...), so that a change in the
+//! machine's load hits all of them alike; the medians are reported with their
+//! ratio to flex.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use burn::module::Module;
+use burn::optim::AdamConfig;
+use burn::tensor::Device;
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+use super::config::{ModelKind, Preset, TanhImpl, TrainConfig};
+use super::device::Backend;
+use super::model::ActorCritic;
+use super::objective::InlinePpoClip;
+use super::rollout::{ObsRows, infer};
+use super::update::{Batch, UpdateTiming, update};
+use env_pistonball::stats::median;
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Backends to compare (default: every one compiled in).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub devices: Vec<Backend>,
+    /// Timed repeats of each workload per backend; medians are reported.
+    #[arg(long, default_value_t = 7)]
+    pub repeats: usize,
+    /// Threads of the CPU kernels (rayon); 0 = one per core.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Leave out the CNN (its ndarray training step takes seconds).
+    #[arg(long)]
+    pub no_cnn: bool,
+    /// One JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Work {
+    Train,
+    Infer,
+}
+
+/// One workload: a network of a preset and a batch size.
+struct Workload {
+    label: String,
+    config: TrainConfig,
+    work: Work,
+    batch: usize,
+}
+
+fn workloads(with_cnn: bool) -> Vec<Workload> {
+    let cpu = Preset::Cpu.config();
+    let paper = Preset::Paper.config();
+    // Inference batches are one rollout step of each preset (all agents of
+    // all environments); the MLP's 512 is the batch the reference
+    // figures used, 1920 the cpu preset's minibatch; 32 the paper's.
+    let infer_cpu = cpu.rollout.n_envs * cpu.env.n_pistons;
+    let infer_paper = paper.rollout.n_envs * paper.env.n_pistons;
+    // The same MLP with burn's exact tanh, for the gain of the default's
+    // sigmoid form (`model.tanh`).
+    let mut cpu_libm = cpu.clone();
+    cpu_libm.model.tanh = TanhImpl::Libm;
+    let mut out = vec![
+        (cpu.clone(), Work::Train, 512),
+        (cpu.clone(), Work::Train, cpu.ppo.minibatch_size),
+        (cpu_libm.clone(), Work::Train, cpu.ppo.minibatch_size),
+        (cpu.clone(), Work::Infer, infer_cpu),
+        (cpu_libm, Work::Infer, infer_cpu),
+    ];
+    if with_cnn {
+        out.push((paper.clone(), Work::Train, paper.ppo.minibatch_size));
+        out.push((paper, Work::Infer, infer_paper));
+    }
+    out.into_iter()
+        .map(|(config, work, batch)| {
+            let net = match config.model_kind() {
+                ModelKind::Cnn => "CNN",
+                _ => "MLP",
+            };
+            let what = match work {
+                Work::Train => "training step",
+                Work::Infer => "inference",
+            };
+            let tanh = match (config.model_kind(), config.model.tanh) {
+                (ModelKind::Cnn, _) => "",
+                (_, TanhImpl::Sigmoid) => ", sigmoid tanh",
+                (_, TanhImpl::Libm) => ", libm tanh",
+            };
+            Workload {
+                label: format!("{net} {what}, batch {batch}{tanh}"),
+                config,
+                work,
+                batch,
+            }
+        })
+        .collect()
+}
+
+/// Synthetic samples of a workload: observations in [0, 1], random actions,
+/// advantages and value targets.
+struct Samples {
+    obs: Vec<f32>,
+    obs_len: usize,
+    actions: Vec<i64>,
+    logp: Vec<f32>,
+    adv: Vec<f32>,
+    values: Vec<f32>,
+    targets: Vec<f32>,
+}
+
+impl Samples {
+    fn new(obs_len: usize, n: usize, rng: &mut Pcg64) -> Self {
+        let mut uniform = |lo: f32, hi: f32, k: usize| -> Vec<f32> {
+            (0..k).map(|_| rng.random_range(lo..hi)).collect()
+        };
+        let obs = uniform(0.0, 1.0, n * obs_len);
+        let adv = uniform(-1.0, 1.0, n);
+        let values = uniform(-1.0, 1.0, n);
+        let targets = uniform(-1.0, 1.0, n);
+        Samples {
+            obs,
+            obs_len,
+            actions: (0..n).map(|i| (i % 3) as i64).collect(),
+            logp: vec![(1.0f32 / 3.0).ln(); n],
+            adv,
+            values,
+            targets,
+        }
+    }
+}
+
+/// A network of the workload's config on `backend`, with its Adam.
+struct Subject {
+    backend: Backend,
+    dev: Device,
+    model: Option<ActorCritic>,
+    optim: burn::optim::ModuleOptimizer,
+}
+
+impl Subject {
+    fn new(backend: Backend, w: &Workload, obs_len: usize) -> anyhow::Result<Self> {
+        let dev = backend.train_device()?;
+        let mut rng = Pcg64::seed_from_u64(7);
+        let model = ActorCritic::new(
+            w.config.model_kind(),
+            &w.config.model,
+            obs_len,
+            &mut rng,
+            &dev,
+        );
+        let optim = AdamConfig::new()
+            .with_epsilon(w.config.ppo.adam_eps as f32)
+            .init();
+        Ok(Subject {
+            backend,
+            dev,
+            model: Some(model),
+            optim,
+        })
+    }
+
+    /// Runs the workload once; returns its seconds.
+    fn run(&mut self, w: &Workload, s: &Samples, rng: &mut Pcg64) -> anyhow::Result<f64> {
+        match w.work {
+            Work::Infer => self.infer_once(s),
+            Work::Train => self.train_step(w, s, rng),
+        }
+    }
+
+    fn infer_once(&self, s: &Samples) -> anyhow::Result<f64> {
+        let model = self.model.as_ref().context("internal: model lost")?.valid();
+        let rows = ObsRows::F32(s.obs.clone());
+        let idev = self.dev.clone().inner();
+        let started = Instant::now();
+        std::hint::black_box(infer(&model, &rows, s.obs_len, &idev)?);
+        Ok(started.elapsed().as_secs_f64())
+    }
+
+    /// One `update` pass of one epoch over exactly one minibatch: one
+    /// gradient step, as the trainer takes it.
+    fn train_step(&mut self, w: &Workload, s: &Samples, rng: &mut Pcg64) -> anyhow::Result<f64> {
+        let obs = |i: usize, out: &mut Vec<f32>| {
+            out.extend_from_slice(&s.obs[i * s.obs_len..(i + 1) * s.obs_len])
+        };
+        let batch = Batch {
+            obs: &obs,
+            obs_len: s.obs_len,
+            actions: &s.actions,
+            logp: &s.logp,
+            adv: &s.adv,
+            values: &s.values,
+            targets: &s.targets,
+        };
+        let mut ppo = w.config.ppo.clone();
+        ppo.epochs = 1;
+        ppo.minibatch_size = w.batch;
+        let objective = InlinePpoClip { eps: 0.2 };
+        let mut timing = UpdateTiming::default();
+        let model = self.model.take().context("internal: model lost")?;
+        let started = Instant::now();
+        let (model, _) = update(
+            model,
+            &mut self.optim,
+            &batch,
+            &objective,
+            &ppo,
+            &self.dev,
+            rng,
+            0,
+            &mut timing,
+        )?;
+        self.dev
+            .sync()
+            .map_err(|e| anyhow::anyhow!("{} device sync failed: {e:?}", self.backend.name()))?;
+        let seconds = started.elapsed().as_secs_f64();
+        self.model = Some(model);
+        Ok(seconds)
+    }
+}
+
+pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
+    if args.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    let backends = if args.devices.is_empty() {
+        Backend::compiled()
+    } else {
+        args.devices.clone()
+    };
+    for b in &backends {
+        b.check_compiled()?;
+    }
+    // SAFETY: nothing else runs yet: no pool, no logger thread, no tensor work.
+    unsafe { super::device::set_threads(args.threads) };
+    let threads = if args.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        args.threads
+    };
+    if !args.json {
+        println!(
+            "host bench backend: {} threads, {} timed repeats (+1 warm-up) per workload and backend, medians in ms",
+            threads, args.repeats
+        );
+        if !Backend::Ndarray.is_compiled() {
+            println!(
+                "(ndarray is not compiled in: build with `cargo build --release -p host --features ndarray` to compare it)"
+            );
+        }
+        let head: String = backends
+            .iter()
+            .map(|b| format!(" {} |", b.name()))
+            .collect();
+        let others = backends.iter().filter(|&&b| b != Backend::Flex);
+        let ratios: String = others
+            .clone()
+            .map(|b| format!(" {} / flex |", b.name()))
+            .collect();
+        println!("\n| workload |{head}{ratios}");
+        println!("|---|{}", "---|".repeat(backends.len() + others.count()));
+    }
+    let mut report = Vec::new();
+    for w in workloads(!args.no_cnn) {
+        let obs_len = w.config.env.obs_layout().shape.iter().product();
+        let mut rng = Pcg64::seed_from_u64(11);
+        let samples = Samples::new(obs_len, w.batch, &mut rng);
+        let mut subjects = backends
+            .iter()
+            .map(|&b| Subject::new(b, &w, obs_len))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let mut times = vec![Vec::with_capacity(args.repeats); subjects.len()];
+        for rep in 0..=args.repeats {
+            for (k, subject) in subjects.iter_mut().enumerate() {
+                let seconds = subject
+                    .run(&w, &samples, &mut rng)
+                    .with_context(|| format!("{} on {}", w.label, subject.backend.name()))?;
+                if rep > 0 {
+                    times[k].push(seconds);
+                }
+            }
+        }
+        let medians: Vec<f64> = times.iter().map(|t| median(t)).collect();
+        let flex = backends
+            .iter()
+            .position(|&b| b == Backend::Flex)
+            .map(|k| medians[k]);
+        if !args.json {
+            let cells: String = medians
+                .iter()
+                .map(|m| format!(" {:.3} |", m * 1e3))
+                .collect();
+            let ratio_cells: String = backends
+                .iter()
+                .zip(&medians)
+                .filter(|(b, _)| **b != Backend::Flex)
+                .map(|(_, m)| flex.map_or(" - |".into(), |f| format!(" {:.2}x |", m / f)))
+                .collect();
+            println!("| {} |{cells}{ratio_cells}", w.label);
+        }
+        report.push(serde_json::json!({
+            "workload": w.label,
+            "batch": w.batch,
+            "median_ms": backends.iter().zip(&medians)
+                .map(|(b, m)| (b.name().to_string(), serde_json::json!(m * 1e3)))
+                .collect::<serde_json::Map<_, _>>(),
+        }));
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({ "threads": threads, "repeats": args.repeats, "results": report })
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

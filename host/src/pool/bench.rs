@@ -13,7 +13,10 @@
 //!   payload or into private memory), which separates the host's cost of
 //!   waking after a long wait and of a polluted cache from the transport's;
 //! - environment steps/s in-process on one thread, through a pool of one
-//!   worker, and through a pool of two workers.
+//!   worker, and through a pool of two workers, measured in turn over
+//!   several rounds (all three kept running), so that a noisy neighbour
+//!   slows every variant alike; the table gives median rates and the
+//!   median of the per-round ratios.
 
 use std::io::{Read, Write};
 use std::os::unix::net::UnixStream;
@@ -24,6 +27,8 @@ use std::time::{Duration, Instant};
 use abi::wire::{self, ReplyHeader, RequestHeader, RequestKind};
 use anyhow::{Context, bail};
 use env_pistonball::config::Config;
+
+use env_pistonball::stats::median;
 
 use super::{LocalVecEnv, Pool, PoolConfig, find_worker_exe};
 use crate::vecenv::VecEnv;
@@ -42,6 +47,10 @@ pub struct BenchArgs {
     /// Unmeasured steps before each measurement.
     #[arg(long, default_value_t = 10)]
     pub warmup: usize,
+    /// Rounds of the steps/s comparison: each round steps in-process, the
+    /// one-worker pool and the two-worker pool `--steps` steps each, in turn.
+    #[arg(long, default_value_t = 5)]
+    pub rounds: usize,
     /// Observation modes, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "vector,pixels,pixels64")]
     pub modes: Vec<String>,
@@ -58,11 +67,12 @@ pub struct BenchArgs {
     pub worker_exe: Option<PathBuf>,
 }
 
-/// Per-step samples of one variant.
+/// Per-step samples of one variant, over one or more rounds.
 struct Timings {
     round_trip: Vec<Duration>,
     overhead: Vec<Duration>,
-    wall: Duration,
+    /// (batch steps, wall time) of each round.
+    rounds: Vec<(usize, Duration)>,
 }
 
 impl Timings {
@@ -70,15 +80,34 @@ impl Timings {
         Timings {
             round_trip: Vec::with_capacity(steps),
             overhead: Vec::with_capacity(steps),
-            wall: Duration::ZERO,
+            rounds: Vec::new(),
         }
     }
     fn push(&mut self, round_trip: Duration, env: Duration) {
         self.round_trip.push(round_trip);
         self.overhead.push(round_trip.saturating_sub(env));
     }
+    /// Environment steps/s of each round.
+    fn round_rates(&self, n_envs: usize) -> Vec<f64> {
+        self.rounds
+            .iter()
+            .map(|&(steps, wall)| (steps * n_envs) as f64 / wall.as_secs_f64().max(1e-12))
+            .collect()
+    }
+    /// The median round's environment steps/s.
     fn env_steps_per_s(&self, n_envs: usize) -> f64 {
-        (self.round_trip.len() * n_envs) as f64 / self.wall.as_secs_f64()
+        median(&self.round_rates(n_envs))
+    }
+    /// The median over rounds of this variant's rate over `base`'s rate in
+    /// the same round.
+    fn median_ratio_to(&self, base: &Timings, n_envs: usize) -> f64 {
+        let ratios: Vec<f64> = self
+            .round_rates(n_envs)
+            .iter()
+            .zip(base.round_rates(n_envs))
+            .map(|(a, b)| a / b)
+            .collect();
+        median(&ratios)
     }
 }
 
@@ -105,13 +134,14 @@ fn bench_actions(n: usize, t: usize) -> Vec<f32> {
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
-    if args.steps == 0 || args.n_envs == 0 {
-        bail!("--steps and --n-envs must be at least 1");
+    if args.steps == 0 || args.n_envs == 0 || args.rounds == 0 {
+        bail!("--steps, --n-envs and --rounds must be at least 1");
     }
     let exe = find_worker_exe(args.worker_exe.as_deref())?;
     println!(
-        "host bench transport: n_pistons {}, E = {} environments, {} measured steps (+{} warm-up) per variant",
-        args.n_pistons, args.n_envs, args.steps, args.warmup
+        "host bench transport: n_pistons {}, E = {} environments, {} measured steps (+{} warm-up) per variant; \
+         steps/s: medians of {} rounds",
+        args.n_pistons, args.n_envs, args.steps, args.warmup, args.rounds
     );
     println!(
         "times per step of the whole batch; overhead = round trip - worker's environment time\n"
@@ -150,7 +180,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         println!("{transport}");
     }
     println!(
-        "\nFull steps (overhead = round trip - worker's environment time; env-steps/s = E x batch steps/s):\n"
+        "\nFull steps (overhead = round trip - worker's environment time; env-steps/s = E x batch steps/s, \
+         median round; in brackets the median of the per-round ratios to in-process):\n"
     );
     println!(
         "| mode | iceoryx2 RTT p50 / p99 (ms) | socket RTT p50 / p99 (ms) | iceoryx2 overhead p50 / p99 (us) | socket overhead p50 (us) | socket / iceoryx2 overhead | in-process env-steps/s | pool(1) env-steps/s (vs in-process) | pool(2) env-steps/s (vs in-process) |"
@@ -172,18 +203,12 @@ fn measure_mode(
     let n_actions = args.n_envs * config.n_pistons;
     let layout = env_pistonball::serve::step_layout(config, args.n_envs);
     let name = config.obs_mode.name();
-    eprintln!("[{name}] in-process ...");
-    let local = measure_vecenv(
-        &mut LocalVecEnv::new(config, &seeds)?,
-        args,
-        n_actions,
-        |_| Duration::ZERO,
-    )?;
+    let actions: Vec<Vec<f32>> = (0..16).map(|t| bench_actions(n_actions, t)).collect();
     // `no_env`: None steps the environments; Some((us, write)) answers
     // without touching them, busy for `us` microseconds instead, and then
     // writing the payload's size of bytes where `write` says ("payload",
     // "private"; "" for not at all).
-    let pool_run = |workers: usize, no_env: Option<(u64, &str)>| -> anyhow::Result<Timings> {
+    let start_pool = |workers: usize, no_env: Option<(u64, &str)>| -> anyhow::Result<Pool> {
         let tag = no_env.map_or("s".to_string(), |(us, w)| format!("t{us}{w}"));
         let run = format!("bench-{}-{name}-{workers}{tag}", std::process::id());
         let mut cfg = PoolConfig::new(run, config.clone(), seeds.clone(), workers);
@@ -196,7 +221,16 @@ fn measure_mode(
             }
         }
         let mut pool = Pool::start(cfg)?;
-        measure_vecenv(&mut pool, args, n_actions, |p| p.last_env_time())
+        warm_up(&mut pool, args, &actions)?;
+        Ok(pool)
+    };
+    let pool_env_time = |p: &Pool| p.last_env_time();
+    // One round through a fresh pool (the transport-only variants).
+    let pool_run = |workers: usize, no_env: Option<(u64, &str)>| -> anyhow::Result<Timings> {
+        let mut pool = start_pool(workers, no_env)?;
+        let mut timings = Timings::new(args.steps);
+        time_round(&mut pool, args, &actions, pool_env_time, &mut timings)?;
+        Ok(timings)
     };
     eprintln!("[{name}] transport only (no environment work): iceoryx2, Unix socket ...");
     let pure_iox = pool_run(1, Some((0, "")))?;
@@ -215,17 +249,39 @@ fn measure_mode(
     for write in ["payload", "private"] {
         woken.push(pool_run(1, Some((longest, write)))?);
     }
-    eprintln!("[{name}] pool, 1 worker ...");
-    let pool1 = pool_run(1, None)?;
-    eprintln!("[{name}] pool, 2 workers ...");
-    let pool2 = if args.n_envs >= 2 {
-        Some(pool_run(2, None)?)
+    eprintln!(
+        "[{name}] in-process, pool of 1 worker, pool of 2 workers: {} rounds ...",
+        args.rounds
+    );
+    let mut local_env = LocalVecEnv::new(config, &seeds)?;
+    warm_up(&mut local_env, args, &actions)?;
+    let mut pool1_env = start_pool(1, None)?;
+    let mut pool2_env = if args.n_envs >= 2 {
+        Some(start_pool(2, None)?)
     } else {
         None
     };
+    let mut local = Timings::new(args.steps * args.rounds);
+    let mut pool1 = Timings::new(args.steps * args.rounds);
+    let mut pool2 = Timings::new(args.steps * args.rounds);
+    for _ in 0..args.rounds {
+        time_round(
+            &mut local_env,
+            args,
+            &actions,
+            |_| Duration::ZERO,
+            &mut local,
+        )?;
+        time_round(&mut pool1_env, args, &actions, pool_env_time, &mut pool1)?;
+        if let Some(p) = pool2_env.as_mut() {
+            time_round(p, args, &actions, pool_env_time, &mut pool2)?;
+        }
+    }
+    let pool2 = pool2_env.is_some().then_some(pool2);
+    drop((pool1_env, pool2_env));
     eprintln!("[{name}] Unix socket ...");
     let uds = measure_uds(args, config, exe, &seeds, false)?;
-    let ratio = |t: &Timings| t.env_steps_per_s(args.n_envs) / local.env_steps_per_s(args.n_envs);
+    let ratio = |t: &Timings| t.median_ratio_to(&local, args.n_envs);
     let payload_mb = layout.total_len() as f64 / 1e6;
     let iox_over = quantile(&pool1.overhead, 0.5);
     let uds_over = quantile(&uds.overhead, 0.5);
@@ -266,19 +322,24 @@ fn measure_mode(
     Ok((transport, step))
 }
 
-/// Steps a `VecEnv`; `env_time` gives the environment work inside a step.
-fn measure_vecenv<V: VecEnv>(
-    env: &mut V,
-    args: &BenchArgs,
-    n_actions: usize,
-    env_time: impl Fn(&V) -> Duration,
-) -> anyhow::Result<Timings> {
+/// Resets `env` and steps it `--warmup` steps, unmeasured.
+fn warm_up<V: VecEnv>(env: &mut V, args: &BenchArgs, actions: &[Vec<f32>]) -> anyhow::Result<()> {
     env.reset()?;
-    let actions: Vec<Vec<f32>> = (0..16).map(|t| bench_actions(n_actions, t)).collect();
     for t in 0..args.warmup {
         env.step(&actions[t % actions.len()])?;
     }
-    let mut timings = Timings::new(args.steps);
+    Ok(())
+}
+
+/// Steps `env` `--steps` steps, adding their samples and the round's wall
+/// time to `timings`; `env_time` gives the environment work inside a step.
+fn time_round<V: VecEnv>(
+    env: &mut V,
+    args: &BenchArgs,
+    actions: &[Vec<f32>],
+    env_time: impl Fn(&V) -> Duration,
+    timings: &mut Timings,
+) -> anyhow::Result<()> {
     let wall = Instant::now();
     for t in 0..args.steps {
         let started = Instant::now();
@@ -294,8 +355,8 @@ fn measure_vecenv<V: VecEnv>(
         let round_trip = started.elapsed();
         timings.push(round_trip, env_time(env));
     }
-    timings.wall = wall.elapsed();
-    Ok(timings)
+    timings.rounds.push((args.steps, wall.elapsed()));
+    Ok(())
 }
 
 /// The same protocol over a Unix socket, against `env-pistonball serve --uds`.
@@ -400,7 +461,7 @@ fn drive_uds(
         std::hint::black_box(reply[reply.len() / 2]);
         timings.push(started.elapsed(), env);
     }
-    timings.wall = wall.elapsed();
+    timings.rounds.push((args.steps, wall.elapsed()));
     Ok(timings)
 }
 

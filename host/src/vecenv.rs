@@ -16,9 +16,12 @@
 //!   that ended (for bootstrapping a truncated episode's value). `final_obs` of
 //!   an environment that did not finish is unspecified.
 //! - A worker crash: the environments that were in flight are reported with
-//!   `truncated = 1`, `EpisodeEnd::interrupted = true`, reward 0, and
-//!   `final_obs` equal to the observation the actions were chosen on; their
-//!   `obs` is the first observation of a fresh episode. No data from a dead
+//!   `truncated = 1`, `EpisodeEnd::interrupted = true` and reward 0; their
+//!   `obs` is the first observation of a fresh episode. Their `final_obs` is
+//!   zeros, not an observation: the pool has released the shared memory of
+//!   the previous step by then (see `pool::link`), so a caller that
+//!   bootstraps an interrupted episode uses the observation it chose the
+//!   lost step's actions on, which it holds (the trainer's collector does). No data from a dead
 //!   worker is ever returned after its death. The replacement runs its
 //!   environments on new seeds, listed in `StepView::restarts`;
 //!   `VecEnv::restart` does the same to a healthy batch, which is how a

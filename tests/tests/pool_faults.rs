@@ -61,12 +61,15 @@ fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
         matches!(pool.events()[1], PoolEvent::WorkerReplaced { worker: 1, old_pid, new_pid } if old_pid == victim && new_pid != victim)
     );
     assert_ne!(pool.worker_pids()[1], victim);
-    // Worker 1's envs (2, 3): truncated, interrupted, reward 0, final_obs =
-    // the observation the actions were chosen on.
+    // Worker 1's envs (2, 3): truncated, interrupted, reward 0, final_obs
+    // zeros (the caller holds the observation the actions were chosen on;
+    // the pool released it when it sent the step), nothing of the dead
+    // worker's last sample.
     assert_eq!(after.truncated[2..], [1, 1]);
     assert_eq!(after.terminated[2..], [0, 0]);
     assert!(after.reward_bits[6..].iter().all(|&r| r == 0));
-    assert_eq!(after.final_obs[2 * env_obs..], before.obs[2 * env_obs..]);
+    assert!(after.final_obs[2 * env_obs..].iter().all(|&b| b == 0));
+    assert!(before.obs[2 * env_obs..].iter().any(|&b| b != 0));
     let interrupted: Vec<_> = after
         .episodes
         .iter()

@@ -25,7 +25,8 @@ pub struct WorkerLink {
     pub first_env: usize,
     pub n_envs: usize,
     pub layout: StepLayout,
-    /// The last step reply (what the trainer reads); held until the next one.
+    /// The last step reply (what the trainer reads); held until the next
+    /// request is sent.
     pub current: Option<ReplySample>,
     /// `seq` of the request being awaited.
     pub awaited: u64,
@@ -63,9 +64,16 @@ impl WorkerLink {
         })
     }
 
-    /// Sends a request and wakes the worker; replies to it carry the
-    /// returned `seq` (also stored in `awaited`).
+    /// Releases the last reply, sends a request and wakes the worker;
+    /// replies to it carry the returned `seq` (also stored in `awaited`).
+    ///
+    /// The reply is released first so that the worker can write its next
+    /// reply into the same shared-memory sample, whose pages are still in
+    /// the cache: otherwise it alternates between samples and a pixels step
+    /// writes 26 MB of cold memory (`host bench transport`: a one-worker pool
+    /// went from 79% to 88-91% of in-process steps/s for pixels).
     pub fn send(&mut self, kind: RequestKind, payload: &[u8]) -> anyhow::Result<u64> {
+        self.current = None;
         let seq = self.next_seq;
         self.next_seq += 1;
         let sample = self

@@ -618,14 +618,14 @@ impl Pool {
             if let Some(process) = slot.process.as_mut() {
                 process.kill();
             }
-            // The observation the lost step's actions were chosen on, copied
-            // before the dead worker's sample is released.
+            // The lost step's episodes end truncated. Their final
+            // observation would be the one the actions were chosen on, but
+            // that sample was released when the step was sent: zeros, as the
+            // `vecenv` conventions say.
             if in_step && slot.recovered.is_none() {
                 let n = slot.link.n_envs;
-                let obs = slot.link.current_parts().map(|(_, p)| p.obs.to_vec());
-                let obs = obs.unwrap_or_else(|| vec![0; slot.link.layout.obs_len()]);
                 slot.recovered = Some(Recovered {
-                    final_obs: obs,
+                    final_obs: vec![0; slot.link.layout.obs_len()],
                     rewards: vec![0.0; n * self.spec.n_agents],
                     terminated: vec![0; n],
                     truncated: vec![1; n],

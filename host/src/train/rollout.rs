@@ -510,8 +510,20 @@ impl Collector {
         if !ended_truncated.is_empty() {
             let mut finals = ObsRows::new(self.current.dtype());
             let per_env = self.n_agents * self.obs_bytes;
-            for &(_, chunk, e) in &ended_truncated {
-                finals.push_bytes(&chunk.final_obs[e * per_env..(e + 1) * per_env]);
+            for &(env_index, chunk, e) in &ended_truncated {
+                let crashed = view
+                    .episodes
+                    .iter()
+                    .any(|ep| ep.interrupted && ep.env == env_index);
+                if crashed {
+                    // A worker crash cut the episode at the observation the
+                    // lost step's actions were chosen on: `current` still
+                    // holds it (the pool has none to give, see `vecenv`).
+                    let first_row = env_index * self.n_agents;
+                    finals.extend_rows(&self.current, first_row, self.n_agents, self.obs_len);
+                } else {
+                    finals.push_bytes(&chunk.final_obs[e * per_env..(e + 1) * per_env]);
+                }
             }
             let (_, v) = infer(ctx.model, &finals, self.obs_len, ctx.dev)?;
             for (k, &(env_index, _, _)) in ended_truncated.iter().enumerate() {
@@ -591,6 +603,8 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
+    use crate::vecenv::EnvSpec;
+
     #[test]
     fn sampling_follows_the_probabilities_and_greedy_takes_the_mode() {
         let lp = log_probs(&[0.0, (7.0f32).ln(), (2.0f32).ln()]);
@@ -623,5 +637,139 @@ mod tests {
         px.push_bytes(&[0, 255, 51]);
         assert_eq!(px.rows_f32(0..3, 1), vec![0.0, 1.0, 0.2]);
         assert_eq!(px.rows_f32(1..3, 1), vec![1.0, 0.2]);
+    }
+
+    /// Two environments of two agents with 3 features; its one step ends
+    /// environment 0's episode by a worker crash (final_obs zeros, as the
+    /// pool reports it) and truncates environment 1's at a real final
+    /// observation.
+    struct CrashOnFirstStep {
+        spec: EnvSpec,
+        obs: Vec<u8>,
+        final_obs: Vec<u8>,
+        rewards: Vec<f32>,
+        terminated: Vec<u8>,
+        truncated: Vec<u8>,
+    }
+
+    fn f32_bytes(xs: &[f32]) -> Vec<u8> {
+        xs.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    /// Distinct, non-zero features for agent row `row` in step `t`.
+    fn features(t: usize, row: usize) -> [f32; 3] {
+        let base = (t * 10 + row) as f32;
+        [0.1 * base + 0.3, -0.05 * base, 0.2]
+    }
+
+    fn rows_at(t: usize) -> Vec<f32> {
+        (0..4).flat_map(|row| features(t, row)).collect()
+    }
+
+    impl CrashOnFirstStep {
+        fn new() -> Self {
+            CrashOnFirstStep {
+                spec: EnvSpec {
+                    n_envs: 2,
+                    n_agents: 2,
+                    obs_shape: vec![3],
+                    obs_dtype: ObsDtype::F32,
+                    n_actions: N_ACTIONS,
+                    continuous: false,
+                },
+                obs: f32_bytes(&rows_at(0)),
+                final_obs: vec![0; 4 * 12],
+                rewards: vec![0.0; 4],
+                terminated: vec![0; 2],
+                truncated: vec![0; 2],
+            }
+        }
+
+        fn view(&self, episodes: Vec<EpisodeEnd>) -> StepView<'_> {
+            StepView {
+                chunks: vec![crate::vecenv::Chunk {
+                    first_env: 0,
+                    n_envs: 2,
+                    obs: &self.obs,
+                    final_obs: &self.final_obs,
+                    rewards: &self.rewards,
+                    terminated: &self.terminated,
+                    truncated: &self.truncated,
+                }],
+                episodes,
+                restarts: Vec::new(),
+            }
+        }
+    }
+
+    impl VecEnv for CrashOnFirstStep {
+        fn spec(&self) -> &EnvSpec {
+            &self.spec
+        }
+        fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
+            Ok(self.view(Vec::new()))
+        }
+        fn step(&mut self, _actions: &[f32]) -> anyhow::Result<StepView<'_>> {
+            self.truncated = vec![1, 1];
+            self.final_obs = vec![0; 2 * 12];
+            // Environment 1's real final observation: step 1's features.
+            self.final_obs.extend(f32_bytes(&rows_at(1)[6..]));
+            self.obs = f32_bytes(&rows_at(2));
+            let end = |env, interrupted| EpisodeEnd {
+                env,
+                length: 1,
+                ret: 0.0,
+                success: false,
+                interrupted,
+            };
+            Ok(self.view(vec![end(0, true), end(1, false)]))
+        }
+        fn restart(&mut self, _: &[Restart]) -> anyhow::Result<StepView<'_>> {
+            bail!("not used")
+        }
+    }
+
+    #[test]
+    fn a_crash_interrupted_episode_bootstraps_from_the_observation_it_acted_on() {
+        let dev = Device::flex();
+        let cfg = super::super::config::Preset::Cpu.config().model;
+        let mut init_rng = Pcg64::seed_from_u64(3);
+        let model = ActorCritic::new(
+            super::super::config::ModelKind::Mlp,
+            &cfg,
+            3,
+            &mut init_rng,
+            &dev,
+        );
+        let norm = ValueNorm::identity();
+        let mut env = CrashOnFirstStep::new();
+        let mut collector = Collector::start(&mut env).unwrap();
+        let mut rng = Pcg64::seed_from_u64(4);
+        let mut timing = CollectTiming::default();
+        let (buf, _) = collector
+            .collect(
+                &mut env,
+                &model,
+                &norm,
+                1,
+                false,
+                &mut rng,
+                &dev,
+                &mut timing,
+                &mut |_, _| Ok(true),
+            )
+            .unwrap();
+        let value_of = |rows: Vec<f32>| {
+            let mut obs = ObsRows::new(ObsDtype::F32);
+            obs.push_bytes(&f32_bytes(&rows));
+            infer(&model.valid(), &obs, 3, &dev).unwrap().1
+        };
+        let acted_on = value_of(rows_at(0)[..6].to_vec());
+        let real_final = value_of(rows_at(1)[6..].to_vec());
+        let zeros = value_of(vec![0.0; 6]);
+        assert_eq!(buf.truncated, vec![1; 4]);
+        assert_eq!(buf.truncated_values[..2], acted_on[..]);
+        assert_eq!(buf.truncated_values[2..], real_final[..]);
+        assert_ne!(buf.truncated_values[..2], zeros[..]);
     }
 }

@@ -2,7 +2,7 @@
 //! `VecEnv` trait. The baseline the pool is tested and benchmarked against.
 
 use anyhow::{Context, bail};
-use env_pistonball::batch::{BatchEnv, EpisodeStats, StepBuffers};
+use env_pistonball::batch::{BatchEnv, EpisodeStats, OwnedBuffers};
 use env_pistonball::config::Config;
 
 use crate::vecenv::{Chunk, EnvSpec, EpisodeEnd, Restart, StepView, VecEnv};
@@ -10,16 +10,34 @@ use crate::vecenv::{Chunk, EnvSpec, EpisodeEnd, Restart, StepView, VecEnv};
 pub struct LocalVecEnv {
     spec: EnvSpec,
     batch: BatchEnv,
-    obs: Vec<u8>,
-    final_obs: Vec<u8>,
-    rewards: Vec<f32>,
-    terminated: Vec<u8>,
-    truncated: Vec<u8>,
+    bufs: OwnedBuffers,
     finished: Vec<EpisodeStats>,
     was_reset: bool,
 }
 
-/// The trainer-facing description of a batch of `n_envs` environments.
+/// A view of a whole batch (`n_envs` environments from 0) held in one set of
+/// owned buffers: what [`LocalVecEnv`] returns, and what a test's scripted
+/// `VecEnv` can return the same way.
+pub fn whole_batch_view(
+    bufs: &OwnedBuffers,
+    n_envs: usize,
+    episodes: Vec<EpisodeEnd>,
+) -> StepView<'_> {
+    StepView {
+        chunks: vec![Chunk {
+            first_env: 0,
+            n_envs,
+            obs: &bufs.obs,
+            final_obs: &bufs.final_obs,
+            rewards: &bufs.rewards,
+            terminated: &bufs.terminated,
+            truncated: &bufs.truncated,
+        }],
+        episodes,
+        restarts: Vec::new(),
+    }
+}
+
 pub fn env_spec(config: &Config, n_envs: usize) -> EnvSpec {
     let layout = config.obs_layout();
     EnvSpec {
@@ -44,35 +62,17 @@ impl LocalVecEnv {
     pub fn new(config: &Config, seeds: &[u64]) -> anyhow::Result<LocalVecEnv> {
         let batch = BatchEnv::new(config, seeds).context("cannot build the in-process batch")?;
         let spec = env_spec(config, seeds.len());
-        let agents = spec.n_envs * spec.n_agents;
-        let obs = agents * spec.obs_bytes();
         Ok(LocalVecEnv {
+            bufs: OwnedBuffers::for_batch(&batch),
             spec,
             batch,
-            obs: vec![0; obs],
-            final_obs: vec![0; obs],
-            rewards: vec![0.0; agents],
-            terminated: vec![0; seeds.len()],
-            truncated: vec![0; seeds.len()],
             finished: Vec::new(),
             was_reset: false,
         })
     }
 
     fn view(&self, episodes: Vec<EpisodeEnd>) -> StepView<'_> {
-        StepView {
-            chunks: vec![Chunk {
-                first_env: 0,
-                n_envs: self.spec.n_envs,
-                obs: &self.obs,
-                final_obs: &self.final_obs,
-                rewards: &self.rewards,
-                terminated: &self.terminated,
-                truncated: &self.truncated,
-            }],
-            episodes,
-            restarts: Vec::new(),
-        }
+        whole_batch_view(&self.bufs, self.spec.n_envs, episodes)
     }
 }
 
@@ -82,23 +82,7 @@ impl VecEnv for LocalVecEnv {
     }
 
     fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
-        // Borrow the batch and the buffers separately.
-        let LocalVecEnv {
-            batch,
-            obs,
-            final_obs,
-            rewards,
-            terminated,
-            truncated,
-            ..
-        } = self;
-        batch.reset(StepBuffers {
-            obs,
-            final_obs,
-            rewards,
-            terminated,
-            truncated,
-        });
+        self.batch.reset(self.bufs.view());
         self.was_reset = true;
         Ok(self.view(Vec::new()))
     }
@@ -116,26 +100,7 @@ impl VecEnv for LocalVecEnv {
         }
         let mut finished = std::mem::take(&mut self.finished);
         finished.clear();
-        let LocalVecEnv {
-            batch,
-            obs,
-            final_obs,
-            rewards,
-            terminated,
-            truncated,
-            ..
-        } = self;
-        batch.step(
-            actions,
-            StepBuffers {
-                obs,
-                final_obs,
-                rewards,
-                terminated,
-                truncated,
-            },
-            &mut finished,
-        );
+        self.batch.step(actions, self.bufs.view(), &mut finished);
         let episodes = finished
             .iter()
             .map(|e| EpisodeEnd {
@@ -160,7 +125,7 @@ impl VecEnv for LocalVecEnv {
                     self.spec.n_envs
                 );
             }
-            let obs = &mut self.obs[r.env * env_bytes..(r.env + 1) * env_bytes];
+            let obs = &mut self.bufs.obs[r.env * env_bytes..(r.env + 1) * env_bytes];
             self.batch.reseed(r.env, r.seed, obs);
         }
         Ok(self.view(Vec::new()))

@@ -603,6 +603,9 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
+    use env_pistonball::batch::OwnedBuffers;
+
+    use crate::pool::local::whole_batch_view;
     use crate::vecenv::EnvSpec;
 
     #[test]
@@ -645,11 +648,7 @@ mod tests {
     /// observation.
     struct CrashOnFirstStep {
         spec: EnvSpec,
-        obs: Vec<u8>,
-        final_obs: Vec<u8>,
-        rewards: Vec<f32>,
-        terminated: Vec<u8>,
-        truncated: Vec<u8>,
+        bufs: OwnedBuffers,
     }
 
     fn f32_bytes(xs: &[f32]) -> Vec<u8> {
@@ -668,37 +667,22 @@ mod tests {
 
     impl CrashOnFirstStep {
         fn new() -> Self {
-            CrashOnFirstStep {
-                spec: EnvSpec {
-                    n_envs: 2,
-                    n_agents: 2,
-                    obs_shape: vec![3],
-                    obs_dtype: ObsDtype::F32,
-                    n_actions: N_ACTIONS,
-                    continuous: false,
-                },
+            let spec = EnvSpec {
+                n_envs: 2,
+                n_agents: 2,
+                obs_shape: vec![3],
+                obs_dtype: ObsDtype::F32,
+                n_actions: N_ACTIONS,
+                continuous: false,
+            };
+            let bufs = OwnedBuffers {
                 obs: f32_bytes(&rows_at(0)),
                 final_obs: vec![0; 4 * 12],
                 rewards: vec![0.0; 4],
                 terminated: vec![0; 2],
                 truncated: vec![0; 2],
-            }
-        }
-
-        fn view(&self, episodes: Vec<EpisodeEnd>) -> StepView<'_> {
-            StepView {
-                chunks: vec![crate::vecenv::Chunk {
-                    first_env: 0,
-                    n_envs: 2,
-                    obs: &self.obs,
-                    final_obs: &self.final_obs,
-                    rewards: &self.rewards,
-                    terminated: &self.terminated,
-                    truncated: &self.truncated,
-                }],
-                episodes,
-                restarts: Vec::new(),
-            }
+            };
+            CrashOnFirstStep { spec, bufs }
         }
     }
 
@@ -707,14 +691,14 @@ mod tests {
             &self.spec
         }
         fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
-            Ok(self.view(Vec::new()))
+            Ok(whole_batch_view(&self.bufs, 2, Vec::new()))
         }
         fn step(&mut self, _actions: &[f32]) -> anyhow::Result<StepView<'_>> {
-            self.truncated = vec![1, 1];
-            self.final_obs = vec![0; 2 * 12];
+            self.bufs.truncated = vec![1, 1];
+            self.bufs.final_obs = vec![0; 2 * 12];
             // Environment 1's real final observation: step 1's features.
-            self.final_obs.extend(f32_bytes(&rows_at(1)[6..]));
-            self.obs = f32_bytes(&rows_at(2));
+            self.bufs.final_obs.extend(f32_bytes(&rows_at(1)[6..]));
+            self.bufs.obs = f32_bytes(&rows_at(2));
             let end = |env, interrupted| EpisodeEnd {
                 env,
                 length: 1,
@@ -722,7 +706,11 @@ mod tests {
                 success: false,
                 interrupted,
             };
-            Ok(self.view(vec![end(0, true), end(1, false)]))
+            Ok(whole_batch_view(
+                &self.bufs,
+                2,
+                vec![end(0, true), end(1, false)],
+            ))
         }
         fn restart(&mut self, _: &[Restart]) -> anyhow::Result<StepView<'_>> {
             bail!("not used")

@@ -436,25 +436,16 @@ impl Pool {
         }
     }
 
-    /// Sends one request to every slot and waits; lost workers are replaced
-    /// (their interrupted episodes go to `interrupted`).
-    fn round(
-        &mut self,
-        kind: RequestKind,
-        actions: &[f32],
-        interrupted: &mut Vec<EpisodeEnd>,
-    ) -> anyhow::Result<()> {
-        let all = 0..self.slots.len();
-        match kind {
-            RequestKind::Step => self.send_steps(all.clone(), actions)?,
-            _ => {
-                for slot in &mut self.slots {
-                    slot.recovered = None;
-                    slot.link.send(kind, &seed_bytes(&slot.seeds))?;
-                }
-            }
+    /// Resets the slots `which` on their seeds and waits; a lost worker is
+    /// replaced by one reset on new seeds.
+    fn reset_workers(&mut self, which: &[usize]) -> anyhow::Result<()> {
+        for &w in which {
+            let slot = &mut self.slots[w];
+            slot.recovered = None;
+            slot.link
+                .send(RequestKind::Reset, &seed_bytes(&slot.seeds))?;
         }
-        self.finish_round(all, kind, interrupted)
+        self.finish_round(which, RequestKind::Reset, &mut Vec::new())
     }
 
     /// Sends step requests to the slots `group`; `actions` covers exactly
@@ -473,19 +464,19 @@ impl Pool {
         Ok(())
     }
 
-    /// Waits for the slots `group` to answer, replacing the lost ones.
+    /// Waits for the slots `which` to answer their `kind` request, replacing
+    /// the lost ones (a lost step's episodes go to `interrupted`).
     fn finish_round(
         &mut self,
-        group: Range<usize>,
+        which: &[usize],
         kind: RequestKind,
         interrupted: &mut Vec<EpisodeEnd>,
     ) -> anyhow::Result<()> {
-        let which: Vec<usize> = group.clone().collect();
-        for (w, loss) in self.await_replies(&which)? {
+        for (w, loss) in self.await_replies(which)? {
             self.replace(w, loss, kind == RequestKind::Step, interrupted)?;
         }
-        for slot in &mut self.slots[group] {
-            slot.in_flight = false;
+        for &w in which {
+            self.slots[w].in_flight = false;
         }
         Ok(())
     }
@@ -568,7 +559,8 @@ impl Pool {
             bail!("worker {w} has no step in flight: call begin_step first");
         }
         let mut interrupted = Vec::new();
-        self.finish_round(group.clone(), RequestKind::Step, &mut interrupted)?;
+        let which: Vec<usize> = group.clone().collect();
+        self.finish_round(&which, RequestKind::Step, &mut interrupted)?;
         let episodes = self.ended_episodes(group.clone(), interrupted);
         self.view(group, episodes)
     }
@@ -722,8 +714,8 @@ impl VecEnv for Pool {
 
     fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
         self.ensure_idle(0..self.slots.len(), "a reset")?;
-        let mut ignored = Vec::new();
-        self.round(RequestKind::Reset, &[], &mut ignored)?;
+        let all: Vec<usize> = (0..self.slots.len()).collect();
+        self.reset_workers(&all)?;
         self.was_reset = true;
         self.view(0..self.slots.len(), Vec::new())
     }
@@ -731,10 +723,8 @@ impl VecEnv for Pool {
     fn step(&mut self, actions: &[f32]) -> anyhow::Result<StepView<'_>> {
         let all = 0..self.slots.len();
         self.check_step(&all, actions)?;
-        let mut interrupted = Vec::new();
-        self.round(RequestKind::Step, actions, &mut interrupted)?;
-        let episodes = self.ended_episodes(all.clone(), interrupted);
-        self.view(all, episodes)
+        self.send_steps(all.clone(), actions)?;
+        self.finish_workers(all)
     }
 
     /// Two groups (the halves of the workers) when there are at least two
@@ -798,14 +788,8 @@ impl VecEnv for Pool {
             for r in restarts.iter().filter(|r| envs.contains(&r.env)) {
                 slot.seeds[r.env - envs.start] = r.seed;
             }
-            slot.recovered = None;
-            slot.link
-                .send(RequestKind::Reset, &seed_bytes(&slot.seeds))?;
         }
-        let mut ignored = Vec::new();
-        for (w, loss) in self.await_replies(&touched)? {
-            self.replace(w, loss, false, &mut ignored)?;
-        }
+        self.reset_workers(&touched)?;
         self.view(0..self.slots.len(), Vec::new())
     }
 }

@@ -33,9 +33,10 @@ pub struct Mlp {
     tanh: TanhImpl,
 }
 
-/// tanh as `tanh` computes it: burn-flex evaluates it with libm's scalar
-/// `tanhf`, which took about 70% of the MLP's training step (perf), while
-/// its sigmoid costs one `expf` per element.
+/// tanh, computed as `how` says. burn-flex evaluates `tanh` with libm's
+/// scalar `tanhf`, which took two thirds of a cpu-preset training's perf
+/// samples (README, "Training throughput"); its sigmoid costs one `expf` per
+/// element.
 fn tanh_of<const D: usize>(x: Tensor<D>, how: TanhImpl) -> Tensor<D> {
     match how {
         TanhImpl::Libm => tanh(x),

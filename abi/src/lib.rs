@@ -8,13 +8,20 @@
 //!   benchmark path so both run the very same formula.
 //! * [`sdk`]: the plugin author's SDK: [`export_objective!`] turns a plain
 //!   per-sample function and a parameter table into the exported entry point.
+//! * [`obs`]: the element type of observation bytes ([`ObsDtype`]).
+//! * [`stats`]: mean and variance, intervals, median and quantiles, for
+//!   every report of the host and the environment.
 //! * `wire` (feature `wire`): shared-memory message layouts.
 
 pub mod clip;
 pub mod ffi;
+pub mod obs;
 pub mod sdk;
+pub mod stats;
 #[cfg(feature = "wire")]
 pub mod wire;
+
+pub use obs::ObsDtype;
 
 /// Target triple this crate was built for (lets tests drive the `cc` crate's
 /// compiler outside a build script).

@@ -119,9 +119,9 @@ impl ReplyKind {
 }
 
 /// Element type of the observation bytes, as carried on the wire.
-pub const OBS_DTYPE_U8: u32 = 0;
+pub const OBS_DTYPE_U8: u32 = crate::ObsDtype::U8.code();
 /// Little-endian `f32` features.
-pub const OBS_DTYPE_F32: u32 = 1;
+pub const OBS_DTYPE_F32: u32 = crate::ObsDtype::F32.code();
 
 /// Header of a host-to-worker request.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable, ZeroCopySend)]

@@ -35,22 +35,9 @@ impl ObsMode {
     }
 }
 
-/// Element type of an observation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ObsDtype {
-    U8,
-    /// Little-endian f32 (written with `to_le_bytes`).
-    F32,
-}
-
-impl ObsDtype {
-    pub fn size(self) -> usize {
-        match self {
-            ObsDtype::U8 => 1,
-            ObsDtype::F32 => 4,
-        }
-    }
-}
+/// Element type of an observation (one definition, in `abi`, for the
+/// environment, the wire and the trainer).
+pub use abi::ObsDtype;
 
 /// Shape and size of one agent's observation.
 #[derive(Clone, Debug, PartialEq, Eq)]

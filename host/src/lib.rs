@@ -1,6 +1,7 @@
 //! cliplab's host: the MAPPO trainer, the plugin loader and tools, the
 //! environment-process pool, and the comparison studies.
 
+pub mod clock;
 pub mod compare;
 pub mod logging;
 pub mod objective;

@@ -29,21 +29,7 @@
 
 use std::ops::Range;
 
-/// Element type of the observation bytes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ObsDtype {
-    U8,
-    F32,
-}
-
-impl ObsDtype {
-    pub fn size(self) -> usize {
-        match self {
-            ObsDtype::U8 => 1,
-            ObsDtype::F32 => 4,
-        }
-    }
-}
+pub use abi::ObsDtype;
 
 /// Static description of a batch.
 #[derive(Clone, Debug, PartialEq)]

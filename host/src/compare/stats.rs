@@ -79,24 +79,7 @@ impl Interval {
     }
 }
 
-/// Arithmetic mean; `None` for no values.
-pub fn mean(values: &[f64]) -> Option<f64> {
-    if values.is_empty() {
-        None
-    } else {
-        Some(values.iter().sum::<f64>() / values.len() as f64)
-    }
-}
-
-/// The q-quantile of sorted values by the inverse empirical CDF: the smallest
-/// value whose empirical CDF is at least q (Hyndman and Fan's type 1). No
-/// interpolation, so a quantile is always one of the resampled values.
-pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
-    let n = sorted.len();
-    // The small slack keeps q * n = 250 (say) from rounding up to 251.
-    let rank = ((q * n as f64) - 1e-9).ceil() as usize;
-    sorted[rank.clamp(1, n) - 1]
-}
+pub use abi::stats::{mean, quantile_sorted};
 
 fn percentile_interval(estimate: f64, mut draws: Vec<f64>, boot: &Bootstrap) -> Interval {
     draws.sort_by(f64::total_cmp);

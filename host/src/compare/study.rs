@@ -4,7 +4,6 @@
 //! an interrupted study can be resumed from it.
 
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
@@ -328,34 +327,7 @@ impl Study {
     }
 }
 
-/// Seconds since the Unix epoch.
-pub fn unix_now() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_secs_f64())
-        .unwrap_or(0.0)
-}
-
-/// `YYYY-MM-DD HH:MM:SS UTC` for Unix seconds (civil-from-days, Howard Hinnant's algorithm).
-pub fn format_utc(unix: f64) -> String {
-    let secs = unix.max(0.0) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC",
-        rem / 3600,
-        (rem % 3600) / 60,
-        rem % 60
-    )
-}
+pub use crate::clock::{format_utc, unix_now};
 
 /// Keeps ASCII letters, digits, `_` and `.`; everything else becomes `_`.
 pub fn file_safe(s: &str) -> String {
@@ -434,11 +406,5 @@ mod tests {
         assert_eq!(cells.len(), 5 * 2 * 3);
         assert_eq!(cells[0].id, "ppo-eps0.05-n15-s0");
         assert_eq!(cells[5].id, "ppo-eps0.05-n20-s2");
-    }
-
-    #[test]
-    fn formats_utc() {
-        assert_eq!(format_utc(0.0), "1970-01-01 00:00:00 UTC");
-        assert_eq!(format_utc(1_700_000_000.0), "2023-11-14 22:13:20 UTC");
     }
 }

@@ -28,7 +28,7 @@ use abi::wire::{self, ReplyHeader, RequestHeader, RequestKind};
 use anyhow::{Context, bail};
 use env_pistonball::config::Config;
 
-use env_pistonball::stats::median;
+use abi::stats::{median, quantile_index};
 
 use super::{LocalVecEnv, Pool, PoolConfig, find_worker_exe};
 use crate::vecenv::VecEnv;
@@ -114,10 +114,10 @@ impl Timings {
 fn quantile(samples: &[Duration], q: f64) -> Duration {
     let mut sorted = samples.to_vec();
     sorted.sort();
-    if sorted.is_empty() {
-        return Duration::ZERO;
-    }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+    sorted
+        .get(quantile_index(sorted.len(), q))
+        .copied()
+        .unwrap_or_default()
 }
 
 fn us(d: Duration) -> String {

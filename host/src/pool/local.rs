@@ -44,10 +44,7 @@ pub fn env_spec(config: &Config, n_envs: usize) -> EnvSpec {
         n_envs,
         n_agents: config.n_pistons,
         obs_shape: layout.shape.clone(),
-        obs_dtype: match layout.dtype {
-            env_pistonball::config::ObsDtype::U8 => crate::vecenv::ObsDtype::U8,
-            env_pistonball::config::ObsDtype::F32 => crate::vecenv::ObsDtype::F32,
-        },
+        obs_dtype: layout.dtype,
         n_actions: if config.continuous {
             1
         } else {

@@ -26,7 +26,7 @@ use super::model::ActorCritic;
 use super::objective::InlinePpoClip;
 use super::rollout::{ObsRows, infer};
 use super::update::{Batch, UpdateTiming, update};
-use env_pistonball::stats::median;
+use abi::stats::median;
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {

@@ -27,7 +27,7 @@ use super::model::ActorCritic;
 use super::returns::ValueNorm;
 use super::rollout::{CollectTiming, Collector};
 use crate::pool::{Pool, PoolConfig};
-use env_pistonball::stats::median;
+use abi::stats::median;
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {

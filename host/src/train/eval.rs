@@ -4,6 +4,7 @@
 
 use std::process::ExitCode;
 
+use abi::stats::{mean_ci95, wilson95};
 use anyhow::{Context, bail};
 use burn::module::Module;
 
@@ -14,36 +15,6 @@ use super::rollout::{ObsRows, choose, infer, log_probs};
 use super::trainer::{RNG_ROLLOUT, env_seeds, fresh_model, obs_len, rng_for};
 use crate::pool::local::LocalVecEnv;
 use crate::vecenv::VecEnv;
-
-/// Mean and 95% interval (normal approximation, t ~ 1.96).
-pub fn mean_ci(xs: &[f64]) -> (f64, f64, f64) {
-    let n = xs.len() as f64;
-    if xs.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    let mean = xs.iter().sum::<f64>() / n;
-    let var = if xs.len() > 1 {
-        xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    let half = 1.96 * (var / n).sqrt();
-    (mean, mean - half, mean + half)
-}
-
-/// Wilson score interval for a proportion (95%).
-pub fn wilson(successes: usize, n: usize) -> (f64, f64, f64) {
-    if n == 0 {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    let (k, n) = (successes as f64, n as f64);
-    let z = 1.96f64;
-    let p = k / n;
-    let denom = 1.0 + z * z / n;
-    let centre = (p + z * z / (2.0 * n)) / denom;
-    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
-    (p, (centre - half).max(0.0), (centre + half).min(1.0))
-}
 
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     if args.episodes == 0 {
@@ -108,9 +79,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
             path.display()
         );
     }
-    let (lm, llo, lhi) = mean_ci(&lengths);
-    let (rm, rlo, rhi) = mean_ci(&returns);
-    let (sm, slo, shi) = wilson(successes, lengths.len());
+    let (lm, llo, lhi) = mean_ci95(&lengths);
+    let (rm, rlo, rhi) = mean_ci95(&returns);
+    let (sm, slo, shi) = wilson95(successes, lengths.len());
     println!(
         "{} after {} training episodes (update {}), {} evaluation episodes, {} policy, seed {}:",
         args.run.display(),
@@ -178,29 +149,4 @@ fn record_episode(
     gif.finish(path)
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(frames)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn intervals_by_hand() {
-        let (m, lo, hi) = mean_ci(&[1.0, 2.0, 3.0, 4.0]);
-        // sd = sqrt(5/3); half = 1.96 * sd / 2.
-        let half = 1.96 * (5.0f64 / 3.0).sqrt() / 2.0;
-        assert!(
-            (m - 2.5).abs() < 1e-12
-                && (hi - m - half).abs() < 1e-12
-                && (m - lo - half).abs() < 1e-12
-        );
-        let (p, lo, hi) = wilson(9, 10);
-        assert!((p - 0.9).abs() < 1e-12);
-        assert!(
-            (lo - 0.5958).abs() < 1e-3 && (hi - 0.9821).abs() < 1e-3,
-            "{lo} {hi}"
-        );
-        let (_, lo, hi) = wilson(0, 10);
-        assert!(lo == 0.0 && hi > 0.2);
-    }
 }

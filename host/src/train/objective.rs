@@ -3,6 +3,8 @@
 //! The trainer uses plugins (`host::objective::Objective`) through this trait,
 //! so the update and its tests do not depend on loading a shared library.
 
+use abi::clip::{self, ClipParams};
+
 /// A clipping objective evaluated on one minibatch.
 pub trait ClipObjective {
     /// For messages.
@@ -22,9 +24,10 @@ pub trait ClipObjective {
     ) -> anyhow::Result<()>;
 }
 
-/// PPO's clip objective, L = min(r A, clip(r, 1 - e, 1 + e) A), written
-/// inline with the branch conventions of `spec/objectives.md`. Used by the
-/// tests and the training benchmark as a plugin-free baseline.
+/// PPO's clip objective, L = min(r A, clip(r, 1 - e, 1 + e) A), compiled
+/// into the host from the same formula the `ppo` plugin exports
+/// ([`abi::clip::PPO`]). Used by the tests and the benchmarks as a
+/// plugin-free baseline.
 #[derive(Clone, Copy, Debug)]
 pub struct InlinePpoClip {
     pub eps: f32,
@@ -47,21 +50,12 @@ impl ClipObjective for InlinePpoClip {
         dloss_dr: &mut [f32],
         active: &mut [u8],
     ) -> anyhow::Result<()> {
-        let e = self.eps;
+        let params = ClipParams::new(f64::from(self.eps), 0.0);
         for i in 0..ratio.len() {
-            let (r, a) = (ratio[i], adv[i]);
-            let (l, g, act) = if a == 0.0 {
-                (0.0, 0.0, 0)
-            } else if a > 0.0 && r > 1.0 + e {
-                ((1.0 + e) * a, 0.0, 1)
-            } else if a < 0.0 && r < 1.0 - e {
-                ((1.0 - e) * a, 0.0, 1)
-            } else {
-                (r * a, a, 0)
-            };
-            loss[i] = l;
-            dloss_dr[i] = g;
-            active[i] = act;
+            let s = clip::PPO.sample(&params, ratio[i], adv[i]);
+            loss[i] = s.loss;
+            dloss_dr[i] = s.dloss_dratio;
+            active[i] = u8::from(s.active);
         }
         Ok(())
     }

@@ -18,6 +18,7 @@
 //! truncated: no advantage flows across an episode boundary. With lambda = 1
 //! this is the paper's n-step return (eq. 23).
 
+use abi::stats::Moments;
 use serde::{Deserialize, Serialize};
 
 /// A rollout of `steps` x `streams` samples, time-major (`t * streams + s`);
@@ -113,13 +114,8 @@ impl ValueNorm {
         if xs.is_empty() {
             return;
         }
-        let n = xs.len() as f64;
-        let mean = xs.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
-        let var = xs
-            .iter()
-            .map(|&x| (f64::from(x) - mean).powi(2))
-            .sum::<f64>()
-            / n;
+        let m = Moments::of(xs.iter().map(|&x| f64::from(x)));
+        let (n, mean, var) = (m.n as f64, m.mean, m.population_var());
         let delta = mean - self.mean;
         let total = self.count + n;
         let m2 = self.var * self.count + var * n + delta * delta * self.count * n / total;
@@ -158,14 +154,8 @@ pub fn normalize_in_place(xs: &mut [f32]) {
     if xs.is_empty() {
         return;
     }
-    let n = xs.len() as f64;
-    let mean = xs.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
-    let var = xs
-        .iter()
-        .map(|&x| (f64::from(x) - mean).powi(2))
-        .sum::<f64>()
-        / n;
-    let std = var.sqrt() + 1e-8;
+    let m = Moments::of(xs.iter().map(|&x| f64::from(x)));
+    let (mean, std) = (m.mean, m.population_var().sqrt() + 1e-8);
     for x in xs {
         *x = ((f64::from(*x) - mean) / std) as f32;
     }

@@ -498,11 +498,6 @@ fn progress_bar(quiet: bool, target: u64, done: u64) -> ProgressBar {
 
 /// `runs/<date>-<time>-<objective>/` (UTC).
 pub fn default_run_dir(objective_name: &str) -> PathBuf {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, m, d) = civil_from_days(days as i64);
     let name: String = objective_name
         .chars()
         .map(|c| {
@@ -513,26 +508,8 @@ pub fn default_run_dir(objective_name: &str) -> PathBuf {
             }
         })
         .collect();
-    Path::new("runs").join(format!(
-        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{name}",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    ))
-}
-
-/// Days since 1970-01-01 to (year, month, day) (H. Hinnant's algorithm).
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let y = yoe + era * 400;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    (if m <= 2 { y + 1 } else { y }, m, d)
+    let stamp = crate::clock::folder_stamp(crate::clock::unix_now() as i64);
+    Path::new("runs").join(format!("{stamp}-{name}"))
 }
 
 /// The git commit of the working directory, if `git rev-parse HEAD` works.
@@ -584,13 +561,6 @@ pub fn resolved_config_toml(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn civil_dates() {
-        assert_eq!(civil_from_days(0), (1970, 1, 1));
-        assert_eq!(civil_from_days(20_801), (2026, 12, 14));
-        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
-    }
 
     #[test]
     fn rng_streams_differ_by_purpose_and_index() {

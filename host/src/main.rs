@@ -27,7 +27,7 @@ enum Command {
     /// Train a policy with one objective plugin (the default command).
     Train(host::train::cli::TrainArgs),
     /// Evaluate a trained run's policy.
-    Eval(host::train::cli::EvalArgs),
+    Eval(host::train::eval::EvalArgs),
     /// Inspect, check, evaluate and plot clip-objective plugins.
     #[command(subcommand)]
     Objective(host::objective::cli::ObjectiveCmd),
@@ -47,13 +47,13 @@ enum BenchCmd {
     /// Samples/s of a plugin's eval versus the same formula compiled inline.
     Objective(host::objective::bench::BenchArgs),
     /// Environment round trips through the shared-memory pool versus a Unix socket.
-    Transport(host::pool::bench::BenchArgs),
+    Transport(host::bench::transport::BenchArgs),
     /// Training throughput and where the time goes.
-    Train(host::train::bench::BenchArgs),
+    Train(host::bench::train::BenchArgs),
     /// The networks' training step and inference on each compiled-in burn backend.
-    Backend(host::train::backend_bench::BenchArgs),
+    Backend(host::bench::backend::BenchArgs),
     /// Rollout collection in lock step versus double buffered (two worker groups).
-    DoubleBuffer(host::train::double_buffer_bench::BenchArgs),
+    DoubleBuffer(host::bench::double_buffer::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -62,17 +62,15 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => host::train::cli::run_train(cli.train),
         Some(Command::Train(args)) => host::train::cli::run_train(args),
-        Some(Command::Eval(args)) => host::train::cli::run_eval(args),
+        Some(Command::Eval(args)) => host::train::eval::run(args),
         Some(Command::Objective(cmd)) => host::objective::cli::run(cmd),
         Some(Command::Compare(args)) => host::compare::cli::run_compare(args),
         Some(Command::Report(args)) => host::compare::cli::run_report(args),
         Some(Command::Bench(BenchCmd::Objective(args))) => host::objective::bench::run(args),
-        Some(Command::Bench(BenchCmd::Transport(args))) => host::pool::bench::run(args),
-        Some(Command::Bench(BenchCmd::Train(args))) => host::train::bench::run(args),
-        Some(Command::Bench(BenchCmd::Backend(args))) => host::train::backend_bench::run(args),
-        Some(Command::Bench(BenchCmd::DoubleBuffer(args))) => {
-            host::train::double_buffer_bench::run(args)
-        }
+        Some(Command::Bench(BenchCmd::Transport(args))) => host::bench::transport::run(args),
+        Some(Command::Bench(BenchCmd::Train(args))) => host::bench::train::run(args),
+        Some(Command::Bench(BenchCmd::Backend(args))) => host::bench::backend::run(args),
+        Some(Command::Bench(BenchCmd::DoubleBuffer(args))) => host::bench::double_buffer::run(args),
         Some(Command::InstallPlugins(args)) => host::objective::install::run(args),
     };
     match result {

@@ -17,7 +17,6 @@
 //!
 //! [`LocalVecEnv`] is the in-process baseline with the same trait.
 
-pub mod bench;
 mod link;
 pub mod local;
 mod process;

@@ -1,16 +1,23 @@
-//! `host [train]` and `host eval`: argument parsing, setting up the run
-//! directory, and reporting.
+//! `host [train]`: the arguments, the config and the plugin they resolve to,
+//! the run directory, and the closing report.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
 use super::config::{Preset, TrainConfig, split_assignment};
 use super::plugin::PluginObjective;
-use super::trainer::{self, ObjectiveInfo, Outcome, TrainRequest};
+use super::setup::install_interrupt_handler;
+use super::trainer::{self, Outcome, TrainRequest, TrainResult};
+use crate::rundir::{self, config_file, metrics};
 
 #[derive(clap::Args, Debug, Clone, Default)]
+#[command(after_help = "Examples:\n  \
+    host --objective plugins/libalr.so\n  \
+    host --objective plugins/libppo.so --param eps=0.1 --set episodes=500 --set env.n_pistons=20\n  \
+    host --resume runs/20261214-101500-alr --set episodes=4000\n\
+    Every --set key, with its default, range and meaning: host config keys")]
 pub struct TrainArgs {
     /// The objective plugin, e.g. plugins/libalr.so (required unless --resume).
     #[arg(long, value_name = "PATH")]
@@ -22,7 +29,8 @@ pub struct TrainArgs {
     /// config.toml works).
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
-    /// One setting, e.g. `--set episodes=3 --set env.n_pistons=20 --set ppo.lr=3e-4`.
+    /// One setting, e.g. `--set episodes=3 --set env.n_pistons=20 --set ppo.lr=3e-4`
+    /// (`host config keys` lists them all).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// A plugin parameter, e.g. `--param eps=0.05`.
@@ -34,31 +42,13 @@ pub struct TrainArgs {
     /// No progress bar; log lines only.
     #[arg(long)]
     pub quiet: bool,
+    /// Also print the resolved configuration (the run's config.toml) to stderr.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
     /// Continue the run in DIR from its latest checkpoint (`--set episodes=N`
     /// may extend it; nothing else may change).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-}
-
-#[derive(clap::Args, Debug, Clone)]
-pub struct EvalArgs {
-    /// A run directory written by `host train`.
-    pub run: PathBuf,
-    /// Episodes to evaluate.
-    #[arg(long, default_value_t = 100)]
-    pub episodes: u64,
-    /// Take the most likely action instead of sampling.
-    #[arg(long)]
-    pub greedy: bool,
-    /// Seed of the evaluation environments (distinct from training's by default).
-    #[arg(long, default_value_t = 1_000_000)]
-    pub seed: u64,
-    /// Write an animated GIF of the first evaluated episode.
-    #[arg(long, value_name = "OUT.gif")]
-    pub record: Option<PathBuf>,
-    /// Parallel environments.
-    #[arg(long, default_value_t = 8)]
-    pub n_envs: usize,
 }
 
 /// The config a fresh run uses: preset, then --config, then --set, in order.
@@ -81,165 +71,128 @@ pub fn resolve_config(args: &TrainArgs) -> anyhow::Result<TrainConfig> {
     Ok(cfg)
 }
 
-fn info_of(plugin: &PluginObjective) -> ObjectiveInfo {
-    ObjectiveInfo {
-        name: plugin.objective.name().to_string(),
-        version: plugin.objective.version().to_string(),
-        path: plugin.objective.path().display().to_string(),
-        sha256: plugin.objective.sha256(),
-        params: plugin.named_values(),
-    }
+/// A run ready to train: its settings, its plugin and its directory.
+struct Prepared {
+    cfg: TrainConfig,
+    plugin: PluginObjective,
+    run_dir: PathBuf,
+    resume: bool,
 }
 
-/// Reads a run's `config.toml`: the settings, the plugin path and its parameter values.
-pub fn read_run_config(
-    run: &Path,
-) -> anyhow::Result<(TrainConfig, PathBuf, Vec<String>, String, String)> {
-    let path = run.join("config.toml");
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!(
-            "cannot read {}: is {} a run directory?",
-            path.display(),
-            run.display()
-        )
-    })?;
-    let mut cfg = TrainConfig::default();
-    cfg.apply_toml(&text)
-        .with_context(|| format!("in {}", path.display()))?;
-    let table: toml::Table = text
-        .parse()
-        .with_context(|| format!("in {}", path.display()))?;
-    let obj = table
-        .get("objective")
-        .and_then(|v| v.as_table())
-        .with_context(|| format!("{} has no [objective] section", path.display()))?;
-    let plugin = obj
-        .get("path")
-        .and_then(|v| v.as_str())
-        .with_context(|| format!("{} has no objective.path", path.display()))?;
-    let params = obj
-        .get("params")
-        .and_then(|v| v.as_table())
-        .map(|t| {
-            t.iter()
-                .filter_map(|(k, v)| v.as_float().map(|f| format!("{k}={f}")))
-                .collect()
-        })
-        .unwrap_or_default();
-    let sha = obj
-        .get("sha256")
-        .and_then(|v| v.as_str())
-        .unwrap_or_default()
-        .to_string();
-    let preset = table
-        .get("cliplab")
-        .and_then(|v| v.get("preset"))
-        .and_then(|v| v.as_str())
-        .unwrap_or("cpu")
-        .to_string();
-    Ok((cfg, PathBuf::from(plugin), params, sha, preset))
+/// `--resume DIR`: the run's own config.toml, `episodes` alone changeable.
+fn prepare_resume(args: &TrainArgs, run: &std::path::Path) -> anyhow::Result<Prepared> {
+    if args.objective.is_some()
+        || args.config.is_some()
+        || !args.param.is_empty()
+        || args.preset.is_some()
+        || args.out.is_some()
+    {
+        bail!(
+            "--resume continues a run with its own config.toml in its own directory: drop --objective, --config, --param, --preset and --out"
+        );
+    }
+    let recorded = config_file::read(run)?;
+    if args.verbose {
+        eprintln!("{}", recorded.text);
+    }
+    let mut cfg = recorded.config;
+    for assignment in &args.set {
+        let (key, value) = split_assignment(assignment).context("--set")?;
+        if key != "episodes" {
+            bail!(
+                "--resume may only change `episodes` (got --set {key}=...): other settings would break reproducibility"
+            );
+        }
+        cfg.set(&key, &value).context("--set")?;
+    }
+    let plugin = PluginObjective::load(&recorded.plugin, &recorded.params)?;
+    let sha = recorded.sha256;
+    if !sha.is_empty() && plugin.objective.sha256() != sha {
+        bail!(
+            "the plugin {} changed since the run started (sha256 {} now, {sha} then): restore it or start a new run",
+            recorded.plugin.display(),
+            plugin.objective.sha256()
+        );
+    }
+    Ok(Prepared {
+        cfg,
+        plugin,
+        run_dir: run.to_path_buf(),
+        resume: true,
+    })
+}
+
+/// A new run: everything is checked (config, then plugin and parameters)
+/// before the run directory is created.
+fn prepare_fresh(args: &TrainArgs) -> anyhow::Result<Prepared> {
+    let Some(path) = &args.objective else {
+        bail!(
+            "no objective: give --objective PATH (e.g. --objective plugins/libalr.so), or --resume RUN_DIR"
+        );
+    };
+    let cfg = resolve_config(args)?;
+    let plugin = PluginObjective::load(path, &args.param)?;
+    let run_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| rundir::default_run_dir(plugin.objective.name()));
+    let preset = args.preset.unwrap_or(Preset::Cpu).name();
+    let text = config_file::resolved_toml(&cfg, &plugin.info(), preset)?;
+    rundir::create(&run_dir, &text)?;
+    if args.verbose {
+        eprintln!("{text}");
+    }
+    tracing::info!("run directory {}", run_dir.display());
+    Ok(Prepared {
+        cfg,
+        plugin,
+        run_dir,
+        resume: false,
+    })
 }
 
 pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
-    let (cfg, plugin, run_dir, preset, resume) = if let Some(run) = &args.resume {
-        if args.objective.is_some()
-            || args.config.is_some()
-            || !args.param.is_empty()
-            || args.preset.is_some()
-        {
-            bail!(
-                "--resume continues a run with its own config.toml: drop --objective, --config, --param and --preset"
-            );
-        }
-        let (mut cfg, plugin_path, params, sha, preset) = read_run_config(run)?;
-        for assignment in &args.set {
-            let (key, value) = split_assignment(assignment).context("--set")?;
-            if key != "episodes" {
-                bail!(
-                    "--resume may only change `episodes` (got --set {key}=...): other settings would break reproducibility"
-                );
-            }
-            cfg.set(&key, &value).context("--set")?;
-        }
-        let plugin = PluginObjective::load(&plugin_path, &params)?;
-        if !sha.is_empty() && plugin.objective.sha256() != sha {
-            bail!(
-                "the plugin {} changed since the run started (sha256 {} now, {sha} then): restore it or start a new run",
-                plugin_path.display(),
-                plugin.objective.sha256()
-            );
-        }
-        (cfg, plugin, run.clone(), preset, true)
-    } else {
-        let Some(path) = &args.objective else {
-            bail!(
-                "no objective: give --objective PATH (e.g. --objective plugins/libalr.so), or --resume RUN_DIR"
-            );
-        };
-        // Everything is checked before anything starts: config, then plugin and parameters.
-        let cfg = resolve_config(&args)?;
-        let plugin = PluginObjective::load(path, &args.param)?;
-        let dir = args
-            .out
-            .clone()
-            .unwrap_or_else(|| trainer::default_run_dir(plugin.objective.name()));
-        let preset = args.preset.unwrap_or(Preset::Cpu).name().to_string();
-        (cfg, plugin, dir, preset, false)
+    let run = match &args.resume {
+        Some(dir) => prepare_resume(&args, dir)?,
+        None => prepare_fresh(&args)?,
     };
-    let info = info_of(&plugin);
     // SAFETY: nothing else runs yet: no workers, no pool, no tensor work.
-    unsafe { super::device::set_threads(cfg.threads) };
-    if !resume {
-        std::fs::create_dir_all(&run_dir)
-            .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
-        if run_dir.join(super::runlog::METRICS_JSONL).exists() {
-            bail!(
-                "{} already holds a run; choose another --out, or continue it with --resume {}",
-                run_dir.display(),
-                run_dir.display()
-            );
-        }
-        let text = trainer::resolved_config_toml(&cfg, &info, &preset)?;
-        std::fs::write(run_dir.join("config.toml"), &text)?;
-        if !args.quiet {
-            eprintln!("{text}");
-        }
-        tracing::info!("run directory {}", run_dir.display());
-    }
-    trainer::install_interrupt_handler();
+    unsafe { super::device::set_threads(run.cfg.threads) };
+    install_interrupt_handler();
     let result = trainer::train(TrainRequest {
-        config: cfg.clone(),
-        objective: &plugin,
-        info,
-        run_dir: run_dir.clone(),
+        config: run.cfg.clone(),
+        objective: &run.plugin,
+        info: run.plugin.info(),
+        run_dir: run.run_dir.clone(),
         quiet: args.quiet,
-        resume,
+        resume: run.resume,
         finish_files: true,
         max_updates: None,
     })?;
     match result.outcome {
         Outcome::Interrupted => Ok(ExitCode::from(130)),
         Outcome::Completed => {
-            let e = &result.state.episode_rows;
-            let all = super::runlog::means(e);
-            let last = super::runlog::means(&e[e.len().saturating_sub(100)..]);
-            println!(
-                "done: {} episodes, {} env steps in {:.0} s; last 100 episodes: success {:.2}, return {:.1}, length {:.1}; whole run: success {:.2}, return {:.1}; {}",
-                e.len(),
-                result.state.env_steps,
-                result.state.wall_time_s,
-                last.success_rate,
-                last.return_mean,
-                last.length_mean,
-                all.success_rate,
-                all.return_mean,
-                run_dir.display()
-            );
+            println!("{}", done_line(&result, &run.run_dir));
             Ok(ExitCode::SUCCESS)
         }
     }
 }
 
-pub fn run_eval(args: EvalArgs) -> anyhow::Result<ExitCode> {
-    super::eval::run(args)
+/// The line a completed run prints.
+fn done_line(result: &TrainResult, run_dir: &std::path::Path) -> String {
+    let e = &result.state.episode_rows;
+    let all = metrics::means(e);
+    let last = metrics::means(&e[e.len().saturating_sub(100)..]);
+    format!(
+        "done: {} episodes, {} env steps in {:.0} s; last 100 episodes: success {:.2}, return {:.1}, length {:.1}; whole run: success {:.2}, return {:.1}; {}",
+        e.len(),
+        result.state.env_steps,
+        result.state.wall_time_s,
+        last.success_rate,
+        last.return_mean,
+        last.length_mean,
+        all.success_rate,
+        all.return_mean,
+        run_dir.display()
+    )
 }

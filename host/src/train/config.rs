@@ -389,7 +389,7 @@ impl TrainConfig {
         Ok(())
     }
 
-    fn to_table(&self) -> anyhow::Result<toml::Table> {
+    pub fn to_table(&self) -> anyhow::Result<toml::Table> {
         toml::Table::try_from(self).context("serialising the training config")
     }
 

@@ -2,25 +2,49 @@
 //! episodes in-process and prints length, return and success with 95%
 //! confidence intervals.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use abi::stats::{mean_ci95, wilson95};
 use anyhow::{Context, bail};
 use burn::module::Module;
 
-use super::checkpoint;
-use super::cli::{EvalArgs, read_run_config};
 use super::model::N_ACTIONS;
 use super::rollout::{ObsRows, choose, infer, log_probs};
-use super::trainer::{RNG_ROLLOUT, env_seeds, fresh_model, obs_len, rng_for};
+use super::setup::{RNG_ROLLOUT, env_seeds, fresh_model, obs_len, rng_for};
 use crate::pool::local::LocalVecEnv;
+use crate::rundir::{checkpoint, config_file};
 use crate::vecenv::VecEnv;
+
+#[derive(clap::Args, Debug, Clone)]
+#[command(after_help = "Examples:\n  \
+    host eval runs/20261214-101500-alr\n  \
+    host eval runs/20261214-101500-alr --greedy --episodes 200 --record alr.gif")]
+pub struct EvalArgs {
+    /// A run directory written by `host train`.
+    pub run: PathBuf,
+    /// Episodes to evaluate.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: u64,
+    /// Take the most likely action instead of sampling.
+    #[arg(long)]
+    pub greedy: bool,
+    /// Seed of the evaluation environments (distinct from training's by default).
+    #[arg(long, default_value_t = 1_000_000)]
+    pub seed: u64,
+    /// Write an animated GIF of the first evaluated episode.
+    #[arg(long, value_name = "OUT.gif")]
+    pub record: Option<PathBuf>,
+    /// Parallel environments.
+    #[arg(long, default_value_t = 8)]
+    pub n_envs: usize,
+}
 
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let (cfg, _, _, _, _) = read_run_config(&args.run)?;
+    let cfg = config_file::read(&args.run)?.config;
     let dev = cfg.device.train_device()?;
     let (model, optim) = fresh_model(&cfg, obs_len(&cfg), &dev);
     let dir = checkpoint::latest(&args.run)?;

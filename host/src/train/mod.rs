@@ -1,21 +1,22 @@
 //! The MAPPO trainer: one actor-critic shared by every piston, trained with
-//! a clipping objective from a plugin. `trainer` is the loop; `rollout`,
-//! `returns` and `update` its steps; `runlog` and `checkpoint` the run
-//! directory; `config` the settings.
+//! a clipping objective from a plugin. `trainer` is the loop, `session` what
+//! it holds between updates; `rollout`, `returns` and `update` its steps;
+//! `setup` the environments, networks and RNG streams; `config` the
+//! settings; `cli` and `eval` the commands. The run directory it writes is
+//! `crate::rundir`.
 
-pub mod backend_bench;
-pub mod bench;
-pub mod checkpoint;
 pub mod cli;
 pub mod config;
 pub mod device;
-pub mod double_buffer_bench;
+pub mod error;
 pub mod eval;
 pub mod model;
 pub mod objective;
 pub mod plugin;
+pub mod progress;
 pub mod returns;
 pub mod rollout;
-pub mod runlog;
+pub mod session;
+pub mod setup;
 pub mod trainer;
 pub mod update;

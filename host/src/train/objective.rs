@@ -5,6 +5,8 @@
 
 use abi::clip::{self, ClipParams};
 
+use super::error::StepError;
+
 /// A clipping objective evaluated on one minibatch.
 pub trait ClipObjective {
     /// For messages.
@@ -13,7 +15,7 @@ pub trait ClipObjective {
     fn clip_range(&self) -> f64;
     /// Fills `loss[i] = L(r_i, A_i)`, `dloss_dr[i] = dL/dr` and `active[i]`
     /// (1 where the clipping branch sets L). All slices have the same length.
-    /// Non-finite outputs are an error.
+    /// Non-finite outputs are a [`StepError::NonFinite`].
     fn eval(
         &self,
         ratio: &[f32],
@@ -21,7 +23,7 @@ pub trait ClipObjective {
         loss: &mut [f32],
         dloss_dr: &mut [f32],
         active: &mut [u8],
-    ) -> anyhow::Result<()>;
+    ) -> Result<(), StepError>;
 }
 
 /// PPO's clip objective, L = min(r A, clip(r, 1 - e, 1 + e) A), compiled
@@ -49,7 +51,7 @@ impl ClipObjective for InlinePpoClip {
         loss: &mut [f32],
         dloss_dr: &mut [f32],
         active: &mut [u8],
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), StepError> {
         let params = ClipParams::new(f64::from(self.eps), 0.0);
         for i in 0..ratio.len() {
             let s = clip::PPO.sample(&params, ratio[i], adv[i]);

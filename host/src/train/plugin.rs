@@ -3,9 +3,10 @@
 
 use std::path::Path;
 
+use super::error::StepError;
 use super::objective::ClipObjective;
-use super::update::NonFiniteMarker;
 use crate::objective::{EvalError, Objective, parse_override};
+use crate::rundir::config_file::ObjectiveInfo;
 
 /// Clip range used for the clip-fraction statistic when a plugin has no
 /// parameter named `eps` (the paper's default).
@@ -31,6 +32,17 @@ impl PluginObjective {
             .resolve_params(&parsed)
             .map_err(anyhow::Error::new)?;
         Ok(PluginObjective { objective, values })
+    }
+
+    /// The plugin as a run records it.
+    pub fn info(&self) -> ObjectiveInfo {
+        ObjectiveInfo {
+            name: self.objective.name().to_string(),
+            version: self.objective.version().to_string(),
+            path: self.objective.path().display().to_string(),
+            sha256: self.objective.sha256(),
+            params: self.named_values(),
+        }
     }
 
     /// (name, value) pairs, in table order.
@@ -63,19 +75,14 @@ impl ClipObjective for PluginObjective {
         loss: &mut [f32],
         dloss_dr: &mut [f32],
         active: &mut [u8],
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), StepError> {
         self.objective
             .eval(ratio, adv, &self.values, loss, dloss_dr, Some(active))
-            .map_err(|e| {
+            .map_err(|e| match e {
                 // A plugin's NaN/inf is a non-finite number like any other:
                 // the trainer stops and saves the last good state.
-                let non_finite = matches!(e, EvalError::NonFinite { .. });
-                let err = anyhow::Error::new(e);
-                if non_finite {
-                    err.context(NonFiniteMarker)
-                } else {
-                    err
-                }
+                EvalError::NonFinite { .. } => StepError::non_finite(e.to_string()),
+                other => StepError::Failed(anyhow::Error::new(other)),
             })
     }
 }

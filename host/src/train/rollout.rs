@@ -350,27 +350,25 @@ impl Collector {
     /// steps at once. Both give the same actions from the same RNG stream
     /// (groups are sampled in environment order, step by step); only the
     /// network's rounding may differ, as it runs on half batches.
-    #[allow(clippy::too_many_arguments)]
     pub fn collect(
         &mut self,
         env: &mut dyn VecEnv,
-        model: &ActorCritic,
-        norm: &ValueNorm,
-        steps: usize,
-        double_buffer: bool,
-        rng: &mut Pcg64,
-        dev: &Device,
-        timing: &mut CollectTiming,
+        args: CollectArgs,
         on_step: &mut dyn FnMut(&StepOutcome, &[u8]) -> anyhow::Result<bool>,
     ) -> anyhow::Result<(RolloutBuffer, bool)> {
+        let CollectArgs {
+            model,
+            norm,
+            dev,
+            steps,
+            double_buffer,
+            rng,
+            timing,
+        } = args;
         let s = self.streams();
         let mut buf = RolloutBuffer::with_capacity(s, self.obs_len, self.current.dtype(), steps);
         let infer_model = model.valid();
-        let groups: Vec<Range<usize>> = if double_buffer && env.n_groups() >= 2 {
-            (0..env.n_groups()).map(|g| env.group_envs(g)).collect()
-        } else {
-            std::iter::once(0..self.n_envs).collect()
-        };
+        let groups = step_groups(env, double_buffer, self.n_envs);
         let mut ctx = StepCtx {
             model: &infer_model,
             norm,
@@ -416,13 +414,7 @@ impl Collector {
             taken.extend(buf.actions[t * s..(t + 1) * s].iter().map(|&a| a as u8));
             if !on_step(&std::mem::take(&mut outcome), &taken)? {
                 stopped = true;
-                // Groups already sent step t + 1 finish it; its data are dropped
-                // with the actions chosen for it.
-                if group_steps.split && t + 1 < steps {
-                    for g in 0..groups.len() {
-                        group_steps.finish(env, g)?;
-                    }
-                }
+                group_steps.drain(env, t + 1 < steps)?;
                 buf.keep_steps(t + 1);
                 break;
             }
@@ -546,6 +538,32 @@ impl Collector {
     }
 }
 
+/// What one collection works with.
+pub struct CollectArgs<'a> {
+    /// The policy (inference runs on its `valid()` copy).
+    pub model: &'a ActorCritic,
+    pub norm: &'a ValueNorm,
+    /// The inference device.
+    pub dev: &'a Device,
+    /// Steps per environment.
+    pub steps: usize,
+    /// Step the environments' groups in turn (see [`Collector::collect`]).
+    pub double_buffer: bool,
+    /// Action sampling.
+    pub rng: &'a mut Pcg64,
+    pub timing: &'a mut CollectTiming,
+}
+
+/// The environment groups stepped in turn: the environments' own groups
+/// when double buffering over two or more, else the whole batch.
+fn step_groups(env: &dyn VecEnv, double_buffer: bool, n_envs: usize) -> Vec<Range<usize>> {
+    if double_buffer && env.n_groups() >= 2 {
+        (0..env.n_groups()).map(|g| env.group_envs(g)).collect()
+    } else {
+        std::iter::once(0..n_envs).collect()
+    }
+}
+
 /// What choosing and absorbing need besides the collector.
 struct StepCtx<'a> {
     model: &'a ActorCritic,
@@ -576,6 +594,17 @@ impl GroupSteps {
             self.pending[group] = actions;
             Ok(())
         }
+    }
+
+    /// After an early stop: groups already sent the next step (`pending`)
+    /// finish it; its data are dropped with the actions chosen for it.
+    fn drain(&mut self, env: &mut dyn VecEnv, pending: bool) -> anyhow::Result<()> {
+        if self.split && pending {
+            for g in 0..self.pending.len() {
+                self.finish(env, g)?;
+            }
+        }
+        Ok(())
     }
 
     fn finish<'e>(
@@ -734,18 +763,17 @@ mod tests {
         let mut collector = Collector::start(&mut env).unwrap();
         let mut rng = Pcg64::seed_from_u64(4);
         let mut timing = CollectTiming::default();
+        let args = CollectArgs {
+            model: &model,
+            norm: &norm,
+            dev: &dev,
+            steps: 1,
+            double_buffer: false,
+            rng: &mut rng,
+            timing: &mut timing,
+        };
         let (buf, _) = collector
-            .collect(
-                &mut env,
-                &model,
-                &norm,
-                1,
-                false,
-                &mut rng,
-                &dev,
-                &mut timing,
-                &mut |_, _| Ok(true),
-            )
+            .collect(&mut env, args, &mut |_, _| Ok(true))
             .unwrap();
         let value_of = |rows: Vec<f32>| {
             let mut obs = ObsRows::new(ObsDtype::F32);

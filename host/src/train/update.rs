@@ -13,7 +13,7 @@
 //! clipped value loss of eq. 20. Gradients are clipped by their global L2
 //! norm (burn's own `GradientClipping::Norm` clips each tensor separately).
 
-use anyhow::{Context, anyhow};
+use anyhow::anyhow;
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::{log_softmax, softmax};
@@ -22,17 +22,10 @@ use rand::seq::SliceRandom;
 use rand_pcg::Pcg64;
 
 use super::config::PpoConfig;
+use super::error::StepError;
 use super::model::ActorCritic;
 use super::objective::ClipObjective;
 use super::returns::normalize_in_place;
-
-/// A non-finite number stopped the update; `what` says where.
-#[derive(Debug, thiserror::Error)]
-#[error("non-finite value in {what} during update {update}")]
-pub struct NonFinite {
-    pub what: String,
-    pub update: u64,
-}
 
 /// One minibatch, host side. `obs` is `[n, obs_len]` row-major, pixels
 /// already scaled to [0, 1]; values and targets are in normalised units.
@@ -102,24 +95,17 @@ fn scalar(t: Tensor<1>) -> f64 {
     f64::from(t.into_scalar::<f32>())
 }
 
-fn finite_or(what: &str, v: f64) -> Result<f64, String> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(what.to_string())
-    }
-}
-
 /// Builds the minibatch loss on `dev` (an autodiff device when training).
-/// Errors name the first non-finite quantity ("ratio", "objective output",
-/// "value loss", ...); the caller adds the update number.
+/// A non-finite number is a [`StepError::NonFinite`] naming the first
+/// non-finite quantity ("ratio", "objective output", "value loss", ...); the
+/// caller adds the update number.
 pub fn minibatch_loss(
     model: &ActorCritic,
     mb: &Minibatch,
     objective: &dyn ClipObjective,
     cfg: &PpoConfig,
     dev: &Device,
-) -> anyhow::Result<(Tensor<1>, MinibatchStats)> {
+) -> Result<(Tensor<1>, MinibatchStats), StepError> {
     let n = mb.len();
     let obs = Tensor::<2>::from_data(TensorData::new(mb.obs.clone(), [n, mb.obs_len]), dev);
     let actions = Tensor::<2, Int>::from_data(TensorData::new(mb.actions.clone(), [n, 1]), dev);
@@ -133,81 +119,100 @@ pub fn minibatch_loss(
     // The objective runs on the host, outside the graph: one call per minibatch.
     let r_host = host_vec(ratio.clone().detach(), "ratios")?;
     if let Some(i) = r_host.iter().position(|r| !r.is_finite()) {
-        return Err(anyhow!(
+        return Err(StepError::non_finite(format!(
             "ratio (sample {i} of the minibatch: {})",
             r_host[i]
-        ))
-        .context(NonFiniteMarker);
+        )));
     }
-    let mut l = vec![0.0f32; n];
-    let mut g = vec![0.0f32; n];
-    let mut active = vec![0u8; n];
+    let mut out = ObjectiveOut::new(n);
     let t_objective = std::time::Instant::now();
     objective
-        .eval(&r_host, &mb.adv, &mut l, &mut g, &mut active)
-        .with_context(|| format!("objective `{}`", objective.name()))?;
+        .eval(&r_host, &mb.adv, &mut out.l, &mut out.g, &mut out.active)
+        .map_err(|e| e.context(|| format!("objective `{}`", objective.name())))?;
     let objective_s = t_objective.elapsed().as_secs_f64();
-    if let Some(i) = l.iter().chain(&g).position(|x| !x.is_finite()) {
-        return Err(anyhow!("objective output (sample {})", i % n)).context(NonFiniteMarker);
+    if let Some(i) = out.l.iter().chain(&out.g).position(|x| !x.is_finite()) {
+        return Err(StepError::non_finite(format!(
+            "objective output (sample {})",
+            i % n
+        )));
     }
-    let g = Tensor::<1>::from_data(TensorData::new(g, [n]), dev).detach();
+    let g = Tensor::<1>::from_data(TensorData::new(out.g.clone(), [n]), dev).detach();
     let policy_term = (g * ratio).mean().neg();
+    let value_loss = value_loss(values, mb, cfg.value_clip, dev);
+    let loss = policy_term + value_loss.clone().mul_scalar(cfg.value_coef)
+        - entropy.clone().mul_scalar(cfg.entropy_coef);
+    let mut stats = minibatch_stats(&r_host, &out, objective.clip_range());
+    stats.value_loss = scalar(value_loss.detach());
+    stats.entropy = scalar(entropy.detach());
+    stats.objective_s = objective_s;
+    for (what, v) in [("value loss", stats.value_loss), ("entropy", stats.entropy)] {
+        if !v.is_finite() {
+            return Err(StepError::non_finite(what));
+        }
+    }
+    Ok((loss, stats))
+}
 
+/// What the objective wrote for a minibatch.
+struct ObjectiveOut {
+    l: Vec<f32>,
+    g: Vec<f32>,
+    active: Vec<u8>,
+}
+
+impl ObjectiveOut {
+    fn new(n: usize) -> Self {
+        ObjectiveOut {
+            l: vec![0.0; n],
+            g: vec![0.0; n],
+            active: vec![0; n],
+        }
+    }
+}
+
+/// The clipped value loss of eq. 20 (plain squared error for `clip = 0`),
+/// as a tensor.
+fn value_loss(values: Tensor<1>, mb: &Minibatch, clip: f64, dev: &Device) -> Tensor<1> {
+    let n = mb.len();
     let targets = Tensor::<1>::from_data(TensorData::new(mb.targets.clone(), [n]), dev);
-    let value_loss = if cfg.value_clip > 0.0 {
+    if clip > 0.0 {
         let old_v = Tensor::<1>::from_data(TensorData::new(mb.old_values.clone(), [n]), dev);
-        let e = cfg.value_clip as f32;
+        let e = clip as f32;
         let clipped = old_v.clone() + (values.clone() - old_v).clamp(-e, e);
         let plain = (values - targets.clone()).powi_scalar(2);
         plain.max_pair((clipped - targets).powi_scalar(2)).mean()
     } else {
         (values - targets).powi_scalar(2).mean()
-    };
-    let loss = policy_term + value_loss.clone().mul_scalar(cfg.value_coef)
-        - entropy.clone().mul_scalar(cfg.entropy_coef);
+    }
+}
 
-    let e = objective.clip_range();
+/// The policy side of a minibatch's statistics, from its ratios and the
+/// objective's outputs; `e` is the clip range of the clip fraction.
+fn minibatch_stats(r_host: &[f32], out: &ObjectiveOut, e: f64) -> MinibatchStats {
+    let n = r_host.len();
     let nf = n as f64;
-    let mut stats = MinibatchStats {
+    let approx_kl = r_host
+        .iter()
+        .map(|&r| f64::from(r) - 1.0 - f64::from(r).ln())
+        .sum::<f64>()
+        / nf;
+    MinibatchStats {
         n,
-        policy_objective: l.iter().map(|&x| f64::from(x)).sum::<f64>() / nf,
-        value_loss: scalar(value_loss.detach()),
-        entropy: scalar(entropy.detach()),
-        approx_kl: r_host
-            .iter()
-            .map(|&r| f64::from(r) - 1.0 - f64::from(r).ln())
-            .sum::<f64>()
-            / nf,
+        policy_objective: out.l.iter().map(|&x| f64::from(x)).sum::<f64>() / nf,
+        approx_kl: approx_kl.max(0.0),
         clip_fraction: r_host
             .iter()
             .filter(|&&r| (f64::from(r) - 1.0).abs() > e)
             .count() as f64
             / nf,
-        active_clip_fraction: active.iter().filter(|&&a| a != 0).count() as f64 / nf,
+        active_clip_fraction: out.active.iter().filter(|&&a| a != 0).count() as f64 / nf,
         ratio_min: r_host
             .iter()
             .fold(f64::INFINITY, |m, &r| m.min(f64::from(r))),
         ratio_max: r_host
             .iter()
             .fold(f64::NEG_INFINITY, |m, &r| m.max(f64::from(r))),
-        objective_s,
-    };
-    for (what, v) in [("value loss", stats.value_loss), ("entropy", stats.entropy)] {
-        finite_or(what, v)
-            .map_err(|w| anyhow!("{w}"))
-            .context(NonFiniteMarker)?;
-    }
-    stats.approx_kl = stats.approx_kl.max(0.0);
-    Ok((loss, stats))
-}
-
-/// Marks errors that are a non-finite number (as opposed to a plugin failure).
-#[derive(Debug)]
-pub struct NonFiniteMarker;
-
-impl std::fmt::Display for NonFiniteMarker {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("non-finite value")
+        ..Default::default()
     }
 }
 
@@ -290,21 +295,28 @@ pub struct UpdateTiming {
     pub optimizer_s: f64,
 }
 
+/// What an update learns with.
+pub struct UpdateArgs<'a> {
+    pub objective: &'a dyn ClipObjective,
+    pub cfg: &'a PpoConfig,
+    /// The training (autodiff) device.
+    pub dev: &'a Device,
+    /// The update's number (1 for the first), for messages.
+    pub index: u64,
+}
+
 /// Runs `cfg.epochs` passes of shuffled minibatches. Returns the new model and
-/// the statistics; on a non-finite number returns [`NonFinite`] (the caller
-/// still holds the pre-update model and optimiser to save).
-#[allow(clippy::too_many_arguments)]
+/// the statistics; on a non-finite number returns [`StepError::NonFinite`]
+/// (the caller still holds the pre-update model and optimiser to save).
 pub fn update(
     mut model: ActorCritic,
     optim: &mut ModuleOptimizer,
     batch: &Batch,
-    objective: &dyn ClipObjective,
-    cfg: &PpoConfig,
-    dev: &Device,
+    args: &UpdateArgs,
     rng: &mut Pcg64,
-    update_index: u64,
     timing: &mut UpdateTiming,
-) -> anyhow::Result<(ActorCritic, UpdateStats)> {
+) -> Result<(ActorCritic, UpdateStats), StepError> {
+    let cfg = args.cfg;
     let n = batch.actions.len();
     let mut order: Vec<usize> = (0..n).collect();
     let mut acc = MinibatchStats {
@@ -314,31 +326,22 @@ pub fn update(
     };
     let mut grad_norm_sum = 0.0;
     let mut minibatches = 0usize;
-    let non_finite = |what: String| NonFinite {
-        what,
-        update: update_index,
-    };
     for _epoch in 0..cfg.epochs {
         order.shuffle(rng);
         for idx in order.chunks(cfg.minibatch_size) {
             let t0 = std::time::Instant::now();
             let mb = gather(batch, idx, cfg.normalize_advantages);
-            let (loss, stats) = match minibatch_loss(&model, &mb, objective, cfg, dev) {
-                Ok(x) => x,
-                Err(e) if e.downcast_ref::<NonFiniteMarker>().is_some() => {
-                    return Err(non_finite(format!("{}", e.root_cause())).into());
-                }
-                Err(e) => return Err(e.context(format!("update {update_index}"))),
-            };
+            let (loss, stats) = minibatch_loss(&model, &mb, args.objective, cfg, args.dev)
+                .map_err(|e| e.in_update(args.index))?;
             let t1 = std::time::Instant::now();
             let loss_value = f64::from(loss.clone().detach().into_scalar::<f32>());
             if !loss_value.is_finite() {
-                return Err(non_finite("loss".into()).into());
+                return Err(StepError::non_finite("loss").in_update(args.index));
             }
             let mut grads = GradientsParams::from_grads(loss.backward(), &model);
             let norm = global_grad_norm(&model, &grads);
             if !norm.is_finite() {
-                return Err(non_finite("gradient".into()).into());
+                return Err(StepError::non_finite("gradient").in_update(args.index));
             }
             if cfg.max_grad_norm > 0.0 && norm > cfg.max_grad_norm {
                 scale_grads(&model, &mut grads, cfg.max_grad_norm / (norm + 1e-6));
@@ -628,7 +631,7 @@ mod tests {
             l: &mut [f32],
             g: &mut [f32],
             _: &mut [u8],
-        ) -> anyhow::Result<()> {
+        ) -> Result<(), StepError> {
             l.fill(0.0);
             g.fill(0.0);
             g[3] = f32::NAN;
@@ -658,21 +661,26 @@ mod tests {
             ..cfg
         };
         let mut rng = Pcg64::seed_from_u64(0);
+        let args = UpdateArgs {
+            objective: &NanObjective,
+            cfg: &cfg,
+            dev: &dev,
+            index: 7,
+        };
         let err = update(
             model,
             &mut optim,
             &batch,
-            &NanObjective,
-            &cfg,
-            &dev,
+            &args,
             &mut rng,
-            7,
             &mut Default::default(),
         )
         .err()
         .unwrap();
-        let nf = err.downcast_ref::<NonFinite>().expect("a NonFinite error");
-        assert_eq!(nf.update, 7);
-        assert!(nf.what.contains("objective output"), "{}", nf.what);
+        let StepError::NonFinite { what, update } = err else {
+            panic!("a NonFinite error: {err}");
+        };
+        assert_eq!(update, Some(7));
+        assert!(what.contains("objective output"), "{what}");
     }
 }

@@ -1,5 +1,5 @@
-//! The run directory's record: `metrics.jsonl`, `metrics.csv`,
-//! `summary.json` and `curves.png` / `curves.svg`.
+//! `RUN/metrics.jsonl` and `RUN/metrics.csv`: one row per finished episode
+//! and one per update.
 //!
 //! Both metrics files are append-only; a checkpoint remembers their lengths,
 //! so a resumed run truncates them to the checkpoint and continues, and ends
@@ -10,17 +10,13 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use plotters::coord::Shift;
-use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::update::UpdateStats;
-use crate::plotting::{FONT_FAMILY, ensure_font};
+use crate::train::update::UpdateStats;
 
 pub const METRICS_JSONL: &str = "metrics.jsonl";
 pub const METRICS_CSV: &str = "metrics.csv";
-pub const SUMMARY_JSON: &str = "summary.json";
 
 /// The CSV's columns: the union of both row types' fields.
 pub const CSV_COLUMNS: [&str; 18] = [
@@ -83,7 +79,8 @@ pub struct RunLog {
     pub clip_curve: Vec<(u64, f64)>,
 }
 
-fn number(x: f64) -> serde_json::Value {
+/// A JSON number, or null for NaN and infinities.
+pub fn number(x: f64) -> serde_json::Value {
     // JSON has no NaN or inf; the trainer stops before writing one, but keep
     // the file valid regardless.
     if x.is_finite() {
@@ -270,187 +267,6 @@ pub fn rolling(episodes: &[EpisodeRow], window: usize) -> Vec<EpisodeMeans> {
     (0..episodes.len())
         .map(|i| means(&episodes[(i + 1).saturating_sub(window)..=i]))
         .collect()
-}
-
-/// Writes `curves.png` and `curves.svg`: length, return, success (rolling
-/// means over 100 episodes, raw points faint) and clip fraction, against episodes.
-pub fn draw_curves(
-    dir: &Path,
-    title: &str,
-    episodes: &[EpisodeRow],
-    clip: &[(u64, f64)],
-) -> anyhow::Result<()> {
-    ensure_font();
-    let size = (1400, 900);
-    let svg = dir.join("curves.svg");
-    draw(
-        SVGBackend::new(&svg, size).into_drawing_area(),
-        title,
-        episodes,
-        clip,
-    )
-    .with_context(|| format!("cannot draw {}", svg.display()))?;
-    let png = dir.join("curves.png");
-    draw(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        title,
-        episodes,
-        clip,
-    )
-    .with_context(|| format!("cannot draw {}", png.display()))?;
-    Ok(())
-}
-
-fn draw<DB>(
-    root: DrawingArea<DB, Shift>,
-    title: &str,
-    episodes: &[EpisodeRow],
-    clip: &[(u64, f64)],
-) -> anyhow::Result<()>
-where
-    DB: DrawingBackend,
-    DB::ErrorType: 'static,
-{
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("{e:?}");
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, (FONT_FAMILY, 26)).map_err(err)?;
-    let panels = root.split_evenly((2, 2));
-    let roll = rolling(episodes, 100);
-    let x_max = (episodes.len().max(1) as f64).max(clip.last().map_or(1.0, |c| c.0 as f64));
-    type Getter = fn(&EpisodeRow) -> f64;
-    type RollGetter = fn(&EpisodeMeans) -> f64;
-    let series: [(&str, Getter, RollGetter); 3] = [
-        ("episode length", |e| f64::from(e.length), |m| m.length_mean),
-        ("episode return", |e| f64::from(e.ret), |m| m.return_mean),
-        (
-            "success",
-            |e| f64::from(u8::from(e.success)),
-            |m| m.success_rate,
-        ),
-    ];
-    for (panel, (name, raw, smooth)) in panels.iter().zip(series) {
-        let values: Vec<f64> = episodes.iter().map(raw).collect();
-        let (lo, hi) = values
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-                (l.min(v), h.max(v))
-            });
-        // No episodes yet: a unit range; a constant series: a unit band around it.
-        let (lo, hi) = if !lo.is_finite() {
-            (0.0, 1.0)
-        } else if hi > lo {
-            (lo, hi)
-        } else {
-            (lo - 0.5, hi + 0.5)
-        };
-        let pad = (hi - lo) * 0.05;
-        let mut chart = ChartBuilder::on(panel)
-            .caption(
-                format!("{name} (points; line: mean of last 100)"),
-                (FONT_FAMILY, 18),
-            )
-            .margin(10)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("episodes")
-            .label_style((FONT_FAMILY, 13))
-            .axis_desc_style((FONT_FAMILY, 14))
-            .draw()
-            .map_err(err)?;
-        chart
-            .draw_series(
-                values
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &v)| Circle::new(((i + 1) as f64, v), 1, BLUE.mix(0.25).filled())),
-            )
-            .map_err(err)?;
-        chart
-            .draw_series(LineSeries::new(
-                roll.iter()
-                    .enumerate()
-                    .map(|(i, m)| ((i + 1) as f64, smooth(m))),
-                RED.stroke_width(2),
-            ))
-            .map_err(err)?;
-    }
-    let mut chart = ChartBuilder::on(&panels[3])
-        .caption("clip fraction per update (|r - 1| > e)", (FONT_FAMILY, 18))
-        .margin(10)
-        .x_label_area_size(36)
-        .y_label_area_size(56)
-        .build_cartesian_2d(
-            0.0..x_max,
-            0.0..clip.iter().fold(0.05f64, |m, c| m.max(c.1 * 1.1)),
-        )
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("episodes")
-        .label_style((FONT_FAMILY, 13))
-        .axis_desc_style((FONT_FAMILY, 14))
-        .draw()
-        .map_err(err)?;
-    chart
-        .draw_series(LineSeries::new(
-            clip.iter().map(|&(e, c)| (e as f64, c)),
-            GREEN.stroke_width(2),
-        ))
-        .map_err(err)?;
-    root.present().map_err(err)?;
-    Ok(())
-}
-
-/// What `summary.json` says about the objective.
-pub struct SummaryObjective<'a> {
-    pub name: &'a str,
-    pub version: &'a str,
-    pub path: &'a str,
-    pub sha256: &'a str,
-    pub params: &'a [(String, f64)],
-}
-
-/// Writes `summary.json` (atomically: written last, its presence with
-/// `completed = true` means the run finished).
-#[allow(clippy::too_many_arguments)]
-pub fn write_summary(
-    dir: &Path,
-    objective: &SummaryObjective,
-    seed: u64,
-    n_pistons: usize,
-    episodes: &[EpisodeRow],
-    env_steps: u64,
-    wall_time_s: f64,
-) -> anyhow::Result<()> {
-    let params: serde_json::Map<String, serde_json::Value> = objective
-        .params
-        .iter()
-        .map(|(n, v)| (n.clone(), number(*v)))
-        .collect();
-    let last = &episodes[episodes.len().saturating_sub(100)..];
-    let summary = json!({
-        "completed": true,
-        "objective": {
-            "name": objective.name,
-            "version": objective.version,
-            "path": objective.path,
-            "sha256": objective.sha256,
-            "params": params,
-        },
-        "seed": seed,
-        "n_pistons": n_pistons,
-        "episodes": episodes.len(),
-        "env_steps": env_steps,
-        "wall_time_s": wall_time_s,
-        "whole_run": means(episodes),
-        "last_100": means(last),
-    });
-    let text = serde_json::to_string_pretty(&summary)?;
-    super::checkpoint::write_atomic(&dir.join(SUMMARY_JSON), text.as_bytes())
 }
 
 #[cfg(test)]

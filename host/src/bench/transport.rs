@@ -30,7 +30,7 @@ use env_pistonball::config::Config;
 
 use abi::stats::{median, quantile_index};
 
-use super::{LocalVecEnv, Pool, PoolConfig, find_worker_exe};
+use crate::pool::{LocalVecEnv, Pool, PoolConfig, find_worker_exe};
 use crate::vecenv::VecEnv;
 
 #[derive(clap::Args, Debug)]

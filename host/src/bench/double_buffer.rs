@@ -22,11 +22,12 @@ use burn::tensor::Device;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-use super::config::{Preset, TrainConfig, split_assignment};
-use super::model::ActorCritic;
-use super::returns::ValueNorm;
-use super::rollout::{CollectTiming, Collector};
 use crate::pool::{Pool, PoolConfig};
+use crate::train::config::{Preset, TrainConfig, split_assignment};
+use crate::train::device;
+use crate::train::model::ActorCritic;
+use crate::train::returns::ValueNorm;
+use crate::train::rollout::{CollectArgs, CollectTiming, Collector};
 use abi::stats::median;
 
 #[derive(clap::Args, Debug)]
@@ -67,17 +68,16 @@ fn rollout(
     let norm = ValueNorm::identity();
     let mut timing = CollectTiming::default();
     let started = Instant::now();
-    collector.collect(
-        env,
+    let args = CollectArgs {
         model,
-        &norm,
+        norm: &norm,
+        dev,
         steps,
         double_buffer,
         rng,
-        dev,
-        &mut timing,
-        &mut |_, _| Ok(true),
-    )?;
+        timing: &mut timing,
+    };
+    collector.collect(env, args, &mut |_, _| Ok(true))?;
     Ok((steps * collector.n_envs) as f64 / started.elapsed().as_secs_f64())
 }
 
@@ -132,7 +132,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         bail!("--n-workers must be at least 2: double buffering needs two groups of workers");
     }
     // SAFETY: nothing else runs yet: no pool, no logger thread, no tensor work.
-    unsafe { super::device::set_threads(args.threads) };
+    unsafe { device::set_threads(args.threads) };
     let presets = if args.preset.is_empty() {
         vec![Preset::Cpu, Preset::Paper]
     } else {

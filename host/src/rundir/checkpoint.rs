@@ -5,19 +5,13 @@
 //! - `update-NNNNNN/` with `model.bpk`, `optim.bpk` (burnpack) and `state.json`;
 //!   written into a temporary folder and renamed into place;
 //! - `latest`: the name of the newest complete checkpoint (temp file + rename);
-//! - `actions.bin`: every action taken, one byte per agent, one record of
-//!   `n_envs * n_pistons` bytes per step, append-only. Environments cannot be
-//!   serialised (rapier state), but they are deterministic: a resumed run
-//!   rebuilds them from their seeds and replays these actions to the
-//!   checkpoint's step, which puts them exactly where the original run was.
-//!   A worker crash restarts its environments on new seeds; `state.json`
+//! - `actions.bin` (see [`super::actions`]): the actions a resume replays. A
+//!   worker crash restarts its environments on new seeds; `state.json`
 //!   records those restarts with their step, and the replay repeats them.
 //!
 //! There is no separate RNG state: the sampling and shuffling RNGs of update
 //! u are seeded from (seed, u), so the update counter is the RNG state.
 
-use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow, bail};
@@ -25,13 +19,13 @@ use burn::module::Module;
 use burn::optim::ModuleOptimizer;
 use serde::{Deserialize, Serialize};
 
-use super::model::ActorCritic;
-use super::returns::ValueNorm;
-use super::runlog::{EpisodeRow, LogOffsets};
+use super::metrics::{EpisodeRow, LogOffsets};
+use super::write_atomic;
+use crate::train::model::ActorCritic;
+use crate::train::returns::ValueNorm;
 use crate::vecenv::Restart;
 
 pub const CHECKPOINTS: &str = "checkpoints";
-pub const ACTIONS: &str = "actions.bin";
 const LATEST: &str = "latest";
 /// Complete checkpoints kept (older ones are deleted).
 const KEEP: usize = 2;
@@ -60,17 +54,22 @@ pub struct TrainState {
     pub restarts: Vec<(u64, Restart)>,
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    {
-        let mut f =
-            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
+impl TrainState {
+    /// The state of a run that has not started.
+    pub fn new(value_norm: ValueNorm) -> TrainState {
+        TrainState {
+            update: 0,
+            episodes: 0,
+            env_steps: 0,
+            batch_steps: 0,
+            value_norm,
+            log_offsets: LogOffsets::default(),
+            episode_rows: Vec::new(),
+            clip_curve: Vec::new(),
+            wall_time_s: 0.0,
+            restarts: Vec::new(),
+        }
     }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
 fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) -> anyhow::Error {
@@ -171,70 +170,4 @@ pub fn load(
     )
     .with_context(|| format!("cannot parse {}", state_path.display()))?;
     Ok((model, optim, state))
-}
-
-/// The append-only action record.
-pub struct ActionLog {
-    out: BufWriter<File>,
-    step_bytes: usize,
-}
-
-impl ActionLog {
-    /// Creates the file, or reopens it cut to `steps` records (resume).
-    pub fn open(
-        run_dir: &Path,
-        step_bytes: usize,
-        keep_steps: Option<u64>,
-    ) -> anyhow::Result<ActionLog> {
-        let root = run_dir.join(CHECKPOINTS);
-        std::fs::create_dir_all(&root)?;
-        let path = root.join(ACTIONS);
-        let file = match keep_steps {
-            None => {
-                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?
-            }
-            Some(steps) => {
-                let f = OpenOptions::new()
-                    .write(true)
-                    .open(&path)
-                    .with_context(|| format!("cannot reopen {}", path.display()))?;
-                f.set_len(steps * step_bytes as u64)?;
-                OpenOptions::new().append(true).open(&path)?
-            }
-        };
-        Ok(ActionLog {
-            out: BufWriter::new(file),
-            step_bytes,
-        })
-    }
-
-    pub fn push(&mut self, actions: &[u8]) -> anyhow::Result<()> {
-        debug_assert_eq!(actions.len(), self.step_bytes);
-        self.out.write_all(actions)?;
-        Ok(())
-    }
-
-    pub fn flush(&mut self) -> anyhow::Result<()> {
-        self.out.flush()?;
-        Ok(())
-    }
-
-    /// The first `steps` records.
-    pub fn read(run_dir: &Path, step_bytes: usize, steps: u64) -> anyhow::Result<Vec<u8>> {
-        let path = run_dir.join(CHECKPOINTS).join(ACTIONS);
-        let mut f = File::open(&path).with_context(|| format!("cannot open {}", path.display()))?;
-        let want = steps as usize * step_bytes;
-        let mut buf = Vec::with_capacity(want);
-        Read::by_ref(&mut f)
-            .take(want as u64)
-            .read_to_end(&mut buf)?;
-        if buf.len() != want {
-            bail!(
-                "{} holds {} bytes, the checkpoint needs {want}; the run directory is damaged",
-                path.display(),
-                buf.len()
-            );
-        }
-        Ok(buf)
-    }
 }

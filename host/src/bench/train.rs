@@ -12,9 +12,10 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 
-use super::config::{Preset, split_assignment};
-use super::plugin::PluginObjective;
-use super::trainer::{self, ObjectiveInfo, TrainRequest};
+use crate::train::config::{Preset, split_assignment};
+use crate::train::device;
+use crate::train::plugin::PluginObjective;
+use crate::train::trainer::{self, TrainRequest};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {
@@ -67,17 +68,10 @@ fn measure(
     let dir = std::env::temp_dir().join(format!("cliplab-bench-train-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).context("creating a scratch run directory")?;
-    let info = ObjectiveInfo {
-        name: plugin.objective.name().to_string(),
-        version: plugin.objective.version().to_string(),
-        path: plugin.objective.path().display().to_string(),
-        sha256: plugin.objective.sha256(),
-        params: plugin.named_values(),
-    };
     let result = trainer::train(TrainRequest {
         config: cfg.clone(),
         objective: plugin,
-        info,
+        info: plugin.info(),
         run_dir: dir.clone(),
         quiet: true,
         resume: false,
@@ -129,10 +123,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     if let Some((_, v)) = sets.iter().rev().find(|(k, _)| k == "threads") {
         let threads: usize = v.parse().context("--set threads")?;
         // SAFETY: nothing else runs yet: no pool, no tensor work.
-        unsafe { super::device::set_threads(threads) };
+        unsafe { device::set_threads(threads) };
     } else {
         // SAFETY: as above.
-        unsafe { super::device::set_threads(Preset::Cpu.config().threads) };
+        unsafe { device::set_threads(Preset::Cpu.config().threads) };
     }
     let mut report = Vec::new();
     for preset in presets {

@@ -20,12 +20,12 @@ use burn::tensor::Device;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
-use super::config::{ModelKind, Preset, TanhImpl, TrainConfig};
-use super::device::Backend;
-use super::model::ActorCritic;
-use super::objective::InlinePpoClip;
-use super::rollout::{ObsRows, infer};
-use super::update::{Batch, UpdateTiming, update};
+use crate::train::config::{ModelKind, Preset, TanhImpl, TrainConfig};
+use crate::train::device::{self, Backend};
+use crate::train::model::ActorCritic;
+use crate::train::objective::InlinePpoClip;
+use crate::train::rollout::{ObsRows, infer};
+use crate::train::update::{Batch, UpdateArgs, UpdateTiming, update};
 use abi::stats::median;
 
 #[derive(clap::Args, Debug)]
@@ -211,17 +211,14 @@ impl Subject {
         let mut timing = UpdateTiming::default();
         let model = self.model.take().context("internal: model lost")?;
         let started = Instant::now();
-        let (model, _) = update(
-            model,
-            &mut self.optim,
-            &batch,
-            &objective,
-            &ppo,
-            &self.dev,
-            rng,
-            0,
-            &mut timing,
-        )?;
+        let args = UpdateArgs {
+            objective: &objective,
+            cfg: &ppo,
+            dev: &self.dev,
+            index: 0,
+        };
+        let (model, _) = update(model, &mut self.optim, &batch, &args, rng, &mut timing)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         self.dev
             .sync()
             .map_err(|e| anyhow::anyhow!("{} device sync failed: {e:?}", self.backend.name()))?;
@@ -244,7 +241,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         b.check_compiled()?;
     }
     // SAFETY: nothing else runs yet: no pool, no logger thread, no tensor work.
-    unsafe { super::device::set_threads(args.threads) };
+    unsafe { device::set_threads(args.threads) };
     let threads = if args.threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {

@@ -1,0 +1,126 @@
+//! `RUN/config.toml`: the resolved training settings, then `[objective]`
+//! (the plugin: path, name, version, sha256 and parameter values) and
+//! `[cliplab]` (version, git commit, preset). Written once when a run
+//! starts; a resume and `host eval` read it back.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, anyhow};
+
+use crate::train::config::TrainConfig;
+
+pub const CONFIG_TOML: &str = "config.toml";
+
+/// The plugin as the run records it.
+#[derive(Clone, Debug)]
+pub struct ObjectiveInfo {
+    pub name: String,
+    pub version: String,
+    pub path: String,
+    pub sha256: String,
+    pub params: Vec<(String, f64)>,
+}
+
+/// What a run's `config.toml` says.
+#[derive(Clone, Debug)]
+pub struct RunConfig {
+    pub config: TrainConfig,
+    /// `objective.path`.
+    pub plugin: PathBuf,
+    /// The plugin's parameter values as `name=value` overrides.
+    pub params: Vec<String>,
+    /// `objective.sha256`; empty when the file has none.
+    pub sha256: String,
+    /// `cliplab.preset` (`cpu` when absent).
+    pub preset: String,
+    /// The file's text.
+    pub text: String,
+}
+
+/// Reads a run's `config.toml`.
+pub fn read(run: &Path) -> anyhow::Result<RunConfig> {
+    let path = run.join(CONFIG_TOML);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "cannot read {}: is {} a run directory?",
+            path.display(),
+            run.display()
+        )
+    })?;
+    let in_file = || format!("in {}", path.display());
+    let mut config = TrainConfig::default();
+    config.apply_toml(&text).with_context(in_file)?;
+    let table: toml::Table = text.parse().with_context(in_file)?;
+    let obj = table
+        .get("objective")
+        .and_then(|v| v.as_table())
+        .with_context(|| format!("{} has no [objective] section", path.display()))?;
+    let plugin = obj
+        .get("path")
+        .and_then(|v| v.as_str())
+        .with_context(|| format!("{} has no objective.path", path.display()))?;
+    let params = obj
+        .get("params")
+        .and_then(|v| v.as_table())
+        .map(|t| {
+            t.iter()
+                .filter_map(|(k, v)| v.as_float().map(|f| format!("{k}={f}")))
+                .collect()
+        })
+        .unwrap_or_default();
+    let text_of = |v: Option<&toml::Value>| v.and_then(|v| v.as_str()).map(str::to_string);
+    Ok(RunConfig {
+        config,
+        plugin: PathBuf::from(plugin),
+        params,
+        sha256: text_of(obj.get("sha256")).unwrap_or_default(),
+        preset: text_of(table.get("cliplab").and_then(|v| v.get("preset")))
+            .unwrap_or_else(|| "cpu".into()),
+        text,
+    })
+}
+
+/// The text of a run's `config.toml`.
+pub fn resolved_toml(
+    cfg: &TrainConfig,
+    info: &ObjectiveInfo,
+    preset: &str,
+) -> anyhow::Result<String> {
+    let mut table = cfg.to_table()?;
+    let mut obj = toml::Table::new();
+    obj.insert("path".into(), info.path.clone().into());
+    obj.insert("name".into(), info.name.clone().into());
+    obj.insert("version".into(), info.version.clone().into());
+    obj.insert("sha256".into(), info.sha256.clone().into());
+    let params: toml::Table = info
+        .params
+        .iter()
+        .map(|(n, v)| (n.clone(), toml::Value::Float(*v)))
+        .collect();
+    obj.insert("params".into(), toml::Value::Table(params));
+    table.insert("objective".into(), toml::Value::Table(obj));
+    let mut meta = toml::Table::new();
+    meta.insert("version".into(), env!("CARGO_PKG_VERSION").into());
+    if let Some(commit) = git_commit() {
+        meta.insert("git_commit".into(), commit.into());
+    }
+    meta.insert("preset".into(), preset.into());
+    table.insert("cliplab".into(), toml::Value::Table(meta));
+    let body = toml::to_string(&table).map_err(|e| anyhow!("serialising config.toml: {e}"))?;
+    Ok(format!(
+        "# cliplab training run: the resolved configuration (reusable with --config)\n{body}"
+    ))
+}
+
+/// The git commit of the working directory, if `git rev-parse HEAD` works.
+pub fn git_commit() -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    let s = String::from_utf8(out.stdout).ok()?.trim().to_string();
+    (!s.is_empty()).then_some(s)
+}

@@ -1,0 +1,71 @@
+//! The run directory: everything a training writes, and everything a resume
+//! or `host eval` reads back.
+//!
+//! ```text
+//! RUN/config.toml                 the resolved settings and the plugin (config_file)
+//! RUN/metrics.jsonl, metrics.csv  a row per episode and per update (metrics)
+//! RUN/checkpoints/update-NNNNNN/  model, optimiser and counters (checkpoint)
+//! RUN/checkpoints/actions.bin     every action taken, for a resume's replay (actions)
+//! RUN/curves.png, curves.svg      the learning curves (curves)
+//! RUN/summary.json                written last: the run finished (summary)
+//! ```
+//!
+//! Files a reader may find half-written are written through [`write_atomic`].
+
+pub mod actions;
+pub mod checkpoint;
+pub mod config_file;
+pub mod curves;
+pub mod metrics;
+pub mod summary;
+
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f =
+            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+/// `runs/<date>-<time>-<objective>/` (UTC).
+pub fn default_run_dir(objective_name: &str) -> PathBuf {
+    let name: String = objective_name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let stamp = crate::clock::folder_stamp(crate::clock::unix_now() as i64);
+    Path::new("runs").join(format!("{stamp}-{name}"))
+}
+
+/// Creates a fresh run directory holding `config_toml`; refuses one that
+/// already holds a run.
+pub fn create(run_dir: &Path, config_toml: &str) -> anyhow::Result<()> {
+    std::fs::create_dir_all(run_dir)
+        .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
+    if run_dir.join(metrics::METRICS_JSONL).exists() {
+        bail!(
+            "{} already holds a run; choose another --out, or continue it with --resume {}",
+            run_dir.display(),
+            run_dir.display()
+        );
+    }
+    let path = run_dir.join(config_file::CONFIG_TOML);
+    std::fs::write(&path, config_toml).with_context(|| format!("cannot write {}", path.display()))
+}

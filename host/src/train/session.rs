@@ -1,0 +1,394 @@
+//! Everything the training loop holds between two updates: the environments
+//! and the collector, the network and its optimiser, and the [`Journal`]
+//! (counters, metrics and action logs, progress bar) that the run directory
+//! is written from. Opening one starts a run or resumes it at its latest
+//! checkpoint; the loop in [`super::trainer`] calls the rest in order.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use burn::optim::ModuleOptimizer;
+use burn::tensor::Device;
+use indicatif::ProgressBar;
+
+use super::error::StepError;
+use super::model::ActorCritic;
+use super::objective::ClipObjective;
+use super::progress;
+use super::returns::ValueNorm;
+use super::rollout::{CollectArgs, CollectTiming, Collector, RolloutBuffer, StepOutcome};
+use super::setup::{
+    RNG_ROLLOUT, RNG_UPDATE, env_seeds, fresh_model, interrupted, make_env, obs_len, rng_for,
+};
+use super::trainer::TrainRequest;
+use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming, update};
+use crate::rundir::actions::ActionLog;
+use crate::rundir::checkpoint::{self, TrainState};
+use crate::rundir::metrics::{self, EpisodeRow, RunLog, UpdateRow};
+use crate::vecenv::VecEnv;
+
+/// The environments, the learner and the journal of one run.
+pub struct Session {
+    env: Box<dyn VecEnv>,
+    collector: Collector,
+    model: ActorCritic,
+    optim: ModuleOptimizer,
+    /// The training (autodiff) device and its inference view.
+    dev: Device,
+    idev: Device,
+    obs_len: usize,
+    pub journal: Journal,
+}
+
+/// The run's counters and what is written from them as it goes.
+pub struct Journal {
+    dir: PathBuf,
+    pub state: TrainState,
+    /// The state as of the last update boundary: what a checkpoint saves.
+    pub boundary: TrainState,
+    log: RunLog,
+    actions: ActionLog,
+    bar: ProgressBar,
+    target: u64,
+    n_envs: u64,
+    /// Wall time of the earlier sessions of this run, and this one's start.
+    wall_before: f64,
+    started: Instant,
+}
+
+impl Session {
+    /// Builds the environments and a fresh network, then starts a new
+    /// record in the run directory, or (`req.resume`) loads the latest
+    /// checkpoint and replays the recorded actions up to it.
+    pub fn open(req: &TrainRequest) -> anyhow::Result<Session> {
+        let cfg = &req.config;
+        let started = Instant::now();
+        let dev = cfg.device.train_device()?;
+        let idev = dev.clone().inner();
+        let obs_len = obs_len(cfg);
+        let (mut model, mut optim) = fresh_model(cfg, obs_len, &dev);
+        let mut env = make_env(cfg, env_seeds(cfg.seed, cfg.rollout.n_envs))?;
+        let mut collector = Collector::start(env.as_mut())?;
+        let streams = collector.n_envs * collector.n_agents;
+        let (state, log, actions) = if req.resume {
+            let dir = checkpoint::latest(&req.run_dir)?;
+            let (m, o, state) = checkpoint::load(&dir, model, optim)?;
+            (model, optim) = (m, o);
+            let recorded = ActionLog::read(&req.run_dir, streams, state.batch_steps)?;
+            collector
+                .replay(env.as_mut(), &recorded, &state.restarts)
+                .context("replaying to the checkpoint")?;
+            let log = RunLog::resume(
+                &req.run_dir,
+                state.log_offsets,
+                state.episode_rows.clone(),
+                state.clip_curve.clone(),
+            )?;
+            let actions = ActionLog::open(&req.run_dir, streams, Some(state.batch_steps))?;
+            tracing::info!(
+                "resumed {} at update {}, {} episodes, {} env steps",
+                dir.display(),
+                state.update,
+                state.episodes,
+                state.env_steps
+            );
+            (state, log, actions)
+        } else {
+            let value_norm = if cfg.ppo.value_norm {
+                ValueNorm::default()
+            } else {
+                ValueNorm::identity()
+            };
+            let log = RunLog::create(&req.run_dir)?;
+            let actions = ActionLog::open(&req.run_dir, streams, None)?;
+            (TrainState::new(value_norm), log, actions)
+        };
+        let bar = progress::bar(req.quiet, cfg.episodes, state.episodes);
+        let mut journal = Journal {
+            dir: req.run_dir.clone(),
+            wall_before: state.wall_time_s,
+            boundary: state.clone(),
+            state,
+            log,
+            actions,
+            bar,
+            target: cfg.episodes,
+            n_envs: collector.n_envs as u64,
+            started,
+        };
+        journal.mark_boundary();
+        Ok(Session {
+            env,
+            collector,
+            model,
+            optim,
+            dev,
+            idev,
+            obs_len,
+            journal,
+        })
+    }
+
+    /// Collects the next rollout; `None` when it stopped early (the target
+    /// was reached, or Ctrl-C).
+    pub fn collect(
+        &mut self,
+        req: &TrainRequest,
+        timing: &mut CollectTiming,
+    ) -> anyhow::Result<Option<RolloutBuffer>> {
+        let cfg = &req.config;
+        let mut rng = rng_for(cfg.seed, RNG_ROLLOUT, self.journal.state.update);
+        // The collector reads the normaliser while the journal counts steps.
+        let norm = self.journal.state.value_norm.clone();
+        let journal = &mut self.journal;
+        let (buf, stopped) = self.collector.collect(
+            self.env.as_mut(),
+            CollectArgs {
+                model: &self.model,
+                norm: &norm,
+                dev: &self.idev,
+                steps: cfg.rollout.steps,
+                double_buffer: cfg.rollout.double_buffer,
+                rng: &mut rng,
+                timing,
+            },
+            &mut |step, taken| journal.record_step(step, taken),
+        )?;
+        Ok((!stopped).then_some(buf))
+    }
+
+    /// One PPO update on a rollout with its advantages and (normalised)
+    /// value targets. On a non-finite number the model stays the one before
+    /// the update.
+    pub fn update(
+        &mut self,
+        req: &TrainRequest,
+        buf: &RolloutBuffer,
+        targets: (&[f32], &[f32]),
+        timing: &mut UpdateTiming,
+    ) -> Result<UpdateStats, StepError> {
+        let (adv, value_targets) = targets;
+        let obs_fn = |i: usize, out: &mut Vec<f32>| buf.obs.row_into(i, self.obs_len, out);
+        let batch = Batch {
+            obs: &obs_fn,
+            obs_len: self.obs_len,
+            actions: &buf.actions,
+            logp: &buf.logp,
+            adv,
+            values: &buf.values_norm,
+            targets: value_targets,
+        };
+        let index = self.journal.state.update;
+        let mut rng = rng_for(req.config.seed, RNG_UPDATE, index);
+        let args = UpdateArgs {
+            objective: req.objective as &dyn ClipObjective,
+            cfg: &req.config.ppo,
+            dev: &self.dev,
+            index: index + 1,
+        };
+        let before = self.optim.clone();
+        match update(
+            self.model.clone(),
+            &mut self.optim,
+            &batch,
+            &args,
+            &mut rng,
+            timing,
+        ) {
+            Ok((model, stats)) => {
+                self.model = model;
+                Ok(stats)
+            }
+            Err(e) => {
+                self.optim = before;
+                Err(e)
+            }
+        }
+    }
+
+    /// Saves the state of the last update boundary; returns its folder.
+    pub fn save_checkpoint(&mut self) -> anyhow::Result<PathBuf> {
+        self.journal.flush()?;
+        checkpoint::save(
+            &self.journal.dir,
+            &self.model,
+            &self.optim,
+            &self.journal.boundary,
+        )
+    }
+
+    /// After a non-finite number: saves the last good state and returns the
+    /// error that stops the run.
+    pub fn stop_at_last_good(&mut self, e: StepError) -> anyhow::Error {
+        let saved = match self.save_checkpoint() {
+            Ok(saved) => saved,
+            Err(save_error) => return save_error.context(e.to_string()),
+        };
+        self.journal.bar.abandon();
+        anyhow::Error::new(e).context(format!(
+            "training stopped; the last good state (update {}) is saved in {}",
+            self.journal.boundary.update,
+            saved.display()
+        ))
+    }
+
+    /// Ends a run: the final checkpoint (the last update boundary), then for
+    /// a completed run the curves and the summary. Returns the state to report.
+    pub fn finish(mut self, req: &TrainRequest, interrupted: bool) -> anyhow::Result<TrainState> {
+        self.journal.flush()?;
+        if interrupted {
+            let saved = self.save_checkpoint()?;
+            self.journal.bar.abandon();
+            tracing::info!(
+                "interrupted: saved update {} to {}; continue with --resume {}",
+                self.journal.boundary.update,
+                saved.display(),
+                req.run_dir.display()
+            );
+            return Ok(self.journal.boundary);
+        }
+        let j = &mut self.journal;
+        j.state.log_offsets = j.log.offsets();
+        j.state.episode_rows = j.log.episodes.clone();
+        j.state.clip_curve = j.log.clip_curve.clone();
+        j.state.wall_time_s = j.wall_time();
+        // The final checkpoint is the last update boundary too (its model
+        // is the final one): `--resume --set episodes=N` then continues
+        // exactly as a run to N episodes would have.
+        j.boundary.wall_time_s = j.state.wall_time_s;
+        self.save_checkpoint()?;
+        self.journal.bar.finish();
+        if req.finish_files {
+            self.journal.write_results(req)?;
+        }
+        Ok(self.journal.state)
+    }
+}
+
+impl Journal {
+    /// Books one environment step: its actions, restarts and finished
+    /// episodes. Returns whether collection goes on.
+    fn record_step(&mut self, step: &StepOutcome, taken: &[u8]) -> anyhow::Result<bool> {
+        let state = &mut self.state;
+        self.actions.push(taken)?;
+        state
+            .restarts
+            .extend(step.restarts.iter().map(|r| (state.batch_steps, *r)));
+        state.batch_steps += 1;
+        state.env_steps += self.n_envs;
+        for ep in &step.episodes {
+            if state.episodes >= self.target {
+                break;
+            }
+            state.episodes += 1;
+            self.log.episode(EpisodeRow {
+                episode: state.episodes,
+                env_steps: state.env_steps,
+                length: ep.length,
+                ret: ep.ret,
+                success: ep.success,
+            })?;
+            self.bar.inc(1);
+        }
+        if step.interrupted > 0 {
+            tracing::warn!(
+                "{} episodes cut short by a worker crash (not counted)",
+                step.interrupted
+            );
+        }
+        Ok(state.episodes < self.target && !interrupted())
+    }
+
+    /// Logs an update's row (and counts it), and shows recent episodes on
+    /// the progress bar. `rollout` is when the update's rollout began.
+    pub fn log_update(
+        &mut self,
+        stats: UpdateStats,
+        env_steps_before: u64,
+        rollout: Instant,
+        update_time_s: f64,
+    ) -> anyhow::Result<()> {
+        self.state.update += 1;
+        let steps = self.state.env_steps - env_steps_before;
+        self.log.update(&UpdateRow {
+            update: self.state.update,
+            episodes: self.state.episodes,
+            env_steps: self.state.env_steps,
+            stats,
+            env_steps_per_s: steps as f64 / rollout.elapsed().as_secs_f64().max(1e-9),
+            update_time_s,
+        })?;
+        let recent = self.recent();
+        self.bar.set_message(format!(
+            "success(100) {:.2}  return(100) {:.1}  {:.0} steps/s",
+            recent.success_rate,
+            recent.return_mean,
+            steps as f64 / rollout.elapsed().as_secs_f64().max(1e-9)
+        ));
+        Ok(())
+    }
+
+    /// Means over the last 100 episodes.
+    fn recent(&self) -> metrics::EpisodeMeans {
+        let e = &self.log.episodes;
+        metrics::means(&e[e.len().saturating_sub(100)..])
+    }
+
+    /// Makes the current state the one a checkpoint saves.
+    pub fn mark_boundary(&mut self) {
+        self.boundary = TrainState {
+            log_offsets: self.log.offsets(),
+            episode_rows: self.log.episodes.clone(),
+            clip_curve: self.log.clip_curve.clone(),
+            wall_time_s: self.wall_time(),
+            ..self.state.clone()
+        };
+    }
+
+    /// With `--quiet` (no progress bar), a log line at each checkpoint.
+    pub fn report_checkpoint(&self, quiet: bool) {
+        if quiet {
+            let recent = self.recent();
+            tracing::info!(
+                "update {}: {} / {} episodes, success(100) {:.2}, return(100) {:.1}",
+                self.state.update,
+                self.state.episodes,
+                self.target,
+                recent.success_rate,
+                recent.return_mean
+            );
+        }
+    }
+
+    fn wall_time(&self) -> f64 {
+        self.wall_before + self.started.elapsed().as_secs_f64()
+    }
+
+    fn flush(&mut self) -> anyhow::Result<()> {
+        self.log.flush()?;
+        self.actions.flush()
+    }
+
+    /// `curves.png`, `curves.svg` and `summary.json`.
+    fn write_results(&self, req: &TrainRequest) -> anyhow::Result<()> {
+        let cfg = &req.config;
+        let dir: &Path = &self.dir;
+        let title = format!(
+            "{} (seed {}, {} pistons)",
+            req.info.name, cfg.seed, cfg.env.n_pistons
+        );
+        crate::rundir::curves::draw_curves(dir, &title, &self.log.episodes, &self.log.clip_curve)?;
+        crate::rundir::summary::write(
+            dir,
+            &crate::rundir::summary::Summary {
+                objective: &req.info,
+                seed: cfg.seed,
+                n_pistons: cfg.env.n_pistons,
+                episodes: &self.log.episodes,
+                env_steps: self.state.env_steps,
+                wall_time_s: self.state.wall_time_s,
+            },
+        )
+    }
+}

@@ -1,0 +1,138 @@
+//! What a run is built from: its seeded RNG streams, its environments (the
+//! pool of worker processes or in-process), a fresh network and optimiser,
+//! and the Ctrl-C flag the loop watches.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, bail};
+use burn::optim::{AdamConfig, ModuleOptimizer};
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+use super::config::{EnvBackend, TrainConfig};
+use super::model::ActorCritic;
+use crate::pool::local::LocalVecEnv;
+use crate::pool::{Pool, PoolConfig};
+use crate::splitmix::splitmix64;
+use crate::vecenv::VecEnv;
+
+/// Set by SIGINT/SIGTERM; checked after every environment step.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// Routes Ctrl-C (and SIGTERM) to a flag so the loop can save and exit.
+pub fn install_interrupt_handler() {
+    // SAFETY: `on_signal` only stores to an atomic, which is async-signal-safe;
+    // `signal` is called with valid signal numbers and a valid handler.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+}
+
+/// True once Ctrl-C (or SIGTERM) arrived.
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+/// Independent, reproducible RNG streams: (seed, purpose, index) -> Pcg64.
+pub fn rng_for(seed: u64, purpose: u64, index: u64) -> Pcg64 {
+    Pcg64::seed_from_u64(splitmix64(seed ^ splitmix64((purpose << 56) ^ index)))
+}
+
+pub const RNG_INIT: u64 = 1;
+pub const RNG_ROLLOUT: u64 = 2;
+pub const RNG_UPDATE: u64 = 3;
+
+/// Environment i of a run with seed s is seeded with s * 1000 + i.
+pub fn env_seeds(seed: u64, n_envs: usize) -> Vec<u64> {
+    (0..n_envs as u64)
+        .map(|i| seed.wrapping_mul(1000).wrapping_add(i))
+        .collect()
+}
+
+/// Builds the configured `VecEnv`.
+pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn VecEnv>> {
+    Ok(match cfg.rollout.backend {
+        EnvBackend::Local => Box::new(LocalVecEnv::new(&cfg.env, &seeds)?),
+        EnvBackend::Pool => {
+            let run_name = format!("tr{}-{}", std::process::id(), now_millis() % 1_000_000);
+            let mut pool_cfg =
+                PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers);
+            pool_cfg.inject_crash = injected_crash()?;
+            Box::new(
+                Pool::start(pool_cfg)
+                    .context("starting the environment workers (use --set rollout.backend=local to run in-process)")?,
+            )
+        }
+    })
+}
+
+/// Fault injection for the end-to-end tests (a worker crash at a chosen step
+/// of a real training): `CLIPLAB_INJECT_WORKER_CRASH=W:N` makes worker W's
+/// first process abort on its step request after N answered ones.
+pub const INJECT_CRASH_VAR: &str = "CLIPLAB_INJECT_WORKER_CRASH";
+
+fn injected_crash() -> anyhow::Result<Option<(usize, u64)>> {
+    let Ok(text) = std::env::var(INJECT_CRASH_VAR) else {
+        return Ok(None);
+    };
+    let parsed = text
+        .split_once(':')
+        .and_then(|(w, n)| Some((w.trim().parse().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some(x) => {
+            tracing::warn!(
+                "{INJECT_CRASH_VAR}={text}: worker {} will crash after {} steps",
+                x.0,
+                x.1
+            );
+            Ok(Some(x))
+        }
+        None => bail!("{INJECT_CRASH_VAR}={text:?}: expected WORKER:STEPS, e.g. 1:20"),
+    }
+}
+
+fn now_millis() -> u128 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis())
+}
+
+/// A new network and optimiser for `cfg`.
+pub fn fresh_model(
+    cfg: &TrainConfig,
+    obs_len: usize,
+    dev: &burn::tensor::Device,
+) -> (ActorCritic, ModuleOptimizer) {
+    let mut rng = rng_for(cfg.seed, RNG_INIT, 0);
+    let model = ActorCritic::new(cfg.model_kind(), &cfg.model, obs_len, &mut rng, dev);
+    let optim = AdamConfig::new()
+        .with_epsilon(cfg.ppo.adam_eps as f32)
+        .init();
+    (model, optim)
+}
+
+/// Observation elements per agent of a config.
+pub fn obs_len(cfg: &TrainConfig) -> usize {
+    cfg.env.obs_layout().shape.iter().product()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rng_streams_differ_by_purpose_and_index() {
+        use rand::Rng;
+        let a: u64 = rng_for(0, RNG_ROLLOUT, 0).random();
+        let b: u64 = rng_for(0, RNG_ROLLOUT, 1).random();
+        let c: u64 = rng_for(0, RNG_UPDATE, 0).random();
+        let d: u64 = rng_for(0, RNG_ROLLOUT, 0).random();
+        assert!(a != b && a != c);
+        assert_eq!(a, d);
+    }
+}

@@ -14,6 +14,11 @@ use clap::{Parser, Subcommand};
     about = "cliplab: compare PPO clipping objectives on Pistonball"
 )]
 #[command(args_conflicts_with_subcommands = true)]
+#[command(after_help = "Examples:\n  \
+    host --objective plugins/libalr.so          train (the default command)\n  \
+    host config keys                            every --set key, default, range, meaning\n  \
+    host eval runs/20261214-101500-alr          evaluate a trained run\n  \
+    host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..3 --out study")]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -26,6 +31,9 @@ struct Cli {
 enum Command {
     /// Train a policy with one objective plugin (the default command).
     Train(host::train::cli::TrainArgs),
+    /// The training settings (`host config keys`: every --set key).
+    #[command(subcommand)]
+    Config(host::train::keys::ConfigCmd),
     /// Evaluate a trained run's policy.
     Eval(host::train::eval::EvalArgs),
     /// Inspect, check, evaluate and plot clip-objective plugins.
@@ -63,6 +71,7 @@ fn main() -> ExitCode {
         None => host::train::cli::run_train(cli.train),
         Some(Command::Train(args)) => host::train::cli::run_train(args),
         Some(Command::Eval(args)) => host::train::eval::run(args),
+        Some(Command::Config(cmd)) => host::train::keys::run(cmd),
         Some(Command::Objective(cmd)) => host::objective::cli::run(cmd),
         Some(Command::Compare(args)) => host::compare::cli::run_compare(args),
         Some(Command::Report(args)) => host::compare::cli::run_report(args),

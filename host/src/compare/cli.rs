@@ -9,10 +9,14 @@ use super::plugin_info;
 use super::report::{ReportFiles, build_report};
 use super::runner::{Invocation, RESERVED_SETS, TrainerProcess, run_study};
 use super::study::{Grid, ParamSweep, PluginRecord};
+use crate::train::config::{Preset, split_assignment};
 
 /// Run a study: every objective x applicable parameter value x piston count x
 /// seed is trained as its own `host train` process; then the report is built.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:\n  \
+    host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..3 --n-pistons 15 --out study\n  \
+    host compare --objectives plugins/libppo.so --param eps=0.1,0.2 --set ppo.minibatch_size=32 --episodes 500 --out eps-study")]
 pub struct CompareArgs {
     /// Objective plugins, comma-separated (e.g. plugins/libppo.so,plugins/libalr.so).
     #[arg(long, value_delimiter = ',', required = true)]
@@ -34,8 +38,8 @@ pub struct CompareArgs {
     #[arg(long, value_parser = ["cpu", "paper"])]
     pub preset: Option<String>,
     /// Extra trainer override `key=value` for every cell; repeatable (e.g.
-    /// `--set train.minibatch=16`). seed, env.n_pistons and episodes are set
-    /// by the study itself.
+    /// `--set ppo.minibatch_size=32`; `host config keys` lists them). seed,
+    /// env.n_pistons and episodes are set by the study itself.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     /// Training processes at a time (default: the number of cores).
@@ -200,6 +204,7 @@ pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
             );
         }
     }
+    check_sets(args)?;
     if args.episodes == Some(0) {
         bail!("--episodes 0 would train nothing");
     }
@@ -217,6 +222,30 @@ pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
             .with_context(|| format!("--param values for objective {}", plugin.key))?;
     }
     Ok(grid)
+}
+
+/// Refuses `--set` values the trainer would refuse, before anything runs:
+/// applied to the preset's config, as every cell's trainer will apply them.
+fn check_sets(args: &CompareArgs) -> anyhow::Result<()> {
+    let preset = match args.preset.as_deref() {
+        Some("paper") => Preset::Paper,
+        _ => Preset::Cpu,
+    };
+    let assignments = args
+        .sets
+        .iter()
+        .map(|a| split_assignment(a))
+        .collect::<anyhow::Result<Vec<_>>>()
+        .context("--set")?;
+    for n in &args.n_pistons {
+        let mut cell = assignments.clone();
+        cell.push(("env.n_pistons".into(), n.to_string()));
+        preset
+            .config()
+            .set_many(&cell)
+            .with_context(|| format!("--set, for {n} pistons (see `host config keys`)"))?;
+    }
+    Ok(())
 }
 
 /// `0..5`, `0..=4`, `3`, `0,1,7`, or a mix (`0..3,10`), duplicates refused.

@@ -16,6 +16,7 @@ use env_pistonball::config::{Config as EnvConfig, ObsMode};
 use serde::{Deserialize, Serialize};
 
 use super::device::Backend;
+use super::keys::KEYS;
 
 /// Named starting points; `--config` files and `--set` apply on top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -175,93 +176,85 @@ impl Preset {
     }
 
     pub fn config(self) -> TrainConfig {
-        // Both presets use the paper's environment (15 pistons, discrete
-        // actions, no random drop, random rotation on).
-        let env = EnvConfig::paper();
         match self {
-            Preset::Cpu => TrainConfig {
-                seed: 0,
-                episodes: 2000,
-                threads: 1,
-                checkpoint_every: 20,
-                device: Backend::build_default(),
-                env: EnvConfig {
-                    obs_mode: ObsMode::Vector,
-                    ..env
-                },
-                rollout: RolloutConfig {
-                    n_envs: 8,
-                    n_workers: 2,
-                    steps: 64,
-                    backend: EnvBackend::Pool,
-                    double_buffer: true,
-                },
-                ppo: PpoConfig {
-                    lr: 1e-3,
-                    adam_eps: 1e-5,
-                    gamma: 0.99,
-                    gae_lambda: 0.95,
-                    epochs: 4,
-                    minibatch_size: 1920,
-                    value_coef: 0.5,
-                    entropy_coef: 0.01,
-                    max_grad_norm: 0.5,
-                    value_clip: 0.2,
-                    value_norm: true,
-                    normalize_advantages: true,
-                },
-                model: ModelConfig {
-                    kind: ModelKind::Auto,
-                    hidden: 64,
-                    layers: 2,
-                    tanh: TanhImpl::Sigmoid,
-                    cnn_hidden: 512,
-                    orthogonal_init: true,
-                },
-            },
-            Preset::Paper => TrainConfig {
-                seed: 0,
-                episodes: 5000,
-                threads: 0,
-                checkpoint_every: 20,
-                device: Backend::build_default(),
-                env: EnvConfig {
-                    obs_mode: ObsMode::Pixels64,
-                    ..env
-                },
-                // One environment and one episode's worth of steps per update,
-                // as the tutorial the paper follows.
-                rollout: RolloutConfig {
-                    n_envs: 1,
-                    n_workers: 1,
-                    steps: 125,
-                    backend: EnvBackend::Pool,
-                    double_buffer: true,
-                },
-                ppo: PpoConfig {
-                    lr: 1e-3,
-                    adam_eps: 1e-5,
-                    gamma: 0.99,
-                    gae_lambda: 1.0,
-                    epochs: 3,
-                    minibatch_size: 32,
-                    value_coef: 0.1,
-                    entropy_coef: 0.1,
-                    max_grad_norm: 0.5,
-                    value_clip: 0.2,
-                    value_norm: true,
-                    normalize_advantages: true,
-                },
-                model: ModelConfig {
-                    kind: ModelKind::Auto,
-                    hidden: 64,
-                    layers: 2,
-                    tanh: TanhImpl::Sigmoid,
-                    cnn_hidden: 512,
-                    orthogonal_init: true,
-                },
-            },
+            Preset::Cpu => cpu_preset(),
+            Preset::Paper => paper_preset(),
         }
+    }
+}
+
+/// Both presets use the paper's environment (15 pistons, discrete actions,
+/// no random drop, random rotation on); the cpu preset observes vectors.
+fn cpu_preset() -> TrainConfig {
+    TrainConfig {
+        seed: 0,
+        episodes: 2000,
+        threads: 1,
+        checkpoint_every: 20,
+        device: Backend::build_default(),
+        env: EnvConfig {
+            obs_mode: ObsMode::Vector,
+            ..EnvConfig::paper()
+        },
+        rollout: RolloutConfig {
+            n_envs: 8,
+            n_workers: 2,
+            steps: 64,
+            backend: EnvBackend::Pool,
+            double_buffer: true,
+        },
+        ppo: PpoConfig {
+            lr: 1e-3,
+            adam_eps: 1e-5,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            epochs: 4,
+            minibatch_size: 1920,
+            value_coef: 0.5,
+            entropy_coef: 0.01,
+            max_grad_norm: 0.5,
+            value_clip: 0.2,
+            value_norm: true,
+            normalize_advantages: true,
+        },
+        model: ModelConfig {
+            kind: ModelKind::Auto,
+            hidden: 64,
+            layers: 2,
+            tanh: TanhImpl::Sigmoid,
+            cnn_hidden: 512,
+            orthogonal_init: true,
+        },
+    }
+}
+
+/// The paper's setting, as its differences from the cpu preset: pixels64
+/// and the CNN, one environment and one episode's worth of steps per update
+/// (as the tutorial the paper follows), its PPO constants.
+fn paper_preset() -> TrainConfig {
+    let cpu = cpu_preset();
+    TrainConfig {
+        episodes: 5000,
+        threads: 0,
+        env: EnvConfig {
+            obs_mode: ObsMode::Pixels64,
+            ..cpu.env
+        },
+        rollout: RolloutConfig {
+            n_envs: 1,
+            n_workers: 1,
+            steps: 125,
+            ..cpu.rollout
+        },
+        ppo: PpoConfig {
+            gae_lambda: 1.0,
+            epochs: 3,
+            minibatch_size: 32,
+            value_coef: 0.1,
+            entropy_coef: 0.1,
+            ..cpu.ppo
+        },
+        ..cpu
     }
 }
 
@@ -296,6 +289,8 @@ impl TrainConfig {
     }
 
     /// Checks every field; the error names the key and its allowed range.
+    /// Single keys are checked against [`KEYS`]; the rest are the settings
+    /// checked against each other.
     pub fn validate(&self) -> anyhow::Result<()> {
         self.device.check_compiled()?;
         self.env.validate().map_err(|e| anyhow!("env: {e}"))?;
@@ -311,6 +306,17 @@ impl TrainConfig {
                  `pixels64` (the paper's CNN)"
             );
         }
+        let table = self.to_table()?;
+        for k in KEYS {
+            let v = leaf(&table, k.key).ok_or_else(|| anyhow!("internal: no key {}", k.key))?;
+            if !k.allowed.admits(v) {
+                return Err(range_error(k.key, v, &k.allowed.describe()));
+            }
+        }
+        self.validate_relations()
+    }
+
+    fn validate_relations(&self) -> anyhow::Result<()> {
         match (self.model_kind(), self.env.obs_mode) {
             (ModelKind::Mlp, ObsMode::Vector) | (ModelKind::Cnn, ObsMode::Pixels64) => {}
             (kind, mode) => bail!(
@@ -320,77 +326,36 @@ impl TrainConfig {
                 mode.name()
             ),
         }
-        if self.episodes == 0 {
-            return Err(range_error("episodes", 0, "an integer >= 1"));
-        }
-        if self.rollout.n_envs == 0 {
-            return Err(range_error("rollout.n_envs", 0, "an integer >= 1"));
-        }
-        if self.rollout.n_workers == 0 || self.rollout.n_workers > self.rollout.n_envs {
+        if self.rollout.n_workers > self.rollout.n_envs {
             return Err(range_error(
                 "rollout.n_workers",
                 self.rollout.n_workers,
                 &format!("an integer in 1..=rollout.n_envs ({})", self.rollout.n_envs),
             ));
         }
-        if self.rollout.steps == 0 {
-            return Err(range_error("rollout.steps", 0, "an integer >= 1"));
-        }
-        let p = &self.ppo;
-        let positive = [("ppo.lr", p.lr), ("ppo.adam_eps", p.adam_eps)];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(range_error(key, v, "a finite number > 0"));
-            }
-        }
-        let unit = [("ppo.gamma", p.gamma), ("ppo.gae_lambda", p.gae_lambda)];
-        for (key, v) in unit {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(range_error(key, v, "a number in [0, 1]"));
-            }
-        }
-        let non_negative = [
-            ("ppo.value_coef", p.value_coef),
-            ("ppo.entropy_coef", p.entropy_coef),
-            ("ppo.max_grad_norm", p.max_grad_norm),
-            ("ppo.value_clip", p.value_clip),
-        ];
-        for (key, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(range_error(key, v, "a finite number >= 0"));
-            }
-        }
-        if p.epochs == 0 {
-            return Err(range_error("ppo.epochs", 0, "an integer >= 1"));
-        }
-        if p.minibatch_size == 0 {
-            return Err(range_error("ppo.minibatch_size", 0, "an integer >= 1"));
-        }
         let batch = self.batch_size();
-        if p.minibatch_size > batch {
+        if self.ppo.minibatch_size > batch {
             return Err(range_error(
                 "ppo.minibatch_size",
-                p.minibatch_size,
+                self.ppo.minibatch_size,
                 &format!(
                     "at most the samples per update, rollout.steps x rollout.n_envs x env.n_pistons = {batch}"
                 ),
             ));
         }
-        let m = &self.model;
-        for (key, v) in [
-            ("model.hidden", m.hidden),
-            ("model.layers", m.layers),
-            ("model.cnn_hidden", m.cnn_hidden),
-        ] {
-            if v == 0 {
-                return Err(range_error(key, v, "an integer >= 1"));
-            }
-        }
         Ok(())
     }
 
+    /// The config as a TOML table, each `f32` key ([`KEYS`]) as the shortest
+    /// decimal that reads back to the same `f32`.
     pub fn to_table(&self) -> anyhow::Result<toml::Table> {
-        toml::Table::try_from(self).context("serialising the training config")
+        let mut table = toml::Table::try_from(self).context("serialising the training config")?;
+        for k in KEYS.iter().filter(|k| k.f32) {
+            if let Some(toml::Value::Float(x)) = leaf_mut(&mut table, k.key) {
+                *x = shortest_f32(*x);
+            }
+        }
+        Ok(table)
     }
 
     fn from_table(table: toml::Table) -> anyhow::Result<TrainConfig> {
@@ -471,7 +436,7 @@ impl TrainConfig {
 
     /// The canonical TOML form of the training settings.
     pub fn to_toml_string(&self) -> anyhow::Result<String> {
-        toml::to_string(self).context("serialising the training config")
+        toml::to_string(&self.to_table()?).context("serialising the training config")
     }
 }
 
@@ -499,7 +464,8 @@ fn collect_leaves(table: &toml::Table, prefix: &str, out: &mut BTreeSet<String>)
     }
 }
 
-fn leaf<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+/// The value at a dotted key; `None` for a missing key or a section.
+pub fn leaf<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
     let (head, rest) = match key.split_once('.') {
         Some((h, r)) => (h, Some(r)),
         None => (key, None),
@@ -523,6 +489,17 @@ fn leaf_mut<'a>(table: &'a mut toml::Table, key: &str) -> Option<&'a mut toml::V
         (value, None) => Some(value),
         (_, Some(_)) => None,
     }
+}
+
+/// The f64 nearest the shortest decimal of `x` as an `f32`: an `f32`
+/// widened to f64 (0.30000001192092896) prints as it was written (0.3), and
+/// reads back to the same `f32`. Values that are not an `f32` stay as they are.
+fn shortest_f32(x: f64) -> f64 {
+    let narrow = x as f32;
+    if f64::from(narrow) != x {
+        return x;
+    }
+    narrow.to_string().parse::<f64>().unwrap_or(x)
 }
 
 /// Parses `raw` as the TOML type `current` has.
@@ -659,6 +636,45 @@ mod tests {
         c.set_many(&pairs.map(|(k, v)| (k.to_string(), v.to_string())))
             .unwrap();
         assert_eq!((c.rollout.steps, c.ppo.minibatch_size), (10, 100));
+    }
+
+    #[test]
+    fn f32_keys_are_written_as_their_shortest_decimal_and_read_back_exactly() {
+        let c = TrainConfig::default();
+        let text = c.to_toml_string().unwrap();
+        assert!(text.contains("ball_friction = 0.3\n"), "{text}");
+        assert!(!text.contains("0000000"), "float noise in:\n{text}");
+        // Every float key, at a value with more digits than an f32 holds:
+        // an f32 key is written as its f32's shortest decimal, an f64 key
+        // exactly; either way the config reads back unchanged.
+        let odd = 0.123_456_789_012_345_f64;
+        for k in KEYS {
+            let mut c = TrainConfig::default();
+            if !matches!(
+                leaf(&c.to_table().unwrap(), k.key),
+                Some(toml::Value::Float(_))
+            ) {
+                continue;
+            }
+            if c.set(k.key, &odd.to_string()).is_err() {
+                continue;
+            }
+            let text = c.to_toml_string().unwrap();
+            let mut back = TrainConfig::default();
+            back.apply_toml(&text).unwrap();
+            assert_eq!(back, c, "{} does not read back", k.key);
+            let name = k.key.rsplit('.').next().unwrap();
+            let want = if k.f32 {
+                (odd as f32).to_string()
+            } else {
+                odd.to_string()
+            };
+            assert!(
+                text.contains(&format!("{name} = {want}\n")),
+                "{} written as:\n{text}",
+                k.key
+            );
+        }
     }
 
     #[test]

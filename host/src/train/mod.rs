@@ -10,6 +10,7 @@ pub mod config;
 pub mod device;
 pub mod error;
 pub mod eval;
+pub mod keys;
 pub mod model;
 pub mod objective;
 pub mod plugin;

@@ -1,0 +1,133 @@
+//! What a pool is asked to run, and what it reports having handled.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use abi::wire;
+use anyhow::{Context, bail};
+use env_pistonball::config::Config;
+
+#[cfg(doc)]
+use super::find_worker_exe;
+
+/// Who starts the workers.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum WorkerMode {
+    /// The pool starts them and replaces any that fail (the default).
+    Spawn,
+    /// They were started by hand (`env-pistonball serve --run-name <run>
+    /// --worker-id <w> --n-envs <n> ...`); the pool attaches to them. A
+    /// failed attached worker is an error (it cannot be restarted from here).
+    Attach,
+}
+
+#[derive(Clone, Debug)]
+pub struct PoolConfig {
+    /// Names the run's iceoryx2 root folder, file prefix and services; two
+    /// pools with different names never see each other.
+    pub run_name: String,
+    pub env: Config,
+    /// One per environment; environment i is seeded by `seeds[i]` alone.
+    pub seeds: Vec<u64>,
+    pub n_workers: usize,
+    /// The `env-pistonball` binary; default: [`find_worker_exe`].
+    pub worker_exe: Option<PathBuf>,
+    pub mode: WorkerMode,
+    /// A worker that takes longer than this for one request is declared
+    /// hung, killed and replaced.
+    pub step_timeout: Duration,
+    /// How long a new worker may take to send its hello.
+    pub start_timeout: Duration,
+    /// Replacements per worker slot before the pool gives up.
+    pub max_respawns: usize,
+    /// Extra arguments for `env-pistonball serve` (e.g. `--set k=v`).
+    pub extra_worker_args: Vec<String>,
+    /// Fault injection for tests, `(worker, steps)`: the first process of
+    /// that worker slot aborts on the step request after `steps` answered
+    /// ones (its replacement does not).
+    pub inject_crash: Option<(usize, u64)>,
+}
+
+impl PoolConfig {
+    pub fn new(
+        run_name: impl Into<String>,
+        env: Config,
+        seeds: Vec<u64>,
+        n_workers: usize,
+    ) -> PoolConfig {
+        PoolConfig {
+            run_name: run_name.into(),
+            env,
+            seeds,
+            n_workers,
+            worker_exe: None,
+            mode: WorkerMode::Spawn,
+            step_timeout: Duration::from_secs(10),
+            start_timeout: Duration::from_secs(10),
+            max_respawns: 8,
+            extra_worker_args: Vec::new(),
+            inject_crash: None,
+        }
+    }
+}
+
+/// Something the pool noticed and handled (also logged).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PoolEvent {
+    WorkerDied {
+        worker: usize,
+        pid: u32,
+        status: String,
+    },
+    WorkerHung {
+        worker: usize,
+        pid: u32,
+    },
+    WorkerReplaced {
+        worker: usize,
+        old_pid: u32,
+        new_pid: u32,
+    },
+}
+
+pub(super) fn check_config(cfg: &PoolConfig) -> anyhow::Result<()> {
+    wire::validate_run_name(&cfg.run_name)?;
+    cfg.env.validate().context("invalid environment config")?;
+    let n_envs = cfg.seeds.len();
+    if n_envs == 0 {
+        bail!("no seeds: give one seed per environment");
+    }
+    if cfg.n_workers == 0 || cfg.n_workers > wire::MAX_WORKERS.min(n_envs) {
+        bail!(
+            "{} workers for {n_envs} environments: use 1 to {} workers",
+            cfg.n_workers,
+            wire::MAX_WORKERS.min(n_envs)
+        );
+    }
+    if n_envs.div_ceil(cfg.n_workers) > wire::MAX_ENVS_PER_WORKER {
+        bail!(
+            "{n_envs} environments on {} workers is more than {} per worker: use more workers",
+            cfg.n_workers,
+            wire::MAX_ENVS_PER_WORKER
+        );
+    }
+    Ok(())
+}
+
+/// Environments per worker: as even as possible, the first ones get the rest.
+pub(super) fn split_envs(n_envs: usize, n_workers: usize) -> Vec<usize> {
+    (0..n_workers)
+        .map(|w| n_envs / n_workers + usize::from(w < n_envs % n_workers))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn envs_split_evenly_and_cover_all() {
+        assert_eq!(split_envs(8, 2), vec![4, 4]);
+        assert_eq!(split_envs(7, 3), vec![3, 2, 2]);
+        assert_eq!(split_envs(5, 5), vec![1; 5]);
+    }
+}

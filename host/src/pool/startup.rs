@@ -1,0 +1,166 @@
+//! Starting a worker slot: spawning its process (or waiting for an attached
+//! one), its hello, and the checks that it runs what the host asked for;
+//! and removing a dead earlier run's files first.
+
+use std::time::{Duration, Instant};
+
+use abi::wire::{self, RequestKind};
+use anyhow::bail;
+use tracing::{info, warn};
+
+use super::link::Reply;
+use super::process::{SpawnSpec, WorkerProcess};
+use super::{Pool, WorkerMode};
+
+impl Pool {
+    /// Starts slot `w`'s process (spawn mode); attach mode learns the pid from the hello.
+    pub(super) fn launch(&mut self, w: usize) -> anyhow::Result<()> {
+        let Some(exe) = &self.exe else {
+            return Ok(());
+        };
+        let slot = &self.slots[w];
+        let mut extra_args = self.cfg.extra_worker_args.clone();
+        if let Some((victim, steps)) = self.cfg.inject_crash
+            && victim == w
+            && slot.respawns == 0
+        {
+            extra_args.push(format!("--crash-after-steps={steps}"));
+        }
+        let process = WorkerProcess::spawn(&SpawnSpec {
+            exe,
+            run_name: &self.cfg.run_name,
+            worker_id: w,
+            n_envs: slot.link.n_envs,
+            config_toml: &self.cfg.env.to_toml_string(),
+            extra_args: &extra_args,
+        })?;
+        info!(worker = w, pid = process.pid(), "worker started");
+        self.slots[w].process = Some(process);
+        Ok(())
+    }
+
+    /// Asks slot `w` for its hello until it comes, then checks it.
+    pub(super) fn await_hello(&mut self, w: usize) -> anyhow::Result<()> {
+        let started = Instant::now();
+        let mut next_ask = started;
+        let expected_pid = self.slots[w].process.as_ref().map(WorkerProcess::pid);
+        loop {
+            let now = Instant::now();
+            if now >= next_ask {
+                // Repeated: the first request to a restarted worker can land
+                // on the dead one's stale connection.
+                self.slots[w].link.send(RequestKind::Hello, &[])?;
+                next_ask = now + Duration::from_millis(100);
+            }
+            while let Some(reply) = self.slots[w].link.poll()? {
+                if let Reply::Hello(header, toml) = reply
+                    && expected_pid.is_none_or(|pid| pid == header.pid)
+                {
+                    self.check_hello(w, &header, &toml)?;
+                    if expected_pid.is_none() {
+                        self.slots[w].process = Some(WorkerProcess::Attached { pid: header.pid });
+                    }
+                    info!(worker = w, pid = header.pid, "worker said hello");
+                    return Ok(());
+                }
+            }
+            let slot = &mut self.slots[w];
+            if let Some(process) = slot.process.as_mut()
+                && let Some(status) = process.exited()
+            {
+                let tail = process.stderr_tail();
+                bail!(
+                    "worker {w} (pid {}) exited ({status}) before its hello; its last output:\n{tail}",
+                    process.pid()
+                );
+            }
+            if started.elapsed() > self.cfg.start_timeout {
+                let pid = slot.pid();
+                if let Some(process) = slot.process.as_mut() {
+                    process.kill();
+                }
+                bail!(
+                    "worker {w} (pid {pid}) sent no hello within {:?}{}",
+                    self.cfg.start_timeout,
+                    if self.cfg.mode == WorkerMode::Attach {
+                        format!(
+                            ": start it with `env-pistonball serve --run-name {} --worker-id {w} --n-envs {}`",
+                            self.cfg.run_name, slot.link.n_envs
+                        )
+                    } else {
+                        String::new()
+                    }
+                );
+            }
+            self.wait_for_wakeup()?;
+        }
+    }
+
+    pub(super) fn check_hello(
+        &self,
+        w: usize,
+        header: &wire::ReplyHeader,
+        toml: &str,
+    ) -> anyhow::Result<()> {
+        let pid = header.pid;
+        if header.protocol_version != wire::PROTOCOL_VERSION {
+            bail!(
+                "worker {w} (pid {pid}) speaks wire protocol version {}, this host speaks version {}: \
+                 build env-pistonball and host from the same checkout",
+                header.protocol_version,
+                wire::PROTOCOL_VERSION
+            );
+        }
+        let ours = self.cfg.env.fingerprint();
+        if header.config_fingerprint != ours {
+            bail!(
+                "worker {w} (pid {pid}) runs a different environment config than the host:\n  \
+                 worker (fingerprint {:016x}): {}\n  host   (fingerprint {ours:016x}): {}",
+                header.config_fingerprint,
+                one_line(toml),
+                one_line(&self.cfg.env.to_toml_string())
+            );
+        }
+        let expected = self.slots[w].link.n_envs;
+        if header.n_envs as usize != expected {
+            bail!(
+                "worker {w} (pid {pid}) holds {} environments, the pool expects {expected}: \
+                 start it with --n-envs {expected}",
+                header.n_envs
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Removes what a previous run of this name left behind (a killed host);
+/// refuses if a process of that run is still alive.
+pub(super) fn remove_stale_run(run: &str) -> anyhow::Result<()> {
+    let alive = wire::alive_nodes_of_run(run)?;
+    if !alive.is_empty() {
+        let who: Vec<String> = alive
+            .iter()
+            .map(|n| format!("{} (pid {})", n.name, n.pid))
+            .collect();
+        bail!(
+            "run name {run:?} is in use by live processes: {}; stop them or choose another run name",
+            who.join(", ")
+        );
+    }
+    let removed = wire::remove_run_files(run)?;
+    if removed > 0 {
+        warn!(
+            run,
+            removed, "removed stale files of an earlier run with this name"
+        );
+    }
+    Ok(())
+}
+
+fn one_line(toml: &str) -> String {
+    toml.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(", ")
+}

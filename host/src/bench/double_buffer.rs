@@ -23,7 +23,7 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use crate::pool::{Pool, PoolConfig};
-use crate::train::config::{Preset, TrainConfig, split_assignment};
+use crate::train::config::{Preset, TrainConfig, split_assignments};
 use crate::train::device;
 use crate::train::model::ActorCritic;
 use crate::train::returns::ValueNorm;
@@ -83,11 +83,7 @@ fn rollout(
 
 fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64, f64)> {
     let mut cfg = preset.config();
-    let mut sets = args
-        .set
-        .iter()
-        .map(|a| split_assignment(a))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut sets = split_assignments(&args.set)?;
     let n_envs = args.n_envs.unwrap_or(cfg.rollout.n_envs.max(2));
     sets.push(("rollout.n_envs".into(), n_envs.to_string()));
     sets.push(("rollout.n_workers".into(), args.n_workers.to_string()));

@@ -12,7 +12,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 
-use crate::train::config::{Preset, split_assignment};
+use crate::train::config::{Preset, split_assignments};
 use crate::train::device;
 use crate::train::plugin::PluginObjective;
 use crate::train::trainer::{self, TrainRequest};
@@ -115,11 +115,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         None => crate::objective::locate::built_plugin("alr")?,
     };
     let plugin = PluginObjective::load(&path, &[])?;
-    let sets = args
-        .set
-        .iter()
-        .map(|a| split_assignment(a))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let sets = split_assignments(&args.set)?;
     if let Some((_, v)) = sets.iter().rev().find(|(k, _)| k == "threads") {
         let threads: usize = v.parse().context("--set threads")?;
         // SAFETY: nothing else runs yet: no pool, no tensor work.

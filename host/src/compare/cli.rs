@@ -9,7 +9,7 @@ use super::plugin_info;
 use super::report::{ReportFiles, build_report};
 use super::runner::{Invocation, RESERVED_SETS, TrainerProcess, run_study};
 use super::study::{Grid, ParamSweep, PluginRecord};
-use crate::train::config::{Preset, split_assignment};
+use crate::train::config::{Preset, split_assignments};
 
 /// Run a study: every objective x applicable parameter value x piston count x
 /// seed is trained as its own `host train` process; then the report is built.
@@ -231,12 +231,7 @@ fn check_sets(args: &CompareArgs) -> anyhow::Result<()> {
         Some("paper") => Preset::Paper,
         _ => Preset::Cpu,
     };
-    let assignments = args
-        .sets
-        .iter()
-        .map(|a| split_assignment(a))
-        .collect::<anyhow::Result<Vec<_>>>()
-        .context("--set")?;
+    let assignments = split_assignments(&args.sets)?;
     for n in &args.n_pistons {
         let mut cell = assignments.clone();
         cell.push(("env.n_pistons".into(), n.to_string()));

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
-use super::config::{Preset, TrainConfig, split_assignment};
+use super::config::{Preset, TrainConfig, split_assignment, split_assignments};
 use super::plugin::PluginObjective;
 use super::setup::install_interrupt_handler;
 use super::trainer::{self, Outcome, TrainRequest, TrainResult};
@@ -61,12 +61,7 @@ pub fn resolve_config(args: &TrainArgs) -> anyhow::Result<TrainConfig> {
         cfg.apply_toml(&text)
             .with_context(|| format!("in --config {}", path.display()))?;
     }
-    let assignments = args
-        .set
-        .iter()
-        .map(|a| split_assignment(a))
-        .collect::<anyhow::Result<Vec<_>>>()
-        .context("--set")?;
+    let assignments = split_assignments(&args.set)?;
     cfg.set_many(&assignments).context("--set")?;
     Ok(cfg)
 }

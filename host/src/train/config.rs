@@ -528,6 +528,15 @@ fn parse_like(current: &toml::Value, raw: &str) -> anyhow::Result<toml::Value> {
     })
 }
 
+/// Splits every `--set key=value` of a command line.
+pub fn split_assignments(texts: &[String]) -> anyhow::Result<Vec<(String, String)>> {
+    texts
+        .iter()
+        .map(|t| split_assignment(t))
+        .collect::<anyhow::Result<Vec<_>>>()
+        .context("--set")
+}
+
 /// Splits `key=value`.
 pub fn split_assignment(text: &str) -> anyhow::Result<(String, String)> {
     let (k, v) = text

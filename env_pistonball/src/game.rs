@@ -1,5 +1,5 @@
-//! One Pistonball environment on rapier2d, following
-//! `shared/spec/pistonball-reference.md` section by section.
+//! One Pistonball environment on rapier2d, following `docs/spec/pistonball-reference.md`
+//! section by section.
 //!
 //! World units are the reference's screen pixels, y pointing down (the pymunk world
 //! uses the same coordinates), so every constant below is the reference's number and
@@ -8,6 +8,49 @@
 //! One environment step ("cycle") is, for i = 0..n in order: teleport piston i by its
 //! action, then advance the physics by 1/20 s (spec section 3). Rewards and the
 //! termination test are evaluated once, after the last sub-step (section 5).
+//!
+//! # Why the ball moved faster than the reference's, and how it is made to match
+//!
+//! Three differences between rapier 0.36 and Chipmunk (pymunk 7.4) made a spinning
+//! ball travel further and fail less than in PettingZoo (measured cycle by cycle from
+//! identical start states, see `docs/fidelity-2026-12-15.md`):
+//!
+//! 1. **An angular-velocity cap.** Rapier clamps every body's angular velocity to
+//!    pi/4 rad per step (15.71 rad/s at dt = 1/20) unless the body allows fast
+//!    rotation; `random_rotate` draws up to 6 pi = 18.85 rad/s, so every spin above
+//!    15.71 rad/s was silently cut to 15.71 on the first sub-step. Chipmunk has no
+//!    cap. The ball is built with `allow_fast_rotation(true)`.
+//! 2. **Contact anchors that ride the ball's rotation.** Rapier's solver runs a biased
+//!    pass (position correction), integrates the poses, then an unbiased "relax" pass
+//!    in which friction is solved. For that pass it re-measures each contact's
+//!    separation from anchor points fixed in each body's frame. On a disc spinning by
+//!    w dt = 0.3-0.9 rad per step, the ball's anchor has rotated up and away from the
+//!    piston by r (1 - cos(w dt)) (up to 16 px), so the relax pass takes the contact
+//!    for separated, lets the ball keep approaching at that gap / dt, and applies too
+//!    small a normal impulse and with it the wrong friction. The faster the spin, the
+//!    larger the error (none below about 7 rad/s): that is why the distance covered
+//!    depended on the spin, while in Chipmunk a sliding ball's speed is set by kinetic
+//!    friction alone. Here the relax pass is switched off
+//!    (`num_internal_stabilization_iterations = 0`), so contacts are solved once,
+//!    before the poses move, and friction is solved in that pass; the part of the
+//!    resulting velocity that only pushed the ball out of a piston (rapier's bias,
+//!    Chipmunk's separate `v_bias` that it discards after the position update) is then
+//!    removed from the ball's velocity along each loaded contact normal
+//!    (`strip_push_out_velocity`), so a rising piston still pushes without launching.
+//!    Friction in that pass sees the push-out impulse as well as the real one;
+//!    `PushOutFriction` scales each contact's friction coefficient by the real share
+//!    so that the Coulomb limit is Chipmunk's `friction * jnAcc` (without the bias).
+//! 3. **Integration order.** Chipmunk moves the bodies with the previous step's
+//!    velocity (plus its bias) and then solves the new velocity; rapier solves first
+//!    and then moves. Both give the same sequence, shifted: rapier's pose after step
+//!    k is Chipmunk's pose after step k + 1. So the reference's ball position (what its
+//!    reward, termination, observations and the heuristic read) is rapier's pose before
+//!    the last sub-step, which `Game` keeps; velocities correspond directly. Before,
+//!    the ball was reported one sub-step ahead (4-6 px at the speeds of a rolling ball).
+//!
+//! Rapier's continuous collision detection is turned off: Chipmunk has none, and its
+//! motion clamp stopped a falling ball exactly on the piston instead of letting it
+//! penetrate by the 3 px Chipmunk then removes by position correction.
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -71,7 +114,11 @@ mod solver {
     /// speed (measured: random-policy return -4.90 with 1 sweep vs -5.36 with 4 over
     /// 300/200 episodes, both inside the target band).
     pub const NUM_SOLVER_ITERATIONS: usize = 1;
-    pub const NUM_INTERNAL_PGS_ITERATIONS: usize = 1;
+    pub const NUM_INTERNAL_PGS_ITERATIONS: usize = 10;
+    /// No relax pass: see the module docs (cause 2).
+    pub const NUM_INTERNAL_STABILIZATION_ITERATIONS: usize = 0;
+    /// No CCD: Chipmunk has none (module docs).
+    pub const MAX_CCD_SUBSTEPS: usize = 0;
 }
 
 /// Piston i's body x (its left end; the capsule covers [40 + 40 i, 80 + 40 i]).
@@ -120,6 +167,12 @@ pub struct Game {
     rng: Pcg64,
     world: PhysicsWorld,
     ball: RigidBodyHandle,
+    ball_collider: ColliderHandle,
+    /// The ball's pose as the reference reports it: rapier's pose before the last
+    /// physics step (module docs, cause 3).
+    shown: BallPose,
+    /// Rapier's ball angle, unwrapped (the reference's angle is cumulative).
+    angle: f32,
     /// One parentless (static) collider per piston, see `build_world`.
     pistons: Vec<ColliderHandle>,
     piston_y: Vec<f32>,
@@ -138,6 +191,13 @@ impl Game {
             rng: Pcg64::seed_from_u64(seed),
             world: PhysicsWorld::new(),
             ball: RigidBodyHandle::invalid(),
+            ball_collider: ColliderHandle::invalid(),
+            shown: BallPose {
+                x: 0.0,
+                y: 0.0,
+                angle: 0.0,
+            },
+            angle: 0.0,
             pistons: Vec::with_capacity(config.n_pistons),
             piston_y: vec![PISTON_Y_MAX; config.n_pistons],
             frames: 0,
@@ -195,6 +255,8 @@ impl Game {
         p.normalized_max_corrective_velocity = solver::NORMALIZED_MAX_CORRECTIVE_VELOCITY;
         p.num_solver_iterations = solver::NUM_SOLVER_ITERATIONS;
         p.num_internal_pgs_iterations = solver::NUM_INTERNAL_PGS_ITERATIONS;
+        p.num_internal_stabilization_iterations = solver::NUM_INTERNAL_STABILIZATION_ITERATIONS;
+        p.max_ccd_substeps = solver::MAX_CCD_SUBSTEPS;
         // Walls and pistons both have zero velocity in the reference, so the same
         // softness applies whether rapier treats the other side as fixed or not.
         let softness = SpringCoefficients::new(
@@ -247,20 +309,98 @@ impl Game {
         }
 
         // Mass 0.75 and a uniform disc's moment m r^2 / 2, as pymunk's
-        // moment_for_circle(m, 0, 40). Pymunk never sleeps, so neither does the ball.
+        // moment_for_circle(m, 0, 40). Pymunk never sleeps, so neither does the ball, and
+        // it has no angular-velocity cap (module docs, cause 1).
         let ball_body = RigidBodyBuilder::dynamic()
             .translation(Vector::new(ball_x, ball_y))
             .angvel(angvel)
-            .can_sleep(false);
+            .can_sleep(false)
+            .allow_fast_rotation(true);
         let ball_shape = ColliderBuilder::ball(BALL_RADIUS)
             .mass(self.config.ball_mass)
             .friction(self.config.ball_friction)
             .restitution(self.config.ball_elasticity)
             .friction_combine_rule(CoefficientCombineRule::Multiply)
-            .restitution_combine_rule(CoefficientCombineRule::Multiply);
-        let (ball, _) = world.insert(ball_body, ball_shape);
+            .restitution_combine_rule(CoefficientCombineRule::Multiply)
+            .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS);
+        let (ball, ball_collider) = world.insert(ball_body, ball_shape);
         self.ball = ball;
+        self.ball_collider = ball_collider;
         self.world = world;
+        self.shown = BallPose {
+            x: ball_x,
+            y: ball_y,
+            angle: 0.0,
+        };
+        self.angle = 0.0;
+    }
+
+    /// One physics step of 1/20 s, keeping the pose the reference would show (module
+    /// docs, cause 3) and removing the push-out velocity (cause 2).
+    fn physics_substep(&mut self) {
+        let (x, y) = self.raw_ball_position();
+        self.shown = BallPose {
+            x,
+            y,
+            angle: self.angle,
+        };
+        let before = self.world.bodies[self.ball].rotation().angle();
+        let hooks = PushOutFriction {
+            ball: self.ball,
+            gravity_dt: GRAVITY * DT,
+            erp_inv_dt: solver::CHIPMUNK_ERP / DT,
+        };
+        self.world.step_with_events(&hooks, &());
+        let after = self.world.bodies[self.ball].rotation().angle();
+        // Unwrapped: the reference's angle accumulates (|w dt| < pi always holds here).
+        let mut d = after - before;
+        if d > std::f32::consts::PI {
+            d -= 2.0 * std::f32::consts::PI;
+        } else if d < -std::f32::consts::PI {
+            d += 2.0 * std::f32::consts::PI;
+        }
+        self.angle += d;
+        self.strip_push_out_velocity();
+    }
+
+    /// Chipmunk solves position correction as a separate bias velocity that moves the
+    /// ball and is then discarded; with rapier's relax pass off, that push-out stays in
+    /// the ball's velocity. A ball resting on or pushed by a piston has zero real
+    /// velocity along the contact normal (restitution is 0), so any separating
+    /// velocity along the normal of a contact that carried load is push-out: remove it.
+    fn strip_push_out_velocity(&mut self) {
+        let mut v = self.world.bodies[self.ball].linvel();
+        let mut changed = false;
+        for pair in self
+            .world
+            .narrow_phase
+            .contact_pairs_with(self.ball_collider)
+        {
+            let PairContacts::Rigid(contacts) = &pair.contacts else {
+                continue;
+            };
+            for manifold in &contacts.manifolds {
+                let load: f32 = manifold.points.iter().map(|p| p.data.impulse).sum();
+                if load <= 0.0 {
+                    continue;
+                }
+                // The normal points from collider 1 to collider 2; orient it away from
+                // the surface, into the ball.
+                let n = if pair.collider2 == self.ball_collider {
+                    manifold.data.normal
+                } else {
+                    -manifold.data.normal
+                };
+                let vn = v.dot(n);
+                if vn > 0.0 {
+                    v -= n * vn;
+                    changed = true;
+                }
+            }
+        }
+        if changed {
+            self.world.bodies[self.ball].set_linvel(v, true);
+        }
     }
 
     /// The piston velocity (in units of 4 px, positive = up) for an action.
@@ -294,7 +434,7 @@ impl Game {
                     piston.set_translation(Vector::new(piston_body_x(i), y));
                 }
             }
-            self.world.step();
+            self.physics_substep();
         }
         self.finish_cycle(rewards)
     }
@@ -372,10 +512,13 @@ impl Game {
     fn ball_body(&self) -> &RigidBody {
         &self.world.bodies[self.ball]
     }
-    /// Ball centre in px.
-    pub fn ball_position(&self) -> (f32, f32) {
+    fn raw_ball_position(&self) -> (f32, f32) {
         let t = self.ball_body().translation();
         (t.x, t.y)
+    }
+    /// Ball centre in px, as the reference reports it after the same sub-steps.
+    pub fn ball_position(&self) -> (f32, f32) {
+        (self.shown.x, self.shown.y)
     }
     /// Ball velocity in px/s.
     pub fn ball_velocity(&self) -> (f32, f32) {
@@ -386,22 +529,55 @@ impl Game {
     pub fn ball_angvel(&self) -> f32 {
         self.ball_body().angvel()
     }
-    /// Ball angle in radians, in (-pi, pi].
+    /// Ball angle in radians, accumulated since the start (as pymunk's `angle`).
     pub fn ball_angle(&self) -> f32 {
-        self.ball_body().rotation().angle()
+        self.shown.angle
+    }
+    /// The ball's state in the reference's units and signs: centre (px, y down),
+    /// velocity (px/s), angle (rad, accumulated) and angular velocity (rad/s).
+    pub fn ball_state(&self) -> BallState {
+        let (vx, vy) = self.ball_velocity();
+        BallState {
+            x: self.shown.x,
+            y: self.shown.y,
+            vx,
+            vy,
+            angle: self.shown.angle,
+            angvel: self.ball_angvel(),
+        }
     }
     /// Each piston's body y in px (its top surface is y - 5).
     pub fn piston_y(&self) -> &[f32] {
         &self.piston_y
     }
 
-    /// Test and tooling hook: puts the ball somewhere, at rest unless told otherwise.
+    /// Test and tooling hook: puts the ball at (x, y) with the given velocities, in the
+    /// reference's convention: the next sub-step moves it by (vx, vy) dt first.
     pub fn set_ball_state(&mut self, x: f32, y: f32, vx: f32, vy: f32, angvel: f32) {
         if let Some(body) = self.world.bodies.get_mut(self.ball) {
-            body.set_translation(Vector::new(x, y), true);
+            body.set_translation(Vector::new(x + vx * DT, y + vy * DT), true);
             body.set_linvel(Vector::new(vx, vy), true);
             body.set_angvel(angvel, true);
         }
+        self.shown.x = x;
+        self.shown.y = y;
+    }
+
+    /// Starts an episode in a given state instead of a drawn one, as the reference
+    /// does after `reset()` followed by setting its bodies: pistons at `piston_y`, the
+    /// ball at rest at (`ball_x`, `ball_y`) with angle 0 and `ball_angvel`. A fresh
+    /// world, the cycle counter at 0, the reward's start distance from this ball. The
+    /// game's RNG stream is not used, so the next `reset()` draws the episode it would
+    /// have drawn anyway.
+    pub fn reset_to(&mut self, start: &StartState) -> Result<(), StartStateError> {
+        start.check(self.config.n_pistons)?;
+        self.piston_y.copy_from_slice(&start.piston_y);
+        self.build_world(start.ball_x, start.ball_y, start.ball_angvel);
+        self.frames = 0;
+        self.p_prev = ball_pos(start.ball_x);
+        self.distance = f64::from(self.p_prev - 40);
+        self.episode += 1;
+        Ok(())
     }
 
     /// Test and tooling hook: teleports piston i to `y` (clamped to the range).
@@ -415,7 +591,7 @@ impl Game {
 
     /// One physics sub-step with no piston move (for tests of the contact model).
     pub fn physics_step(&mut self) {
-        self.world.step();
+        self.physics_substep();
     }
 
     /// What the renderer draws.
@@ -427,6 +603,148 @@ impl Game {
             ball_y,
             ball_angle: self.ball_angle(),
             piston_y: &self.piston_y,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct BallPose {
+    x: f32,
+    y: f32,
+    angle: f32,
+}
+
+/// The ball's state in the reference's units (see `Game::ball_state`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallState {
+    pub x: f32,
+    pub y: f32,
+    pub vx: f32,
+    pub vy: f32,
+    pub angle: f32,
+    pub angvel: f32,
+}
+
+impl BallState {
+    /// `[x, y, vx, vy, angle, angvel]`, the order of the reference traces.
+    pub fn to_array(self) -> [f32; 6] {
+        [self.x, self.y, self.vx, self.vy, self.angle, self.angvel]
+    }
+}
+
+/// A start state for `Game::reset_to`: every piston's body y and the ball's centre
+/// and angular velocity (the ball starts at rest with angle 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartState {
+    pub piston_y: Vec<f32>,
+    pub ball_x: f32,
+    pub ball_y: f32,
+    pub ball_angvel: f32,
+}
+
+/// A start state that does not fit the game.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StartStateError {
+    #[error("`piston_y` has {got} values but the game has {want} pistons")]
+    PistonCount { got: usize, want: usize },
+    #[error("`piston_y[{index}]` = {value} is outside the piston range [427, 491]")]
+    PistonOutOfRange { index: usize, value: f32 },
+    #[error("`{field}` = {value} is not a finite number")]
+    NotFinite { field: &'static str, value: f32 },
+    #[error(
+        "`{field}` = {value} puts the ball outside the play area (x in [41, W - 41], y in [41, 519])"
+    )]
+    BallOutside { field: &'static str, value: f32 },
+}
+
+impl StartState {
+    /// The state a game is in right after its reset.
+    pub fn of(game: &Game) -> StartState {
+        let (ball_x, ball_y) = game.ball_position();
+        StartState {
+            piston_y: game.piston_y().to_vec(),
+            ball_x,
+            ball_y,
+            ball_angvel: game.ball_angvel(),
+        }
+    }
+
+    /// Checks the state against a game of `n_pistons` pistons.
+    pub fn check(&self, n_pistons: usize) -> Result<(), StartStateError> {
+        if self.piston_y.len() != n_pistons {
+            return Err(StartStateError::PistonCount {
+                got: self.piston_y.len(),
+                want: n_pistons,
+            });
+        }
+        for (index, &value) in self.piston_y.iter().enumerate() {
+            if !(PISTON_Y_MIN..=PISTON_Y_MAX).contains(&value) {
+                return Err(StartStateError::PistonOutOfRange { index, value });
+            }
+        }
+        for (field, value) in [
+            ("ball_x", self.ball_x),
+            ("ball_y", self.ball_y),
+            ("ball_angvel", self.ball_angvel),
+        ] {
+            if !value.is_finite() {
+                return Err(StartStateError::NotFinite { field, value });
+            }
+        }
+        let w = screen_width(n_pistons);
+        if !(41.0..=w - 41.0).contains(&self.ball_x) {
+            return Err(StartStateError::BallOutside {
+                field: "ball_x",
+                value: self.ball_x,
+            });
+        }
+        if !(41.0..=519.0).contains(&self.ball_y) {
+            return Err(StartStateError::BallOutside {
+                field: "ball_y",
+                value: self.ball_y,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Contact hook for the ball: with friction solved in the biased pass (module docs,
+/// cause 2), its Coulomb limit would be `mu * (real + push-out impulse)`; Chipmunk
+/// limits friction by the real normal impulse alone. Each contact's friction
+/// coefficient is scaled by the real share, estimated before the solve from the
+/// ball's approach speed after gravity (the real impulse) and the position
+/// correction it will get (erp * penetration / dt, the push-out impulse).
+struct PushOutFriction {
+    ball: RigidBodyHandle,
+    gravity_dt: f32,
+    erp_inv_dt: f32,
+}
+
+impl PhysicsHooks for PushOutFriction {
+    fn modify_solver_contacts(&self, context: &mut ContactModificationContext) {
+        let ball_is_1 = context.rigid_body1 == Some(self.ball);
+        let Some(body) = context.bodies.get(self.ball) else {
+            return;
+        };
+        let ModifiableContacts::Rigid(manifold) = &mut context.contacts else {
+            return;
+        };
+        // Into the ball, away from the surface.
+        let n = if ball_is_1 {
+            -*manifold.normal
+        } else {
+            *manifold.normal
+        };
+        let v = body.linvel() + Vector::new(0.0, self.gravity_dt);
+        let approach = (-v.dot(n)).max(0.0);
+        let depth = manifold
+            .solver_contacts
+            .iter()
+            .map(|c| -c.dist)
+            .fold(0.0f32, f32::max);
+        let push = depth * self.erp_inv_dt;
+        if push > 0.0 {
+            *manifold.friction *= approach / (approach + push);
         }
     }
 }

@@ -6,6 +6,7 @@ pub mod game;
 pub mod observe;
 pub mod policy;
 pub mod render;
+pub mod replay;
 pub mod rollout;
 pub mod serve;
 pub mod stats;

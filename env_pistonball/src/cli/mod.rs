@@ -2,6 +2,7 @@
 
 mod bench;
 mod media;
+mod replay;
 mod rollout;
 
 use std::path::PathBuf;
@@ -27,6 +28,8 @@ enum Command {
     Rollout(rollout::RolloutArgs),
     /// Environment steps per second on one core, per observation mode and piston count.
     Bench(bench::BenchArgs),
+    /// Replay reference episodes (a trace file) open loop and compare the ball's path.
+    Replay(replay::ReplayArgs),
     /// Render one frame to PNG.
     Render(media::RenderArgs),
     /// Record one episode of a policy to an animated GIF.
@@ -39,6 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Rollout(args) => rollout::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Render(args) => media::render(args),
         Command::Record(args) => media::record(args),
         Command::Serve(args) => env_pistonball::serve::run(args),

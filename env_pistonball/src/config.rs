@@ -6,9 +6,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::render::{CROP_COLS, CROP_ROWS, SMALL_SIDE, STACK};
-use crate::vector_obs::N_FEATURES;
-
 /// Largest supported piston count. The reference has no upper bound; this one keeps
 /// frames (80 + 40 n px wide) and batch buffers of a sane size.
 pub const MAX_PISTONS: usize = 64;
@@ -23,6 +20,8 @@ pub enum ObsMode {
     Pixels,
     /// The paper's preprocessing: 4 stacked 64 x 64 grayscale frames (u8).
     Pixels64,
+    /// What the pixel crop shows, as features (f32), see `local_obs`.
+    Local,
 }
 
 impl ObsMode {
@@ -31,8 +30,28 @@ impl ObsMode {
             ObsMode::Vector => "vector",
             ObsMode::Pixels => "pixels",
             ObsMode::Pixels64 => "pixels64",
+            ObsMode::Local => "local",
         }
     }
+
+    /// Parses a mode name as the config and the command line write it.
+    pub fn parse(name: &str) -> Option<ObsMode> {
+        match name.trim() {
+            "vector" => Some(ObsMode::Vector),
+            "pixels" => Some(ObsMode::Pixels),
+            "pixels64" => Some(ObsMode::Pixels64),
+            "local" => Some(ObsMode::Local),
+            _ => None,
+        }
+    }
+
+    /// Every mode, in the order the docs list them.
+    pub const ALL: [ObsMode; 4] = [
+        ObsMode::Vector,
+        ObsMode::Local,
+        ObsMode::Pixels,
+        ObsMode::Pixels64,
+    ];
 }
 
 /// Element type of an observation.
@@ -255,18 +274,11 @@ impl Config {
             "max_cycles" => next.max_cycles = parse("max_cycles", value, "an integer >= 1")?,
             "local_ratio" => next.local_ratio = parse("local_ratio", value, F32)?,
             "obs_mode" => {
-                next.obs_mode = match value.trim() {
-                    "vector" => ObsMode::Vector,
-                    "pixels" => ObsMode::Pixels,
-                    "pixels64" => ObsMode::Pixels64,
-                    _ => {
-                        return Err(ConfigError::Parse {
-                            field: "obs_mode",
-                            value: value.to_string(),
-                            expected: "vector, pixels or pixels64",
-                        });
-                    }
-                }
+                next.obs_mode = ObsMode::parse(value).ok_or_else(|| ConfigError::Parse {
+                    field: "obs_mode",
+                    value: value.to_string(),
+                    expected: "vector, local, pixels or pixels64",
+                })?
             }
             other => return Err(ConfigError::UnknownField(other.to_string())),
         }
@@ -297,20 +309,6 @@ impl Config {
             hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
         }
         hash
-    }
-
-    pub fn obs_layout(&self) -> ObsLayout {
-        let (dtype, shape) = match self.obs_mode {
-            ObsMode::Vector => (ObsDtype::F32, vec![N_FEATURES]),
-            ObsMode::Pixels => (ObsDtype::U8, vec![CROP_ROWS, CROP_COLS, 3]),
-            ObsMode::Pixels64 => (ObsDtype::U8, vec![STACK, SMALL_SIDE, SMALL_SIDE]),
-        };
-        let bytes_per_agent = shape.iter().product::<usize>() * dtype.size();
-        ObsLayout {
-            dtype,
-            shape,
-            bytes_per_agent,
-        }
     }
 
     /// Actions per piston in discrete mode (down, hold, up).

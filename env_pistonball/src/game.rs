@@ -171,7 +171,7 @@ pub struct Game {
     /// The ball's pose as the reference reports it: rapier's pose before the last
     /// physics step (module docs, cause 3).
     shown: BallPose,
-    /// Rapier's ball angle, unwrapped (the reference's angle is cumulative).
+    /// The ball's angle after the last physics step, accumulated as Chipmunk does.
     angle: f32,
     /// One parentless (static) collider per piston, see `build_world`.
     pistons: Vec<ColliderHandle>,
@@ -344,22 +344,15 @@ impl Game {
             y,
             angle: self.angle,
         };
-        let before = self.world.bodies[self.ball].rotation().angle();
         let hooks = PushOutFriction {
             ball: self.ball,
             gravity_dt: GRAVITY * DT,
             erp_inv_dt: solver::CHIPMUNK_ERP / DT,
         };
         self.world.step_with_events(&hooks, &());
-        let after = self.world.bodies[self.ball].rotation().angle();
-        // Unwrapped: the reference's angle accumulates (|w dt| < pi always holds here).
-        let mut d = after - before;
-        if d > std::f32::consts::PI {
-            d -= 2.0 * std::f32::consts::PI;
-        } else if d < -std::f32::consts::PI {
-            d += 2.0 * std::f32::consts::PI;
-        }
-        self.angle += d;
+        // The angle as Chipmunk integrates it, w dt per step (rapier's own pose turns by
+        // atan(w dt), a linearised rotation; only the angle shown depends on it).
+        self.angle += self.world.bodies[self.ball].angvel() * DT;
         self.strip_push_out_velocity();
     }
 

@@ -3,6 +3,7 @@
 pub mod batch;
 pub mod config;
 pub mod game;
+pub mod local_obs;
 pub mod observe;
 pub mod policy;
 pub mod render;

@@ -2,7 +2,7 @@
 //! the recorded joint actions, and compare the ball's path with the recorded one.
 //!
 //! The input is the JSON trace format of the reference harness (documented in
-//! `docs/spec/pistonball-reference.md`, section 11): `{"n_pistons", "random_rotate",
+//! `docs/spec/pistonball-reference.md`, section 8): `{"n_pistons", "random_rotate",
 //! "ball_fields", "episodes": [{"seed", "init": {"piston_y", "ball_x", "ball_y",
 //! "ball_angvel"}, "actions": [[a_0, .., a_{n-1}], ..], "ball": [[x, y, vx, vy, angle,
 //! angvel], ..], ..}]}`. Unknown keys are ignored; `ball` may be absent (nothing to

@@ -49,7 +49,7 @@ fn every_invalid_value_is_rejected() {
         rejected(key, "abc");
     }
     assert!(rejected("continuous", "yes").contains("true or false"));
-    assert!(rejected("obs_mode", "rgb").contains("vector, pixels or pixels64"));
+    assert!(rejected("obs_mode", "rgb").contains("vector, local, pixels or pixels64"));
 }
 
 #[test]

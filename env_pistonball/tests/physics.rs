@@ -46,11 +46,18 @@ fn contact_bias_test() {
         max_vy_up = max_vy_up.max(-game.ball_velocity().1);
     }
     eprintln!("overlaps {overlaps:?} max upward v {max_vy_up}");
-    // Chipmunk removes ~37% of the overlap per step (4 px -> 2.5 after one step).
-    let first = overlaps[0];
+    // Chipmunk moves the ball before it finds the new contact, so the step in which
+    // the piston arrived leaves the ball where it was (the reported pose is the one
+    // before the step); from the next step on it removes ~37% of the overlap per step
+    // (4 px -> 2.5 -> 1.6).
+    assert!(
+        (overlaps[0] - 4.0).abs() < 0.1,
+        "not moved in the step the piston arrived: {overlaps:?}"
+    );
+    let first = overlaps[1];
     assert!(
         (2.0..3.2).contains(&first),
-        "one-step decay like Chipmunk's 37%: {first}"
+        "one-step decay like Chipmunk's 37%: {overlaps:?}"
     );
     assert!(
         overlaps[9] < 0.5,
@@ -61,4 +68,22 @@ fn contact_bias_test() {
         max_vy_up < 20.0,
         "no launch: upward velocity {max_vy_up} px/s"
     );
+}
+
+/// Rapier caps angular velocity at pi/4 rad per step (15.71 rad/s at dt = 1/20) unless
+/// a body allows fast rotation; the reference has no cap and draws up to 18.85 rad/s.
+/// A ball in free flight keeps its spin.
+#[test]
+fn no_angular_velocity_cap() {
+    let mut config = Config::paper();
+    config.random_rotate = false;
+    let mut game = Game::new(&config, 0);
+    game.set_ball_state(300.0, 200.0, 0.0, 0.0, -18.8);
+    for _ in 0..3 {
+        game.physics_step();
+    }
+    assert_eq!(game.ball_angvel(), -18.8);
+    // The angle accumulates (pymunk's `angle` is not wrapped): two steps shown.
+    let angle = game.ball_angle();
+    assert!((angle - 2.0 * -18.8 * 0.05).abs() < 1e-4, "{angle}");
 }

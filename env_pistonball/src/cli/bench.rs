@@ -21,15 +21,15 @@ pub struct BenchArgs {
     /// Environments in the batch (stepped on this one thread).
     #[arg(long, default_value_t = 4)]
     envs: usize,
-    /// Modes to measure (default: all three).
-    #[arg(long, value_delimiter = ',', default_values = ["vector", "pixels", "pixels64"])]
+    /// Modes to measure (default: all four).
+    #[arg(long, value_delimiter = ',', default_values = ["vector", "local", "pixels", "pixels64"])]
     modes: Vec<String>,
-    /// Piston counts to measure.
-    #[arg(long = "pistons", value_delimiter = ',', default_values_t = [15usize, 20])]
-    pistons: Vec<usize>,
+    /// Piston counts to measure (default 15,20; `--n-pistons N` alone measures N).
+    #[arg(long = "pistons", value_delimiter = ',')]
+    pistons: Option<Vec<usize>>,
     #[arg(long)]
     json: bool,
-    /// The rest of the config (obs_mode and n_pistons are set per measurement).
+    /// The rest of the config; obs_mode comes from --modes, so `--set obs_mode` is refused.
     #[command(flatten)]
     config: ConfigArgs,
 }
@@ -50,12 +50,9 @@ struct BenchReport {
 }
 
 fn parse_mode(s: &str) -> anyhow::Result<ObsMode> {
-    match s {
-        "vector" => Ok(ObsMode::Vector),
-        "pixels" => Ok(ObsMode::Pixels),
-        "pixels64" => Ok(ObsMode::Pixels64),
-        other => anyhow::bail!("--modes: unknown mode `{other}`; use vector, pixels, pixels64"),
-    }
+    ObsMode::parse(s).ok_or_else(|| {
+        anyhow::anyhow!("--modes: unknown mode `{s}`; use vector, local, pixels, pixels64")
+    })
 }
 
 /// Env steps per second of one batch stepped for about `seconds`.
@@ -87,14 +84,34 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     if args.repeats == 0 || args.envs == 0 {
         anyhow::bail!("--repeats and --envs must be at least 1");
     }
+    // Piston counts: --pistons, or the single count of --n-pistons; not both (one would
+    // silently win).
+    let pistons = match (&args.pistons, args.config.n_pistons) {
+        (Some(_), Some(_)) => anyhow::bail!(
+            "--pistons and --n-pistons both given: use --pistons for a list, --n-pistons for one count"
+        ),
+        (Some(list), None) => list.clone(),
+        (None, Some(n)) => vec![n],
+        (None, None) => vec![15, 20],
+    };
+    if args
+        .config
+        .set
+        .iter()
+        .any(|s| s.split('=').next().map(str::trim) == Some("obs_mode"))
+    {
+        anyhow::bail!(
+            "--set obs_mode: bench measures the modes given by --modes; use --modes instead"
+        );
+    }
     let base = args.config.build()?;
     let mut results = Vec::new();
     for mode in &args.modes {
         let mode = parse_mode(mode)?;
-        for &n in &args.pistons {
+        for &n in &pistons {
             let mut config = base.clone();
             config.obs_mode = mode;
-            config.n_pistons = n;
+            config.set("n_pistons", &n.to_string())?;
             let seeds: Vec<u64> = (0..args.envs as u64).collect();
             let mut batch = BatchEnv::new(&config, &seeds)?;
             let mut samples: Vec<f64> = (0..args.repeats)

@@ -307,15 +307,16 @@ impl TrainConfig {
         }
         if self.env.obs_mode == ObsMode::Pixels {
             bail!(
-                "`env.obs_mode = pixels` (457x120x3 crops) has no model; use `vector` (MLP) or \
-                 `pixels64` (the paper's CNN)"
+                "`env.obs_mode = pixels` (457x120x3 crops) has no model; use `vector` or `local` \
+                 (MLP) or `pixels64` (the paper's CNN)"
             );
         }
         match (self.model_kind(), self.env.obs_mode) {
-            (ModelKind::Mlp, ObsMode::Vector) | (ModelKind::Cnn, ObsMode::Pixels64) => {}
+            (ModelKind::Mlp, ObsMode::Vector | ObsMode::Local)
+            | (ModelKind::Cnn, ObsMode::Pixels64) => {}
             (kind, mode) => bail!(
-                "`model.kind = {}` does not fit `env.obs_mode = {}`: the MLP takes `vector`, the CNN \
-                 `pixels64` (or set model.kind=auto)",
+                "`model.kind = {}` does not fit `env.obs_mode = {}`: the MLP takes `vector` or \
+                 `local`, the CNN `pixels64` (or set model.kind=auto)",
                 model_kind_name(kind),
                 mode.name()
             ),

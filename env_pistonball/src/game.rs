@@ -48,6 +48,11 @@
 //!    the last sub-step, which `Game` keeps; velocities correspond directly. Before,
 //!    the ball was reported one sub-step ahead (4-6 px at the speeds of a rolling ball).
 //!
+//! Chipmunk's collision slop (0.1 px of overlap its position correction leaves alone)
+//! is reproduced by the same hook, which adds it to each contact's separation; rapier
+//! itself corrects overlaps to zero, which left the ball 0.1 px higher than the
+//! reference's (446.0 instead of 446.1 on a piston at 491).
+//!
 //! Rapier's continuous collision detection is turned off: Chipmunk has none, and its
 //! motion clamp stopped a falling ball exactly on the piston instead of letting it
 //! penetrate by the 3 px Chipmunk then removes by position correction.
@@ -76,6 +81,8 @@ pub const DT: f32 = 1.0 / 20.0;
 pub const GRAVITY: f32 = 750.0;
 /// Friction of walls and pistons (their elasticity is 0).
 pub const STATIC_FRICTION: f32 = 0.64;
+/// Chipmunk's `collision_slop`: the overlap its position correction leaves alone.
+pub const COLLISION_SLOP: f32 = 0.1;
 /// Radius of the wall segments (their inner faces are 1 px inside the 40-px line).
 pub const WALL_RADIUS: f32 = 1.0;
 
@@ -701,8 +708,8 @@ impl StartState {
     }
 }
 
-/// Contact hook for the ball: with friction solved in the biased pass (module docs,
-/// cause 2), its Coulomb limit would be `mu * (real + push-out impulse)`; Chipmunk
+/// Contact hook for the ball. It adds Chipmunk's slop to each contact's separation
+/// (module docs). And with friction solved in the biased pass (module docs, cause 2), its Coulomb limit would be `mu * (real + push-out impulse)`; Chipmunk
 /// limits friction by the real normal impulse alone. Each contact's friction
 /// coefficient is scaled by the real share, estimated before the solve from the
 /// ball's approach speed after gravity (the real impulse) and the position
@@ -730,6 +737,10 @@ impl PhysicsHooks for PushOutFriction {
         };
         let v = body.linvel() + Vector::new(0.0, self.gravity_dt);
         let approach = (-v.dot(n)).max(0.0);
+        // Chipmunk's slop: the first 0.1 px of overlap is not corrected.
+        for c in manifold.solver_contacts.iter_mut() {
+            c.dist += COLLISION_SLOP;
+        }
         let depth = manifold
             .solver_contacts
             .iter()

@@ -31,9 +31,11 @@ fn contact_bias_test() {
         (x - 340.0).abs() < 0.5,
         "ball stays over the piston middle: {x}"
     );
+    // Chipmunk leaves the first 0.1 px (its collision slop) uncorrected: the reference
+    // ball rests at y = 446.1 on a piston at 491.
     assert!(
-        rest_pen.abs() < 0.5,
-        "resting penetration about the 0.1-px slop: {rest_pen}"
+        (rest_pen - 0.1).abs() < 0.03,
+        "resting penetration is the 0.1-px slop: {rest_pen}"
     );
     // Teleport piston 7 up by 4 px into the ball and watch the overlap decay.
     game.set_piston_y(7, PISTON_Y_MAX - 4.0);
@@ -48,17 +50,19 @@ fn contact_bias_test() {
     eprintln!("overlaps {overlaps:?} max upward v {max_vy_up}");
     // Chipmunk moves the ball before it finds the new contact, so the step in which
     // the piston arrived leaves the ball where it was (the reported pose is the one
-    // before the step); from the next step on it removes ~37% of the overlap per step
-    // (4 px -> 2.5 -> 1.6).
+    // before the step); from the next step on it removes 1 - 0.0001^(1/20) = 36.9% of
+    // the overlap beyond the slop per step (4.1 px -> 2.63 -> 1.70).
     assert!(
-        (overlaps[0] - 4.0).abs() < 0.1,
+        (overlaps[0] - (4.0 + rest_pen)).abs() < 0.01,
         "not moved in the step the piston arrived: {overlaps:?}"
     );
-    let first = overlaps[1];
-    assert!(
-        (2.0..3.2).contains(&first),
-        "one-step decay like Chipmunk's 37%: {overlaps:?}"
-    );
+    for k in 0..4 {
+        let want = 0.1 + (overlaps[k] - 0.1) * (1.0 - 0.369);
+        assert!(
+            (overlaps[k + 1] - want).abs() < 0.05,
+            "step {k}: decay like Chipmunk's bias: {overlaps:?}"
+        );
+    }
     assert!(
         overlaps[9] < 0.5,
         "a 4-px push is absorbed within 10 sub-steps: {overlaps:?}"

@@ -91,13 +91,14 @@ mod solver {
     /// Rapier's tolerances are relative to `length_unit`; the typical object size
     /// here is 40 px (piston width, ball radius).
     pub const LENGTH_UNIT: f32 = 40.0;
-    /// Chipmunk's `collision_slop` is 0.1 px: the allowed resting penetration.
-    /// 0.1 / 40 in rapier's normalised units.
+    /// Rapier's geometric slop (not a correction deadzone: Chipmunk's slop is added
+    /// by the contact hook, see `COLLISION_SLOP`), set to the same 0.1 px.
     pub const NORMALIZED_ALLOWED_LINEAR_ERROR: f32 = 0.1 / LENGTH_UNIT;
     /// Chipmunk removes (1 - 0.0001^dt) = 36.9% of the penetration beyond the slop per
     /// 1/20-s step through its bias velocity, which it discards afterwards (no launch),
     /// while its velocity constraint stays rigid. Rapier's soft contacts do the same with
-    /// a bias velocity that its stabilisation pass removes; their error reduction per
+    /// a bias velocity (removed afterwards by `strip_push_out_velocity`, since the relax
+    /// pass that would remove it is off, module docs); their error reduction per
     /// step is erp = dt w / (dt w + 2 zeta) (w = 2 pi f, a spring of natural frequency f
     /// and damping ratio zeta), and the velocity constraint is softened by a CFM term
     /// that vanishes as zeta grows. So: zeta = 10 (rapier's default, CFM ~0.3%, a
@@ -114,13 +115,15 @@ mod solver {
     pub const NORMALIZED_MAX_CORRECTIVE_VELOCITY: f32 = 1000.0;
     /// One sub-step per physics step, so the erp above is per 1/20-s step as in
     /// Chipmunk (rapier's "solver iterations" are sub-steps; the erp would compound
-    /// over them). Chipmunk's 10 iterations are Gauss-Seidel sweeps within the step;
-    /// here a single dynamic body touches at most three static shapes, and one PGS
-    /// sweep (plus rapier's stabilisation sweep) gives the same contact decay
-    /// (`tests/physics.rs`) and the same fidelity figures as 4 sweeps at ~1.4x the
-    /// speed (measured: random-policy return -4.90 with 1 sweep vs -5.36 with 4 over
-    /// 300/200 episodes, both inside the target band).
+    /// over them).
     pub const NUM_SOLVER_ITERATIONS: usize = 1;
+    /// Chipmunk's 10 Gauss-Seidel sweeps within the step. They matter where the ball
+    /// touches two pistons at once (a V notch): with one sweep the first contact
+    /// solved took the whole landing impulse (1.1 units on the neighbour's rounded end
+    /// against Chipmunk's 77). Replaying 250 reference episodes, one sweep gave a
+    /// median |x error| of 0.52 / 10.9 px after 1 / 5 cycles and an open-loop mean
+    /// length of 18.6 cycles (reference 36.8), ten sweeps 0.29 / 5.5 px and 33.5; the
+    /// cost is about 8% of the step.
     pub const NUM_INTERNAL_PGS_ITERATIONS: usize = 10;
     /// No relax pass: see the module docs (cause 2).
     pub const NUM_INTERNAL_STABILIZATION_ITERATIONS: usize = 0;

@@ -3,9 +3,11 @@
 pub mod batch;
 pub mod config;
 pub mod game;
+pub mod local_obs;
 pub mod observe;
 pub mod policy;
 pub mod render;
+pub mod replay;
 pub mod rollout;
 pub mod serve;
 pub mod stats;

@@ -1,5 +1,5 @@
 //! The closed-form clipped surrogates of the six built-in objectives
-//! (`/work/shared/spec/objectives.md`), shared by the plugins and the host's
+//! (`docs/spec/objectives.md`), shared by the plugins and the host's
 //! inline benchmark path.
 //!
 //! Every objective is `L(r, A) = min(U(r) A, F(r) A)`, to be maximised, and is

@@ -6,7 +6,7 @@
 //! Computed by the closed-form branches of `abi::clip` (A == 0 gives 0; the
 //! inner branch holds on the closed range, borders compared in f32), with
 //! parameters `eps` (default 0.2, in (0, 1)) and `alpha` (default 0.3, in (0, 10]).
-//! See `/work/shared/spec/objectives.md` for the definitions.
+//! The definitions are in `docs/spec/objectives.md`.
 
 use abi::clip::{ClipParams, RB_ALR, Sample};
 

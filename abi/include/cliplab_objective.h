@@ -7,7 +7,8 @@
  *
  *     const cliplab_objective *cliplab_objective_entry(void);
  *
- * which returns a pointer to a `static const cliplab_objective` (the
+ * (its prototype is declared below, so the compiler checks a plugin's
+ * definition) which returns a pointer to a `static const cliplab_objective` (the
  * descriptor). The descriptor names the objective, lists its parameters and
  * points to `eval`, which computes the per-sample surrogate L(r, A) (a quantity
  * the trainer MAXIMISES; the training loss is -mean(L)) and dL/dr.
@@ -75,7 +76,8 @@
  * conformance check `host objective check` tests that it does).
  *
  * Versioning. CLIPLAB_ABI_MAJOR changes only with a breaking change; the host
- * refuses a plugin whose abi_major differs from its own. Minor versions only
+ * loads a plugin only when cliplab_abi_version_is_compatible() (below) says so
+ * for the plugin's abi_major and abi_minor. Minor versions only
  * APPEND fields to the end of a struct, never reorder, resize or remove one.
  * Each versioned struct carries its own size (`struct_size`, and
  * `param_desc_size` for the elements of the parameter table), set by whoever
@@ -96,6 +98,7 @@
 #ifndef CLIPLAB_OBJECTIVE_H
 #define CLIPLAB_OBJECTIVE_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -203,6 +206,33 @@ typedef struct cliplab_objective {
 
 /* Type of the exported entry symbol. Returns a pointer to a static. */
 typedef const cliplab_objective *(*cliplab_objective_entry_fn)(void);
+
+/*
+ * The entry point every plugin defines (and the host looks up by name,
+ * CLIPLAB_OBJECTIVE_ENTRY_SYMBOL). Declared here so that the C compiler
+ * checks a plugin's definition against this prototype: define it as
+ *
+ *     CLIPLAB_EXPORT const cliplab_objective *cliplab_objective_entry(void) {
+ *         return &DESCRIPTOR;
+ *     }
+ */
+CLIPLAB_EXPORT const cliplab_objective *cliplab_objective_entry(void);
+
+/*
+ * Whether a host built with this header can use a plugin whose descriptor
+ * reports abi_major.abi_minor. This function is the versioning rule; the
+ * host's loader applies the same rule (abi::ffi::abi_version_is_compatible,
+ * tied to this function by abi/tests/version_compat.rs).
+ *
+ * Only the major version decides. Within one major version the minor version
+ * never makes a plugin unusable: a newer plugin's structs only append fields
+ * the host does not read, and for an older plugin the host checks struct_size
+ * before reading a field that a later minor version appended.
+ */
+static inline bool cliplab_abi_version_is_compatible(uint32_t abi_major, uint32_t abi_minor) {
+    (void)abi_minor;
+    return abi_major == CLIPLAB_ABI_MAJOR;
+}
 
 #ifdef __cplusplus
 }

@@ -6,12 +6,26 @@
 
 use std::ffi::c_char;
 
-/// ABI major version: a plugin with another major is refused.
+/// ABI major version: a plugin with another major is refused (see
+/// [`abi_version_is_compatible`]).
 pub const ABI_MAJOR: u32 = 1;
 /// ABI minor version: later minors only append struct fields.
 pub const ABI_MINOR: u32 = 0;
 /// The one symbol a plugin exports, NUL-terminated for `dlsym`.
 pub const ENTRY_SYMBOL: &[u8] = b"cliplab_objective_entry\0";
+
+/// Whether this host can use a plugin whose descriptor reports
+/// `abi_major.abi_minor`: the header's `cliplab_abi_version_is_compatible()`,
+/// which is the rule; `abi/tests/version_compat.rs` compares the two on a
+/// table of versions.
+///
+/// Only the major version decides: within one major, a newer plugin only
+/// appends struct fields this host does not read, and for an older one the
+/// host checks `struct_size` before reading an appended field.
+pub const fn abi_version_is_compatible(abi_major: u32, abi_minor: u32) -> bool {
+    let _ = abi_minor;
+    abi_major == ABI_MAJOR
+}
 
 /// `eval`'s return codes.
 pub type Status = i32;

@@ -38,7 +38,7 @@ pub enum LoadError {
     )]
     NullDescriptor { path: PathBuf },
     #[error(
-        "plugin {path}: built for ABI major version {found}, this host speaks {expected}; rebuild the plugin against the current abi/include/cliplab_objective.h"
+        "plugin {path}: built for ABI major version {found}, this host speaks {expected} (cliplab_abi_version_is_compatible() is false); rebuild the plugin against the current abi/include/cliplab_objective.h"
     )]
     AbiMajorMismatch {
         path: PathBuf,
@@ -157,7 +157,7 @@ impl Objective {
                 std::ptr::addr_of!((*descriptor).struct_size).read(),
             )
         };
-        if major != ffi::ABI_MAJOR {
+        if !ffi::abi_version_is_compatible(major, minor) {
             return Err(LoadError::AbiMajorMismatch {
                 path: shown,
                 found: major,

@@ -45,7 +45,14 @@ fn compile(dir: &Path, name: &str, source: &str, link: bool) -> (Output, std::pa
         .try_get_compiler()
         .expect("a C compiler (cc) is needed for this test");
     let mut cmd = compiler.to_command();
-    cmd.args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I", ffi::HEADER_DIR]);
+    cmd.args([
+        "-std=c11",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-I",
+        ffi::HEADER_DIR,
+    ]);
     if !link {
         cmd.arg("-c");
     }
@@ -138,6 +145,9 @@ fn the_header_prototype_checks_the_entry_signature() {
             !output.status.success(),
             "{name}: a wrong entry signature must not compile"
         );
-        assert!(stderr.contains("cliplab_objective_entry"), "{name}: {stderr}");
+        assert!(
+            stderr.contains("cliplab_objective_entry"),
+            "{name}: {stderr}"
+        );
     }
 }

@@ -84,8 +84,13 @@ CLIPLAB_EXPORT const cliplab_objective *cliplab_objective_entry(void) { return &
 
 /// Compiles the bad plugin with `defines` into `dir/lib<stem>.so`.
 pub fn build(dir: &Path, stem: &str, defines: &[&str]) -> PathBuf {
+    build_source(dir, stem, BAD_PLUGIN_C, defines)
+}
+
+/// Compiles the C plugin `code` with `defines` into `dir/lib<stem>.so`.
+pub fn build_source(dir: &Path, stem: &str, code: &str, defines: &[&str]) -> PathBuf {
     let source = dir.join(format!("{stem}.c"));
-    std::fs::write(&source, BAD_PLUGIN_C).unwrap();
+    std::fs::write(&source, code).unwrap();
     let lib = dir.join(format!("lib{stem}.so"));
     let compiler = cc::Build::new()
         .target(abi::BUILD_TARGET)

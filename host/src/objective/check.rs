@@ -38,11 +38,15 @@ const THREADS: usize = 8;
 
 /// Runs every check on `objective`.
 pub fn run_checks(objective: &Objective) -> Vec<CheckOutcome> {
-    let sets = parameter_sets(objective);
+    let probes: Vec<Probe> = parameter_sets(objective)
+        .into_iter()
+        .map(|set| Probe::new(objective, set))
+        .collect();
     vec![
-        check_finite(objective, &sets),
-        check_derivative(objective, &sets),
-        check_continuity(objective, &sets),
+        check_finite(objective, &probes),
+        check_zero_advantage(objective, &probes),
+        check_derivative(objective, &probes),
+        check_continuity(objective, &probes),
         check_threads(objective),
         check_invalid_params(objective),
     ]
@@ -81,6 +85,85 @@ fn parameter_sets(objective: &Objective) -> Vec<Vec<f64>> {
     sets.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
     sets.dedup();
     sets
+}
+
+/// One parameter set and the ratios where a plugin's branches meet for it:
+/// r = 1 (where every update starts), the clip borders 1 - e and 1 + e when
+/// the plugin has an `eps` parameter (the SDK's name for the clip range), and
+/// every place where the active-clip flag changes for A = +-1 on [0.001, 5],
+/// so that borders under other names are found too. `dense` holds the ratios
+/// packed around those points, where a hole in a branch is most likely and a
+/// coarse grid steps over it.
+struct Probe {
+    set: Vec<f64>,
+    centres: Vec<f32>,
+    dense: Vec<f32>,
+}
+
+impl Probe {
+    fn new(objective: &Objective, set: Vec<f64>) -> Probe {
+        let mut centres = vec![1.0f32];
+        if let Some(eps) = objective
+            .params()
+            .iter()
+            .position(|p| p.name == "eps")
+            .map(|i| set[i])
+        {
+            centres.extend([(1.0 - eps) as f32, (1.0 + eps) as f32]);
+        }
+        // A plugin that fails here fails the finite check, which reports it.
+        for adv in [-1.0f32, 1.0] {
+            centres.extend(flag_changes(objective, &set, adv).unwrap_or_default());
+        }
+        centres.retain(|c| *c > 0.0 && c.is_finite());
+        sort_dedup(&mut centres);
+        let dense = dense_ratios(&centres);
+        Probe {
+            set,
+            centres,
+            dense,
+        }
+    }
+
+    /// The distance from `r` to the nearest centre.
+    fn distance(&self, r: f64) -> f64 {
+        self.centres
+            .iter()
+            .map(|&c| (r - f64::from(c)).abs())
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+fn sort_dedup(values: &mut Vec<f32>) {
+    values.sort_by(f32::total_cmp);
+    values.dedup();
+}
+
+/// Ratios around each centre c: c and its 8 nearest f32 neighbours on each
+/// side, c +- 10^-k for k = 1..7, and c +- m 1e-5 and c +- m 1e-4 for
+/// m = 1..20 (so every interval (c, c + 1e-4), (c - 1e-4, c) holds ten
+/// points). Only positive ratios are kept.
+fn dense_ratios(centres: &[f32]) -> Vec<f32> {
+    let mut out = Vec::new();
+    for &c in centres {
+        let (mut up, mut down) = (c, c);
+        out.push(c);
+        for _ in 0..8 {
+            up = up.next_up();
+            down = down.next_down();
+            out.extend([up, down]);
+        }
+        let c = f64::from(c);
+        let mut offsets: Vec<f64> = (1..=7).map(|k| 10f64.powi(-k)).collect();
+        offsets.extend((1..=20).map(|m| m as f64 * 1e-5));
+        offsets.extend((1..=20).map(|m| m as f64 * 1e-4));
+        for d in offsets {
+            out.extend([(c + d) as f32, (c - d) as f32]);
+        }
+    }
+    out.retain(|r| *r > 0.0 && r.is_finite());
+    sort_dedup(&mut out);
+    out
 }
 
 fn show(objective: &Objective, params: &[f64]) -> String {
@@ -127,56 +210,115 @@ fn log_grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-fn check_finite(objective: &Objective, sets: &[Vec<f64>]) -> CheckOutcome {
+/// The coarse grid of the continuity check and of the border search.
+fn continuity_grid() -> Vec<f32> {
+    (1..=5000).map(|i| (i as f64 * 1e-3) as f32).collect()
+}
+
+/// Every ratio of the finite and zero-advantage checks for one probe: a log
+/// grid over [1e-6, 100], a linear one over [0.5, 1.5], the extremes, and the
+/// probe's dense ratios.
+fn sweep_ratios(probe: &Probe) -> Vec<f32> {
     let mut ratios: Vec<f32> = log_grid(1e-6, 100.0, 2000)
         .into_iter()
         .map(|r| r as f32)
         .collect();
     ratios.extend((0..=2000).map(|i| 0.5 + i as f32 / 2000.0));
     ratios.extend([1e-6, 1.0, 100.0]);
-    let (r, a): (Vec<f32>, Vec<f32>) = ADVANTAGES
-        .iter()
-        .flat_map(|&a| ratios.iter().map(move |&r| (r, a)))
-        .unzip();
-    let problems: Vec<String> = sets
-        .iter()
-        .filter_map(|set| {
-            eval(objective, &r, &a, set)
-                .err()
-                .map(|e| format!("with {}: {e}", show(objective, set)))
-        })
-        .collect();
+    ratios.extend_from_slice(&probe.dense);
+    sort_dedup(&mut ratios);
+    ratios
+}
+
+fn check_finite(objective: &Objective, probes: &[Probe]) -> CheckOutcome {
+    let mut problems = Vec::new();
+    let mut points = 0usize;
+    for probe in probes {
+        let ratios = sweep_ratios(probe);
+        let (r, a): (Vec<f32>, Vec<f32>) = ADVANTAGES
+            .iter()
+            .flat_map(|&a| ratios.iter().map(move |&r| (r, a)))
+            .unzip();
+        points += r.len();
+        if let Err(e) = eval(objective, &r, &a, &probe.set) {
+            problems.push(format!("with {}: {e}", show(objective, &probe.set)));
+        }
+    }
     CheckOutcome::new(
         "finite",
         problems,
         format!(
-            "L and dL/dr finite at {} points (r in [1e-6, 100], A in {ADVANTAGES:?}) for {} parameter sets",
-            r.len(),
-            sets.len()
+            "L and dL/dr finite at {points} points (r in [1e-6, 100], packed around r = 1 and each clip border; A in {ADVANTAGES:?}) over {} parameter sets",
+            probes.len()
         ),
     )
 }
 
-fn check_derivative(objective: &Objective, sets: &[Vec<f64>]) -> CheckOutcome {
-    let mut centres = log_grid(1e-2, 100.0, 400);
-    centres.extend((0..=600).map(|i| 0.5 + 1.5 * i as f64 / 600.0));
+/// The built-ins' convention (docs/spec/objectives.md): A == 0 gives L = 0,
+/// dL/dr = 0 and an inactive clip, whatever r. Checked for +0 and -0.
+fn check_zero_advantage(objective: &Objective, probes: &[Probe]) -> CheckOutcome {
+    let mut problems = Vec::new();
+    let mut points = 0usize;
+    for probe in probes {
+        let ratios = sweep_ratios(probe);
+        for zero in [0.0f32, -0.0] {
+            let a = vec![zero; ratios.len()];
+            points += ratios.len();
+            let batch = match eval(objective, &ratios, &a, &probe.set) {
+                Ok(b) => b,
+                Err(e) => {
+                    problems.push(format!("with {}: {e}", show(objective, &probe.set)));
+                    continue;
+                }
+            };
+            for (i, &r) in ratios.iter().enumerate() {
+                let (l, d, act) = (batch.loss[i], batch.dloss[i], batch.active[i]);
+                if l != 0.0 || d != 0.0 || act != 0 {
+                    problems.push(format!(
+                        "with {}: at r = {r}, A = {zero}: L = {l}, dL/dr = {d}, active = {act}; A = 0 must give L = 0, dL/dr = 0 and active = 0",
+                        show(objective, &probe.set)
+                    ));
+                }
+            }
+        }
+    }
+    CheckOutcome::new(
+        "zero-advantage",
+        problems,
+        format!("A = 0 (and -0) gives L = 0, dL/dr = 0, active = 0 at {points} points"),
+    )
+}
+
+fn check_derivative(objective: &Objective, probes: &[Probe]) -> CheckOutcome {
+    let mut coarse = log_grid(1e-2, 100.0, 400);
+    coarse.extend((0..=600).map(|i| 0.5 + 1.5 * i as f64 / 600.0));
     let signs = [-2.0f32, -0.5, 0.5, 2.0];
     let mut problems = Vec::new();
     let mut compared = 0usize;
-    for set in sets {
+    for probe in probes {
+        // (centre, step) pairs: the coarse grid with a relative step of 1e-3;
+        // the dense ratios with a step that reaches at most halfway to the
+        // nearest branch point (but at least 1e-5, below which f32 rounding
+        // swamps the difference; a step across a flagged kink is skipped).
+        let mut centres: Vec<(f64, f64)> = coarse.iter().map(|&c| (c, 1e-3 * c)).collect();
+        centres.extend(probe.dense.iter().map(|&c| {
+            let c = f64::from(c);
+            let h = (probe.distance(c) / 2.0).min(1e-3 * c).max(1e-5);
+            (c, h)
+        }));
+        centres.retain(|&(c, h)| c - h > 0.0);
         let mut r = Vec::new();
         let mut a = Vec::new();
         for &adv in &signs {
-            for &c in &centres {
-                let h = 1e-3 * c;
+            for &(c, h) in &centres {
                 r.extend([(c - h) as f32, c as f32, (c + h) as f32]);
                 a.extend([adv; 3]);
             }
         }
-        let batch = match eval(objective, &r, &a, set) {
+        let batch = match eval(objective, &r, &a, &probe.set) {
             Ok(b) => b,
             Err(e) => {
-                problems.push(format!("with {}: {e}", show(objective, set)));
+                problems.push(format!("with {}: {e}", show(objective, &probe.set)));
                 continue;
             }
         };
@@ -195,7 +337,7 @@ fn check_derivative(objective: &Objective, sets: &[Vec<f64>]) -> CheckOutcome {
             if (fd - d).abs() > 2e-3 * (1.0 + d.abs()) + rounding {
                 problems.push(format!(
                     "with {}: at r = {}, A = {}: dL/dr = {d} but central difference gives {fd}",
-                    show(objective, set),
+                    show(objective, &probe.set),
                     r[i + 1],
                     a[i + 1]
                 ));
@@ -205,8 +347,24 @@ fn check_derivative(objective: &Objective, sets: &[Vec<f64>]) -> CheckOutcome {
     CheckOutcome::new(
         "derivative",
         problems,
-        format!("dL/dr matches central differences at {compared} points away from branch changes"),
+        format!(
+            "dL/dr matches central differences at {compared} points (packed around r = 1 and each clip border) away from branch changes"
+        ),
     )
+}
+
+/// Where the active flag changes on the continuity grid for advantage `adv`:
+/// for each change, the last f32 with the left-hand flag.
+fn flag_changes(objective: &Objective, set: &[f64], adv: f32) -> Result<Vec<f32>, String> {
+    let ratios = continuity_grid();
+    let batch = eval(objective, &ratios, &vec![adv; ratios.len()], set)?;
+    let mut changes = Vec::new();
+    for i in 0..ratios.len() - 1 {
+        if batch.active[i] != batch.active[i + 1] {
+            changes.push(bisect_flip(objective, set, adv, ratios[i], ratios[i + 1])?);
+        }
+    }
+    Ok(changes)
 }
 
 /// The largest f32 in [lo, hi) whose active flag equals `flag_lo`, by
@@ -221,14 +379,7 @@ fn bisect_flip(
     let flag = |r: f32| eval(objective, &[r], &[adv], set).map(|b| b.active[0]);
     let flag_lo = flag(lo)?;
     while lo.next_up() < hi {
-        let mid = lo + (hi - lo) / 2.0;
-        let mid = if mid <= lo {
-            lo.next_up()
-        } else if mid >= hi {
-            hi.next_down()
-        } else {
-            mid
-        };
+        let mid = midpoint(lo, hi);
         if flag(mid)? == flag_lo {
             lo = mid;
         } else {
@@ -238,57 +389,96 @@ fn bisect_flip(
     Ok(lo)
 }
 
-fn check_continuity(objective: &Objective, sets: &[Vec<f64>]) -> CheckOutcome {
-    let step = 1e-3f64;
-    let ratios: Vec<f32> = (1..=5000).map(|i| (i as f64 * step) as f32).collect();
+/// An f32 strictly between `lo` and `hi` (which are at least two f32 apart).
+fn midpoint(lo: f32, hi: f32) -> f32 {
+    let mid = lo + (hi - lo) / 2.0;
+    if mid <= lo {
+        lo.next_up()
+    } else if mid >= hi {
+        hi.next_down()
+    } else {
+        mid
+    }
+}
+
+/// How far apart L may be at two neighbouring f32 ratios: a continuous L
+/// moves by a few of its own ulps there; 1e-5 relative is far above that and
+/// far below any jump worth reporting.
+fn jump_tolerance(l: f64) -> f64 {
+    1e-5 * (1.0 + l.abs())
+}
+
+/// Whether L jumps in [lo, hi], judged on L alone: repeatedly halves the
+/// interval, keeping the half over which L changes more, until the two ends
+/// are neighbouring f32s. A continuous L then changes by next to nothing;
+/// a jump keeps its full size at every level. Returns the jump's ends.
+fn refine_jump(
+    objective: &Objective,
+    set: &[f64],
+    adv: f32,
+    mut lo: f32,
+    mut hi: f32,
+) -> Result<Option<(f32, f64, f64)>, String> {
+    let loss = |r: &[f32]| -> Result<Vec<f64>, String> {
+        let b = eval(objective, r, &vec![adv; r.len()], set)?;
+        Ok(b.loss.iter().map(|&l| f64::from(l)).collect())
+    };
+    let ends = loss(&[lo, hi])?;
+    let (mut l_lo, mut l_hi) = (ends[0], ends[1]);
+    while lo.next_up() < hi {
+        let mid = midpoint(lo, hi);
+        let l_mid = loss(&[mid])?[0];
+        if (l_mid - l_lo).abs() >= (l_hi - l_mid).abs() {
+            (hi, l_hi) = (mid, l_mid);
+        } else {
+            (lo, l_lo) = (mid, l_mid);
+        }
+    }
+    Ok(((l_hi - l_lo).abs() > jump_tolerance(l_lo)).then_some((lo, l_lo, l_hi)))
+}
+
+/// Continuity of L in r, judged on L alone (a plugin's own dL/dr is what the
+/// derivative check tests, so it must not decide here). On the grid (step
+/// 1e-3 on [0.001, 5], plus the dense ratios) an interval is a suspect when L
+/// changes over it much faster than over both neighbouring intervals, or
+/// when the active flag changes in it; each suspect is then refined down to
+/// neighbouring f32s, and only a change that survives is a jump.
+fn check_continuity(objective: &Objective, probes: &[Probe]) -> CheckOutcome {
     let mut problems = Vec::new();
-    let mut borders = 0usize;
-    for set in sets {
+    let mut suspects = 0usize;
+    for probe in probes {
+        let mut ratios = continuity_grid();
+        ratios.extend(probe.dense.iter().filter(|&&r| r <= 5.0));
+        sort_dedup(&mut ratios);
         for adv in [-2.0f32, -1.0, 1.0, 2.0] {
             let a = vec![adv; ratios.len()];
-            let batch = match eval(objective, &ratios, &a, set) {
+            let batch = match eval(objective, &ratios, &a, &probe.set) {
                 Ok(b) => b,
                 Err(e) => {
-                    problems.push(format!("with {}: {e}", show(objective, set)));
+                    problems.push(format!("with {}: {e}", show(objective, &probe.set)));
                     continue;
                 }
             };
-            for i in 0..ratios.len() - 1 {
-                let (l0, l1) = (f64::from(batch.loss[i]), f64::from(batch.loss[i + 1]));
-                let slope = f64::from(batch.dloss[i].abs().max(batch.dloss[i + 1].abs()));
+            let l: Vec<f64> = batch.loss.iter().map(|&v| f64::from(v)).collect();
+            let slope = |i: usize| (l[i + 1] - l[i]).abs() / f64::from(ratios[i + 1] - ratios[i]);
+            let n = ratios.len() - 1;
+            for i in 0..n {
                 let dr = f64::from(ratios[i + 1] - ratios[i]);
-                if (l1 - l0).abs() > 2.0 * slope * dr + 1e-5 * (1.0 + l0.abs()) {
-                    problems.push(format!(
-                        "with {}: A = {adv}: L jumps from {l0} at r = {} to {l1} at r = {}",
-                        show(objective, set),
-                        ratios[i],
-                        ratios[i + 1]
-                    ));
-                }
-                if batch.active[i] == batch.active[i + 1] {
+                let left = if i > 0 { slope(i - 1) } else { 0.0 };
+                let right = if i + 1 < n { slope(i + 1) } else { 0.0 };
+                let steep =
+                    (l[i + 1] - l[i]).abs() > 2.0 * left.max(right) * dr + jump_tolerance(l[i]);
+                if !steep && batch.active[i] == batch.active[i + 1] {
                     continue;
                 }
-                // The branch changes in (r_i, r_i+1): compare L on both sides
-                // of the change, one f32 step apart.
-                borders += 1;
-                let outcome =
-                    bisect_flip(objective, set, adv, ratios[i], ratios[i + 1]).and_then(|left| {
-                        let right = left.next_up();
-                        eval(objective, &[left, right], &[adv, adv], set).map(|b| (left, right, b))
-                    });
-                match outcome {
+                suspects += 1;
+                match refine_jump(objective, &probe.set, adv, ratios[i], ratios[i + 1]) {
                     Err(e) => problems.push(e),
-                    Ok((left, right, b)) => {
-                        let (l0, l1) = (f64::from(b.loss[0]), f64::from(b.loss[1]));
-                        let slope = f64::from(b.dloss[0].abs().max(b.dloss[1].abs()));
-                        let gap = 2.0 * slope * f64::from(right - left) + 1e-5 * (1.0 + l0.abs());
-                        if (l1 - l0).abs() > gap {
-                            problems.push(format!(
-                                "with {}: A = {adv}: L jumps from {l0} to {l1} where the branch changes at r = {left}",
-                                show(objective, set)
-                            ));
-                        }
-                    }
+                    Ok(None) => {}
+                    Ok(Some((at, from, to))) => problems.push(format!(
+                        "with {}: A = {adv}: L jumps from {from} to {to} between r = {at} and the next f32",
+                        show(objective, &probe.set)
+                    )),
                 }
             }
         }
@@ -297,7 +487,7 @@ fn check_continuity(objective: &Objective, sets: &[Vec<f64>]) -> CheckOutcome {
         "continuity",
         problems,
         format!(
-            "L continuous in r on [0.001, 5] (grid step 1e-3) and across {borders} branch changes"
+            "L continuous in r on [0.001, 5] (grid step 1e-3, packed around r = 1 and each clip border): {suspects} steep or branch-changing intervals refined to neighbouring f32s, none a jump"
         ),
     )
 }

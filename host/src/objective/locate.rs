@@ -1,9 +1,10 @@
 //! Where cargo put the workspace's plugin libraries.
 //!
 //! Cargo writes cdylibs to `target/<profile>/`, next to the `host` binary;
-//! test and bench executables live one level down, in `target/<profile>/deps/`.
-//! So the plugins are found from the running executable, which also follows
-//! `CARGO_TARGET_DIR` wherever it points.
+//! test and bench executables live one level down, in `target/<profile>/deps/`,
+//! and examples in `target/<profile>/examples/`. So the plugins are found from
+//! the running executable, which also follows `CARGO_TARGET_DIR` wherever it
+//! points.
 
 use std::path::{Path, PathBuf};
 
@@ -29,7 +30,9 @@ pub fn built_plugin_dir() -> anyhow::Result<PathBuf> {
     if let Some(dir) = exe.parent() {
         // Prefer target/<profile>/ over its deps/ (which holds copies of the
         // cdylibs too, but not the `host` binary under its plain name).
-        if dir.file_name().is_some_and(|n| n == "deps")
+        if dir
+            .file_name()
+            .is_some_and(|n| n == "deps" || n == "examples")
             && let Some(parent) = dir.parent()
         {
             candidates.push(parent.to_path_buf());

@@ -29,6 +29,13 @@
 //! a panic must never cross the `extern "C"` boundary (since Rust 1.81 that
 //! aborts the host). Build plugins with `panic = "unwind"` (the workspace's
 //! release profile does) or nothing can be caught.
+//!
+//! A new plugin crate in this workspace is a `crate-type = ["cdylib"]`
+//! library with a `[profile.release.package.<crate>]` entry in the workspace
+//! `Cargo.toml` (`debug = false`, `strip = "debuginfo"`, as the built-ins
+//! have): the `.so` links its own copy of std, whose debug info would
+//! otherwise make it about 10 MB instead of 0.6 MB. The panic message the
+//! generated `eval` returns needs no debug info.
 
 use std::ffi::{CStr, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};

@@ -41,10 +41,10 @@ fn main() -> anyhow::Result<()> {
     )?;
 
     println!("{:>6} {:>6} {:>10} {:>10} active", "r", "A", "L", "dL/dr");
-    for i in 0..n {
+    for (i, r) in ratio.iter().enumerate() {
         println!(
-            "{:>6} {:>6} {:>10.6} {:>10.6} {}",
-            ratio[i], advantage[i], loss[i], dloss_dr[i], active[i]
+            "{r:>6} {:>6} {:>10.6} {:>10.6} {}",
+            advantage[i], loss[i], dloss_dr[i], active[i]
         );
     }
     // The built-ins' conventions: A = 0 gives L = 0, and the clip is active

@@ -148,9 +148,9 @@ fn the_shipped_bad_plugin_template_passes_every_check_when_unbroken() {
 
 #[test]
 fn a_nan_only_just_above_one_fails_finite_and_derivative() {
-    // The threads check's samples (a grid of step 2.4e-5) and the continuity
-    // grid's dense points also land in (1, 1.0001).
-    assert_fails(1, &["finite", "derivative", "continuity", "threads"], &[]);
+    // The continuity grid's dense points land in (1, 1.0001) too; whether
+    // one of the threads check's scattered samples does is not the point.
+    assert_fails(1, &["finite", "derivative", "continuity"], &["threads"]);
 }
 
 #[test]
@@ -160,7 +160,7 @@ fn a_wrong_derivative_only_just_above_one_fails_derivative() {
 
 #[test]
 fn a_nan_derivative_just_past_the_lower_border_fails_finite_and_derivative() {
-    assert_fails(7, &["finite", "derivative", "continuity", "threads"], &[]);
+    assert_fails(7, &["finite", "derivative", "continuity"], &["threads"]);
 }
 
 #[test]

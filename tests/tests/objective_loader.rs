@@ -344,7 +344,7 @@ fn check_fails_on_a_wrong_derivative() {
     assert!(!wrong.status.success(), "{stdout}");
     assert!(stdout.contains("FAIL derivative"), "{stdout}");
     assert!(
-        stdout.contains("PASS finite") && stdout.contains("1 of 5 checks FAILED"),
+        stdout.contains("PASS finite") && stdout.contains("1 of 6 checks FAILED"),
         "{stdout}"
     );
 }

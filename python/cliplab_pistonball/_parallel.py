@@ -1,0 +1,274 @@
+"""pistonball_v6 as a PettingZoo ParallelEnv, on cliplab's Rust port."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import NamedTuple
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import parallel_to_aec, wrappers
+
+from . import _core
+from ._config import (
+    DEFAULTS,
+    InvalidAction,
+    action_space,
+    actions_to_f32,
+    check_seed,
+    core_args,
+    observation_space,
+)
+
+FPS = 20
+
+
+class Ball(NamedTuple):
+    """The ball's state, named as pymunk's Body (screen pixels, y down)."""
+
+    position: tuple[float, float]
+    velocity: tuple[float, float]
+    angle: float
+    angular_velocity: float
+
+
+class PistonballParallelEnv(ParallelEnv, EzPickle):
+    """PettingZoo's pistonball_v6, with the same constructor arguments and defaults.
+
+    Differences from the reference, all documented in the README:
+
+    * ``obs_mode``: ``"pixels"`` (the reference's 457 x 120 x 3 uint8 crop),
+      ``"pixels64"`` (the paper's 4 stacked 64 x 64 grey frames, 4 x 64 x 64)
+      or ``"vector"`` (15 float32 features per piston).
+    * Observations are always up to date. (The reference paints its screen
+      only when ``render_mode`` is set, so with ``render_mode=None`` its pixel
+      observations never show the ball.)
+    * The physics is rapier2d, not Chipmunk: the same rules, close but not
+      identical trajectories.
+    """
+
+    metadata = {
+        "render_modes": ["human", "rgb_array"],
+        "name": "pistonball_v6",
+        "is_parallelizable": True,
+        "render_fps": FPS,
+    }
+
+    def __init__(
+        self,
+        n_pistons=DEFAULTS["n_pistons"],
+        time_penalty=DEFAULTS["time_penalty"],
+        continuous=DEFAULTS["continuous"],
+        random_drop=DEFAULTS["random_drop"],
+        random_rotate=DEFAULTS["random_rotate"],
+        ball_mass=DEFAULTS["ball_mass"],
+        ball_friction=DEFAULTS["ball_friction"],
+        ball_elasticity=DEFAULTS["ball_elasticity"],
+        max_cycles=DEFAULTS["max_cycles"],
+        render_mode=None,
+        obs_mode=DEFAULTS["obs_mode"],
+    ):
+        args = dict(
+            n_pistons=n_pistons,
+            time_penalty=time_penalty,
+            continuous=continuous,
+            random_drop=random_drop,
+            random_rotate=random_rotate,
+            ball_mass=ball_mass,
+            ball_friction=ball_friction,
+            ball_elasticity=ball_elasticity,
+            max_cycles=max_cycles,
+            obs_mode=obs_mode,
+        )
+        EzPickle.__init__(self, render_mode=render_mode, **args)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode {render_mode!r} is not supported; use None, "
+                + " or ".join(repr(m) for m in self.metadata["render_modes"])
+            )
+        if render_mode == "human":
+            try:
+                import pygame  # noqa: F401
+            except ImportError as e:
+                raise ImportError(
+                    "render_mode='human' opens a pygame window: pip install pygame-ce "
+                    "(or use render_mode='rgb_array')"
+                ) from e
+        self._core = _core.Core(*core_args(**args))
+        self.render_mode = render_mode
+        self.n_pistons = self._core.n_pistons
+        self.continuous = bool(continuous)
+        self.obs_mode = self._core.obs_mode
+        # Read at construction, like the reference's parallel_env (setting it
+        # afterwards, as PettingZoo's parallel_api_test does, changes nothing).
+        self.max_cycles = int(max_cycles)
+
+        self.possible_agents = [f"piston_{i}" for i in range(self.n_pistons)]
+        self.agents = []
+        self.agent_name_mapping = {a: i for i, a in enumerate(self.possible_agents)}
+        self._agent_set = frozenset(self.possible_agents)
+        obs_space = observation_space(self._core)
+        act_space = action_space(self.continuous)
+        # One space object shared by all agents, as the reference does.
+        self.observation_spaces = dict.fromkeys(self.possible_agents, obs_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, act_space)
+        self._obs_dtype = obs_space.dtype
+        self._obs_batch_shape = (self.n_pistons, *obs_space.shape)
+
+        height, width = self._core.frame_size
+        self.screen_height, self.screen_width = height, width
+        self.state_space = spaces.Box(low=0, high=255, shape=(height, width, 3), dtype=np.uint8)
+        # The reference's geometry, for scripted policies written against it.
+        self.wall_width = 40
+        self.piston_width = 40
+
+        self._seeded = False
+        self._screen = None
+
+    def observation_space(self, agent):
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent):
+        return self.action_spaces[agent]
+
+    def _observations(self, flat):
+        batch = flat.view(self._obs_dtype).reshape(self._obs_batch_shape)
+        return dict(zip(self.possible_agents, batch))
+
+    def reset(self, seed=None, options=None):
+        """Starts an episode. ``reset(seed=s)`` starts the episodes of seed s's
+        stream (the first is ``env-pistonball rollout --seed s``'s first);
+        ``reset()`` goes on to the next episode of the stream."""
+        if seed is not None or not self._seeded:
+            flat = self._core.reset(check_seed(seed))
+            self._seeded = True
+        else:
+            flat = self._core.reset(None)
+        self.agents = self.possible_agents[:]
+        observations = self._observations(flat)
+        infos = {a: {} for a in self.agents}
+        if self.render_mode == "human":
+            self.render()
+        return observations, infos
+
+    def step(self, actions):
+        agents = self.agents
+        try:
+            keys = actions.keys()
+        except AttributeError:
+            raise TypeError(
+                f"actions must be a dict {{agent: action}}, got {type(actions).__name__}"
+            ) from None
+        if not agents:
+            if keys:
+                raise InvalidAction(
+                    f"actions for {sorted(keys)} but every agent is done: the episode is "
+                    "over, call reset()"
+                )
+            return {}, {}, {}, {}, {}
+        if keys != self._agent_set:
+            self._refuse_keys(actions)
+        values = [actions[a] for a in agents]
+        flat, rewards, terminated, truncated = self._core.step(
+            actions_to_f32(values, self.continuous, self.n_pistons)
+        )
+        observations = self._observations(flat)
+        rewards = dict(zip(agents, rewards.tolist()))
+        terminations = dict.fromkeys(agents, terminated)
+        truncations = dict.fromkeys(agents, truncated)
+        infos = {a: {} for a in agents}
+        if terminated or truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _refuse_keys(self, actions: Mapping):
+        unknown = [k for k in actions if k not in self._agent_set]
+        if unknown:
+            raise InvalidAction(
+                f"actions for unknown agents {unknown}; the agents are "
+                f"{self.possible_agents[0]} ... {self.possible_agents[-1]}"
+            )
+        missing = [a for a in self.agents if a not in actions]
+        raise InvalidAction(
+            f"no action for {missing}; give one action for every agent in env.agents"
+        )
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "You are calling render method without specifying any render mode."
+            )
+            return None
+        frame = self._core.render().reshape(self.screen_height, self.screen_width, 3)
+        if self.render_mode == "human":
+            self._show(frame)
+            return None
+        return frame
+
+    def _show(self, frame):
+        import pygame
+
+        if self._screen is None:
+            pygame.display.init()
+            self._screen = pygame.display.set_mode((self.screen_width, self.screen_height))
+            pygame.display.set_caption("Pistonball")
+        surface = pygame.surfarray.make_surface(frame.swapaxes(0, 1))
+        self._screen.blit(surface, (0, 0))
+        pygame.event.pump()
+        pygame.display.flip()
+
+    def state(self):
+        """The full frame (H x W x 3 uint8) the pixel observations are cropped from."""
+        return self._core.state().reshape(self.screen_height, self.screen_width, 3)
+
+    def close(self):
+        if self._screen is not None:
+            import pygame
+
+            pygame.display.quit()
+            self._screen = None
+
+    @property
+    def ball(self):
+        """The ball now: ``env.unwrapped.ball.position[0]`` as in the reference."""
+        x, y, vx, vy, angle, angvel = self._core.ball()
+        return Ball((x, y), (vx, vy), angle, angvel)
+
+    @property
+    def piston_y(self):
+        """Each piston's body y in screen pixels (its top surface is y - 5)."""
+        return self._core.piston_y()
+
+    @property
+    def frames(self):
+        """Cycles done in this episode."""
+        return self._core.frames
+
+    def __str__(self):
+        return self.metadata["name"]
+
+
+def parallel_env(**kwargs):
+    """pistonball_v6.parallel_env: the ParallelEnv (natively parallel here)."""
+    return PistonballParallelEnv(**kwargs)
+
+
+def raw_env(**kwargs):
+    """pistonball_v6.raw_env: the AEC environment, through PettingZoo's parallel_to_aec."""
+    return parallel_to_aec(parallel_env(**kwargs))
+
+
+def env(**kwargs):
+    """pistonball_v6.env: raw_env with the reference's wrappers (clip continuous
+    actions, assert discrete ones are in the action space, enforce call order)."""
+    aec = raw_env(**kwargs)
+    if aec.unwrapped.continuous:
+        aec = wrappers.ClipOutOfBoundsWrapper(aec)
+    else:
+        aec = wrappers.AssertOutOfBoundsWrapper(aec)
+    return wrappers.OrderEnforcingWrapper(aec)

@@ -1,0 +1,33 @@
+"""Shared setup of the cliplab_pistonball tests.
+
+Run by `cargo test --release -p cliplab-tests --test python_package` (which
+builds and installs the package into the project venv first), or by hand:
+
+    PY=$(scripts/python-venv.sh)
+    $PY -m maturin build --release --locked -m python/Cargo.toml -i $PY --out target/python-wheels
+    $PY -m pip install --no-deps --force-reinstall target/python-wheels/cliplab_pistonball-*.whl
+    $PY -m pytest python/tests
+"""
+
+import os
+from pathlib import Path
+
+import pytest
+
+# pygame (render_mode="human", the reference env) without a display.
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="session")
+def env_pistonball_bin():
+    """The env-pistonball binary that the statistics are compared with."""
+    path = Path(os.environ.get("CLIPLAB_ENV_PISTONBALL", REPO / "target/release/env-pistonball"))
+    if not path.is_file():
+        pytest.fail(
+            f"{path} is missing: build it first (cargo build --release -p env_pistonball), "
+            "or point CLIPLAB_ENV_PISTONBALL at it"
+        )
+    return path

@@ -108,8 +108,8 @@ def actions_to_f32(values, continuous, n):
     """
     try:
         arr = np.asarray(values)
-    except ValueError as e:  # ragged: some actions have other shapes
-        raise InvalidAction(f"actions of different shapes: {e}") from None
+    except ValueError:  # ragged: some actions have other shapes
+        raise InvalidAction(_first_bad(values, continuous)) from None
     if continuous:
         if arr.dtype.kind not in "fiu" or arr.size != n or arr.shape not in ((n,), (n, 1)):
             raise InvalidAction(_first_bad(values, continuous))

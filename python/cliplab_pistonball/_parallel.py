@@ -163,6 +163,8 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
                 f"actions must be a dict {{agent: action}}, got {type(actions).__name__}"
             ) from None
         if not agents:
+            if not self._seeded:
+                raise ValueError("call reset() before step()")
             if keys:
                 raise InvalidAction(
                     f"actions for {sorted(keys)} but every agent is done: the episode is "

@@ -1,0 +1,110 @@
+//! The Python package (`python/`, import name `cliplab_pistonball`) passes its
+//! pytest suite: PettingZoo's own API tests, bad input, determinism, the
+//! statistics against `env-pistonball rollout`, SuperSuit.
+//!
+//! This test makes or reuses the project venv (`scripts/python-venv.sh`),
+//! builds the wheel with maturin in the workspace's target directory (only
+//! pyo3, numpy and the package's crate compile again: maturin builds them with
+//! `PYO3_BUILD_EXTENSION_MODULE` set), installs it into the venv and runs
+//! pytest. Any failing step fails the test with its output; nothing is skipped.
+//! It needs the release build first (`cargo build --workspace --release`),
+//! for `env-pistonball`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// target/release, the folder above this test's deps/.
+fn release_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test's own path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("the test runs from target/release/deps")
+        .to_path_buf()
+}
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is inside the repository")
+        .to_path_buf()
+}
+
+/// Runs `command` to completion; panics with its output unless it succeeds.
+fn run(what: &str, command: &mut Command) -> String {
+    let out = command
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot start it: {e}"));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n--- stdout\n{stdout}\n--- stderr\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn python_package_passes_its_tests() {
+    let root = repo_root();
+    let env_pistonball = release_dir().join("env-pistonball");
+    assert!(
+        env_pistonball.is_file(),
+        "{} is missing: run `cargo build --workspace --release` first",
+        env_pistonball.display()
+    );
+
+    let venv_script = root.join("scripts/python-venv.sh");
+    let python = run(
+        "scripts/python-venv.sh",
+        Command::new("bash").arg(&venv_script).current_dir(&root),
+    );
+    let python = python.trim().to_string();
+    assert!(
+        Path::new(&python).is_file(),
+        "scripts/python-venv.sh printed `{python}`, not a python"
+    );
+
+    let wheels = release_dir()
+        .parent()
+        .expect("target/ above target/release")
+        .join("python-wheels");
+    // Only this build's wheel may be installed.
+    let _ = std::fs::remove_dir_all(&wheels);
+    run(
+        "maturin build",
+        Command::new(&python)
+            .args(["-m", "maturin", "build", "--release", "--locked"])
+            .args(["-m", "python/Cargo.toml", "-i", &python, "--out"])
+            .arg(&wheels)
+            .current_dir(&root),
+    );
+    let wheel: Vec<PathBuf> = std::fs::read_dir(&wheels)
+        .expect("maturin's output folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "whl"))
+        .collect();
+    assert_eq!(wheel.len(), 1, "expected one wheel in {}", wheels.display());
+    run(
+        "pip install of the wheel",
+        Command::new(&python)
+            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
+            .args(["--no-deps", "--force-reinstall"])
+            .arg(&wheel[0])
+            .current_dir(&root),
+    );
+
+    // pytest's own output goes to this test's output (its summary line
+    // included), and its exit status decides.
+    let status = Command::new(&python)
+        .args(["-m", "pytest", "-p", "no:cacheprovider", "-q", "python/tests"])
+        .env("CLIPLAB_ENV_PISTONBALL", &env_pistonball)
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .current_dir(&root)
+        .status()
+        .expect("pytest starts");
+    assert!(
+        status.success(),
+        "pytest on python/tests failed ({status}); its output is above"
+    );
+}

@@ -257,7 +257,12 @@ impl Core {
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray1<'py, f32>,
-    ) -> PyResult<(Bound<'py, PyArray1<u8>>, Bound<'py, PyArray1<f32>>, bool, bool)> {
+    ) -> PyResult<(
+        Bound<'py, PyArray1<u8>>,
+        Bound<'py, PyArray1<f32>>,
+        bool,
+        bool,
+    )> {
         let mut broken = self.broken;
         let result = guarded("step", &mut broken, || {
             let actions = actions
@@ -416,11 +421,15 @@ impl VecCore {
         let rewards = self.rewards.bind(py);
         let terminated = self.terminated.bind(py);
         let truncated = self.truncated.bind(py);
-        let mut obs = obs.try_readwrite().map_err(|e| not_writeable("observation", e))?;
+        let mut obs = obs
+            .try_readwrite()
+            .map_err(|e| not_writeable("observation", e))?;
         let mut final_obs = final_obs
             .try_readwrite()
             .map_err(|e| not_writeable("final observation", e))?;
-        let mut rewards = rewards.try_readwrite().map_err(|e| not_writeable("reward", e))?;
+        let mut rewards = rewards
+            .try_readwrite()
+            .map_err(|e| not_writeable("reward", e))?;
         let mut terminated = terminated
             .try_readwrite()
             .map_err(|e| not_writeable("termination", e))?;
@@ -428,11 +437,15 @@ impl VecCore {
             .try_readwrite()
             .map_err(|e| not_writeable("truncation", e))?;
         let buffers = StepBuffers {
-            obs: obs.as_slice_mut().map_err(|e| not_writeable("observation", e))?,
+            obs: obs
+                .as_slice_mut()
+                .map_err(|e| not_writeable("observation", e))?,
             final_obs: final_obs
                 .as_slice_mut()
                 .map_err(|e| not_writeable("final observation", e))?,
-            rewards: rewards.as_slice_mut().map_err(|e| not_writeable("reward", e))?,
+            rewards: rewards
+                .as_slice_mut()
+                .map_err(|e| not_writeable("reward", e))?,
             terminated: terminated
                 .as_slice_mut()
                 .map_err(|e| not_writeable("termination", e))?,
@@ -450,13 +463,21 @@ impl VecCore {
         let ret = self.episode_return.bind(py);
         let len = self.episode_length.bind(py);
         let success = self.episode_success.bind(py);
-        let mut ret = ret.try_readwrite().map_err(|e| not_writeable("episode", e))?;
-        let mut len = len.try_readwrite().map_err(|e| not_writeable("episode", e))?;
+        let mut ret = ret
+            .try_readwrite()
+            .map_err(|e| not_writeable("episode", e))?;
+        let mut len = len
+            .try_readwrite()
+            .map_err(|e| not_writeable("episode", e))?;
         let mut success = success
             .try_readwrite()
             .map_err(|e| not_writeable("episode", e))?;
-        let ret = ret.as_slice_mut().map_err(|e| not_writeable("episode", e))?;
-        let len = len.as_slice_mut().map_err(|e| not_writeable("episode", e))?;
+        let ret = ret
+            .as_slice_mut()
+            .map_err(|e| not_writeable("episode", e))?;
+        let len = len
+            .as_slice_mut()
+            .map_err(|e| not_writeable("episode", e))?;
         let success = success
             .as_slice_mut()
             .map_err(|e| not_writeable("episode", e))?;

@@ -88,7 +88,13 @@ fn python_package_passes_its_tests() {
     run(
         "pip install of the wheel",
         Command::new(&python)
-            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
             .args(["--no-deps", "--force-reinstall"])
             .arg(&wheel[0])
             .current_dir(&root),
@@ -97,7 +103,14 @@ fn python_package_passes_its_tests() {
     // pytest's own output goes to this test's output (its summary line
     // included), and its exit status decides.
     let status = Command::new(&python)
-        .args(["-m", "pytest", "-p", "no:cacheprovider", "-q", "python/tests"])
+        .args([
+            "-m",
+            "pytest",
+            "-p",
+            "no:cacheprovider",
+            "-q",
+            "python/tests",
+        ])
         .env("CLIPLAB_ENV_PISTONBALL", &env_pistonball)
         .env("PYTHONDONTWRITEBYTECODE", "1")
         .current_dir(&root)

@@ -124,7 +124,12 @@ class VectorPistonball:
             expected = f"integers 0, 1 or 2 of shape ({e}, {n})"
         if not ok:
             raise InvalidAction(f"actions must be {expected}; got dtype {a.dtype}, shape {a.shape}")
-        self._core.step(np.ascontiguousarray(a.reshape(e * n), dtype=np.float32))
+        try:
+            self._core.step(np.ascontiguousarray(a.reshape(e * n), dtype=np.float32))
+        except ValueError as err:
+            if str(err).startswith("the action"):  # the Rust side names the bad action
+                raise InvalidAction(str(err)) from None
+            raise
         done = self.terminations | self.truncations
         infos = {
             "final_observation": self.final_observations,

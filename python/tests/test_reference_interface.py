@@ -72,3 +72,18 @@ def test_scripted_policies_see_the_ball_as_in_the_reference():
     assert u.ball.velocity == (0, 0) and u.ball.angle == 0
     assert u.wall_width == 40 and u.piston_width == 40
     assert [u.agent_name_mapping[a] for a in env.possible_agents] == list(range(20))
+
+
+def test_pickles_like_the_reference():
+    """EzPickle, as pistonball_v6: a copy is a fresh environment with the same arguments
+    (what multiprocessing vector wrappers rely on)."""
+    import pickle
+
+    env = cp.parallel_env(n_pistons=7, continuous=False, obs_mode="vector", max_cycles=30)
+    env.reset(seed=5)
+    copy = pickle.loads(pickle.dumps(env))
+    assert copy.n_pistons == 7 and copy.max_cycles == 30 and not copy.continuous
+    a, _ = env.reset(seed=8)
+    b, _ = copy.reset(seed=8)
+    for agent in a:
+        np.testing.assert_array_equal(a[agent], b[agent])

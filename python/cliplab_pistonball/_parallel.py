@@ -174,9 +174,14 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
         if keys != self._agent_set:
             self._refuse_keys(actions)
         values = [actions[a] for a in agents]
-        flat, rewards, terminated, truncated = self._core.step(
-            actions_to_f32(values, self.continuous, self.n_pistons)
-        )
+        try:
+            flat, rewards, terminated, truncated = self._core.step(
+                actions_to_f32(values, self.continuous, self.n_pistons)
+            )
+        except ValueError as err:
+            if str(err).startswith("the action"):  # the Rust side names the bad action
+                raise InvalidAction(str(err)) from None
+            raise
         observations = self._observations(flat)
         rewards = dict(zip(agents, rewards.tolist()))
         terminations = dict.fromkeys(agents, terminated)

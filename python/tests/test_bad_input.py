@@ -58,7 +58,7 @@ def test_bad_continuous_action(action, match):
     env = started(continuous=True)
     actions = {a: np.zeros(1, dtype=np.float32) for a in env.agents}
     actions["piston_2"] = action
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(cp.InvalidAction, match=match):
         env.step(actions)
 
 

@@ -137,6 +137,14 @@ fn not_writeable(what: &str, e: impl std::fmt::Display) -> PyErr {
     ))
 }
 
+/// What `Core.step` returns: observations (flat bytes), rewards, terminated, truncated.
+type StepResult<'py> = (
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<f32>>,
+    bool,
+    bool,
+);
+
 /// One Pistonball environment.
 #[pyclass(module = "cliplab_pistonball._core")]
 struct Core {
@@ -257,12 +265,7 @@ impl Core {
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray1<'py, f32>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<u8>>,
-        Bound<'py, PyArray1<f32>>,
-        bool,
-        bool,
-    )> {
+    ) -> PyResult<StepResult<'py>> {
         let mut broken = self.broken;
         let result = guarded("step", &mut broken, || {
             let actions = actions

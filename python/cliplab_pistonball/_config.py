@@ -12,7 +12,7 @@ from gymnasium import spaces
 # `env-pistonball --set obs_mode=...` does) and reports each mode's dtype and
 # shape, so a mode added there needs only its name added here (for the docs
 # and the tests that run every mode).
-OBS_MODES = ("pixels", "pixels64", "vector")
+OBS_MODES = ("pixels", "pixels64", "vector", "local")
 
 # pistonball_v6's constructor arguments and defaults, plus obs_mode.
 DEFAULTS = dict(

@@ -42,7 +42,8 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
 
     * ``obs_mode``: ``"pixels"`` (the reference's 457 x 120 x 3 uint8 crop),
       ``"pixels64"`` (the paper's 4 stacked 64 x 64 grey frames, 4 x 64 x 64)
-      or ``"vector"`` (15 float32 features per piston).
+      ``"vector"`` (15 float32 features per piston) or ``"local"`` (13 float32
+      features: what the piston's 120-px crop shows).
     * Observations are always up to date. (The reference paints its screen
       only when ``render_mode`` is set, so with ``render_mode=None`` its pixel
       observations never show the ball.)

@@ -11,6 +11,7 @@ pub mod config;
 pub mod device;
 pub mod double_buffer_bench;
 pub mod eval;
+pub mod fault_injection;
 pub mod model;
 pub mod objective;
 pub mod plugin;

@@ -22,6 +22,7 @@ use rand::seq::SliceRandom;
 use rand_pcg::Pcg64;
 
 use super::config::PpoConfig;
+use super::fault_injection;
 use super::model::ActorCritic;
 use super::objective::ClipObjective;
 use super::returns::normalize_in_place;
@@ -131,7 +132,8 @@ pub fn minibatch_loss(
     let ratio = (logp - old_logp).exp();
 
     // The objective runs on the host, outside the graph: one call per minibatch.
-    let r_host = host_vec(ratio.clone().detach(), "ratios")?;
+    let mut r_host = host_vec(ratio.clone().detach(), "ratios")?;
+    fault_injection::poison("ratio", &mut r_host[0]);
     if let Some(i) = r_host.iter().position(|r| !r.is_finite()) {
         return Err(anyhow!(
             "ratio (sample {i} of the minibatch: {})",
@@ -147,6 +149,7 @@ pub fn minibatch_loss(
         .eval(&r_host, &mb.adv, &mut l, &mut g, &mut active)
         .with_context(|| format!("objective `{}`", objective.name()))?;
     let objective_s = t_objective.elapsed().as_secs_f64();
+    fault_injection::poison("objective", &mut l[0]);
     if let Some(i) = l.iter().chain(&g).position(|x| !x.is_finite()) {
         return Err(anyhow!("objective output (sample {})", i % n)).context(NonFiniteMarker);
     }
@@ -192,6 +195,8 @@ pub fn minibatch_loss(
             .fold(f64::NEG_INFINITY, |m, &r| m.max(f64::from(r))),
         objective_s,
     };
+    fault_injection::poison("value_loss", &mut stats.value_loss);
+    fault_injection::poison("entropy", &mut stats.entropy);
     for (what, v) in [("value loss", stats.value_loss), ("entropy", stats.entropy)] {
         finite_or(what, v)
             .map_err(|w| anyhow!("{w}"))
@@ -305,6 +310,7 @@ pub fn update(
     update_index: u64,
     timing: &mut UpdateTiming,
 ) -> anyhow::Result<(ActorCritic, UpdateStats)> {
+    fault_injection::enter_update(update_index);
     let n = batch.actions.len();
     let mut order: Vec<usize> = (0..n).collect();
     let mut acc = MinibatchStats {
@@ -331,12 +337,14 @@ pub fn update(
                 Err(e) => return Err(e.context(format!("update {update_index}"))),
             };
             let t1 = std::time::Instant::now();
-            let loss_value = f64::from(loss.clone().detach().into_scalar::<f32>());
+            let mut loss_value = f64::from(loss.clone().detach().into_scalar::<f32>());
+            fault_injection::poison("loss", &mut loss_value);
             if !loss_value.is_finite() {
                 return Err(non_finite("loss".into()).into());
             }
             let mut grads = GradientsParams::from_grads(loss.backward(), &model);
-            let norm = global_grad_norm(&model, &grads);
+            let mut norm = global_grad_norm(&model, &grads);
+            fault_injection::poison("gradient", &mut norm);
             if !norm.is_finite() {
                 return Err(non_finite("gradient".into()).into());
             }

@@ -1,30 +1,107 @@
-//! Comparison with dumps of the real reference (see
-//! `src/render/reference_check/README.md`). These need Python-made data, so
-//! they are ignored by default; they fail with a clear message when run
-//! without it.
+//! Comparison with frames dumped from the real reference (PettingZoo's
+//! `pistonball_v6` and the paper's SuperSuit chain; see
+//! `src/render/reference_check/README.md`).
+//!
+//! The data is generated, not committed: the test makes (or reuses) the
+//! project's pinned Python venv with `scripts/python-venv.sh` (needs
+//! `python3` with `venv` and the package registry the first time), runs the
+//! project's dump scripts with `SDL_VIDEODRIVER=dummy` into
+//! `target/pistonball-reference/`, and compares. A dump is redone when its
+//! script or arguments change. The test fails (never skips) when Python or
+//! the packages cannot be had.
+//!
+//! `PISTONBALL_REFERENCE_FRAMES` / `PISTONBALL_REFERENCE_STACKS` point the
+//! tests at a directory made by hand instead (for larger checks).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::{Mutex, OnceLock};
 
 use env_pistonball::render::{Frame, FrameView, GrayStack64, STACK_BYTES};
 
-fn data_dir(var: &str, script: &str) -> PathBuf {
-    match std::env::var_os(var) {
-        Some(dir) => PathBuf::from(dir),
-        None => panic!(
-            "set {var} to a directory made by src/render/reference_check/{script} \
-             (see src/render/reference_check/README.md)"
-        ),
+/// The repository root (this crate's parent).
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("env_pistonball lies in the workspace")
+        .to_path_buf()
+}
+
+/// target/, the folder above release/deps/ where this test runs.
+fn target_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test's own path");
+    exe.ancestors()
+        .nth(3)
+        .expect("the test runs from target/<profile>/deps")
+        .to_path_buf()
+}
+
+/// The venv's python, made once per test binary (tests share it).
+fn python() -> &'static Path {
+    static PY: OnceLock<PathBuf> = OnceLock::new();
+    PY.get_or_init(|| {
+        let script = root().join("scripts/python-venv.sh");
+        let out = Command::new(&script)
+            .env("CLIPLAB_VENV", target_dir().join("py-venv"))
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
+        assert!(
+            out.status.success(),
+            "{} failed (it needs python3 with venv, and the package registry on first use):\n{}",
+            script.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let path = String::from_utf8(out.stdout).expect("a UTF-8 path");
+        PathBuf::from(path.trim())
+    })
+}
+
+/// Runs `script` (in src/render/reference_check/) with `args` into a folder
+/// under target/pistonball-reference/, unless a finished dump of the same
+/// script text and arguments is there already. Returns the folder.
+fn dump(script: &str, args: &[&str]) -> PathBuf {
+    // One dump at a time: two tests may ask for data in parallel.
+    static LOCK: Mutex<()> = Mutex::new(());
+    let _guard = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let source = root()
+        .join("env_pistonball/src/render/reference_check")
+        .join(script);
+    let text = std::fs::read_to_string(&source)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", source.display()));
+    let name = format!("{}-{}", script.trim_end_matches(".py"), args.join("-"));
+    let dir = target_dir().join("pistonball-reference").join(name);
+    let stamp = dir.join(".done");
+    let want = format!("{}\n{text}", args.join(" "));
+    if std::fs::read_to_string(&stamp).ok().as_deref() == Some(want.as_str()) {
+        return dir;
     }
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    let out = Command::new(python())
+        .arg(&source)
+        .arg(&dir)
+        .args(args)
+        .env("SDL_VIDEODRIVER", "dummy")
+        .env("SDL_AUDIODRIVER", "dummy")
+        .env("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", python().display()));
+    assert!(
+        out.status.success(),
+        "{script} {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(&stamp, want).unwrap();
+    dir
 }
 
 fn read(path: PathBuf) -> Vec<u8> {
     std::fs::read(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
 }
 
-#[test]
-#[ignore = "needs PISTONBALL_REFERENCE_FRAMES from dump_frames.py"]
-fn frames_match_the_reference_outside_the_sprites() {
-    let dir = data_dir("PISTONBALL_REFERENCE_FRAMES", "dump_frames.py");
+/// Replays one dump of dump_frames.py; returns the frames compared.
+fn compare_frames(dir: &Path) -> usize {
     let meta = String::from_utf8(read(dir.join("meta.txt"))).expect("meta.txt is text");
     let mut frame: Option<Frame> = None;
     let mut frames = 0;
@@ -63,7 +140,8 @@ fn frames_match_the_reference_outside_the_sprites() {
                 let at = (y * frame.width + x) * 3;
                 if frame.rgb[at..at + 3] != reference[at..at + 3] && !in_sprite_box(x, y) {
                     panic!(
-                        "frame {t} pixel ({x}, {y}): ours {:?}, reference {:?}",
+                        "{}: frame {t} pixel ({x}, {y}): ours {:?}, reference {:?}",
+                        dir.display(),
                         &frame.rgb[at..at + 3],
                         &reference[at..at + 3]
                     );
@@ -72,18 +150,50 @@ fn frames_match_the_reference_outside_the_sprites() {
         }
         frames += 1;
     }
-    assert!(frames > 0, "meta.txt lists no frames");
+    frames
 }
 
+/// Every pixel outside the piston sprite boxes equals the reference's,
+/// frame after frame. The dumps: N_PISTONS STEPS SEED MODE (d discrete
+/// random, c continuous random, h heuristic); about 200 frames (the n = 3 episode ends at
+/// step 73), with the ball rolling far enough to make the background repaint.
 #[test]
-#[ignore = "needs PISTONBALL_REFERENCE_STACKS from dump_supersuit.py"]
+fn frames_match_the_reference_outside_the_sprites() {
+    let dirs: Vec<PathBuf> = match std::env::var_os("PISTONBALL_REFERENCE_FRAMES") {
+        Some(dir) => vec![PathBuf::from(dir)],
+        None => [
+            ["20", "40", "3", "d"],
+            ["15", "40", "1", "c"],
+            ["15", "40", "0", "h"],
+            ["3", "120", "2", "d"],
+        ]
+        .iter()
+        .map(|args| dump("dump_frames.py", args))
+        .collect(),
+    };
+    let mut frames = 0;
+    for dir in &dirs {
+        let n = compare_frames(dir);
+        assert!(n > 1, "{} lists {n} frames", dir.display());
+        frames += n;
+    }
+    eprintln!("{frames} reference frames match outside the sprite boxes");
+}
+
+/// The 4 x 64 x 64 stacks equal SuperSuit's bytes when fed the reference's
+/// own frames (with SuperSuit's zero-filled start).
+#[test]
 fn stacks_match_supersuit_on_reference_frames() {
-    let dir = data_dir("PISTONBALL_REFERENCE_STACKS", "dump_supersuit.py");
+    let dir = match std::env::var_os("PISTONBALL_REFERENCE_STACKS") {
+        Some(dir) => PathBuf::from(dir),
+        None => dump("dump_supersuit.py", &["20", "30", "3"]),
+    };
     let header = String::from_utf8(read(dir.join("steps.txt"))).expect("steps.txt is text");
     let mut fields = header
         .split_whitespace()
         .map(|s| s.parse::<usize>().expect("number"));
     let (n, steps) = (fields.next().expect("n"), fields.next().expect("steps"));
+    assert!(steps > 0, "{} holds no step", dir.display());
     let mut frame = Frame::new(n);
     let mut stack = GrayStack64::new(n);
     let mut out = vec![0u8; STACK_BYTES];

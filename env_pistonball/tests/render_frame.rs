@@ -121,6 +121,89 @@ fn rotation_line_points_along_the_angle() {
     }
 }
 
+/// Off the axes too: the line runs from the centre toward the truncated end
+/// point centre + 39 (cos a, sin a) (y down), 3 px thick, and nowhere else.
+/// Catches swapped or sign-flipped cos/sin and a wrong line walk, which the
+/// axis-aligned cases above cannot tell apart for some angles.
+#[test]
+fn rotation_line_follows_non_axis_angles() {
+    let ys = pistons(N, 3);
+    let (cx, cy) = (500i32, 250i32);
+    for angle in [0.5f32, std::f32::consts::FRAC_PI_4, 2.2, -0.9, -2.6, 3.9] {
+        let mut f = Frame::new(N);
+        f.draw_reset(&view((cx as f32 + 0.7, cy as f32 + 0.2), angle, &ys));
+        let a = angle as f64;
+        let end = (
+            (cx as f64 + 39.0 * a.cos()).trunc(),
+            (cy as f64 + 39.0 * a.sin()).trunc(),
+        );
+        // A point `along` of the way from the centre to the end, moved
+        // `side` px across the line.
+        let at = |along: f64, side: f64| {
+            let (dx, dy) = (end.0 - cx as f64, end.1 - cy as f64);
+            let len = dx.hypot(dy);
+            let x = cx as f64 + along * dx - side * dy / len;
+            let y = cy as f64 + along * dy + side * dx / len;
+            (x.round() as usize, y.round() as usize)
+        };
+        for along in [0.25, 0.5, 0.75, 0.95] {
+            let (x, y) = at(along, 0.0);
+            assert_eq!(
+                f.pixel(x, y),
+                BALL_LINE,
+                "angle {angle}: on the line at {along}"
+            );
+            for side in [-4.0, 4.0] {
+                let (x, y) = at(along, side);
+                assert_eq!(
+                    f.pixel(x, y),
+                    BALL,
+                    "angle {angle}: {side} px beside the line at {along}"
+                );
+            }
+            let (x, y) = at(-along, 0.0);
+            assert_eq!(f.pixel(x, y), BALL, "angle {angle}: behind the centre");
+        }
+        // Nowhere else near the ball: about 3 px per step along the longer
+        // axis (the walls share the colour but lie outside this box).
+        let major = (end.0 - cx as f64).abs().max((end.1 - cy as f64).abs()) as usize;
+        let line_pixels = (cy - 42..=cy + 42)
+            .flat_map(|y| (cx - 42..=cx + 42).map(move |x| (x as usize, y as usize)))
+            .filter(|&(x, y)| f.pixel(x, y) == BALL_LINE)
+            .count();
+        assert!(
+            (2 * major..=4 * (major + 2)).contains(&line_pixels),
+            "angle {angle}: {line_pixels} line pixels for a line of {major} steps"
+        );
+    }
+}
+
+/// The frame's colours are the reference's RGB values, written out here
+/// rather than taken from the palette: a colour change that keeps the grey
+/// level (and so passes the 64 x 64 tests) fails this.
+#[test]
+fn colours_are_the_references_rgb_values() {
+    let ys = pistons(N, 4);
+    let mut f = Frame::new(N);
+    f.draw_reset(&view((500.7, 250.2), 0.0, &ys));
+    // pistonball.py: outer walls (58, 64, 65), inner walls (68, 76, 77),
+    // the play area white, the ball and the shafts (65, 159, 221), the
+    // ball's line (58, 64, 65).
+    assert_eq!(f.pixel(5, 5), [58, 64, 65], "outer wall");
+    assert_eq!(f.pixel(25, 25), [68, 76, 77], "inner wall");
+    assert_eq!(f.pixel(200, 100), [255, 255, 255], "play area");
+    assert_eq!(f.pixel(500, 230), [65, 159, 221], "ball");
+    assert_eq!(f.pixel(520, 250), [58, 64, 65], "ball line");
+    let shaft_x = 40 + 40 * 5 + 6 + 9;
+    let shaft_y = ys[5] as usize + 20;
+    assert_eq!(f.pixel(shaft_x, shaft_y), [65, 159, 221], "shaft");
+    // And the palette names the same values.
+    assert_eq!(
+        (BALL, WALL_OUTER, WALL_INNER, PLAY_AREA),
+        ([65, 159, 221], [58, 64, 65], [68, 76, 77], [255, 255, 255])
+    );
+}
+
 #[test]
 fn background_is_repainted_only_when_the_ball_nears_the_border() {
     let ys = pistons(N, 4);

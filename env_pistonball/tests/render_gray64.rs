@@ -85,13 +85,20 @@ fn grey_and_resize_match_the_reference_formulas() {
 #[test]
 fn reference_colours_have_numpys_grey_levels() {
     // numpy 2.4.6: (np.array(c, float32) @ float32 weights).astype(uint8).
+    // The reference's RGB values are written out (not taken from the
+    // palette), and the palette must hold them: a palette colour changed to
+    // another of the same grey level fails here.
     let cases = [
-        (PLAY_AREA, 255u8),
-        (WALL_OUTER, 62),
-        (WALL_INNER, 73),
-        (BALL, 137),
-        ([0, 0, 0], 0),
+        (PLAY_AREA, [255, 255, 255], 255u8),
+        (WALL_OUTER, [58, 64, 65], 62),
+        (WALL_INNER, [68, 76, 77], 73),
+        (BALL, [65, 159, 221], 137),
+        ([0, 0, 0], [0, 0, 0], 0),
     ];
+    for (palette, reference, _) in cases {
+        assert_eq!(palette, reference, "palette colour");
+    }
+    let cases = cases.map(|(_, color, grey)| (color, grey));
     for (color, grey) in cases {
         assert_eq!(
             env_pistonball::render::gray64::gray(color),

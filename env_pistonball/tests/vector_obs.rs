@@ -1,4 +1,4 @@
-//! The vector features stay in about [-1, 1] and carry the signal a policy needs.
+//! The vector features stay within [-1, 1] (as the README says) and carry the signal a policy needs.
 
 use env_pistonball::config::Config;
 use env_pistonball::game::{Game, piston_centre_x};
@@ -39,7 +39,10 @@ fn features_are_normalised_over_played_episodes() {
     }
     eprintln!("max |feature|: {max_abs:?}");
     for (k, m) in max_abs.iter().enumerate() {
-        assert!(*m <= 1.5, "feature {k} reaches {m}");
+        assert!(
+            *m <= 1.0,
+            "feature {k} reaches {m}: the README promises [-1, 1]"
+        );
     }
 }
 

@@ -8,7 +8,7 @@ use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use env_pistonball::config::ObsMode;
+use env_pistonball::config::{Config, ObsMode};
 use host::pool::{LocalVecEnv, Pool, PoolConfig, PoolEvent};
 use host::vecenv::VecEnv;
 use support::*;
@@ -18,7 +18,12 @@ fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
     let run = run_name("kill-worker");
     let cfg = small_config(ObsMode::Vector);
     let seeds = vec![1, 2, 3, 4];
-    let mut pool = Pool::start(PoolConfig::new(&run, cfg.clone(), seeds.clone(), 2)).unwrap();
+    let mut pool_cfg = PoolConfig::new(&run, cfg.clone(), seeds.clone(), 2);
+    // Long enough that no step, however loaded the machine, trips it: the
+    // crash must be noticed as a death, not as a hang.
+    pool_cfg.step_timeout = Duration::from_secs(60);
+    let step_timeout = pool_cfg.step_timeout;
+    let mut pool = Pool::start(pool_cfg).unwrap();
     // Worker 0 holds envs 0..2, which an in-process batch of seeds[0..2]
     // must keep matching through worker 1's crash.
     let mut local0 = LocalVecEnv::new(&cfg, &seeds[..2]).unwrap();
@@ -49,11 +54,13 @@ fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
     let recovery = started.elapsed();
     let expected0 = Owned::from_view(&local0.step(&act[..6]).unwrap(), env_obs);
 
-    // Noticed, cleaned and replaced well within a second or two.
+    // Noticed as a death (the hang timeout never ran out), then replaced, in
+    // that order, and nothing else happened.
     assert!(
-        recovery < Duration::from_secs(3),
-        "recovery took {recovery:?}"
+        recovery < step_timeout,
+        "recovery took {recovery:?}: the death was only noticed by the timeout"
     );
+    assert_eq!(pool.events().len(), 2, "{:?}", pool.events());
     assert!(
         matches!(pool.events()[0], PoolEvent::WorkerDied { worker: 1, pid, .. } if pid == victim)
     );
@@ -102,11 +109,100 @@ fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
     assert_run_clean(&run);
 }
 
+/// A worker SIGKILLed while a step request is in flight (sent, not yet
+/// answered: the kill lands somewhere in the step, or after it). Whichever
+/// it hit, the step comes back either whole or with the victim's
+/// environments truncated, zeroed and marked interrupted; the other
+/// worker's environments match an in-process batch; each death is noticed
+/// and the worker replaced, in that order; the pool goes on.
+#[test]
+fn worker_killed_while_stepping_is_replaced_every_time() {
+    let run = run_name("kill-stepping");
+    // Pixels at 20 pistons: a worker's step renders 2 full frames (about a
+    // millisecond), so a kill sent right after the request mostly lands
+    // inside it.
+    let cfg = Config {
+        n_pistons: 20,
+        max_cycles: 125,
+        ..small_config(ObsMode::Pixels)
+    };
+    let seeds = vec![1, 2, 3, 4];
+    let mut pool_cfg = PoolConfig::new(&run, cfg.clone(), seeds.clone(), 2);
+    pool_cfg.step_timeout = Duration::from_secs(60);
+    let mut pool = Pool::start(pool_cfg).unwrap();
+    assert_eq!(pool.n_groups(), 2);
+    assert_eq!((pool.group_envs(0), pool.group_envs(1)), (0..2, 2..4));
+    let mut local0 = LocalVecEnv::new(&cfg, &seeds[..2]).unwrap();
+    let env_obs = pool.spec().n_agents * pool.spec().obs_bytes();
+    let half = 2 * 20;
+    pool.reset().unwrap();
+    local0.reset().unwrap();
+    let trials = 6;
+    let (mut cut, mut whole) = (0, 0);
+    let mut victims = Vec::new();
+    for t in 0..trials {
+        let act = actions(2 * half, t);
+        pool.begin_step(0, &act[..half]).unwrap();
+        pool.begin_step(1, &act[half..]).unwrap();
+        // After a whole reply the dead worker is still in its slot (its
+        // death shows at this request); kill only live replacements.
+        let victim = pool.worker_pids()[1];
+        if victims.last() != Some(&victim) {
+            signal(victim, libc::SIGKILL);
+            victims.push(victim);
+        }
+        let g0 = Owned::from_view_at(&pool.finish_step(0).unwrap(), env_obs, 0);
+        let g1 = Owned::from_view_at(&pool.finish_step(1).unwrap(), env_obs, 2);
+        let expected0 = Owned::from_view(&local0.step(&act[..half]).unwrap(), env_obs);
+        assert_eq!(g0, expected0, "step {t}: worker 0's environments changed");
+        let interrupted: Vec<usize> = g1
+            .episodes
+            .iter()
+            .filter(|e| e.interrupted)
+            .map(|e| e.env)
+            .collect();
+        if interrupted.is_empty() {
+            // The step finished before the kill: its reply is whole, and
+            // the death shows at the next request.
+            whole += 1;
+        } else {
+            cut += 1;
+            assert_eq!(interrupted, vec![2, 3], "step {t}");
+            assert_eq!((g1.truncated, g1.terminated), (vec![1, 1], vec![0, 0]));
+            assert!(g1.reward_bits.iter().all(|&r| r == 0), "step {t}");
+            assert!(g1.final_obs.iter().all(|&b| b == 0), "step {t}");
+        }
+    }
+    // One more step: a death not yet seen is seen now.
+    pool.step(&actions(2 * half, trials)).unwrap();
+    eprintln!("{cut} kills cut a step short, {whole} came after the reply");
+    let events = pool.events();
+    assert_eq!(events.len(), 2 * victims.len(), "{events:?}");
+    assert!(victims.len() >= trials / 2, "{victims:?}");
+    for (pair, victim) in events.chunks(2).zip(&victims) {
+        assert!(
+            matches!(pair[0], PoolEvent::WorkerDied { worker: 1, pid, .. } if pid == *victim),
+            "{pair:?}"
+        );
+        assert!(
+            matches!(pair[1], PoolEvent::WorkerReplaced { worker: 1, old_pid, .. } if old_pid == *victim),
+            "{pair:?}"
+        );
+    }
+    assert!(victims.iter().all(|&v| !running(v)));
+    drop(pool);
+    assert_run_clean(&run);
+}
+
 #[test]
 fn hung_worker_is_detected_killed_and_replaced() {
     let run = run_name("hang");
     let mut pool_cfg = PoolConfig::new(&run, small_config(ObsMode::Vector), vec![5, 6], 2);
-    pool_cfg.step_timeout = Duration::from_millis(400);
+    // A healthy step of this config takes well under a millisecond; 5 s is
+    // far beyond what load can add, so only the stopped worker trips it.
+    pool_cfg.step_timeout = Duration::from_secs(5);
+    pool_cfg.start_timeout = Duration::from_secs(60);
+    let (step_timeout, start_timeout) = (pool_cfg.step_timeout, pool_cfg.start_timeout);
     let mut pool = Pool::start(pool_cfg).unwrap();
     pool.reset().unwrap();
     pool.step(&actions(6, 0)).unwrap();
@@ -116,18 +212,23 @@ fn hung_worker_is_detected_killed_and_replaced() {
     let view = pool.step(&actions(6, 1)).unwrap();
     assert_eq!(view.chunks[0].truncated, &[1]);
     assert!(view.episodes.iter().any(|e| e.env == 0 && e.interrupted));
+    // Declared hung only after the configured timeout (the stopped worker
+    // can never answer, so this bound is not a race), and replaced within
+    // the time a new worker is given to start.
     let took = started.elapsed();
     assert!(
-        took >= Duration::from_millis(400) && took < Duration::from_secs(3),
+        took >= step_timeout && took < step_timeout + start_timeout,
         "took {took:?}"
     );
+    assert_eq!(pool.events().len(), 2, "{:?}", pool.events());
     assert!(matches!(pool.events()[0], PoolEvent::WorkerHung { worker: 0, pid } if pid == victim));
     assert!(matches!(
         pool.events()[1],
         PoolEvent::WorkerReplaced { worker: 0, .. }
     ));
+    // The pool SIGKILLed and reaped it; the limit only bounds a failure.
     assert!(
-        wait_gone(&[victim], Duration::from_secs(1)).is_some(),
+        wait_gone(&[victim], Duration::from_secs(30)).is_some(),
         "the hung worker still runs"
     );
     pool.step(&actions(6, 2)).unwrap();
@@ -215,7 +316,11 @@ fn host_killed_workers_exit_and_next_run_starts_cleanly() {
 fn start_err(test: &str, edit: impl FnOnce(&mut PoolConfig)) -> String {
     let run = run_name(test);
     let mut cfg = PoolConfig::new(&run, small_config(ObsMode::Vector), vec![1, 2], 1);
-    cfg.start_timeout = Duration::from_secs(5);
+    // Each failure must be seen for what it is (an exit, a bad hello), not
+    // by waiting out the start timeout: it is made long, and the start must
+    // fail before it runs out.
+    cfg.start_timeout = Duration::from_secs(60);
+    let start_timeout = cfg.start_timeout;
     edit(&mut cfg);
     let started = Instant::now();
     let err = match Pool::start(cfg) {
@@ -223,8 +328,8 @@ fn start_err(test: &str, edit: impl FnOnce(&mut PoolConfig)) -> String {
         Err(e) => format!("{e:#}"),
     };
     assert!(
-        started.elapsed() < Duration::from_secs(4),
-        "{test}: took {:?}",
+        started.elapsed() < start_timeout,
+        "{test}: took {:?}, the failure was only noticed by the start timeout",
         started.elapsed()
     );
     assert_run_clean(&run);

@@ -5,7 +5,7 @@
 //! descriptor, the `eval` entry and the exported `cliplab_objective_entry`
 //! symbol:
 //!
-//! ```ignore
+//! ```no_run
 //! use abi::clip::{ClipParams, Sample, PPO};
 //!
 //! fn ppo(r: f32, adv: f32, p: &ClipParams) -> Sample {

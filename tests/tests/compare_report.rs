@@ -7,6 +7,7 @@ mod support;
 use std::path::Path;
 
 use host::compare::report::build_report;
+use host::compare::stats::{Bootstrap, bootstrap_mean, bootstrap_poi};
 use host::compare::study::{CellStatus, Study};
 use support::*;
 
@@ -150,6 +151,13 @@ fn report_numbers_equal_a_recomputation_from_the_metrics() {
                         close(lo.max(min), lo, digits) && close(hi.min(max), hi, digits),
                         "bootstrap means lie within the seeds' range"
                     );
+                    // The interval is the statistics module's bootstrap of
+                    // the same per-seed values, with the tables' settings.
+                    let ci = bootstrap_mean(&per_seed, &Bootstrap::tables()).unwrap();
+                    assert!(
+                        close(lo, ci.lo, digits) && close(hi, ci.hi, digits),
+                        "{slug} n{n} col {col}: report [{lo}, {hi}], bootstrap_mean {ci:?}"
+                    );
                 }
             }
             // Learning speed: episodes to 0.5 over the seeds that reached it, and the AUC.
@@ -204,6 +212,11 @@ fn report_numbers_equal_a_recomputation_from_the_metrics() {
             assert!(
                 close(est, s / (xs.len() * ys.len()) as f64, 2),
                 "PoI {row:?}"
+            );
+            let pci = bootstrap_poi(xs, ys, &Bootstrap::tables()).unwrap();
+            assert!(
+                close(lo, pci.lo, 2) && close(hi, pci.hi, 2),
+                "PoI {row:?}: bootstrap_poi gives {pci:?}"
             );
             let distinguishable = row[4] == "yes";
             let p: f64 = row[3].parse().unwrap();

@@ -114,14 +114,23 @@ fn bootstrap_is_reproducible_and_depends_on_the_seed() {
     let values = [0.1, 0.5, 0.35, 0.9, 0.2, 0.6];
     let a = bootstrap_mean(&values, &boot()).unwrap();
     assert_eq!(a, bootstrap_mean(&values, &boot()).unwrap());
-    let mut other = boot();
-    other.seed += 1;
-    other.resamples = 50;
-    let b = bootstrap_mean(&values, &other).unwrap();
+    // One setting changed at a time: the seed alone, then the resample
+    // count alone, each moves the interval (not the point estimate).
+    let mut seed_only = boot();
+    seed_only.seed += 1;
+    let b = bootstrap_mean(&values, &seed_only).unwrap();
     assert_eq!(a.estimate, b.estimate);
     assert!(
         a.lo != b.lo || a.hi != b.hi,
-        "a different seed and resample count gave the same interval"
+        "a different seed gave the same interval: {a:?}"
+    );
+    let mut count_only = boot();
+    count_only.resamples = 50;
+    let c = bootstrap_mean(&values, &count_only).unwrap();
+    assert_eq!(a.estimate, c.estimate);
+    assert!(
+        a.lo != c.lo || a.hi != c.hi,
+        "a different resample count gave the same interval: {a:?}"
     );
 }
 

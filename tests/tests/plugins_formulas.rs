@@ -1,6 +1,6 @@
-//! Every built-in plugin against reference values computed here from
-//! `/work/shared/spec/objectives.md` (std `tanh`, `sech^2 = 1 - tanh^2`, the
-//! spec's table written out again; nothing from `abi::clip`), plus central
+//! Every built-in plugin against reference values computed here from the
+//! objectives' closed-form table (std `tanh`, `sech^2 = 1 - tanh^2`, the
+//! table written out again; nothing from `abi::clip`), plus central
 //! finite differences of dL/dr away from the kinks. The C plugin is tested the
 //! same way, both as cargo builds it and compiled standalone from its source.
 

@@ -175,24 +175,20 @@ fn same_seed_same_metrics_and_resume_matches_an_uninterrupted_run() {
     assert_eq!(summary["episodes"], 8);
 }
 
+/// The run is far too long to finish on its own, so only the signal can
+/// stop it: a handler that ignores SIGINT (or exits 0) fails the test.
 #[test]
 fn ctrl_c_saves_a_checkpoint_and_the_run_resumes_to_the_same_metrics() {
     let dir = tempfile::tempdir().unwrap();
     let full = dir.path().join("full");
     let cut = dir.path().join("cut");
-    let args = [
-        "--set",
-        "episodes=40",
-        "--set",
-        "seed=5",
-        "--set",
-        "checkpoint_every=1",
-    ];
+    let common = ["--set", "seed=5", "--set", "checkpoint_every=1"];
     let mut child = host()
         .arg("--objective")
         .arg(built("libalr.so"))
         .args(support::SMALL)
-        .args(args)
+        .args(common)
+        .args(["--set", "episodes=1000000"])
         .arg("--out")
         .arg(&cut)
         .arg("--quiet")
@@ -200,13 +196,16 @@ fn ctrl_c_saves_a_checkpoint_and_the_run_resumes_to_the_same_metrics() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // Interrupt once the first checkpoint exists.
+    // Interrupt once the first checkpoint exists. The limits are far above
+    // what a healthy run needs (well under a second each), so load cannot
+    // trip them; they only keep a broken build from hanging the suite.
+    let limit = Duration::from_secs(120);
     let start = Instant::now();
     while !cut.join("checkpoints/latest").exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "no checkpoint after 60 s"
-        );
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("no checkpoint after {limit:?}");
+        }
         if let Some(status) = child.try_wait().unwrap() {
             panic!("host exited ({status}) before writing a checkpoint");
         }
@@ -214,29 +213,50 @@ fn ctrl_c_saves_a_checkpoint_and_the_run_resumes_to_the_same_metrics() {
     }
     // SAFETY: sending SIGINT to our own child process by its pid.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
-    let status = child.wait().unwrap();
-    if status.success() {
-        // The run finished before the signal arrived: nothing to resume. The
-        // run is small, so this is rare; the resume test above covers resume.
-        eprintln!("run completed before SIGINT; skipping the interrupted-resume comparison");
-        return;
-    }
+    let signalled = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if signalled.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("SIGINT did not stop training within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
     assert_eq!(
         status.code(),
         Some(130),
-        "Ctrl-C should exit with 130 after saving"
+        "Ctrl-C should exit with 130 after saving ({status})"
     );
     assert!(
         !cut.join("summary.json").exists(),
         "an interrupted run must not look completed"
     );
+    // Resume a few episodes past the saved state; an uninterrupted run to
+    // the same count must give the same metrics.
+    let latest = std::fs::read_to_string(cut.join("checkpoints/latest")).unwrap();
+    let state: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(
+            cut.join("checkpoints")
+                .join(latest.trim())
+                .join("state.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let saved = state["episodes"].as_u64().expect("episodes in state.json");
+    let episodes = format!("episodes={}", saved + 6);
     let resumed = host()
         .arg("--resume")
         .arg(&cut)
-        .arg("--quiet")
+        .args(["--set", &episodes, "--quiet"])
         .output()
         .unwrap();
     ok(&resumed);
+    let mut args = common.to_vec();
+    args.extend(["--set", &episodes]);
     ok(&train(&full, &args));
     assert_eq!(metrics_without_timing(&full), metrics_without_timing(&cut));
 }
@@ -261,4 +281,23 @@ fn double_buffered_lock_step_and_in_process_runs_give_the_same_metrics() {
     assert!(double.iter().filter(|r| r["type"] == "update").count() >= 2);
     assert_eq!(double, lock, "double buffering changed the metrics");
     assert_eq!(double, local, "the pool and in-process runs differ");
+}
+
+/// The kernel thread count changes how work is split, not the numbers: the
+/// same metrics with 1 and 2 threads.
+#[test]
+fn one_and_two_kernel_threads_give_the_same_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, threads: &str| {
+        let out = dir.path().join(name);
+        ok(&train(
+            &out,
+            &["--set", "episodes=6", "--set", "seed=4", "--set", threads],
+        ));
+        metrics_without_timing(&out)
+    };
+    let one = run("one", "threads=1");
+    let two = run("two", "threads=2");
+    assert!(one.iter().filter(|r| r["type"] == "update").count() >= 2);
+    assert_eq!(one, two, "threads = 1 and threads = 2 differ");
 }

@@ -46,12 +46,17 @@ fn contact_bias_test() {
         max_vy_up = max_vy_up.max(-game.ball_velocity().1);
     }
     eprintln!("overlaps {overlaps:?} max upward v {max_vy_up}");
-    // Chipmunk removes ~37% of the overlap per step (4 px -> 2.5 after one step).
-    let first = overlaps[0];
-    assert!(
-        (2.0..3.2).contains(&first),
-        "one-step decay like Chipmunk's 37%: {first}"
-    );
+    // Chipmunk removes ~37% of the overlap per step: the README's
+    // 2.54 -> 1.61 -> 1.02 px, each to 0.01 px (its rounding plus a margin
+    // for float summation order; a changed softness moves them by more).
+    for (step, want) in [2.54f32, 1.61, 1.02].into_iter().enumerate() {
+        assert!(
+            (overlaps[step] - want).abs() <= 0.01,
+            "sub-step {}: overlap {} px, the README says {want}: {overlaps:?}",
+            step + 1,
+            overlaps[step]
+        );
+    }
     assert!(
         overlaps[9] < 0.5,
         "a 4-px push is absorbed within 10 sub-steps: {overlaps:?}"

@@ -25,6 +25,7 @@ const POINTS: [&str; 6] = [
     "gradient",
 ];
 
+#[derive(Debug)]
 struct Spec {
     point: String,
     update: u64,

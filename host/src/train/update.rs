@@ -23,6 +23,7 @@ use rand_pcg::Pcg64;
 
 use super::config::PpoConfig;
 use super::error::StepError;
+use super::fault_injection;
 use super::model::ActorCritic;
 use super::objective::ClipObjective;
 use super::returns::normalize_in_place;
@@ -117,7 +118,8 @@ pub fn minibatch_loss(
     let ratio = (logp - old_logp).exp();
 
     // The objective runs on the host, outside the graph: one call per minibatch.
-    let r_host = host_vec(ratio.clone().detach(), "ratios")?;
+    let mut r_host = host_vec(ratio.clone().detach(), "ratios")?;
+    fault_injection::poison("ratio", &mut r_host[0]);
     if let Some(i) = r_host.iter().position(|r| !r.is_finite()) {
         return Err(StepError::non_finite(format!(
             "ratio (sample {i} of the minibatch: {})",
@@ -130,6 +132,7 @@ pub fn minibatch_loss(
         .eval(&r_host, &mb.adv, &mut out.l, &mut out.g, &mut out.active)
         .map_err(|e| e.context(|| format!("objective `{}`", objective.name())))?;
     let objective_s = t_objective.elapsed().as_secs_f64();
+    fault_injection::poison("objective", &mut out.l[0]);
     if let Some(i) = out.l.iter().chain(&out.g).position(|x| !x.is_finite()) {
         return Err(StepError::non_finite(format!(
             "objective output (sample {})",
@@ -144,6 +147,8 @@ pub fn minibatch_loss(
     let mut stats = minibatch_stats(&r_host, &out, objective.clip_range());
     stats.value_loss = scalar(value_loss.detach());
     stats.entropy = scalar(entropy.detach());
+    fault_injection::poison("value_loss", &mut stats.value_loss);
+    fault_injection::poison("entropy", &mut stats.entropy);
     stats.objective_s = objective_s;
     for (what, v) in [("value loss", stats.value_loss), ("entropy", stats.entropy)] {
         if !v.is_finite() {
@@ -316,6 +321,7 @@ pub fn update(
     rng: &mut Pcg64,
     timing: &mut UpdateTiming,
 ) -> Result<(ActorCritic, UpdateStats), StepError> {
+    fault_injection::enter_update(args.index);
     let cfg = args.cfg;
     let n = batch.actions.len();
     let mut order: Vec<usize> = (0..n).collect();
@@ -334,12 +340,14 @@ pub fn update(
             let (loss, stats) = minibatch_loss(&model, &mb, args.objective, cfg, args.dev)
                 .map_err(|e| e.in_update(args.index))?;
             let t1 = std::time::Instant::now();
-            let loss_value = f64::from(loss.clone().detach().into_scalar::<f32>());
+            let mut loss_value = f64::from(loss.clone().detach().into_scalar::<f32>());
+            fault_injection::poison("loss", &mut loss_value);
             if !loss_value.is_finite() {
                 return Err(StepError::non_finite("loss").in_update(args.index));
             }
             let mut grads = GradientsParams::from_grads(loss.backward(), &model);
-            let norm = global_grad_norm(&model, &grads);
+            let mut norm = global_grad_norm(&model, &grads);
+            fault_injection::poison("gradient", &mut norm);
             if !norm.is_finite() {
                 return Err(StepError::non_finite("gradient").in_update(args.index));
             }

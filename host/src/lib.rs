@@ -2,10 +2,12 @@
 //! environment-process pool, and the comparison studies.
 
 pub mod compare;
+pub mod lock;
 pub mod logging;
 pub mod objective;
 pub mod plotting;
 pub mod pool;
+pub mod run_guard;
 pub mod splitmix;
 pub mod train;
 pub mod vecenv;

@@ -74,6 +74,13 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
         git_commit: git_commit(Path::new(&cwd)).or_else(|| exe.parent().and_then(git_commit)),
         host_sha256: file_sha256(&exe),
     };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create the study folder {}", args.out.display()))?;
+    let _lock = crate::lock::DirLock::acquire(
+        &args.out,
+        "study folder",
+        "wait for that study to end (then rerun the same command to resume it), or choose another --out",
+    )?;
     let cells = grid.cells().len();
     eprintln!(
         "study {}: {cells} cells, {jobs} at a time",

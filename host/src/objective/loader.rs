@@ -30,6 +30,10 @@ pub enum LoadError {
     )]
     NotALibrary { path: PathBuf, reason: String },
     #[error(
+        "plugin {path}: it calls a symbol that no loaded library defines ({reason}); link the library that defines it into the plugin, or remove the call"
+    )]
+    UnresolvedSymbol { path: PathBuf, reason: String },
+    #[error(
         "plugin {path}: the library does not export the entry symbol `cliplab_objective_entry` ({reason}); define it as in abi/include/cliplab_objective.h (Rust: abi::export_objective!)"
     )]
     MissingEntry { path: PathBuf, reason: String },
@@ -128,10 +132,21 @@ impl Objective {
 
         // SAFETY: loading runs the library's initialisers, arbitrary foreign
         // code; that is what loading a plugin means. The user chose the file.
-        let library = unsafe { libloading::Library::new(&load_path) }.map_err(|e| {
-            LoadError::NotALibrary {
-                path: shown.clone(),
-                reason: e.to_string(),
+        // Eager binding (RTLD_NOW): an unresolved symbol is this error, not
+        // a `symbol lookup error` that kills the process at its first call.
+        let library = unsafe {
+            libloading::os::unix::Library::open(
+                Some(&load_path),
+                libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_LOCAL,
+            )
+        }
+        .map(libloading::Library::from)
+        .map_err(|e| {
+            let (path, reason) = (shown.clone(), e.to_string());
+            if reason.contains("undefined symbol") {
+                LoadError::UnresolvedSymbol { path, reason }
+            } else {
+                LoadError::NotALibrary { path, reason }
             }
         })?;
         let library: &'static libloading::Library = Box::leak(Box::new(library));

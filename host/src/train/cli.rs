@@ -141,7 +141,7 @@ pub fn read_run_config(
 }
 
 pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
-    let (cfg, plugin, run_dir, preset, resume) = if let Some(run) = &args.resume {
+    let (cfg, plugin, run_dir, preset, resume, lock) = if let Some(run) = &args.resume {
         if args.objective.is_some()
             || args.config.is_some()
             || !args.param.is_empty()
@@ -161,6 +161,20 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
             }
             cfg.set(&key, &value).context("--set")?;
         }
+        let lock = crate::lock::DirLock::acquire(
+            run,
+            "run directory",
+            "wait for that run to end (or stop it) before resuming it",
+        )?;
+        if let crate::run_guard::ResumePlan::AlreadyDone { episodes } =
+            crate::run_guard::plan_resume(run, cfg.episodes)?
+        {
+            println!(
+                "{} already finished with {episodes} episodes; nothing to do (give --set episodes=N with N > {episodes} to extend it)",
+                run.display()
+            );
+            return Ok(ExitCode::SUCCESS);
+        }
         let plugin = PluginObjective::load(&plugin_path, &params)?;
         if !sha.is_empty() && plugin.objective.sha256() != sha {
             bail!(
@@ -169,29 +183,56 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
                 plugin.objective.sha256()
             );
         }
-        (cfg, plugin, run.clone(), preset, true)
+        (cfg, plugin, run.clone(), preset, true, Some(lock))
     } else {
-        let Some(path) = &args.objective else {
-            bail!(
-                "no objective: give --objective PATH (e.g. --objective plugins/libalr.so), or --resume RUN_DIR"
-            );
-        };
         // Everything is checked before anything starts: config, then plugin and parameters.
         let cfg = resolve_config(&args)?;
-        let plugin = PluginObjective::load(path, &args.param)?;
+        let recorded = match &args.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read --config {}", path.display()))?;
+                crate::run_guard::recorded_objective(path, &text)?
+            }
+            None => None,
+        };
+        let (path, params) = crate::run_guard::objective_for_fresh_run(
+            args.config.as_deref(),
+            recorded.as_ref(),
+            args.objective.as_deref(),
+            &args.param,
+        )?;
+        let plugin = PluginObjective::load(&path, &params)?;
+        if let Some(rec) = &recorded
+            && !rec.sha256.is_empty()
+            && rec.sha256 != plugin.objective.sha256()
+        {
+            tracing::warn!(
+                "{} differs from the plugin the config was recorded with (sha256 {} now, {} then): the run may not reproduce it",
+                path.display(),
+                plugin.objective.sha256(),
+                rec.sha256
+            );
+        }
         let dir = args
             .out
             .clone()
             .unwrap_or_else(|| trainer::default_run_dir(plugin.objective.name()));
         let preset = args.preset.unwrap_or(Preset::Cpu).name().to_string();
-        (cfg, plugin, dir, preset, false)
+        (cfg, plugin, dir, preset, false, None)
     };
     let info = info_of(&plugin);
     // SAFETY: nothing else runs yet: no workers, no pool, no tensor work.
     unsafe { super::device::set_threads(cfg.threads) };
+    // Held until the run ends: one writer per run directory.
+    let mut fresh_lock = None;
     if !resume {
         std::fs::create_dir_all(&run_dir)
             .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
+        fresh_lock = Some(crate::lock::DirLock::acquire(
+            &run_dir,
+            "run directory",
+            "choose another --out, or wait for that run to end",
+        )?);
         if run_dir.join(super::runlog::METRICS_JSONL).exists() {
             bail!(
                 "{} already holds a run; choose another --out, or continue it with --resume {}",
@@ -217,6 +258,7 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         finish_files: true,
         max_updates: None,
     })?;
+    drop((lock, fresh_lock));
     match result.outcome {
         Outcome::Interrupted => Ok(ExitCode::from(130)),
         Outcome::Completed => {

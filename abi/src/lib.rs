@@ -12,6 +12,8 @@
 
 pub mod clip;
 pub mod ffi;
+#[cfg(feature = "wire")]
+pub mod runtime_dir;
 pub mod sdk;
 #[cfg(feature = "wire")]
 pub mod wire;

@@ -18,8 +18,9 @@
 //! # Isolation
 //! Every run has its own iceoryx2 root folder ([`run_root`]) and file prefix
 //! ([`shm_prefix`]): two runs never open each other's services, and a run's
-//! files can be removed as a whole ([`remove_run_files`]). iceoryx2 creates
-//! its segments owner-only, so other users cannot attach either.
+//! files can be removed as a whole ([`remove_run_files`]). Root folders sit
+//! in a per-user folder of mode 0700 ([`crate::runtime_dir`]), and every
+//! segment in `/dev/shm` is owner-only, so other users cannot attach either.
 
 use core::fmt;
 use std::path::PathBuf;
@@ -344,11 +345,10 @@ fn run_tag(run_name: &str) -> String {
     format!("{hash:016x}")
 }
 
-/// The run's iceoryx2 root folder: `$TMPDIR/cliplab-iox2/<tag of the run name>/`.
+/// The run's iceoryx2 root folder: `<user runtime folder>/<tag of the run
+/// name>/` (see [`crate::runtime_dir`]).
 pub fn run_root(run_name: &str) -> PathBuf {
-    std::env::temp_dir()
-        .join("cliplab-iox2")
-        .join(run_tag(run_name))
+    crate::runtime_dir::user_dir().join(run_tag(run_name))
 }
 
 /// The prefix of the run's files in `/dev/shm` (unique to the run name).
@@ -380,6 +380,7 @@ pub fn run_config(run_name: &str) -> Result<Config, WireError> {
             std::env::temp_dir().display()
         )));
     }
+    crate::runtime_dir::ensure().map_err(WireError)?;
     let mut cfg = Config::default();
     let mut root = run_root(run_name)
         .into_os_string()
@@ -419,6 +420,11 @@ pub fn create_node(run_name: &str, name: &str) -> Result<Node<ipc::Service>, Wir
                 format!("cannot create iceoryx2 node {name:?} of run {run_name:?}"),
                 e,
             )
+        })
+        .and_then(|node| {
+            // The one segment iceoryx2 makes world-writable (see there).
+            crate::runtime_dir::restrict_to_owner(&run_shm_files(run_name)).map_err(WireError)?;
+            Ok(node)
         })
 }
 

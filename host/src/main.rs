@@ -38,6 +38,8 @@ enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// Remove the shared memory and iceoryx2 folders of this user's dead runs.
+    Clean(host::cleanup::CleanArgs),
     /// Copy the built objective plugins from the target folder into plugins/.
     InstallPlugins(host::objective::install::InstallArgs),
 }
@@ -73,6 +75,7 @@ fn main() -> ExitCode {
         Some(Command::Bench(BenchCmd::DoubleBuffer(args))) => {
             host::train::double_buffer_bench::run(args)
         }
+        Some(Command::Clean(args)) => host::cleanup::run_clean(args),
         Some(Command::InstallPlugins(args)) => host::objective::install::run(args),
     };
     match result {

@@ -190,6 +190,26 @@ pub fn objective_for_fresh_run(
     Ok((path, out.into_values().collect()))
 }
 
+/// Adds what to do to an error caused by a full disk (or quota): the
+/// write that failed is named by the error's context already.
+pub fn full_disk_hint(err: anyhow::Error, run_dir: &Path) -> anyhow::Error {
+    let full = err.chain().any(|cause| {
+        cause.downcast_ref::<std::io::Error>().is_some_and(|io| {
+            io.kind() == std::io::ErrorKind::StorageFull
+                || io.kind() == std::io::ErrorKind::QuotaExceeded
+        })
+    });
+    if !full {
+        return err;
+    }
+    err.context(format!(
+        "the disk holding {} is full: free some space, then continue the run with --resume {} \
+         (it goes on from its last checkpoint)",
+        run_dir.display(),
+        run_dir.display()
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,6 +231,22 @@ mod tests {
         )
         .unwrap();
         assert!(logged_episodes(dir.path()).is_err());
+    }
+
+    #[test]
+    fn a_full_disk_says_the_run_can_be_resumed() {
+        let io = std::io::Error::from_raw_os_error(28);
+        let err = anyhow::Error::new(io).context("cannot write runs/x/metrics.jsonl");
+        let text = format!("{:#}", full_disk_hint(err, Path::new("runs/x")));
+        assert!(
+            text.contains("--resume runs/x") && text.contains("metrics.jsonl"),
+            "{text}"
+        );
+        let other = anyhow::anyhow!("something else");
+        assert_eq!(
+            format!("{:#}", full_disk_hint(other, Path::new("d"))),
+            "something else"
+        );
     }
 
     #[test]

@@ -160,4 +160,9 @@ pub trait VecEnv {
         let _ = group;
         anyhow::bail!("this batch of environments cannot step a group on its own (n_groups = 1)")
     }
+    /// Worker processes lost so far: (crashed, timed out and killed).
+    /// In-process environments lose none.
+    fn workers_lost(&self) -> (u64, u64) {
+        (0, 0)
+    }
 }

@@ -83,6 +83,9 @@ fn parse_row(line: &str, number: usize) -> anyhow::Result<Option<(f32, f32)>> {
         bail!("stdin line {number}: expected two fields `r,A`, got {line:?}");
     };
     match (r.parse::<f32>(), a.parse::<f32>()) {
+        (Ok(r), Ok(a)) if !(r.is_finite() && a.is_finite()) => bail!(
+            "stdin line {number}: {line:?} is not finite; the ratio and the advantage must be finite numbers (the plugin is never called on NaN or inf in training)"
+        ),
         (Ok(r), Ok(a)) => Ok(Some((r, a))),
         _ if number == 1 => Ok(None),
         _ => bail!("stdin line {number}: {line:?} is not two numbers `r,A`"),

@@ -183,9 +183,11 @@ impl Pool {
             WorkerMode::Spawn => Some(find_worker_exe(cfg.worker_exe.as_deref())?),
             WorkerMode::Attach => None,
         };
+        crate::cleanup::sweep_quietly();
         if cfg.mode == WorkerMode::Spawn {
             remove_stale_run(&run)?;
         }
+        crate::cleanup::claim(&run)?;
         let node = wire::create_node(&run, "host")?;
         let service = wire::open_host_wake(&node, &run)?;
         let listener = wire::listener(&service)?;
@@ -749,6 +751,10 @@ impl VecEnv for Pool {
         self.finish_workers(workers)
     }
 
+    fn workers_lost(&self) -> (u64, u64) {
+        crate::pool_faults::count(&self.events)
+    }
+
     fn restart(&mut self, restarts: &[Restart]) -> anyhow::Result<StepView<'_>> {
         self.ensure_idle(0..self.slots.len(), "a restart")?;
         let mut touched = Vec::new();
@@ -811,11 +817,10 @@ impl Drop for Pool {
         self.slots.clear();
         self.ports = None;
         match wire::alive_nodes_of_run(&self.cfg.run_name) {
-            Ok(alive) if alive.is_empty() => {
-                if let Err(e) = wire::remove_run_files(&self.cfg.run_name) {
-                    warn!(run = %self.cfg.run_name, "cannot remove the run's files: {e}");
-                }
-            }
+            Ok(alive) if alive.is_empty() => match wire::remove_run_files(&self.cfg.run_name) {
+                Ok(_) => crate::cleanup::release(&self.cfg.run_name),
+                Err(e) => warn!(run = %self.cfg.run_name, "cannot remove the run's files: {e}"),
+            },
             Ok(alive) => {
                 warn!(run = %self.cfg.run_name, ?alive, "run still has live processes; its files stay")
             }

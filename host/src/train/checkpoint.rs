@@ -58,6 +58,11 @@ pub struct TrainState {
     /// with the actions.
     #[serde(default)]
     pub restarts: Vec<(u64, Restart)>,
+    /// Workers that crashed, and that timed out, in the run so far.
+    #[serde(default)]
+    pub worker_crashes: u64,
+    #[serde(default)]
+    pub worker_timeouts: u64,
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename.
@@ -66,8 +71,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     {
         let mut f =
             File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
+        f.write_all(bytes)
+            .and_then(|()| f.sync_all())
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
     }
     std::fs::rename(&tmp, path)
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
@@ -92,7 +98,7 @@ pub fn save(
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp)?;
     }
-    std::fs::create_dir_all(&tmp)?;
+    std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let model_path = tmp.join("model.bpk");
     model
         .clone()
@@ -102,7 +108,9 @@ pub fn save(
     optim
         .save(&optim_path)
         .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
-    std::fs::write(tmp.join("state.json"), serde_json::to_vec(state)?)?;
+    let state_path = tmp.join("state.json");
+    std::fs::write(&state_path, serde_json::to_vec(state)?)
+        .with_context(|| format!("cannot write {}", state_path.display()))?;
     let dest = root.join(&name);
     if dest.exists() {
         std::fs::remove_dir_all(&dest)?;
@@ -177,6 +185,7 @@ pub fn load(
 pub struct ActionLog {
     out: BufWriter<File>,
     step_bytes: usize,
+    path: PathBuf,
 }
 
 impl ActionLog {
@@ -205,18 +214,21 @@ impl ActionLog {
         Ok(ActionLog {
             out: BufWriter::new(file),
             step_bytes,
+            path,
         })
     }
 
     pub fn push(&mut self, actions: &[u8]) -> anyhow::Result<()> {
         debug_assert_eq!(actions.len(), self.step_bytes);
-        self.out.write_all(actions)?;
-        Ok(())
+        self.out
+            .write_all(actions)
+            .with_context(|| format!("cannot write {}", self.path.display()))
     }
 
     pub fn flush(&mut self) -> anyhow::Result<()> {
-        self.out.flush()?;
-        Ok(())
+        self.out
+            .flush()
+            .with_context(|| format!("cannot write {}", self.path.display()))
     }
 
     /// The first `steps` records.

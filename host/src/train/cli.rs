@@ -257,7 +257,8 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         resume,
         finish_files: true,
         max_updates: None,
-    })?;
+    })
+    .map_err(|e| crate::run_guard::full_disk_hint(e, &run_dir))?;
     drop((lock, fresh_lock));
     match result.outcome {
         Outcome::Interrupted => Ok(ExitCode::from(130)),

@@ -67,6 +67,15 @@ pub struct RolloutConfig {
     /// single worker. Default: true (false in runs made before it existed).
     #[serde(default)]
     pub double_buffer: bool,
+    /// Seconds a worker may take for one reset or step before it is
+    /// declared hung, killed and replaced (counted as a timeout, not a
+    /// crash). Default: 10.
+    #[serde(default = "default_step_timeout_s")]
+    pub step_timeout_s: f64,
+}
+
+fn default_step_timeout_s() -> f64 {
+    10.0
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -195,6 +204,7 @@ impl Preset {
                     steps: 64,
                     backend: EnvBackend::Pool,
                     double_buffer: true,
+                    step_timeout_s: default_step_timeout_s(),
                 },
                 ppo: PpoConfig {
                     lr: 1e-3,
@@ -237,6 +247,7 @@ impl Preset {
                     steps: 125,
                     backend: EnvBackend::Pool,
                     double_buffer: true,
+                    step_timeout_s: default_step_timeout_s(),
                 },
                 ppo: PpoConfig {
                     lr: 1e-3,
@@ -335,6 +346,14 @@ impl TrainConfig {
         }
         if self.rollout.steps == 0 {
             return Err(range_error("rollout.steps", 0, "an integer >= 1"));
+        }
+        let t = self.rollout.step_timeout_s;
+        if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
+            return Err(range_error(
+                "rollout.step_timeout_s",
+                t,
+                "a number of seconds in (0, 86400]",
+            ));
         }
         let p = &self.ppo;
         let positive = [("ppo.lr", p.lr), ("ppo.adam_eps", p.adam_eps)];

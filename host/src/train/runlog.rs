@@ -23,7 +23,7 @@ pub const METRICS_CSV: &str = "metrics.csv";
 pub const SUMMARY_JSON: &str = "summary.json";
 
 /// The CSV's columns: the union of both row types' fields.
-pub const CSV_COLUMNS: [&str; 18] = [
+pub const CSV_COLUMNS: [&str; 20] = [
     "type",
     "episode",
     "env_steps",
@@ -42,6 +42,8 @@ pub const CSV_COLUMNS: [&str; 18] = [
     "ratio_max",
     "env_steps_per_s",
     "update_time_s",
+    "worker_crashes",
+    "worker_timeouts",
 ];
 
 /// One finished episode, as logged.
@@ -63,6 +65,9 @@ pub struct UpdateRow {
     pub stats: UpdateStats,
     pub env_steps_per_s: f64,
     pub update_time_s: f64,
+    /// Workers that crashed, and that timed out, during this update's rollout.
+    pub worker_crashes: u64,
+    pub worker_timeouts: u64,
 }
 
 /// Byte lengths of the two metrics files (kept in checkpoints).
@@ -163,7 +168,11 @@ impl RunLog {
         csv_fields: &[(&str, String)],
     ) -> anyhow::Result<()> {
         let line = format!("{json_row}\n");
-        self.jsonl.write_all(line.as_bytes())?;
+        let dir = &self.dir;
+        let named = |name: &str| format!("cannot write {}", dir.join(name).display());
+        self.jsonl
+            .write_all(line.as_bytes())
+            .with_context(|| named(METRICS_JSONL))?;
         self.offsets.jsonl += line.len() as u64;
         let mut cells = vec![String::new(); CSV_COLUMNS.len()];
         for (name, value) in csv_fields {
@@ -172,7 +181,9 @@ impl RunLog {
             }
         }
         let line = format!("{}\n", cells.join(","));
-        self.csv.write_all(line.as_bytes())?;
+        self.csv
+            .write_all(line.as_bytes())
+            .with_context(|| named(METRICS_CSV))?;
         self.offsets.csv += line.len() as u64;
         Ok(())
     }
@@ -231,6 +242,13 @@ impl RunLog {
             j.insert(name.into(), number(v));
             csv.push((name, v.to_string()));
         }
+        for (name, n) in [
+            ("worker_crashes", row.worker_crashes),
+            ("worker_timeouts", row.worker_timeouts),
+        ] {
+            j.insert(name.into(), json!(n));
+            csv.push((name, n.to_string()));
+        }
         self.write_row(serde_json::Value::Object(j), &csv)?;
         self.clip_curve.push((row.episodes, s.clip_fraction));
         Ok(())
@@ -238,8 +256,10 @@ impl RunLog {
 
     /// Flushes both files to the OS (before a checkpoint records their lengths).
     pub fn flush(&mut self) -> anyhow::Result<()> {
-        self.jsonl.flush()?;
-        self.csv.flush()?;
+        let dir = &self.dir;
+        let named = |name: &str| format!("cannot write {}", dir.join(name).display());
+        self.jsonl.flush().with_context(|| named(METRICS_JSONL))?;
+        self.csv.flush().with_context(|| named(METRICS_CSV))?;
         Ok(())
     }
 
@@ -425,6 +445,7 @@ pub fn write_summary(
     episodes: &[EpisodeRow],
     env_steps: u64,
     wall_time_s: f64,
+    (worker_crashes, worker_timeouts): (u64, u64),
 ) -> anyhow::Result<()> {
     let params: serde_json::Map<String, serde_json::Value> = objective
         .params
@@ -446,6 +467,8 @@ pub fn write_summary(
         "episodes": episodes.len(),
         "env_steps": env_steps,
         "wall_time_s": wall_time_s,
+        "worker_crashes": worker_crashes,
+        "worker_timeouts": worker_timeouts,
         "whole_run": means(episodes),
         "last_100": means(last),
     });

@@ -88,6 +88,7 @@ pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn Ve
             let mut pool_cfg =
                 PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers);
             pool_cfg.inject_crash = injected_crash()?;
+            pool_cfg.step_timeout = std::time::Duration::from_secs_f64(cfg.rollout.step_timeout_s);
             Box::new(
                 Pool::start(pool_cfg)
                     .context("starting the environment workers (use --set rollout.backend=local to run in-process)")?,
@@ -189,8 +190,8 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
     let n_envs = collector.n_envs as u64;
 
     let (mut state, mut log, mut actions) = if req.resume {
-        let dir = checkpoint::latest(&req.run_dir)?;
-        let (m, o, state) = checkpoint::load(&dir, model, optim)?;
+        let (dir, m, o, state) =
+            crate::resume_fallback::load_newest_intact(&req.run_dir, model, optim)?;
         model = m;
         optim = o;
         let recorded = ActionLog::read(&req.run_dir, streams, state.batch_steps)?;
@@ -229,6 +230,8 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
             clip_curve: Vec::new(),
             wall_time_s: 0.0,
             restarts: Vec::new(),
+            worker_crashes: 0,
+            worker_timeouts: 0,
         };
         (
             state,
@@ -247,6 +250,7 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
     while state.episodes < target {
         let t_rollout = Instant::now();
         let steps_before = state.env_steps;
+        let lost_before = env.workers_lost();
         let mut rng = rng_for(cfg.seed, RNG_ROLLOUT, state.update);
         let mut on_step =
             |step: &super::rollout::StepOutcome, taken: &[u8]| -> anyhow::Result<bool> {
@@ -272,13 +276,13 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
                 }
                 if step.interrupted > 0 {
                     tracing::warn!(
-                        "{} episodes cut short by a worker crash (not counted)",
+                        "{} episodes cut short by a lost worker (not counted)",
                         step.interrupted
                     );
                 }
                 Ok(state.episodes < target && !interrupted())
             };
-        let (buf, stopped) = collector.collect(
+        let collected = collector.collect(
             env.as_mut(),
             &model,
             &state.value_norm,
@@ -288,7 +292,29 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
             &idev,
             &mut timing.collect,
             &mut on_step,
-        )?;
+        );
+        let (buf, stopped) = match collected {
+            Ok(x) => x,
+            Err(e) => {
+                // The environments failed for good (a worker replaced too
+                // often): keep the updates done before giving up.
+                log.flush()?;
+                actions.flush()?;
+                let saved = checkpoint::save(&req.run_dir, &model, &optim, &boundary)?;
+                bar.abandon();
+                return Err(e.context(format!(
+                    "training stopped; updates up to {} are saved in {}; continue with --resume {}",
+                    boundary.update,
+                    saved.display(),
+                    req.run_dir.display()
+                )));
+            }
+        };
+        let lost_after = env.workers_lost();
+        let crashes = lost_after.0 - lost_before.0;
+        let timeouts = lost_after.1 - lost_before.1;
+        state.worker_crashes += crashes;
+        state.worker_timeouts += timeouts;
         if stopped {
             if interrupted() {
                 outcome = Outcome::Interrupted;
@@ -379,6 +405,8 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
             stats,
             env_steps_per_s: steps as f64 / t_rollout.elapsed().as_secs_f64().max(1e-9),
             update_time_s,
+            worker_crashes: crashes,
+            worker_timeouts: timeouts,
         })?;
         let recent = runlog::means(&log.episodes[log.episodes.len().saturating_sub(100)..]);
         bar.set_message(format!(
@@ -461,6 +489,7 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
                     &log.episodes,
                     state.env_steps,
                     state.wall_time_s,
+                    (state.worker_crashes, state.worker_timeouts),
                 )?;
             }
             Ok(TrainResult {

@@ -1,0 +1,126 @@
+//! Plugins: an unresolved symbol is a load error (eager binding), not a
+//! process killed by the dynamic linker at the first call; `objective eval`
+//! refuses non-finite input rows itself instead of blaming the plugin.
+//! Needs the release build of the workspace: `cargo build --release --workspace`.
+
+#[path = "train_support.rs"]
+mod support;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+
+use support::{built, host};
+
+/// A correct PPO-style plugin whose eval calls a function nothing defines.
+const UNRESOLVED_C: &str = r#"
+#include "cliplab_objective.h"
+
+extern double my_missing_fn(double);
+
+static const cliplab_param_desc PARAMS[1] = {
+    {"eps", "clip range", 0.2, 0.0, 1.0,
+     CLIPLAB_PARAM_MIN_EXCLUSIVE | CLIPLAB_PARAM_MAX_EXCLUSIVE, 0},
+};
+
+static cliplab_status eval(const cliplab_eval_args *a) {
+    double e = my_missing_fn(a->params[0]);
+    for (size_t i = 0; i < a->n; i++) {
+        a->loss[i] = (float)(a->advantage[i] * e);
+        a->dloss_dratio[i] = (float)a->advantage[i];
+        if (a->active_clip) a->active_clip[i] = 0;
+    }
+    return CLIPLAB_STATUS_OK;
+}
+
+static const cliplab_objective DESCRIPTOR = {
+    CLIPLAB_ABI_MAJOR, CLIPLAB_ABI_MINOR, sizeof(cliplab_objective), sizeof(cliplab_param_desc),
+    "unresolved", "0.0.1", "calls a missing function", PARAMS, 1, eval,
+};
+
+CLIPLAB_EXPORT const cliplab_objective *cliplab_objective_entry(void) { return &DESCRIPTOR; }
+"#;
+
+fn build_unresolved(dir: &Path) -> PathBuf {
+    let source = dir.join("unresolved.c");
+    std::fs::write(&source, UNRESOLVED_C).unwrap();
+    let lib = dir.join("libunresolved.so");
+    let compiler = cc::Build::new()
+        .target(abi::BUILD_TARGET)
+        .host(abi::BUILD_HOST)
+        .opt_level(1)
+        .cargo_metadata(false)
+        .try_get_compiler()
+        .expect("a C compiler (cc)");
+    let status = compiler
+        .to_command()
+        .args(["-shared", "-fPIC", "-std=c11", "-I", abi::ffi::HEADER_DIR])
+        .arg(&source)
+        .arg("-o")
+        .arg(&lib)
+        .status()
+        .unwrap();
+    assert!(status.success(), "building the plugin");
+    lib
+}
+
+/// Case 5: `objective check` and `train` refuse the plugin with exit code 1
+/// and a message naming it and the symbol; train creates no run directory.
+#[test]
+fn a_plugin_with_an_unresolved_symbol_is_refused_at_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = build_unresolved(dir.path());
+
+    let check = host()
+        .args(["objective", "check"])
+        .arg(&lib)
+        .output()
+        .unwrap();
+    let run = dir.path().join("run");
+    let train = host()
+        .args(["train", "--quiet", "--objective"])
+        .arg(&lib)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    for (what, out) in [("objective check", &check), ("train", &train)] {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{what}: {}\n{err}", out.status);
+        assert!(
+            err.contains("my_missing_fn") && err.contains(&lib.display().to_string()),
+            "{what}: {err}"
+        );
+    }
+    assert!(!run.exists(), "train created {}", run.display());
+}
+
+/// Case 7: a NaN or inf in `objective eval`'s own input is refused naming
+/// the line, before the plugin is called.
+#[test]
+fn objective_eval_refuses_non_finite_input_rows() {
+    for (row, line) in [("nan,1", 3), ("1,inf", 3), ("1e39,1", 3)] {
+        let mut child = host()
+            .args(["objective", "eval"])
+            .arg(built("libppo.so"))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let input = format!("r,A\n1.0,0.5\n{row}\n");
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(input.as_bytes())
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{row}: accepted");
+        assert!(
+            err.contains(&format!("stdin line {line}")) && err.contains("not finite"),
+            "{row}: {err}"
+        );
+    }
+}

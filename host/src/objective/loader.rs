@@ -142,7 +142,15 @@ impl Objective {
         }
         .map(libloading::Library::from)
         .map_err(|e| {
-            let (path, reason) = (shown.clone(), e.to_string());
+            // libloading puts dlerror()'s text (which names the missing
+            // symbol) in the error's source.
+            let mut reason = e.to_string();
+            let mut cause = std::error::Error::source(&e);
+            while let Some(c) = cause {
+                reason = format!("{reason}: {c}");
+                cause = c.source();
+            }
+            let path = shown.clone();
             if reason.contains("undefined symbol") {
                 LoadError::UnresolvedSymbol { path, reason }
             } else {

@@ -1,7 +1,10 @@
-//! cliplab's host: the MAPPO trainer, the plugin loader and tools, the
-//! environment-process pool, and the comparison studies.
+//! cliplab's host: the MAPPO trainer and the run directory it writes, the
+//! plugin loader and tools, the environment-process pool, the comparison
+//! studies, and the benchmarks.
 
+pub mod bench;
 pub mod cleanup;
+pub mod clock;
 pub mod compare;
 pub mod lock;
 pub mod logging;
@@ -11,6 +14,7 @@ pub mod pool;
 pub mod pool_faults;
 pub mod resume_fallback;
 pub mod run_guard;
+pub mod rundir;
 pub mod splitmix;
 pub mod train;
 pub mod vecenv;

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::bail;
 use burn::optim::ModuleOptimizer;
 
-use crate::train::checkpoint::{self, CHECKPOINTS, TrainState};
+use crate::rundir::checkpoint::{self, CHECKPOINTS, TrainState};
 use crate::train::model::ActorCritic;
 
 /// Complete checkpoint folders (`update-NNNNNN`), newest first.

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 
-use crate::train::runlog::{METRICS_JSONL, SUMMARY_JSON};
+use crate::rundir::metrics::METRICS_JSONL;
+use crate::rundir::summary::SUMMARY_JSON;
 
 /// Episode rows in a run's `metrics.jsonl`. A torn last line (a killed
 /// writer) is not an episode; a damaged line before it is an error.

@@ -22,12 +22,13 @@ use burn::tensor::Device;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-use super::config::{Preset, TrainConfig, split_assignment};
-use super::model::ActorCritic;
-use super::returns::ValueNorm;
-use super::rollout::{CollectTiming, Collector};
 use crate::pool::{Pool, PoolConfig};
-use env_pistonball::stats::median;
+use crate::train::config::{Preset, TrainConfig, split_assignments};
+use crate::train::device;
+use crate::train::model::ActorCritic;
+use crate::train::returns::ValueNorm;
+use crate::train::rollout::{CollectArgs, CollectTiming, Collector};
+use abi::stats::median;
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
@@ -67,27 +68,22 @@ fn rollout(
     let norm = ValueNorm::identity();
     let mut timing = CollectTiming::default();
     let started = Instant::now();
-    collector.collect(
-        env,
+    let args = CollectArgs {
         model,
-        &norm,
+        norm: &norm,
+        dev,
         steps,
         double_buffer,
         rng,
-        dev,
-        &mut timing,
-        &mut |_, _| Ok(true),
-    )?;
+        timing: &mut timing,
+    };
+    collector.collect(env, args, &mut |_, _| Ok(true))?;
     Ok((steps * collector.n_envs) as f64 / started.elapsed().as_secs_f64())
 }
 
 fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64, f64)> {
     let mut cfg = preset.config();
-    let mut sets = args
-        .set
-        .iter()
-        .map(|a| split_assignment(a))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut sets = split_assignments(&args.set)?;
     let n_envs = args.n_envs.unwrap_or(cfg.rollout.n_envs.max(2));
     sets.push(("rollout.n_envs".into(), n_envs.to_string()));
     sets.push(("rollout.n_workers".into(), args.n_workers.to_string()));
@@ -132,7 +128,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         bail!("--n-workers must be at least 2: double buffering needs two groups of workers");
     }
     // SAFETY: nothing else runs yet: no pool, no logger thread, no tensor work.
-    unsafe { super::device::set_threads(args.threads) };
+    unsafe { device::set_threads(args.threads) };
     let presets = if args.preset.is_empty() {
         vec![Preset::Cpu, Preset::Paper]
     } else {

@@ -16,6 +16,8 @@
 pub mod clip;
 pub mod ffi;
 pub mod obs;
+#[cfg(feature = "wire")]
+pub mod runtime_dir;
 pub mod sdk;
 pub mod stats;
 #[cfg(feature = "wire")]

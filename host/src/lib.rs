@@ -3,12 +3,17 @@
 //! studies, and the benchmarks.
 
 pub mod bench;
+pub mod cleanup;
 pub mod clock;
 pub mod compare;
+pub mod lock;
 pub mod logging;
 pub mod objective;
 pub mod plotting;
 pub mod pool;
+pub mod pool_faults;
+pub mod resume_fallback;
+pub mod run_guard;
 pub mod rundir;
 pub mod splitmix;
 pub mod train;

@@ -46,6 +46,8 @@ enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// Remove the shared memory and iceoryx2 folders of this user's dead runs.
+    Clean(host::cleanup::CleanArgs),
     /// Copy the built objective plugins from the target folder into plugins/.
     InstallPlugins(host::objective::install::InstallArgs),
 }
@@ -80,6 +82,7 @@ fn main() -> ExitCode {
         Some(Command::Bench(BenchCmd::Train(args))) => host::bench::train::run(args),
         Some(Command::Bench(BenchCmd::Backend(args))) => host::bench::backend::run(args),
         Some(Command::Bench(BenchCmd::DoubleBuffer(args))) => host::bench::double_buffer::run(args),
+        Some(Command::Clean(args)) => host::cleanup::run_clean(args),
         Some(Command::InstallPlugins(args)) => host::objective::install::run(args),
     };
     match result {

@@ -18,8 +18,9 @@
 //! # Isolation
 //! Every run has its own iceoryx2 root folder ([`run_root`]) and file prefix
 //! ([`shm_prefix`]): two runs never open each other's services, and a run's
-//! files can be removed as a whole ([`remove_run_files`]). iceoryx2 creates
-//! its segments owner-only, so other users cannot attach either.
+//! files can be removed as a whole ([`remove_run_files`]). Root folders sit
+//! in a per-user folder of mode 0700 ([`crate::runtime_dir`]), and every
+//! segment in `/dev/shm` is owner-only, so other users cannot attach either.
 //!
 //! # Modules
 //! - [`layout`]: the limits, the header types and the step payload layout:

@@ -37,11 +37,10 @@ fn run_tag(run_name: &str) -> String {
     format!("{hash:016x}")
 }
 
-/// The run's iceoryx2 root folder: `$TMPDIR/cliplab-iox2/<tag of the run name>/`.
+/// The run's iceoryx2 root folder: `<user runtime folder>/<tag of the run
+/// name>/` (see [`crate::runtime_dir`]).
 pub fn run_root(run_name: &str) -> PathBuf {
-    std::env::temp_dir()
-        .join("cliplab-iox2")
-        .join(run_tag(run_name))
+    crate::runtime_dir::user_dir().join(run_tag(run_name))
 }
 
 /// The prefix of the run's files in `/dev/shm` (unique to the run name).

@@ -30,6 +30,7 @@ pub fn run_config(run_name: &str) -> Result<Config, WireError> {
             std::env::temp_dir().display()
         )));
     }
+    crate::runtime_dir::ensure().map_err(WireError)?;
     let mut cfg = Config::default();
     let mut root = run_root(run_name)
         .into_os_string()
@@ -69,6 +70,12 @@ pub fn create_node(run_name: &str, name: &str) -> Result<Node<ipc::Service>, Wir
                 format!("cannot create iceoryx2 node {name:?} of run {run_name:?}"),
                 e,
             )
+        })
+        .and_then(|node| {
+            // The one segment iceoryx2 makes world-writable (see there).
+            crate::runtime_dir::restrict_to_owner(&super::run_shm_files(run_name))
+                .map_err(WireError)?;
+            Ok(node)
         })
 }
 

@@ -52,6 +52,11 @@ pub struct TrainState {
     /// with the actions.
     #[serde(default)]
     pub restarts: Vec<(u64, Restart)>,
+    /// Workers that crashed, and that timed out, in the run so far.
+    #[serde(default)]
+    pub worker_crashes: u64,
+    #[serde(default)]
+    pub worker_timeouts: u64,
 }
 
 impl TrainState {
@@ -68,6 +73,8 @@ impl TrainState {
             clip_curve: Vec::new(),
             wall_time_s: 0.0,
             restarts: Vec::new(),
+            worker_crashes: 0,
+            worker_timeouts: 0,
         }
     }
 }
@@ -91,7 +98,7 @@ pub fn save(
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp)?;
     }
-    std::fs::create_dir_all(&tmp)?;
+    std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let model_path = tmp.join("model.bpk");
     model
         .clone()
@@ -101,7 +108,9 @@ pub fn save(
     optim
         .save(&optim_path)
         .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
-    std::fs::write(tmp.join("state.json"), serde_json::to_vec(state)?)?;
+    let state_path = tmp.join("state.json");
+    std::fs::write(&state_path, serde_json::to_vec(state)?)
+        .with_context(|| format!("cannot write {}", state_path.display()))?;
     let dest = root.join(&name);
     if dest.exists() {
         std::fs::remove_dir_all(&dest)?;

@@ -19,6 +19,8 @@ pub struct Summary<'a> {
     pub episodes: &'a [EpisodeRow],
     pub env_steps: u64,
     pub wall_time_s: f64,
+    /// Workers lost in the whole run: (crashed, timed out).
+    pub workers_lost: (u64, u64),
 }
 
 /// Writes `dir/summary.json`.
@@ -44,6 +46,8 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
         "episodes": s.episodes.len(),
         "env_steps": s.env_steps,
         "wall_time_s": s.wall_time_s,
+        "worker_crashes": s.workers_lost.0,
+        "worker_timeouts": s.workers_lost.1,
         "whole_run": means(s.episodes),
         "last_100": means(last),
     });

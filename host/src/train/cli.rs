@@ -72,10 +72,13 @@ struct Prepared {
     plugin: PluginObjective,
     run_dir: PathBuf,
     resume: bool,
+    /// One writer per run directory, held until the run ends.
+    _lock: crate::lock::DirLock,
 }
 
 /// `--resume DIR`: the run's own config.toml, `episodes` alone changeable.
-fn prepare_resume(args: &TrainArgs, run: &std::path::Path) -> anyhow::Result<Prepared> {
+/// None: the run already finished at that target (nothing is rewritten).
+fn prepare_resume(args: &TrainArgs, run: &std::path::Path) -> anyhow::Result<Option<Prepared>> {
     if args.objective.is_some()
         || args.config.is_some()
         || !args.param.is_empty()
@@ -100,6 +103,20 @@ fn prepare_resume(args: &TrainArgs, run: &std::path::Path) -> anyhow::Result<Pre
         }
         cfg.set(&key, &value).context("--set")?;
     }
+    let lock = crate::lock::DirLock::acquire(
+        run,
+        "run directory",
+        "wait for that run to end (or stop it) before resuming it",
+    )?;
+    if let crate::run_guard::ResumePlan::AlreadyDone { episodes } =
+        crate::run_guard::plan_resume(run, cfg.episodes)?
+    {
+        println!(
+            "{} already finished with {episodes} episodes; nothing to do (give --set episodes=N with N > {episodes} to extend it)",
+            run.display()
+        );
+        return Ok(None);
+    }
     let plugin = PluginObjective::load(&recorded.plugin, &recorded.params)?;
     let sha = recorded.sha256;
     if !sha.is_empty() && plugin.objective.sha256() != sha {
@@ -109,30 +126,59 @@ fn prepare_resume(args: &TrainArgs, run: &std::path::Path) -> anyhow::Result<Pre
             plugin.objective.sha256()
         );
     }
-    Ok(Prepared {
+    Ok(Some(Prepared {
         cfg,
         plugin,
         run_dir: run.to_path_buf(),
         resume: true,
-    })
+        _lock: lock,
+    }))
 }
 
 /// A new run: everything is checked (config, then plugin and parameters)
 /// before the run directory is created.
 fn prepare_fresh(args: &TrainArgs) -> anyhow::Result<Prepared> {
-    let Some(path) = &args.objective else {
-        bail!(
-            "no objective: give --objective PATH (e.g. --objective plugins/libalr.so), or --resume RUN_DIR"
-        );
-    };
     let cfg = resolve_config(args)?;
-    let plugin = PluginObjective::load(path, &args.param)?;
+    // `--config RUN/config.toml` brings its run's plugin and parameters.
+    let recorded = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read --config {}", path.display()))?;
+            crate::run_guard::recorded_objective(path, &text)?
+        }
+        None => None,
+    };
+    let (path, params) = crate::run_guard::objective_for_fresh_run(
+        args.config.as_deref(),
+        recorded.as_ref(),
+        args.objective.as_deref(),
+        &args.param,
+    )?;
+    let plugin = PluginObjective::load(&path, &params)?;
+    if let Some(rec) = &recorded
+        && !rec.sha256.is_empty()
+        && rec.sha256 != plugin.objective.sha256()
+    {
+        tracing::warn!(
+            "{} differs from the plugin the config was recorded with (sha256 {} now, {} then): the run may not reproduce it",
+            path.display(),
+            plugin.objective.sha256(),
+            rec.sha256
+        );
+    }
     let run_dir = args
         .out
         .clone()
         .unwrap_or_else(|| rundir::default_run_dir(plugin.objective.name()));
     let preset = args.preset.unwrap_or(Preset::Cpu).name();
     let text = config_file::resolved_toml(&cfg, &plugin.info(), preset)?;
+    std::fs::create_dir_all(&run_dir)
+        .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
+    let lock = crate::lock::DirLock::acquire(
+        &run_dir,
+        "run directory",
+        "choose another --out, or wait for that run to end",
+    )?;
     rundir::create(&run_dir, &text)?;
     if args.verbose {
         eprintln!("{text}");
@@ -143,12 +189,16 @@ fn prepare_fresh(args: &TrainArgs) -> anyhow::Result<Prepared> {
         plugin,
         run_dir,
         resume: false,
+        _lock: lock,
     })
 }
 
 pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let run = match &args.resume {
-        Some(dir) => prepare_resume(&args, dir)?,
+        Some(dir) => match prepare_resume(&args, dir)? {
+            Some(run) => run,
+            None => return Ok(ExitCode::SUCCESS),
+        },
         None => prepare_fresh(&args)?,
     };
     // SAFETY: nothing else runs yet: no workers, no pool, no tensor work.
@@ -163,7 +213,8 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         resume: run.resume,
         finish_files: true,
         max_updates: None,
-    })?;
+    })
+    .map_err(|e| crate::run_guard::full_disk_hint(e, &run.run_dir))?;
     match result.outcome {
         Outcome::Interrupted => Ok(ExitCode::from(130)),
         Outcome::Completed => {

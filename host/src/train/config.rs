@@ -68,6 +68,15 @@ pub struct RolloutConfig {
     /// single worker. Default: true (false in runs made before it existed).
     #[serde(default)]
     pub double_buffer: bool,
+    /// Seconds a worker may take for one reset or step before it is
+    /// declared hung, killed and replaced (counted as a timeout, not a
+    /// crash). Default: 10.
+    #[serde(default = "default_step_timeout_s")]
+    pub step_timeout_s: f64,
+}
+
+fn default_step_timeout_s() -> f64 {
+    10.0
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -202,6 +211,7 @@ fn cpu_preset() -> TrainConfig {
             steps: 64,
             backend: EnvBackend::Pool,
             double_buffer: true,
+            step_timeout_s: default_step_timeout_s(),
         },
         ppo: PpoConfig {
             lr: 1e-3,

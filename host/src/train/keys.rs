@@ -194,6 +194,11 @@ pub const KEYS: &[Key] = &[
         Bool,
         "with two or more workers, each half steps while the policy acts for the other",
     ),
+    key(
+        "rollout.step_timeout_s",
+        Positive,
+        "seconds a worker may take for one step before it is killed and replaced (a timeout)",
+    ),
     key("ppo.lr", Positive, "Adam learning rate"),
     key("ppo.adam_eps", Positive, "Adam epsilon"),
     key("ppo.gamma", Unit, "discount"),

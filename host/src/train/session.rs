@@ -72,8 +72,8 @@ impl Session {
         let mut collector = Collector::start(env.as_mut())?;
         let streams = collector.n_envs * collector.n_agents;
         let (state, log, actions) = if req.resume {
-            let dir = checkpoint::latest(&req.run_dir)?;
-            let (m, o, state) = checkpoint::load(&dir, model, optim)?;
+            let (dir, m, o, state) =
+                crate::resume_fallback::load_newest_intact(&req.run_dir, model, optim)?;
             (model, optim) = (m, o);
             let recorded = ActionLog::read(&req.run_dir, streams, state.batch_steps)?;
             collector
@@ -142,7 +142,8 @@ impl Session {
         // The collector reads the normaliser while the journal counts steps.
         let norm = self.journal.state.value_norm.clone();
         let journal = &mut self.journal;
-        let (buf, stopped) = self.collector.collect(
+        let lost_before = self.env.workers_lost();
+        let collected = self.collector.collect(
             self.env.as_mut(),
             CollectArgs {
                 model: &self.model,
@@ -154,7 +155,17 @@ impl Session {
                 timing,
             },
             &mut |step, taken| journal.record_step(step, taken),
-        )?;
+        );
+        let lost = self.env.workers_lost();
+        let state = &mut self.journal.state;
+        state.worker_crashes += lost.0 - lost_before.0;
+        state.worker_timeouts += lost.1 - lost_before.1;
+        let (buf, stopped) = match collected {
+            Ok(x) => x,
+            // The environments failed for good (a worker replaced too
+            // often): keep the updates done before giving up.
+            Err(e) => return Err(self.stop_keeping_updates(e, req)),
+        };
         Ok((!stopped).then_some(buf))
     }
 
@@ -216,6 +227,22 @@ impl Session {
             &self.optim,
             &self.journal.boundary,
         )
+    }
+
+    /// After the environments failed: saves the last update boundary and
+    /// returns the error that stops the run.
+    fn stop_keeping_updates(&mut self, e: anyhow::Error, req: &TrainRequest) -> anyhow::Error {
+        let saved = match self.save_checkpoint() {
+            Ok(saved) => saved,
+            Err(save_error) => return save_error.context(format!("{e:#}")),
+        };
+        self.journal.bar.abandon();
+        e.context(format!(
+            "training stopped; updates up to {} are saved in {}; continue with --resume {}",
+            self.journal.boundary.update,
+            saved.display(),
+            req.run_dir.display()
+        ))
     }
 
     /// After a non-finite number: saves the last good state and returns the
@@ -293,7 +320,7 @@ impl Journal {
         }
         if step.interrupted > 0 {
             tracing::warn!(
-                "{} episodes cut short by a worker crash (not counted)",
+                "{} episodes cut short by a lost worker (not counted)",
                 step.interrupted
             );
         }
@@ -318,6 +345,9 @@ impl Journal {
             stats,
             env_steps_per_s: steps as f64 / rollout.elapsed().as_secs_f64().max(1e-9),
             update_time_s,
+            // The boundary holds the totals as of the previous update.
+            worker_crashes: self.state.worker_crashes - self.boundary.worker_crashes,
+            worker_timeouts: self.state.worker_timeouts - self.boundary.worker_timeouts,
         })?;
         let recent = self.recent();
         self.bar.set_message(format!(
@@ -388,6 +418,7 @@ impl Journal {
                 episodes: &self.log.episodes,
                 env_steps: self.state.env_steps,
                 wall_time_s: self.state.wall_time_s,
+                workers_lost: (self.state.worker_crashes, self.state.worker_timeouts),
             },
         )
     }

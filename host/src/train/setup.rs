@@ -63,6 +63,7 @@ pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn Ve
             let mut pool_cfg =
                 PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers);
             pool_cfg.inject_crash = injected_crash()?;
+            pool_cfg.step_timeout = std::time::Duration::from_secs_f64(cfg.rollout.step_timeout_s);
             Box::new(
                 Pool::start(pool_cfg)
                     .context("starting the environment workers (use --set rollout.backend=local to run in-process)")?,

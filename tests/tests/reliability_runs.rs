@@ -3,10 +3,10 @@
 //! checkpoint that falls back to the previous one, lost workers counted.
 //! Needs the release build of the workspace: `cargo build --release --workspace`.
 
-#[path = "train_support.rs"]
-mod support;
 #[path = "reliability_support.rs"]
 mod rsupport;
+#[path = "train_support.rs"]
+mod support;
 
 use std::process::Stdio;
 
@@ -48,7 +48,11 @@ fn a_second_writer_of_a_training_run_directory_is_refused() {
             "{what}: {err}"
         );
     }
-    assert_eq!(status.code(), Some(130), "the first run was not interrupted cleanly");
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "the first run was not interrupted cleanly"
+    );
     all_rows_parse(&run);
     // The interrupted first run resumes to completion: its state is whole.
     ok(&host()
@@ -72,7 +76,10 @@ fn a_second_writer_of_a_study_folder_is_refused() {
         .arg(&study)
         .output()
         .unwrap();
-    assert!(!out.status.success(), "compare ran in a locked study folder");
+    assert!(
+        !out.status.success(),
+        "compare ran in a locked study folder"
+    );
     let err = stderr(&out);
     assert!(
         err.contains("study folder") && err.contains(&format!("pid {}", std::process::id())),
@@ -101,7 +108,10 @@ fn a_resume_that_would_drop_episodes_is_refused() {
         .unwrap();
     assert!(!shrink.status.success(), "a shrinking resume ran");
     let err = stderr(&shrink);
-    assert!(err.contains("12 episodes logged") && err.contains("episodes = 6"), "{err}");
+    assert!(
+        err.contains("12 episodes logged") && err.contains("episodes = 6"),
+        "{err}"
+    );
 
     let again = host()
         .args(["train", "--quiet", "--resume"])
@@ -112,7 +122,11 @@ fn a_resume_that_would_drop_episodes_is_refused() {
     assert!(String::from_utf8_lossy(&again.stdout).contains("already finished"));
 
     for (f, old) in files.iter().zip(&before) {
-        assert_eq!(&std::fs::read(run.join(f)).unwrap(), old, "{f} was rewritten");
+        assert_eq!(
+            &std::fs::read(run.join(f)).unwrap(),
+            old,
+            "{f} was rewritten"
+        );
     }
 }
 
@@ -124,7 +138,14 @@ fn a_recorded_config_reruns_the_same_run() {
     let original = dir.path().join("original");
     ok(&train(
         &original,
-        &["--set", "episodes=10", "--set", "seed=4", "--param", "eps=0.1"],
+        &[
+            "--set",
+            "episodes=10",
+            "--set",
+            "seed=4",
+            "--param",
+            "eps=0.1",
+        ],
     ));
     let again = dir.path().join("again");
     let out = host()
@@ -137,7 +158,10 @@ fn a_recorded_config_reruns_the_same_run() {
     ok(&out);
     let config = std::fs::read_to_string(again.join("config.toml")).unwrap();
     assert!(config.contains("eps = 0.1"), "{config}");
-    assert_eq!(metrics_without_timing(&original), metrics_without_timing(&again));
+    assert_eq!(
+        metrics_without_timing(&original),
+        metrics_without_timing(&again)
+    );
 
     // Another plugin than the recorded one is refused, not silently mixed.
     let other = host()
@@ -150,7 +174,11 @@ fn a_recorded_config_reruns_the_same_run() {
         .output()
         .unwrap();
     assert!(!other.status.success());
-    assert!(stderr(&other).contains("overrides objective.path"), "{}", stderr(&other));
+    assert!(
+        stderr(&other).contains("overrides objective.path"),
+        "{}",
+        stderr(&other)
+    );
 }
 
 /// Case 7: a damaged latest checkpoint: the resume says so, goes on from
@@ -179,7 +207,10 @@ fn a_damaged_latest_checkpoint_falls_back_to_the_previous_one() {
         err.contains("is damaged; resuming from the previous intact one"),
         "{err}"
     );
-    assert_eq!(metrics_without_timing(&straight), metrics_without_timing(&run));
+    assert_eq!(
+        metrics_without_timing(&straight),
+        metrics_without_timing(&run)
+    );
 }
 
 /// Case 7: a worker crash is counted in its update's row and in summary.json.

@@ -3,10 +3,10 @@
 //! the same machine trains beside the first.
 //! Needs the release build of the workspace: `cargo build --release --workspace`.
 
-#[path = "train_support.rs"]
-mod support;
 #[path = "reliability_support.rs"]
 mod rsupport;
+#[path = "train_support.rs"]
+mod support;
 
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::os::unix::process::CommandExt;
@@ -45,7 +45,10 @@ fn a_new_run_removes_what_a_killed_host_left() {
     // Its workers follow within 2 s (parent-death signal).
     let start = Instant::now();
     while !abi::wire::alive_nodes_of_run(&run).unwrap().is_empty() {
-        assert!(start.elapsed() < PATIENCE, "the killed host's workers live on");
+        assert!(
+            start.elapsed() < PATIENCE,
+            "the killed host's workers live on"
+        );
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     assert!(
@@ -159,7 +162,10 @@ fn a_second_user_trains_beside_the_first() {
         }
     }
     let id = |flag: &str| -> u32 {
-        let out = Command::new("id").args([flag, SECOND_USER]).output().unwrap();
+        let out = Command::new("id")
+            .args([flag, SECOND_USER])
+            .output()
+            .unwrap();
         String::from_utf8_lossy(&out.stdout).trim().parse().unwrap()
     };
     let (uid, gid) = (id("-u"), id("-g"));
@@ -182,7 +188,12 @@ fn a_second_user_trains_beside_the_first() {
     ok(&out);
     let folder = std::path::PathBuf::from(format!("/tmp/cliplab-{uid}"));
     let meta = std::fs::metadata(&folder).unwrap();
-    assert_eq!(meta.uid(), uid, "{} is not the second user's", folder.display());
+    assert_eq!(
+        meta.uid(),
+        uid,
+        "{} is not the second user's",
+        folder.display()
+    );
     assert_eq!(meta.permissions().mode() & 0o777, 0o700);
     let _ = built("host");
 }

@@ -1,7 +1,6 @@
 //! Summary statistics with 95% confidence intervals, for rollouts.
 
-/// z for a two-sided 95% interval.
-const Z95: f64 = 1.959_963_984_540_054;
+use abi::stats::{Moments, wilson95};
 
 /// Mean, spread and a 95% interval of a sample.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -27,54 +26,31 @@ pub fn summarize(values: &[f64]) -> Summary {
             ci95: [f64::NAN; 2],
         };
     }
-    let mean = values.iter().sum::<f64>() / n as f64;
-    let var = if n > 1 {
-        values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64
-    } else {
-        0.0
-    };
-    let std = var.sqrt();
-    let half = Z95 * std / (n as f64).sqrt();
+    let m = Moments::of_slice(values);
+    let half = m.ci95_half_width();
     Summary {
         n,
-        mean,
-        std,
+        mean: m.mean,
+        std: m.sample_std(),
         median: median(values),
-        ci95: [mean - half, mean + half],
+        ci95: [m.mean - half, m.mean + half],
     }
 }
 
 /// The median (the mean of the two middle values for an even count).
-/// Panics on no values.
-pub fn median(values: &[f64]) -> f64 {
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let m = sorted.len() / 2;
-    if sorted.len() % 2 == 1 {
-        sorted[m]
-    } else {
-        (sorted[m - 1] + sorted[m]) / 2.0
-    }
-}
+pub use abi::stats::median;
 
 /// Wilson score 95% interval for a proportion of `successes` out of `n`
 /// (well-behaved at 0% and 100%, unlike the normal approximation).
 pub fn wilson_ci95(successes: usize, n: usize) -> [f64; 2] {
-    if n == 0 {
-        return [f64::NAN; 2];
-    }
-    let n_f = n as f64;
-    let p = successes as f64 / n_f;
-    let z2 = Z95 * Z95;
-    let denom = 1.0 + z2 / n_f;
-    let centre = (p + z2 / (2.0 * n_f)) / denom;
-    let half = Z95 * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denom;
-    [(centre - half).max(0.0), (centre + half).min(1.0)]
+    let (_, lo, hi) = wilson95(successes, n);
+    [lo, hi]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use abi::stats::Z95;
 
     #[test]
     fn summary_of_known_sample() {

@@ -16,12 +16,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow, bail};
 use burn::module::Module;
-use burn::optim::ModuleOptimizer;
 use serde::{Deserialize, Serialize};
 
 use super::metrics::{EpisodeRow, LogOffsets};
 use super::write_atomic;
-use crate::train::model::ActorCritic;
+use crate::train::paths::{Learner, MpState};
 use crate::train::returns::ValueNorm;
 use crate::vecenv::Restart;
 
@@ -52,6 +51,9 @@ pub struct TrainState {
     /// with the actions.
     #[serde(default)]
     pub restarts: Vec<(u64, Restart)>,
+    /// MP-MAPPO's paths beyond the first (absent with one path).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mp: Option<MpState>,
 }
 
 impl TrainState {
@@ -68,6 +70,7 @@ impl TrainState {
             clip_curve: Vec::new(),
             wall_time_s: 0.0,
             restarts: Vec::new(),
+            mp: None,
         }
     }
 }
@@ -78,12 +81,7 @@ fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) ->
 }
 
 /// Saves a complete checkpoint and makes it the latest.
-pub fn save(
-    run_dir: &Path,
-    model: &ActorCritic,
-    optim: &ModuleOptimizer,
-    state: &TrainState,
-) -> anyhow::Result<PathBuf> {
+pub fn save(run_dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Result<PathBuf> {
     let root = run_dir.join(CHECKPOINTS);
     std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
     let name = format!("update-{:06}", state.update);
@@ -92,15 +90,17 @@ pub fn save(
         std::fs::remove_dir_all(&tmp)?;
     }
     std::fs::create_dir_all(&tmp)?;
-    let model_path = tmp.join("model.bpk");
-    model
-        .clone()
-        .save_file(&model_path)
-        .map_err(burn_err("cannot save the model to", &model_path))?;
-    let optim_path = tmp.join("optim.bpk");
-    optim
-        .save(&optim_path)
-        .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
+    for (k, path) in paths.iter().enumerate() {
+        let model_path = tmp.join(tensor_file("model", k));
+        path.model
+            .clone()
+            .save_file(&model_path)
+            .map_err(burn_err("cannot save the model to", &model_path))?;
+        let optim_path = tmp.join(tensor_file("optim", k));
+        path.optim
+            .save(&optim_path)
+            .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
+    }
     std::fs::write(tmp.join("state.json"), serde_json::to_vec(state)?)?;
     let dest = root.join(&name);
     if dest.exists() {
@@ -148,26 +148,51 @@ pub fn latest(run_dir: &Path) -> anyhow::Result<PathBuf> {
     Ok(dir)
 }
 
-/// Loads a checkpoint's tensors into `model` (a freshly built network of the
-/// same shape) and `optim`.
-pub fn load(
-    dir: &Path,
-    model: ActorCritic,
-    optim: ModuleOptimizer,
-) -> anyhow::Result<(ActorCritic, ModuleOptimizer, TrainState)> {
-    let model_path = dir.join("model.bpk");
-    let model = model
-        .try_load_file(&model_path)
-        .map_err(burn_err("cannot load the model from", &model_path))?;
-    let optim_path = dir.join("optim.bpk");
-    let optim = optim
-        .load(&optim_path)
-        .map_err(burn_err("cannot load the optimiser from", &optim_path))?;
+/// Path 0's tensors are `model.bpk` and `optim.bpk` (a one-path run's
+/// checkpoint is the plain one); path k's `model-k.bpk`, `optim-k.bpk`.
+fn tensor_file(what: &str, path: usize) -> String {
+    if path == 0 {
+        format!("{what}.bpk")
+    } else {
+        format!("{what}-{path}.bpk")
+    }
+}
+
+/// Loads a checkpoint's tensors into `paths` (freshly built networks of
+/// the same shape, one per path).
+pub fn load(dir: &Path, paths: Vec<Learner>) -> anyhow::Result<(Vec<Learner>, TrainState)> {
+    let mut loaded = Vec::with_capacity(paths.len());
+    for (k, path) in paths.into_iter().enumerate() {
+        loaded.push(load_path(dir, k, path)?);
+    }
+    let paths = loaded;
     let state_path = dir.join("state.json");
     let state: TrainState = serde_json::from_slice(
         &std::fs::read(&state_path)
             .with_context(|| format!("cannot read {}", state_path.display()))?,
     )
     .with_context(|| format!("cannot parse {}", state_path.display()))?;
-    Ok((model, optim, state))
+    let saved = state.mp.as_ref().map_or(1, |mp| mp.norms.len() + 1);
+    if saved != paths.len() {
+        bail!(
+            "{} holds {saved} policy paths but the config has mp.paths = {}; a run keeps its paths",
+            dir.display(),
+            paths.len()
+        );
+    }
+    Ok((paths, state))
+}
+
+fn load_path(dir: &Path, k: usize, path: Learner) -> anyhow::Result<Learner> {
+    let model_path = dir.join(tensor_file("model", k));
+    let model = path
+        .model
+        .try_load_file(&model_path)
+        .map_err(burn_err("cannot load the model from", &model_path))?;
+    let optim_path = dir.join(tensor_file("optim", k));
+    let optim = path
+        .optim
+        .load(&optim_path)
+        .map_err(burn_err("cannot load the optimiser from", &optim_path))?;
+    Ok(Learner { model, optim })
 }

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::device::Backend;
 use super::keys::KEYS;
+pub use super::paths::MpConfig;
 
 /// Named starting points; `--config` files and `--set` apply on top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -158,6 +159,10 @@ pub struct TrainConfig {
     pub rollout: RolloutConfig,
     pub ppo: PpoConfig,
     pub model: ModelConfig,
+    /// MP-MAPPO's policy paths (`mp.paths = 1`, the default, is plain MAPPO);
+    /// configs written before it existed read as one path.
+    #[serde(default)]
+    pub mp: MpConfig,
 }
 
 impl TanhImpl {
@@ -225,6 +230,7 @@ fn cpu_preset() -> TrainConfig {
             cnn_hidden: 512,
             orthogonal_init: true,
         },
+        mp: MpConfig::default(),
     }
 }
 

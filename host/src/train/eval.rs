@@ -10,8 +10,9 @@ use anyhow::{Context, bail};
 use burn::module::Module;
 
 use super::model::N_ACTIONS;
+use super::paths::fresh_paths;
 use super::rollout::{ObsRows, choose, infer, log_probs};
-use super::setup::{RNG_ROLLOUT, env_seeds, fresh_model, obs_len, rng_for};
+use super::setup::{RNG_ROLLOUT, env_seeds, obs_len, rng_for};
 use crate::pool::local::LocalVecEnv;
 use crate::rundir::{checkpoint, config_file};
 use crate::vecenv::VecEnv;
@@ -38,6 +39,10 @@ pub struct EvalArgs {
     /// Parallel environments.
     #[arg(long, default_value_t = 8)]
     pub n_envs: usize,
+    /// MP-MAPPO: the policy path to evaluate (default: the one the run
+    /// would have collected with next, its current pick).
+    #[arg(long)]
+    pub path: Option<usize>,
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
@@ -46,10 +51,24 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     }
     let cfg = config_file::read(&args.run)?.config;
     let dev = cfg.device.train_device()?;
-    let (model, optim) = fresh_model(&cfg, obs_len(&cfg), &dev);
     let dir = checkpoint::latest(&args.run)?;
-    let (model, _, state) = checkpoint::load(&dir, model, optim)?;
-    let model = model.valid();
+    let (paths, state) = checkpoint::load(&dir, fresh_paths(&cfg, obs_len(&cfg), &dev))?;
+    let current = state.mp.as_ref().map_or(0, |mp| mp.picker.current);
+    let k = args.path.unwrap_or(current);
+    let Some(path) = paths.into_iter().nth(k) else {
+        bail!(
+            "--path {k}: the run has {} policy paths (0..={})",
+            cfg.mp.paths,
+            cfg.mp.paths - 1
+        );
+    };
+    if cfg.mp.paths > 1 {
+        eprintln!(
+            "evaluating policy path {k} of {} (current pick: {current})",
+            cfg.mp.paths
+        );
+    }
+    let model = path.model.valid();
     let idev = dev.inner();
     let n_envs = args.n_envs.clamp(1, args.episodes as usize);
     // Each environment contributes a fixed quota of episodes, so short

@@ -260,6 +260,21 @@ pub const KEYS: &[Key] = &[
         Bool,
         "orthogonal initialisation as CleanRL (false: burn's default)",
     ),
+    key(
+        "mp.paths",
+        IntAtLeast(1),
+        "MP-MAPPO: policy paths, each a complete actor-critic with its own Adam and value normaliser (1 = plain MAPPO)",
+    ),
+    key(
+        "mp.pick",
+        Choice(&["surrogate", "round_robin", "fixed"]),
+        "which path collects the next batch: best surrogate score on the last batch, in turn, or path 0 always",
+    ),
+    key(
+        "mp.update",
+        Choice(&["picked", "all"]),
+        "which paths learn from a batch: the one that collected it, or every path (own ratio against the collector)",
+    ),
 ];
 
 /// The entry of `key`.

@@ -12,7 +12,10 @@ pub mod error;
 pub mod eval;
 pub mod keys;
 pub mod model;
+pub mod mp_record;
 pub mod objective;
+pub mod paths;
+pub mod picker;
 pub mod plugin;
 pub mod progress;
 pub mod returns;
@@ -21,3 +24,6 @@ pub mod session;
 pub mod setup;
 pub mod trainer;
 pub mod update;
+
+#[cfg(test)]
+mod mp_tests;

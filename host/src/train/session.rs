@@ -8,19 +8,20 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use burn::optim::ModuleOptimizer;
+use burn::module::Module;
 use burn::tensor::Device;
 use indicatif::ProgressBar;
 
 use super::error::StepError;
-use super::model::ActorCritic;
+use super::mp_record::{MpLog, MpRow, add_to_summary};
 use super::objective::ClipObjective;
+use super::paths::{
+    Learner, MpState, MpUpdate, evaluate, fresh_paths, norm_mut, score, update_stream,
+};
 use super::progress;
 use super::returns::ValueNorm;
 use super::rollout::{CollectArgs, CollectTiming, Collector, RolloutBuffer, StepOutcome};
-use super::setup::{
-    RNG_ROLLOUT, RNG_UPDATE, env_seeds, fresh_model, interrupted, make_env, obs_len, rng_for,
-};
+use super::setup::{RNG_ROLLOUT, RNG_UPDATE, env_seeds, interrupted, make_env, obs_len, rng_for};
 use super::trainer::TrainRequest;
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming, update};
 use crate::rundir::actions::ActionLog;
@@ -32,8 +33,12 @@ use crate::vecenv::VecEnv;
 pub struct Session {
     env: Box<dyn VecEnv>,
     collector: Collector,
-    model: ActorCritic,
-    optim: ModuleOptimizer,
+    /// MP-MAPPO's policy paths; one in a plain run.
+    paths: Vec<Learner>,
+    /// `mp.jsonl` (runs with more than one path).
+    mp_log: Option<MpLog>,
+    /// Episodes done when the current batch began.
+    episodes_before: u64,
     /// The training (autodiff) device and its inference view.
     dev: Device,
     idev: Device,
@@ -67,14 +72,14 @@ impl Session {
         let dev = cfg.device.train_device()?;
         let idev = dev.clone().inner();
         let obs_len = obs_len(cfg);
-        let (mut model, mut optim) = fresh_model(cfg, obs_len, &dev);
+        let mut paths = fresh_paths(cfg, obs_len, &dev);
         let mut env = make_env(cfg, env_seeds(cfg.seed, cfg.rollout.n_envs))?;
         let mut collector = Collector::start(env.as_mut())?;
         let streams = collector.n_envs * collector.n_agents;
         let (state, log, actions) = if req.resume {
             let dir = checkpoint::latest(&req.run_dir)?;
-            let (m, o, state) = checkpoint::load(&dir, model, optim)?;
-            (model, optim) = (m, o);
+            let (loaded, state) = checkpoint::load(&dir, paths)?;
+            paths = loaded;
             let recorded = ActionLog::read(&req.run_dir, streams, state.batch_steps)?;
             collector
                 .replay(env.as_mut(), &recorded, &state.restarts)
@@ -102,8 +107,14 @@ impl Session {
             };
             let log = RunLog::create(&req.run_dir)?;
             let actions = ActionLog::open(&req.run_dir, streams, None)?;
-            (TrainState::new(value_norm), log, actions)
+            let state = TrainState {
+                mp: MpState::new(cfg),
+                ..TrainState::new(value_norm)
+            };
+            (state, log, actions)
         };
+        let mp_log = state.mp.as_ref();
+        let mp_log = mp_log.map(|mp| MpLog::open(&req.run_dir, mp, req.resume));
         let bar = progress::bar(req.quiet, cfg.episodes, state.episodes);
         let mut journal = Journal {
             dir: req.run_dir.clone(),
@@ -121,8 +132,9 @@ impl Session {
         Ok(Session {
             env,
             collector,
-            model,
-            optim,
+            paths,
+            mp_log: mp_log.transpose()?,
+            episodes_before: 0,
             dev,
             idev,
             obs_len,
@@ -140,12 +152,14 @@ impl Session {
         let cfg = &req.config;
         let mut rng = rng_for(cfg.seed, RNG_ROLLOUT, self.journal.state.update);
         // The collector reads the normaliser while the journal counts steps.
-        let norm = self.journal.state.value_norm.clone();
+        let k = self.current();
+        let norm = self.collector_norm().clone();
+        self.episodes_before = self.journal.state.episodes;
         let journal = &mut self.journal;
         let (buf, stopped) = self.collector.collect(
             self.env.as_mut(),
             CollectArgs {
-                model: &self.model,
+                model: &self.paths[k].model,
                 norm: &norm,
                 dev: &self.idev,
                 steps: cfg.rollout.steps,
@@ -158,9 +172,26 @@ impl Session {
         Ok((!stopped).then_some(buf))
     }
 
+    /// The path collecting the current batch.
+    fn current(&self) -> usize {
+        self.journal
+            .state
+            .mp
+            .as_ref()
+            .map_or(0, |mp| mp.picker.current)
+    }
+
+    /// The value normaliser of the path collecting the current batch.
+    pub fn collector_norm(&mut self) -> &mut ValueNorm {
+        let k = self.current();
+        let state = &mut self.journal.state;
+        norm_mut(&mut state.value_norm, &mut state.mp, k)
+    }
+
     /// One PPO update on a rollout with its advantages and (normalised)
-    /// value targets. On a non-finite number the model stays the one before
-    /// the update.
+    /// value targets, of the path that collected it and (`mp.update = all`)
+    /// of every other path. Returns the collecting path's statistics. On a
+    /// non-finite number every path stays the one before the update.
     pub fn update(
         &mut self,
         req: &TrainRequest,
@@ -169,6 +200,35 @@ impl Session {
         timing: &mut UpdateTiming,
     ) -> Result<UpdateStats, StepError> {
         let (adv, value_targets) = targets;
+        let c = self.current();
+        let (stats, learner) =
+            self.update_path(req, c, buf, (adv, &buf.values_norm, value_targets), timing)?;
+        let mut updated = vec![(c, learner)];
+        if req.config.mp.update == MpUpdate::All {
+            for k in (0..self.paths.len()).filter(|&k| k != c) {
+                let (values, own) = self
+                    .own_targets(req, k, buf, value_targets)
+                    .map_err(StepError::Failed)?;
+                let (_, learner) = self.update_path(req, k, buf, (adv, &values, &own), timing)?;
+                updated.push((k, learner));
+            }
+        }
+        for (k, learner) in updated {
+            self.paths[k] = learner;
+        }
+        Ok(stats)
+    }
+
+    /// Path `k`'s update on the batch with (advantages, its old values, its
+    /// targets); the paths are left as they were.
+    fn update_path(
+        &self,
+        req: &TrainRequest,
+        k: usize,
+        buf: &RolloutBuffer,
+        (adv, values, targets): (&[f32], &[f32], &[f32]),
+        timing: &mut UpdateTiming,
+    ) -> Result<(UpdateStats, Learner), StepError> {
         let obs_fn = |i: usize, out: &mut Vec<f32>| buf.obs.row_into(i, self.obs_len, out);
         let batch = Batch {
             obs: &obs_fn,
@@ -176,46 +236,89 @@ impl Session {
             actions: &buf.actions,
             logp: &buf.logp,
             adv,
-            values: &buf.values_norm,
-            targets: value_targets,
+            values,
+            targets,
         };
         let index = self.journal.state.update;
-        let mut rng = rng_for(req.config.seed, RNG_UPDATE, index);
+        let mut rng = rng_for(req.config.seed, RNG_UPDATE, update_stream(k, index));
         let args = UpdateArgs {
             objective: req.objective as &dyn ClipObjective,
             cfg: &req.config.ppo,
             dev: &self.dev,
             index: index + 1,
         };
-        let before = self.optim.clone();
-        match update(
-            self.model.clone(),
-            &mut self.optim,
-            &batch,
-            &args,
-            &mut rng,
-            timing,
-        ) {
-            Ok((model, stats)) => {
-                self.model = model;
-                Ok(stats)
-            }
-            Err(e) => {
-                self.optim = before;
-                Err(e)
-            }
+        let mut optim = self.paths[k].optim.clone();
+        let model = self.paths[k].model.clone();
+        let (model, stats) = update(model, &mut optim, &batch, &args, &mut rng, timing)?;
+        Ok((stats, Learner { model, optim }))
+    }
+
+    /// For `mp.update = all`: path `k`'s old values on the batch and its
+    /// value targets, the collector's returns (recovered from its targets)
+    /// in path k's normaliser, which takes them in first.
+    fn own_targets(
+        &mut self,
+        req: &TrainRequest,
+        k: usize,
+        buf: &RolloutBuffer,
+        collector_targets: &[f32],
+    ) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
+        let collector = self.collector_norm().clone();
+        let returns: Vec<f32> = collector_targets
+            .iter()
+            .map(|&t| collector.denormalize(t))
+            .collect();
+        let (_, values) = evaluate(&self.paths[k].model.valid(), buf, &self.idev)?;
+        let state = &mut self.journal.state;
+        let norm = norm_mut(&mut state.value_norm, &mut state.mp, k);
+        if req.config.ppo.value_norm {
+            norm.update(&returns);
         }
+        Ok((values, returns.iter().map(|&r| norm.normalize(r)).collect()))
+    }
+
+    /// After an update (and its row): scores every path on the batch just
+    /// learnt from, picks the path that collects the next one and records
+    /// both in `mp.jsonl`. Nothing in a one-path run.
+    pub fn pick_next(
+        &mut self,
+        req: &TrainRequest,
+        buf: &RolloutBuffer,
+        adv: &[f32],
+    ) -> anyhow::Result<()> {
+        let Some(log) = &self.mp_log else {
+            return Ok(());
+        };
+        let started = Instant::now();
+        let scores = self
+            .paths
+            .iter()
+            .map(|p| {
+                let (logp, _) = evaluate(&p.model.valid(), buf, &self.idev)?;
+                score(&logp, &buf.logp, adv, req.objective)
+            })
+            .collect::<anyhow::Result<Vec<f64>>>()?;
+        let score_s = started.elapsed().as_secs_f64();
+        let state = &mut self.journal.state;
+        let mp = state
+            .mp
+            .as_mut()
+            .ok_or_else(|| anyhow::anyhow!("internal: a multi-path run without its state"))?;
+        let pick = mp.picker.advance(req.config.mp.pick, &scores);
+        let row = MpRow {
+            update: state.update,
+            pick,
+            scores: &scores,
+            episodes: (self.episodes_before + 1, state.episodes),
+            score_s,
+        };
+        log.write(mp, &row)
     }
 
     /// Saves the state of the last update boundary; returns its folder.
     pub fn save_checkpoint(&mut self) -> anyhow::Result<PathBuf> {
         self.journal.flush()?;
-        checkpoint::save(
-            &self.journal.dir,
-            &self.model,
-            &self.optim,
-            &self.journal.boundary,
-        )
+        checkpoint::save(&self.journal.dir, &self.paths, &self.journal.boundary)
     }
 
     /// After a non-finite number: saves the last good state and returns the
@@ -389,6 +492,10 @@ impl Journal {
                 env_steps: self.state.env_steps,
                 wall_time_s: self.state.wall_time_s,
             },
-        )
+        )?;
+        match &self.state.mp {
+            Some(mp) => add_to_summary(dir, mp),
+            None => Ok(()),
+        }
     }
 }

@@ -108,8 +108,17 @@ pub fn fresh_model(
     obs_len: usize,
     dev: &burn::tensor::Device,
 ) -> (ActorCritic, ModuleOptimizer) {
-    let mut rng = rng_for(cfg.seed, RNG_INIT, 0);
-    let model = ActorCritic::new(cfg.model_kind(), &cfg.model, obs_len, &mut rng, dev);
+    fresh_model_from(cfg, obs_len, dev, &mut rng_for(cfg.seed, RNG_INIT, 0))
+}
+
+/// As [`fresh_model`], initialised from the stream `rng`.
+pub fn fresh_model_from(
+    cfg: &TrainConfig,
+    obs_len: usize,
+    dev: &burn::tensor::Device,
+    rng: &mut Pcg64,
+) -> (ActorCritic, ModuleOptimizer) {
+    let model = ActorCritic::new(cfg.model_kind(), &cfg.model, obs_len, rng, dev);
     let optim = AdamConfig::new()
         .with_epsilon(cfg.ppo.adam_eps as f32)
         .init();

@@ -75,7 +75,7 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
         };
         // Advantages and value targets (GAE, value normalisation).
         let t_gae = Instant::now();
-        let (adv, targets) = advantages(&buf, &mut run.journal.state.value_norm, &cfg.ppo);
+        let (adv, targets) = advantages(&buf, run.collector_norm(), &cfg.ppo);
         timing.gae_s += t_gae.elapsed().as_secs_f64();
         // Update: epochs of minibatch gradient steps on the clipped objective.
         let t_update = Instant::now();
@@ -88,6 +88,8 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
         let update_time_s = t_update.elapsed().as_secs_f64();
         run.journal
             .log_update(stats, env_steps_before, t_rollout, update_time_s)?;
+        // MP-MAPPO: score the paths, pick the next collector.
+        run.pick_next(&req, &buf, &adv)?;
         run.journal.mark_boundary();
         // Checkpoint.
         if cfg.checkpoint_every > 0 && run.journal.state.update % cfg.checkpoint_every == 0 {

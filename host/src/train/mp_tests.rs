@@ -1,0 +1,153 @@
+//! MP-MAPPO's paths inside the trainer: their initial networks, the
+//! surrogate score against hand values, and the objective calls an update
+//! costs with `mp.update = picked` and `all`.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use burn::tensor::{Tensor, TensorData};
+
+use super::config::TrainConfig;
+use super::error::StepError;
+use super::objective::{ClipObjective, InlinePpoClip};
+use super::paths::{fresh_paths, score};
+use super::setup::{RNG_INIT, fresh_model_from, obs_len, rng_for};
+use super::trainer::{TrainRequest, train};
+
+fn outputs(model: &super::model::ActorCritic, n_obs: usize, dev: &burn::tensor::Device) -> Vec<f32> {
+    let x: Vec<f32> = (0..2 * n_obs).map(|i| (i as f32 * 0.37).sin()).collect();
+    let (logits, values) = model.forward(Tensor::<2>::from_data(TensorData::new(x, [2, n_obs]), dev));
+    let mut out = logits.into_data().to_vec::<f32>().unwrap();
+    out.extend(values.into_data().to_vec::<f32>().unwrap());
+    out
+}
+
+#[test]
+fn paths_start_different_and_each_is_the_initialiser_of_its_own_stream() {
+    let mut cfg = TrainConfig::default();
+    cfg.set("mp.paths", "3").unwrap();
+    let dev = cfg.device.train_device().unwrap();
+    let n = obs_len(&cfg);
+    let paths = fresh_paths(&cfg, n, &dev);
+    assert_eq!(paths.len(), 3);
+    let outs: Vec<Vec<f32>> = paths.iter().map(|p| outputs(&p.model, n, &dev)).collect();
+    for (k, out) in outs.iter().enumerate() {
+        let (own, _) = fresh_model_from(&cfg, n, &dev, &mut rng_for(cfg.seed, RNG_INIT, k as u64));
+        assert_eq!(out, &outputs(&own, n, &dev), "path {k} is not its stream's network");
+    }
+    assert_ne!(outs[0], outs[1]);
+    assert_ne!(outs[1], outs[2]);
+    // Path 0 is a plain run's network.
+    let (plain, _) = super::setup::fresh_model(&cfg, n, &dev);
+    assert_eq!(outs[0], outputs(&plain, n, &dev));
+}
+
+#[test]
+fn scores_match_hand_values() {
+    let ppo = InlinePpoClip { eps: 0.2 };
+    let adv = [1.0f32, -2.0, 0.5, 3.0];
+    let behaviour = [-1.1f32, -0.4, -2.0, -0.7];
+    // The behaviour path itself: r = 1, L(1, A) = A, so the score is mean(A).
+    let s = score(&behaviour, &behaviour, &adv, &ppo).unwrap();
+    assert!((s - 0.625).abs() < 1e-6, "{s}");
+    // r = 1.5 everywhere: L = min(1.5 A, 1.2 A) = 1.2 A for A > 0, 1.5 A for A < 0.
+    let up: Vec<f32> = behaviour.iter().map(|l| l + 1.5f32.ln()).collect();
+    let s = score(&up, &behaviour, &adv, &ppo).unwrap();
+    let hand = (1.2 * 1.0 + 1.5 * -2.0 + 1.2 * 0.5 + 1.2 * 3.0) / 4.0;
+    assert!((s - hand).abs() < 1e-5, "{s} vs {hand}");
+    // r = 0.5: L = min(0.5 A, 0.8 A) = 0.5 A for A > 0, 0.8 A for A < 0.
+    let down: Vec<f32> = behaviour.iter().map(|l| l + 0.5f32.ln()).collect();
+    let s = score(&down, &behaviour, &adv, &ppo).unwrap();
+    let hand = (0.5 * 1.0 + 0.8 * -2.0 + 0.5 * 0.5 + 0.5 * 3.0) / 4.0;
+    assert!((s - hand).abs() < 1e-5, "{s} vs {hand}");
+}
+
+/// PPO's clip, counting its calls.
+struct Counting {
+    inner: InlinePpoClip,
+    calls: AtomicUsize,
+}
+
+impl ClipObjective for Counting {
+    fn name(&self) -> String {
+        "counting".into()
+    }
+    fn clip_range(&self) -> f64 {
+        self.inner.clip_range()
+    }
+    fn eval(
+        &self,
+        ratio: &[f32],
+        adv: &[f32],
+        loss: &mut [f32],
+        dloss_dr: &mut [f32],
+        active: &mut [u8],
+    ) -> Result<(), StepError> {
+        self.calls.fetch_add(1, Ordering::SeqCst);
+        self.inner.eval(ratio, adv, loss, dloss_dr, active)
+    }
+}
+
+/// Objective calls of two updates of a tiny in-process run.
+fn calls_of_two_updates(sets: &[(&str, &str)]) -> usize {
+    let mut cfg = TrainConfig::default();
+    let base = [
+        ("env.max_cycles", "30"),
+        ("rollout.backend", "local"),
+        ("rollout.n_envs", "1"),
+        ("rollout.n_workers", "1"),
+        ("rollout.steps", "10"),
+        ("ppo.epochs", "2"),
+        ("ppo.minibatch_size", "50"),
+        ("model.hidden", "8"),
+        ("checkpoint_every", "0"),
+    ];
+    let all: Vec<(String, String)> = base
+        .iter()
+        .chain(sets)
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    cfg.set_many(&all).unwrap();
+    cfg.episodes = 1_000_000;
+    let objective = Counting {
+        inner: InlinePpoClip { eps: 0.2 },
+        calls: AtomicUsize::new(0),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let info = crate::rundir::config_file::ObjectiveInfo {
+        name: "counting".into(),
+        version: "0".into(),
+        path: String::new(),
+        sha256: String::new(),
+        params: Vec::new(),
+    };
+    let result = train(TrainRequest {
+        config: cfg,
+        objective: &objective,
+        info,
+        run_dir: dir.path().to_path_buf(),
+        quiet: true,
+        resume: false,
+        finish_files: false,
+        max_updates: Some(2),
+    })
+    .unwrap();
+    assert_eq!(result.state.update, 2);
+    objective.calls.load(Ordering::SeqCst)
+}
+
+#[test]
+fn objective_calls_per_update_for_picked_and_all() {
+    // 10 steps x 1 env x 15 pistons = 150 samples: 3 minibatches of 50, 2 epochs.
+    assert_eq!(calls_of_two_updates(&[]), 2 * 6);
+    // Picked: the collector's 6 calls, then one scoring call per path.
+    assert_eq!(calls_of_two_updates(&[("mp.paths", "2")]), 2 * (6 + 2));
+    // All: both paths learn (6 calls each), then the two scoring calls.
+    assert_eq!(
+        calls_of_two_updates(&[("mp.paths", "2"), ("mp.update", "all")]),
+        2 * (2 * 6 + 2)
+    );
+    assert_eq!(
+        calls_of_two_updates(&[("mp.paths", "3"), ("mp.update", "all")]),
+        2 * (3 * 6 + 3)
+    );
+}

@@ -13,9 +13,14 @@ use super::paths::{fresh_paths, score};
 use super::setup::{RNG_INIT, fresh_model_from, obs_len, rng_for};
 use super::trainer::{TrainRequest, train};
 
-fn outputs(model: &super::model::ActorCritic, n_obs: usize, dev: &burn::tensor::Device) -> Vec<f32> {
+fn outputs(
+    model: &super::model::ActorCritic,
+    n_obs: usize,
+    dev: &burn::tensor::Device,
+) -> Vec<f32> {
     let x: Vec<f32> = (0..2 * n_obs).map(|i| (i as f32 * 0.37).sin()).collect();
-    let (logits, values) = model.forward(Tensor::<2>::from_data(TensorData::new(x, [2, n_obs]), dev));
+    let (logits, values) =
+        model.forward(Tensor::<2>::from_data(TensorData::new(x, [2, n_obs]), dev));
     let mut out = logits.into_data().to_vec::<f32>().unwrap();
     out.extend(values.into_data().to_vec::<f32>().unwrap());
     out
@@ -32,7 +37,11 @@ fn paths_start_different_and_each_is_the_initialiser_of_its_own_stream() {
     let outs: Vec<Vec<f32>> = paths.iter().map(|p| outputs(&p.model, n, &dev)).collect();
     for (k, out) in outs.iter().enumerate() {
         let (own, _) = fresh_model_from(&cfg, n, &dev, &mut rng_for(cfg.seed, RNG_INIT, k as u64));
-        assert_eq!(out, &outputs(&own, n, &dev), "path {k} is not its stream's network");
+        assert_eq!(
+            out,
+            &outputs(&own, n, &dev),
+            "path {k} is not its stream's network"
+        );
     }
     assert_ne!(outs[0], outs[1]);
     assert_ne!(outs[1], outs[2]);

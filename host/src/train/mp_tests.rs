@@ -21,8 +21,8 @@ fn outputs(
     let x: Vec<f32> = (0..2 * n_obs).map(|i| (i as f32 * 0.37).sin()).collect();
     let (logits, values) =
         model.forward(Tensor::<2>::from_data(TensorData::new(x, [2, n_obs]), dev));
-    let mut out = logits.into_data().to_vec::<f32>().unwrap();
-    out.extend(values.into_data().to_vec::<f32>().unwrap());
+    let mut out = logits.into_data().try_into_vec::<f32>().unwrap();
+    out.extend(values.into_data().try_into_vec::<f32>().unwrap());
     out
 }
 

@@ -7,10 +7,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
-use burn::optim::ModuleOptimizer;
 
 use crate::rundir::checkpoint::{self, CHECKPOINTS, TrainState};
-use crate::train::model::ActorCritic;
+use crate::train::paths::Learner;
 
 /// Complete checkpoint folders (`update-NNNNNN`), newest first.
 fn candidates(run_dir: &Path) -> Vec<PathBuf> {
@@ -29,13 +28,13 @@ fn candidates(run_dir: &Path) -> Vec<PathBuf> {
     names.into_iter().rev().map(|n| root.join(n)).collect()
 }
 
-/// Loads the newest intact checkpoint into `model` and `optim`; returns its
-/// folder too. Says on stderr when it had to skip a damaged one.
+/// Loads the newest intact checkpoint into `paths` (every policy path's
+/// network and optimiser); returns its folder too. Says on stderr when it had
+/// to skip a damaged one.
 pub fn load_newest_intact(
     run_dir: &Path,
-    model: ActorCritic,
-    optim: ModuleOptimizer,
-) -> anyhow::Result<(PathBuf, ActorCritic, ModuleOptimizer, TrainState)> {
+    paths: Vec<Learner>,
+) -> anyhow::Result<(PathBuf, Vec<Learner>, TrainState)> {
     let named = checkpoint::latest(run_dir);
     let mut order = candidates(run_dir);
     if let Ok(dir) = &named {
@@ -49,8 +48,15 @@ pub fn load_newest_intact(
     }
     let mut damaged = Vec::new();
     for dir in order {
-        match checkpoint::load(&dir, model.clone(), optim.clone()) {
-            Ok((m, o, state)) => {
+        let fresh = paths
+            .iter()
+            .map(|p| Learner {
+                model: p.model.clone(),
+                optim: p.optim.clone(),
+            })
+            .collect();
+        match checkpoint::load(&dir, fresh) {
+            Ok((loaded, state)) => {
                 if !damaged.is_empty() {
                     let msg = format!(
                         "checkpoint {} is damaged; resuming from the previous intact one, {} (update {})",
@@ -61,7 +67,7 @@ pub fn load_newest_intact(
                     eprintln!("warning: {msg}");
                     tracing::warn!("{msg}");
                 }
-                return Ok((dir, m, o, state));
+                return Ok((dir, loaded, state));
             }
             Err(e) => damaged.push(format!("{} ({e:#})", dir.display())),
         }

@@ -10,8 +10,8 @@ use host::pool::LocalVecEnv;
 use host::train::config::{EnvBackend, TrainConfig};
 use host::train::device::Backend;
 use host::train::returns::ValueNorm;
-use host::train::rollout::{CollectTiming, Collector, RolloutBuffer};
-use host::train::trainer::{fresh_model, obs_len, rng_for};
+use host::train::rollout::{CollectArgs, CollectTiming, Collector, RolloutBuffer};
+use host::train::setup::{fresh_model, obs_len, rng_for};
 
 const STEPS: usize = 12;
 
@@ -35,13 +35,15 @@ fn collect(norm: &ValueNorm) -> RolloutBuffer {
     let (buf, stopped) = collector
         .collect(
             &mut env,
-            &model,
-            norm,
-            STEPS,
-            false,
-            &mut rng,
-            &dev,
-            &mut CollectTiming::default(),
+            CollectArgs {
+                model: &model,
+                norm,
+                dev: &dev,
+                steps: STEPS,
+                double_buffer: false,
+                rng: &mut rng,
+                timing: &mut CollectTiming::default(),
+            },
             &mut |_, _| Ok(true),
         )
         .unwrap();

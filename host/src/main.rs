@@ -40,7 +40,7 @@ enum Command {
     #[command(subcommand)]
     Objective(host::objective::cli::ObjectiveCmd),
     /// Run a study: objectives x parameters x piston counts x seeds.
-    Compare(host::compare::cli::CompareArgs),
+    Compare(host::compare::cluster_cli::CompareCmd),
     /// Rebuild a study's report from its stored metrics.
     Report(host::compare::cli::ReportArgs),
     /// Benchmarks.
@@ -75,7 +75,7 @@ fn main() -> ExitCode {
         Some(Command::Eval(args)) => host::train::eval::run(args),
         Some(Command::Config(cmd)) => host::train::keys::run(cmd),
         Some(Command::Objective(cmd)) => host::objective::cli::run(cmd),
-        Some(Command::Compare(args)) => host::compare::cli::run_compare(args),
+        Some(Command::Compare(cmd)) => host::compare::cluster_cli::run(cmd),
         Some(Command::Report(args)) => host::compare::cli::run_report(args),
         Some(Command::Bench(BenchCmd::Objective(args))) => host::objective::bench::run(args),
         Some(Command::Bench(BenchCmd::Transport(args))) => host::bench::transport::run(args),

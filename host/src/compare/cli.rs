@@ -48,6 +48,12 @@ pub struct CompareArgs {
     /// Study folder (created, or resumed if it holds this study already).
     #[arg(long)]
     pub out: PathBuf,
+    /// Create or grow the study and write OUT/plan.tsv of its unfinished
+    /// cells for a cluster scheduler, without training anything (then
+    /// `host compare run-cell OUT --index I` on any machine, and
+    /// `host compare collect OUT`).
+    #[arg(long)]
+    pub plan: bool,
 }
 
 /// Rebuild a study's report from its stored metrics, without training.
@@ -59,6 +65,9 @@ pub struct ReportArgs {
 
 pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let grid = grid_from_args(&args)?;
+    if args.plan {
+        return super::plan::run_plan(&args.out, grid);
+    }
     let jobs = match args.jobs {
         Some(0) => bail!("--jobs 0 would run nothing; give at least 1"),
         Some(j) => j,
@@ -66,18 +75,7 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
             .map(|n| n.get())
             .unwrap_or(1),
     };
-    let exe = std::env::current_exe()
-        .context("cannot find the host executable to start training runs")?;
-    let cwd = std::env::current_dir()
-        .map(|d| d.display().to_string())
-        .unwrap_or_default();
-    let invocation = Invocation {
-        command: std::env::args().collect(),
-        cwd: cwd.clone(),
-        // The checkout the study runs in, else the one the host binary is in.
-        git_commit: git_commit(Path::new(&cwd)).or_else(|| exe.parent().and_then(git_commit)),
-        host_sha256: file_sha256(&exe),
-    };
+    let (exe, invocation) = current_invocation()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the study folder {}", args.out.display()))?;
     let _lock = crate::lock::DirLock::acquire(
@@ -119,13 +117,30 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// This process as the study records it, with the path of its executable.
+pub fn current_invocation() -> anyhow::Result<(PathBuf, Invocation)> {
+    let exe = std::env::current_exe()
+        .context("cannot find the host executable to start training runs")?;
+    let cwd = std::env::current_dir()
+        .map(|d| d.display().to_string())
+        .unwrap_or_default();
+    let invocation = Invocation {
+        command: std::env::args().collect(),
+        cwd: cwd.clone(),
+        // The checkout the study runs in, else the one the host binary is in.
+        git_commit: git_commit(Path::new(&cwd)).or_else(|| exe.parent().and_then(git_commit)),
+        host_sha256: file_sha256(&exe),
+    };
+    Ok((exe, invocation))
+}
+
 pub fn run_report(args: ReportArgs) -> anyhow::Result<ExitCode> {
     let files = build_report(&args.study)?;
     print_report_files(&files);
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_report_files(files: &ReportFiles) {
+pub fn print_report_files(files: &ReportFiles) {
     for w in &files.warnings {
         eprintln!("warning: {w}");
     }
@@ -315,7 +330,7 @@ pub fn parse_sweep(text: &str) -> anyhow::Result<ParamSweep> {
 }
 
 /// Hex SHA-256 of a file, `None` if unreadable.
-fn file_sha256(path: &Path) -> Option<String> {
+pub fn file_sha256(path: &Path) -> Option<String> {
     use sha2::{Digest, Sha256};
     let bytes = std::fs::read(path).ok()?;
     Some(

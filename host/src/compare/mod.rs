@@ -12,17 +12,29 @@
 //! runs/<study>/logs/<cell id>.stderr
 //! runs/<study>/report.md, report.html (self-contained), report.json
 //! runs/<study>/report/           figures (SVG and PNG)
+//! runs/<study>/plan.tsv          unfinished cells for a cluster scheduler (--plan)
+//! runs/<study>/claims/<cell id>/ the lock a `run-cell` task holds while it trains
+//! runs/<study>/attempts/<cell id>/*.json  one record per `run-cell` attempt
 //! ```
+//!
+//! Beyond one machine: `host compare ... --plan` writes `plan.tsv`, any array
+//! scheduler runs `host compare run-cell S --index I` for each row on nodes
+//! that share the folder, and `host compare collect S` folds their attempt
+//! records into `study.json` (its only writer) and builds the report.
 //!
 //! `docs/study-six-objectives-cpu.md` at the repository root reports the six-objective cpu-preset study.
 
 pub mod analysis;
 pub mod cli;
+pub mod cluster_cli;
+pub mod collect;
 pub mod doc;
 pub mod metrics;
+pub mod plan;
 pub mod plots;
 pub mod plugin_info;
 pub mod report;
+pub mod run_cell;
 pub mod runner;
 pub mod stats;
 pub mod study;

@@ -181,25 +181,7 @@ pub fn run_study(
     jobs: usize,
     log_progress: bool,
 ) -> anyhow::Result<RunOutcome> {
-    std::fs::create_dir_all(dir.join(CELLS_DIR))
-        .and_then(|_| std::fs::create_dir_all(dir.join(LOGS_DIR)))
-        .with_context(|| format!("cannot create the study folder {}", dir.display()))?;
-    let mut study = match Study::load(dir)? {
-        Some(mut existing) => {
-            check_compatible(&existing.grid, &grid, dir)?;
-            if existing.grid != grid {
-                let dropped = adopt_grid(&mut existing, grid);
-                if log_progress && dropped > 0 {
-                    eprintln!(
-                        "{dropped} cells of the study's earlier grid are not in this one: \
-                         left out of the report, their runs kept in {CELLS_DIR}/"
-                    );
-                }
-            }
-            existing
-        }
-        None => Study::new(grid, invocation.git_commit.clone()),
-    };
+    let mut study = open_study(dir, grid, invocation, log_progress)?;
 
     let mut outcome = RunOutcome::default();
     let mut queue = VecDeque::new();
@@ -269,6 +251,36 @@ pub fn run_study(
     Ok(shared.outcome)
 }
 
+/// Creates the study in `dir` for `grid`, or loads the one there and grows
+/// it to `grid` (refused if its training settings or plugin builds differ).
+/// Nothing is saved yet.
+pub fn open_study(
+    dir: &Path,
+    grid: Grid,
+    invocation: &Invocation,
+    log_progress: bool,
+) -> anyhow::Result<Study> {
+    std::fs::create_dir_all(dir.join(CELLS_DIR))
+        .and_then(|_| std::fs::create_dir_all(dir.join(LOGS_DIR)))
+        .with_context(|| format!("cannot create the study folder {}", dir.display()))?;
+    Ok(match Study::load(dir)? {
+        Some(mut existing) => {
+            check_compatible(&existing.grid, &grid, dir)?;
+            if existing.grid != grid {
+                let dropped = adopt_grid(&mut existing, grid);
+                if log_progress && dropped > 0 {
+                    eprintln!(
+                        "{dropped} cells of the study's earlier grid are not in this one: \
+                         left out of the report, their runs kept in {CELLS_DIR}/"
+                    );
+                }
+            }
+            existing
+        }
+        None => Study::new(grid, invocation.git_commit.clone()),
+    })
+}
+
 struct Shared {
     study: Study,
     queue: VecDeque<usize>,
@@ -315,6 +327,8 @@ fn worker(
                 exit: None,
                 stderr_tail: String::new(),
                 command,
+                host: None,
+                cpu_model: None,
             });
             s.study.save(dir)?;
             (index, cell, grid, (run_dir, stderr_log))

@@ -202,6 +202,13 @@ pub struct Attempt {
     /// The exact trainer command.
     #[serde(default)]
     pub command: Vec<String>,
+    /// The machine that ran it, for cells run by `host compare run-cell`
+    /// (absent for cells `host compare` ran itself).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host: Option<String>,
+    /// That machine's CPU model (results are not bit-identical across CPUs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_model: Option<String>,
 }
 
 /// One training run of the grid.

@@ -1,0 +1,225 @@
+//! `host compare collect S`: the only writer of a cluster study's
+//! `study.json`. It folds the attempt records of `run-cell` tasks into the
+//! manifest, says which cells are missing, failed or still running, warns
+//! when cells ran on different CPU models, and builds the report as
+//! `host report S` does.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use super::cli::print_report_files;
+use super::metrics::finished_summary;
+use super::report::build_report;
+use super::run_cell::{AttemptRecord, claim_holder, read_records};
+use super::study::{Attempt, CellStatus, Study};
+
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Exit status: 0 every cell is finished, 1 some are not (listed).")]
+pub struct CollectArgs {
+    /// The study folder (the --out of `host compare ... --plan`).
+    pub study: PathBuf,
+}
+
+/// Where the cells stand after folding.
+#[derive(Debug, Default)]
+struct Tally {
+    finished: usize,
+    running: Vec<String>,
+    failed: Vec<String>,
+    interrupted: Vec<String>,
+    missing: Vec<String>,
+}
+
+pub fn run_collect(args: CollectArgs) -> anyhow::Result<ExitCode> {
+    let dir = &args.study;
+    let mut study = Study::load_existing(dir)?;
+    let _lock = crate::lock::DirLock::acquire(
+        dir,
+        "study folder",
+        "wait for that command to end, then collect again",
+    )?;
+    let records = read_records(dir)?;
+    let folded = fold(&mut study, &records, |r| is_live(dir, r));
+    let tally = settle(&mut study, dir);
+    note_session(&mut study, &records);
+    study.save(dir)?;
+
+    eprintln!(
+        "{}: {} of {} cells finished; {folded} new attempt records folded into study.json",
+        dir.display(),
+        tally.finished,
+        study.cells.len()
+    );
+    let list = |what: &str, cells: &[String]| {
+        if !cells.is_empty() {
+            eprintln!("{what} ({}): {}", cells.len(), cells.join(", "));
+        }
+    };
+    list("still running", &tally.running);
+    list("failed (see attempts/ and study.json)", &tally.failed);
+    list(
+        "interrupted, checkpoint saved (requeue to resume)",
+        &tally.interrupted,
+    );
+    list("missing (never run)", &tally.missing);
+    let models = cpu_models(&study);
+    if models.len() > 1 {
+        eprintln!(
+            "warning: cells ran on {} CPU models ({}): results are not bit-identical across \
+             CPUs, so a cell rerun elsewhere may differ slightly",
+            models.len(),
+            models.into_iter().collect::<Vec<_>>().join("; ")
+        );
+    }
+    if tally.finished == 0 {
+        eprintln!("no finished cell yet: no report");
+        return Ok(ExitCode::FAILURE);
+    }
+    let files = build_report(dir)?;
+    print_report_files(&files);
+    Ok(if tally.finished == study.cells.len() {
+        ExitCode::SUCCESS
+    } else {
+        if !tally.failed.is_empty() || !tally.missing.is_empty() || !tally.interrupted.is_empty() {
+            eprintln!(
+                "to run what is left: plan again (the same command with --plan) and submit the new rows"
+            );
+        }
+        ExitCode::FAILURE
+    })
+}
+
+/// Whether a record's task still trains: its pid and host hold the claim.
+fn is_live(dir: &std::path::Path, record: &AttemptRecord) -> bool {
+    claim_holder(dir, &record.cell)
+        .is_some_and(|h| h == format!("pid {} host {}", record.pid, record.host))
+}
+
+/// Adds each record that ended (or whose task died) to its cell's attempts,
+/// once: an attempt is known by its start time. Returns how many were added.
+fn fold(
+    study: &mut Study,
+    records: &[AttemptRecord],
+    live: impl Fn(&AttemptRecord) -> bool,
+) -> usize {
+    let mut added = 0;
+    for record in records {
+        let Some(cell) = study.cells.iter_mut().find(|c| c.id == record.cell) else {
+            continue;
+        };
+        if cell
+            .attempts
+            .iter()
+            .any(|a| a.started_unix == record.started_unix)
+        {
+            continue;
+        }
+        let mut outcome = record.outcome.clone();
+        let mut exit = record.exit.clone();
+        if outcome == "running" {
+            if live(record) {
+                continue;
+            }
+            outcome = "killed".into();
+            exit = Some("the task died without recording an exit (SIGKILL, OOM, node lost)".into());
+        }
+        cell.attempts.push(Attempt {
+            started_unix: record.started_unix,
+            wall_s: record.wall_s,
+            outcome,
+            exit,
+            stderr_tail: String::new(),
+            command: record.command.clone(),
+            host: Some(record.host.clone()),
+            cpu_model: Some(record.cpu_model.clone()),
+        });
+        cell.attempts
+            .sort_by(|a, b| a.started_unix.total_cmp(&b.started_unix));
+        added += 1;
+    }
+    added
+}
+
+/// Sets every cell's status from its run directory and attempts.
+fn settle(study: &mut Study, dir: &std::path::Path) -> Tally {
+    let mut tally = Tally::default();
+    for cell in &mut study.cells {
+        let id = cell.id.clone();
+        if finished_summary(&dir.join(cell.rel_dir())).is_some() {
+            cell.status = CellStatus::Finished;
+            tally.finished += 1;
+        } else if claim_holder(dir, &id).is_some() {
+            cell.status = CellStatus::Running;
+            tally.running.push(id);
+        } else {
+            match cell.attempts.last().map(|a| a.outcome.as_str()) {
+                None => {
+                    cell.status = CellStatus::Pending;
+                    tally.missing.push(id);
+                }
+                Some("interrupted") => {
+                    cell.status = CellStatus::Pending;
+                    tally.interrupted.push(id);
+                }
+                Some(_) => {
+                    cell.status = CellStatus::Crashed;
+                    tally.failed.push(id);
+                }
+            }
+        }
+    }
+    tally
+}
+
+/// The plan's session (the latest) gets the cluster's figures: the span from
+/// the first attempt start to the last end, the attempts run, and the most
+/// attempts that ran at once.
+fn note_session(study: &mut Study, records: &[AttemptRecord]) {
+    let Some(session) = study.sessions.last_mut() else {
+        return;
+    };
+    let mine: Vec<&AttemptRecord> = records
+        .iter()
+        .filter(|r| r.started_unix >= session.started_unix)
+        .collect();
+    if mine.is_empty() {
+        return;
+    }
+    let start = mine.iter().map(|r| r.started_unix).fold(f64::MAX, f64::min);
+    let end = mine
+        .iter()
+        .map(|r| r.ended_unix.unwrap_or(r.started_unix))
+        .fold(f64::MIN, f64::max);
+    session.wall_s = Some((end - start).max(0.0));
+    session.cells_run = mine.len();
+    session.jobs = max_overlap(&mine);
+}
+
+fn max_overlap(records: &[&AttemptRecord]) -> usize {
+    let mut events: Vec<(f64, i32)> = Vec::new();
+    for r in records {
+        events.push((r.started_unix, 1));
+        events.push((r.ended_unix.unwrap_or(r.started_unix), -1));
+    }
+    // Ends before starts at the same instant.
+    events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let (mut now, mut most) = (0i32, 0i32);
+    for (_, step) in events {
+        now += step;
+        most = most.max(now);
+    }
+    most as usize
+}
+
+/// The CPU models that finished cells ran on (every attempt counts: a
+/// resumed cell may span two machines).
+fn cpu_models(study: &Study) -> BTreeSet<String> {
+    study
+        .cells
+        .iter()
+        .filter(|c| c.status == CellStatus::Finished)
+        .flat_map(|c| &c.attempts)
+        .filter_map(|a| a.cpu_model.clone())
+        .collect()
+}

@@ -223,3 +223,92 @@ fn cpu_models(study: &Study) -> BTreeSet<String> {
         .filter_map(|a| a.cpu_model.clone())
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compare::study::{Grid, PluginRecord};
+
+    fn record(cell: &str, start: f64, end: Option<f64>, outcome: &str) -> AttemptRecord {
+        AttemptRecord {
+            cell: cell.into(),
+            index: 0,
+            host: "node".into(),
+            cpu_model: "cpu".into(),
+            pid: 7,
+            started_unix: start,
+            ended_unix: end,
+            wall_s: end.map(|e| e - start),
+            outcome: outcome.into(),
+            exit: None,
+            resumed_from: None,
+            scheduler_task: None,
+            command: vec![],
+        }
+    }
+
+    fn study() -> Study {
+        let plugin = PluginRecord {
+            key: "ppo".into(),
+            name: "ppo".into(),
+            version: "1".into(),
+            given_path: "libppo.so".into(),
+            path: "/p/libppo.so".into(),
+            sha256: "00".into(),
+            params: vec![],
+        };
+        Study::new(
+            Grid {
+                objectives: vec![plugin],
+                sweeps: vec![],
+                n_pistons: vec![15],
+                seeds: vec![0, 1],
+                episodes: Some(5),
+                preset: None,
+                sets: vec![],
+            },
+            None,
+        )
+    }
+
+    #[test]
+    fn records_fold_once_and_a_dead_running_task_counts_as_killed() {
+        let mut s = study();
+        let records = vec![
+            record("ppo-n15-s0", 1.0, None, "running"),
+            record("ppo-n15-s0", 2.0, Some(3.0), "finished"),
+            record("ppo-n15-s1", 1.5, None, "running"),
+            record("not-in-grid", 1.0, Some(2.0), "finished"),
+        ];
+        // The s1 task still holds its claim; the s0 one died.
+        let live = |r: &AttemptRecord| r.cell == "ppo-n15-s1";
+        assert_eq!(fold(&mut s, &records, live), 2);
+        let outcomes: Vec<&str> = s.cells[0]
+            .attempts
+            .iter()
+            .map(|a| a.outcome.as_str())
+            .collect();
+        assert_eq!(outcomes, ["killed", "finished"]);
+        assert_eq!(s.cells[0].attempts[0].host.as_deref(), Some("node"));
+        assert!(s.cells[1].attempts.is_empty());
+        // Folding again adds nothing; once s1's task is gone it is added.
+        assert_eq!(fold(&mut s, &records, live), 0);
+        assert_eq!(fold(&mut s, &records, |_| false), 1);
+        assert_eq!(s.cells[1].attempts[0].outcome, "killed");
+        // Two CPU models among finished cells: collect warns.
+        s.cells[1].attempts[0].cpu_model = Some("other cpu".into());
+        for c in &mut s.cells {
+            c.status = CellStatus::Finished;
+        }
+        assert_eq!(cpu_models(&s).len(), 2);
+    }
+
+    #[test]
+    fn overlap_counts_attempts_running_at_once() {
+        let a = record("x", 0.0, Some(10.0), "finished");
+        let b = record("x", 5.0, Some(12.0), "finished");
+        let c = record("x", 10.0, Some(11.0), "finished");
+        assert_eq!(max_overlap(&[&a, &b, &c]), 2);
+        assert_eq!(max_overlap(&[&a]), 1);
+    }
+}

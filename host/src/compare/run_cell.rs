@@ -103,25 +103,7 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
     crate::cleanup::sweep_quietly();
 
     let resumed_from = crate::rundir::checkpoint::latest(&run_dir).ok();
-    if resumed_from.is_none() && run_dir.exists() {
-        // Killed before its first checkpoint: nothing to keep.
-        std::fs::remove_dir_all(&run_dir)
-            .with_context(|| format!("cannot clear the unfinished run {}", run_dir.display()))?;
-    }
-    let argv = match &resumed_from {
-        Some(_) => vec![
-            OsString::from("train"),
-            "--resume".into(),
-            run_dir.clone().into(),
-            "--quiet".into(),
-        ],
-        None => trainer_args(&CellJob {
-            cell,
-            grid: &study.grid,
-            run_dir: run_dir.clone(),
-            stderr_log: dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id)),
-        }),
-    };
+    let argv = cell_argv(&study, cell, dir, resumed_from.is_some())?;
     let mut record = AttemptRecord {
         cell: cell.id.clone(),
         index: args.index,
@@ -157,8 +139,54 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
     let result = train_in_process(argv);
     record.wall_s = Some(started.elapsed().as_secs_f64());
     record.ended_unix = Some(unix_now());
-    let finished = finished_summary(&run_dir).is_some();
-    let (outcome, exit, code) = match &result {
+    let (outcome, exit, code) = outcome_of(&result, finished_summary(&run_dir).is_some());
+    record.outcome = outcome.into();
+    record.exit = Some(exit);
+    write_record(&record_path, &record)?;
+    eprintln!(
+        "{} {outcome} after {:.0} s",
+        cell.id,
+        started.elapsed().as_secs_f64()
+    );
+    result?;
+    Ok(code)
+}
+
+/// The trainer arguments of this attempt: resume the cell's checkpoint, or
+/// start afresh (clearing a run killed before its first checkpoint).
+fn cell_argv(
+    study: &Study,
+    cell: &Cell,
+    dir: &Path,
+    resume: bool,
+) -> anyhow::Result<Vec<OsString>> {
+    let run_dir = dir.join(cell.rel_dir());
+    if resume {
+        return Ok(vec![
+            OsString::from("train"),
+            "--resume".into(),
+            run_dir.into(),
+            "--quiet".into(),
+        ]);
+    }
+    if run_dir.exists() {
+        std::fs::remove_dir_all(&run_dir)
+            .with_context(|| format!("cannot clear the unfinished run {}", run_dir.display()))?;
+    }
+    Ok(trainer_args(&CellJob {
+        cell,
+        grid: &study.grid,
+        run_dir,
+        stderr_log: dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id)),
+    }))
+}
+
+/// The attempt's outcome, its exit in words, and the task's exit status.
+fn outcome_of(
+    result: &anyhow::Result<ExitCode>,
+    finished: bool,
+) -> (&'static str, String, ExitCode) {
+    match result {
         _ if finished => ("finished", "exit code 0".to_string(), ExitCode::SUCCESS),
         Ok(c) if *c == ExitCode::from(TRAINER_INTERRUPTED) => (
             "interrupted",
@@ -171,17 +199,7 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
             ExitCode::FAILURE,
         ),
         Err(e) => ("crashed", format!("error: {e:#}"), ExitCode::FAILURE),
-    };
-    record.outcome = outcome.into();
-    record.exit = Some(exit);
-    write_record(&record_path, &record)?;
-    eprintln!(
-        "{} {outcome} after {:.0} s",
-        cell.id,
-        started.elapsed().as_secs_f64()
-    );
-    result?;
-    Ok(code)
+    }
 }
 
 /// The cell of plan row `index`, refused if the row or the cell is missing.

@@ -6,7 +6,8 @@
 //! checkpoints), `collect`, and the report. Every cell's metrics must equal a
 //! plain `host compare --jobs 2` of the same study, timing fields aside.
 //! And the bad inputs: an index out of range, a study planned by another
-//! binary, a cell already claimed, collect on a folder that is no study.
+//! binary or with another plugin build, a cell already claimed, collect on a
+//! folder that is no study.
 //!
 //! Needs the release build of the workspace: `cargo build --release --workspace`.
 
@@ -445,6 +446,21 @@ fn bad_input_is_refused_clearly_and_overwrites_nothing() {
         "is not the build that planned the study",
     );
     assert_eq!(snapshot(&out), other);
+
+    // The same host build, but a plugin other than the one planned.
+    study["sessions"][0]["host_sha256"] = sha.into();
+    study["grid"]["objectives"][0]["sha256"] = "1".repeat(64).into();
+    std::fs::write(
+        out.join("study.json"),
+        serde_json::to_string(&study).unwrap(),
+    )
+    .unwrap();
+    let plugin = snapshot(&out);
+    refused(
+        &run_cell(&out, "0"),
+        "is not the build the study was planned with",
+    );
+    assert_eq!(snapshot(&out), plugin);
 
     // Collect on a folder that is no study.
     let empty = tmp.path().join("not-a-study");

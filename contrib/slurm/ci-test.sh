@@ -93,7 +93,7 @@ done
 sinfo -h -o %T | grep -qE '^(idle|mixed|allocated)' || fail "the node never became idle: $(sinfo 2>&1)"
 echo "slurm up: $(sinfo -h -o '%P %D %c %T')"
 
-# The tiny study (4 cells, about 6 s each here), planned twice: one run on
+# The tiny study (4 cells, 7 to 8 s each on a loaded 2-core VM), planned twice: one run on
 # Slurm, one plain `host compare` for the reference numbers.
 STUDY_ARGS=(--objectives "$ROOT/target/release/libppo.so,$ROOT/target/release/libalr.so"
   --seeds 0..2 --n-pistons 15 --episodes 40 --preset cpu

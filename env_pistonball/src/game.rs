@@ -1,5 +1,5 @@
-//! One Pistonball environment on rapier2d, following `docs/spec/pistonball-reference.md`
-//! section by section.
+//! One Pistonball environment, following `docs/spec/pistonball-reference.md` section by
+//! section.
 //!
 //! World units are the reference's screen pixels, y pointing down (the pymunk world
 //! uses the same coordinates), so every constant below is the reference's number and
@@ -9,60 +9,42 @@
 //! action, then advance the physics by 1/20 s (spec section 3). Rewards and the
 //! termination test are evaluated once, after the last sub-step (section 5).
 //!
-//! # Why the ball moved faster than the reference's, and how it is made to match
+//! # The physics: Chipmunk's step, not a general engine's
 //!
-//! Three differences between rapier 0.36 and Chipmunk (pymunk 7.4) made a spinning
-//! ball travel further and fail less than in PettingZoo (measured cycle by cycle from
-//! identical start states, see `docs/fidelity-2026-12-15.md`):
+//! The ball is the only dynamic body; walls are static and the pistons are kinematic
+//! bodies that are only teleported, so their velocity is always 0. The physics is
+//! `crate::ball_space`, a copy of Chipmunk's (pymunk 7.4's) step restricted to that
+//! case: positions first with the bias velocity, circle-segment contacts, arbiters
+//! that keep their impulses across steps, bias and slop, gravity, warm start and 10
+//! sequential-impulse sweeps, all in doubles.
 //!
-//! 1. **An angular-velocity cap.** Rapier clamps every body's angular velocity to
-//!    pi/4 rad per step (15.71 rad/s at dt = 1/20) unless the body allows fast
-//!    rotation; `random_rotate` draws up to 6 pi = 18.85 rad/s, so every spin above
-//!    15.71 rad/s was silently cut to 15.71 on the first sub-step. Chipmunk has no
-//!    cap. The ball is built with `allow_fast_rotation(true)`.
-//! 2. **Contact anchors that ride the ball's rotation.** Rapier's solver runs a biased
-//!    pass (position correction), integrates the poses, then an unbiased "relax" pass
-//!    in which friction is solved. For that pass it re-measures each contact's
-//!    separation from anchor points fixed in each body's frame. On a disc spinning by
-//!    w dt = 0.3-0.9 rad per step, the ball's anchor has rotated up and away from the
-//!    piston by r (1 - cos(w dt)) (up to 16 px), so the relax pass takes the contact
-//!    for separated, lets the ball keep approaching at that gap / dt, and applies too
-//!    small a normal impulse and with it the wrong friction. The faster the spin, the
-//!    larger the error (none below about 7 rad/s): that is why the distance covered
-//!    depended on the spin, while in Chipmunk a sliding ball's speed is set by kinetic
-//!    friction alone. Here the relax pass is switched off
-//!    (`num_internal_stabilization_iterations = 0`), so contacts are solved once,
-//!    before the poses move, and friction is solved in that pass; the part of the
-//!    resulting velocity that only pushed the ball out of a piston (rapier's bias,
-//!    Chipmunk's separate `v_bias` that it discards after the position update) is then
-//!    removed from the ball's velocity along each loaded contact normal
-//!    (`strip_push_out_velocity`), so a rising piston still pushes without launching.
-//!    Friction in that pass sees the push-out impulse as well as the real one;
-//!    `PushOutFriction` scales each contact's friction coefficient by the real share
-//!    so that the Coulomb limit is Chipmunk's `friction * jnAcc` (without the bias).
-//! 3. **Integration order.** Chipmunk moves the bodies with the previous step's
-//!    velocity (plus its bias) and then solves the new velocity; rapier solves first
-//!    and then moves. Both give the same sequence, shifted: rapier's pose after step
-//!    k is Chipmunk's pose after step k + 1. So the reference's ball position (what its
-//!    reward, termination, observations and the heuristic read) is rapier's pose before
-//!    the last sub-step, which `Game` keeps; velocities correspond directly. Before,
-//!    the ball was reported one sub-step ahead (4-6 px at the speeds of a rolling ball).
+//! Until 2026-12-16 the ball was a rapier2d body with its solver configured to look
+//! like Chipmunk (`docs/fidelity-2026-12-15.md`: angular-velocity cap off, no relax
+//! pass, push-out velocity removed afterwards, friction scaled by a contact hook, the
+//! pose reported one step behind). That closed most of the gap on a flat piston but
+//! not at the V notch between two pistons, where the ball touches two shapes at once
+//! and the reference's result is not a converged solution: Chipmunk visits the
+//! contacts one after the other, 10 times, starting from last step's impulses, and the
+//! contact it visits first takes almost the whole impact (a ball landing on a flat top
+//! beside a neighbour's rounded end: 196.9 units on the flat top, 0 on the end).
+//! Rapier's solver shares the impact differently, so a landing next to a notch sent
+//! the ball 5-15 px off in its first cycle and a slow ball that the reference traps in
+//! a notch rolled on; replaying 250 reference heuristic episodes at n = 20 gave a
+//! median |x error| of 0.33 / 4.98 / 39 px after 1 / 5 / 10 cycles, and the heuristic
+//! succeeded 5-9 points more often than in the reference. With Chipmunk's own contact
+//! model and sweep order (the order is approximated, `ball_space` docs) the same
+//! replay follows the reference to 0.000 px median (p90 0.00 / 1.27 / 27 px), inside
+//! the reference's own chaos floor (`docs/fidelity-2026-12-16.md`).
 //!
-//! Chipmunk's collision slop (0.1 px of overlap its position correction leaves alone)
-//! is reproduced by the same hook, which adds it to each contact's separation; rapier
-//! itself corrects overlaps to zero, which left the ball 0.1 px higher than the
-//! reference's (446.0 instead of 446.1 on a piston at 491).
-//!
-//! Rapier's continuous collision detection is turned off: Chipmunk has none, and its
-//! motion clamp stopped a falling ball exactly on the piston instead of letting it
-//! penetrate by the 3 px Chipmunk then removes by position correction.
+//! What `Game` reports is Chipmunk's state after each step: the position was moved by
+//! the previous step's velocity (plus bias) before this step's velocity was solved,
+//! and the angle accumulates (w + w_bias) dt without wrapping, as pymunk's does.
 
-use rand::{Rng, SeedableRng};
-use rand_pcg::Pcg64;
-use rapier2d::prelude::*;
-
+use crate::ball_space::{BallBody, BallSpace, Segment, SpaceParams};
 use crate::config::Config;
 use crate::render::FrameView;
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
 
 /// Width of a wall, a piston and the crop stride, in px.
 pub const WALL_WIDTH: f32 = 40.0;
@@ -79,57 +61,20 @@ pub const PISTON_Y_MIN: f32 = 427.0;
 /// Physics sub-step: the reference's FPS is 20.
 pub const DT: f32 = 1.0 / 20.0;
 pub const GRAVITY: f32 = 750.0;
-/// Friction of walls and pistons (their elasticity is 0).
+/// Friction of walls and pistons.
 pub const STATIC_FRICTION: f32 = 0.64;
+/// Elasticity of walls and pistons.
+pub const STATIC_ELASTICITY: f32 = 0.0;
 /// Chipmunk's `collision_slop`: the overlap its position correction leaves alone.
 pub const COLLISION_SLOP: f32 = 0.1;
 /// Radius of the wall segments (their inner faces are 1 px inside the 40-px line).
 pub const WALL_RADIUS: f32 = 1.0;
 
-/// Rapier parameters chosen to reproduce Chipmunk's contact behaviour in pixel units.
-mod solver {
-    /// Rapier's tolerances are relative to `length_unit`; the typical object size
-    /// here is 40 px (piston width, ball radius).
-    pub const LENGTH_UNIT: f32 = 40.0;
-    /// Rapier's geometric slop (not a correction deadzone: Chipmunk's slop is added
-    /// by the contact hook, see `COLLISION_SLOP`), set to the same 0.1 px.
-    pub const NORMALIZED_ALLOWED_LINEAR_ERROR: f32 = 0.1 / LENGTH_UNIT;
-    /// Chipmunk removes (1 - 0.0001^dt) = 36.9% of the penetration beyond the slop per
-    /// 1/20-s step through its bias velocity, which it discards afterwards (no launch),
-    /// while its velocity constraint stays rigid. Rapier's soft contacts do the same with
-    /// a bias velocity (removed afterwards by `strip_push_out_velocity`, since the relax
-    /// pass that would remove it is off, module docs); their error reduction per
-    /// step is erp = dt w / (dt w + 2 zeta) (w = 2 pi f, a spring of natural frequency f
-    /// and damping ratio zeta), and the velocity constraint is softened by a CFM term
-    /// that vanishes as zeta grows. So: zeta = 10 (rapier's default, CFM ~0.3%, a
-    /// near-rigid contact as in Chipmunk) and f chosen to give erp = 0.369:
-    /// dt w = 2 zeta erp / (1 - erp), f = 37.2 Hz. `tests/physics.rs` checks the decay.
-    pub const CHIPMUNK_ERP: f32 = 0.369;
-    pub const CONTACT_DAMPING_RATIO: f32 = 10.0;
-    pub const CONTACT_NATURAL_FREQUENCY: f32 = 2.0 * CONTACT_DAMPING_RATIO * CHIPMUNK_ERP
-        / (1.0 - CHIPMUNK_ERP)
-        / (2.0 * std::f32::consts::PI * super::DT);
-    /// Rapier caps the corrective velocity (normalised 3.0 = 120 px/s = 6 px per step by
-    /// default); Chipmunk has no cap, and a 4-px push needs at most ~1.5 px per step,
-    /// so the cap is raised out of the way.
-    pub const NORMALIZED_MAX_CORRECTIVE_VELOCITY: f32 = 1000.0;
-    /// One sub-step per physics step, so the erp above is per 1/20-s step as in
-    /// Chipmunk (rapier's "solver iterations" are sub-steps; the erp would compound
-    /// over them).
-    pub const NUM_SOLVER_ITERATIONS: usize = 1;
-    /// Chipmunk's 10 Gauss-Seidel sweeps within the step. They matter where the ball
-    /// touches two pistons at once (a V notch): with one sweep the first contact
-    /// solved took the whole landing impulse (1.1 units on the neighbour's rounded end
-    /// against Chipmunk's 77). Replaying 250 reference episodes, one sweep gave a
-    /// median |x error| of 0.52 / 10.9 px after 1 / 5 cycles and an open-loop mean
-    /// length of 18.6 cycles (reference 36.8), ten sweeps 0.29 / 5.5 px and 33.5; the
-    /// cost is about 8% of the step.
-    pub const NUM_INTERNAL_PGS_ITERATIONS: usize = 10;
-    /// No relax pass: see the module docs (cause 2).
-    pub const NUM_INTERNAL_STABILIZATION_ITERATIONS: usize = 0;
-    /// No CCD: Chipmunk has none (module docs).
-    pub const MAX_CCD_SUBSTEPS: usize = 0;
-}
+/// Chipmunk's solver iterations, collision bias and collision persistence as
+/// pistonball's space has them (pymunk 7.4).
+pub const SOLVER_ITERATIONS: usize = 10;
+pub const COLLISION_BIAS: f64 = 0.0001;
+pub const COLLISION_PERSISTENCE: u64 = 3;
 
 /// Piston i's body x (its left end; the capsule covers [40 + 40 i, 80 + 40 i]).
 pub fn piston_body_x(i: usize) -> f32 {
@@ -175,16 +120,8 @@ pub struct StepOutcome {
 pub struct Game {
     config: Config,
     rng: Pcg64,
-    world: PhysicsWorld,
-    ball: RigidBodyHandle,
-    ball_collider: ColliderHandle,
-    /// The ball's pose as the reference reports it: rapier's pose before the last
-    /// physics step (module docs, cause 3).
-    shown: BallPose,
-    /// The ball's angle after the last physics step, accumulated as Chipmunk does.
-    angle: f32,
-    /// One parentless (static) collider per piston, see `build_world`.
-    pistons: Vec<ColliderHandle>,
+    /// The ball, the walls (shapes 0..4) and the pistons (shapes 4..4 + n).
+    space: BallSpace,
     piston_y: Vec<f32>,
     frames: u32,
     p_prev: i32,
@@ -199,16 +136,11 @@ impl Game {
         let mut game = Game {
             config: config.clone(),
             rng: Pcg64::seed_from_u64(seed),
-            world: PhysicsWorld::new(),
-            ball: RigidBodyHandle::invalid(),
-            ball_collider: ColliderHandle::invalid(),
-            shown: BallPose {
-                x: 0.0,
-                y: 0.0,
-                angle: 0.0,
-            },
-            angle: 0.0,
-            pistons: Vec::with_capacity(config.n_pistons),
+            space: BallSpace::new(
+                space_params(config),
+                BallBody::at_rest(0.0, 0.0, 0.0),
+                vec![],
+            ),
             piston_y: vec![PISTON_Y_MAX; config.n_pistons],
             frames: 0,
             p_prev: 0,
@@ -253,157 +185,47 @@ impl Game {
         self.episode += 1;
     }
 
-    /// A fresh world for each episode, as the reference builds a new `Space` on reset.
+    /// A fresh space for each episode, as the reference builds a new `Space` on reset.
     fn build_world(&mut self, ball_x: f32, ball_y: f32, angvel: f32) {
         let n = self.config.n_pistons;
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, GRAVITY);
-        let p = &mut world.integration_parameters;
-        p.dt = DT;
-        p.length_unit = solver::LENGTH_UNIT;
-        p.normalized_allowed_linear_error = solver::NORMALIZED_ALLOWED_LINEAR_ERROR;
-        p.normalized_max_corrective_velocity = solver::NORMALIZED_MAX_CORRECTIVE_VELOCITY;
-        p.num_solver_iterations = solver::NUM_SOLVER_ITERATIONS;
-        p.num_internal_pgs_iterations = solver::NUM_INTERNAL_PGS_ITERATIONS;
-        p.num_internal_stabilization_iterations = solver::NUM_INTERNAL_STABILIZATION_ITERATIONS;
-        p.max_ccd_substeps = solver::MAX_CCD_SUBSTEPS;
-        // Walls and pistons both have zero velocity in the reference, so the same
-        // softness applies whether rapier treats the other side as fixed or not.
-        let softness = SpringCoefficients::new(
-            solver::CONTACT_NATURAL_FREQUENCY,
-            solver::CONTACT_DAMPING_RATIO,
-        );
-        p.contact_softness = softness;
-        p.static_contact_softness = softness;
-
-        // Friction and restitution combine by product, as Chipmunk's do.
-        let static_shape = |c: ColliderBuilder| {
-            c.friction(STATIC_FRICTION)
-                .restitution(0.0)
-                .friction_combine_rule(CoefficientCombineRule::Multiply)
-                .restitution_combine_rule(CoefficientCombineRule::Multiply)
-        };
-
-        let w = screen_width(n);
+        let w = f64::from(screen_width(n));
         let (l, r, t, b) = (40.0, w - 40.0, 40.0, 520.0);
-        for (a, z) in [
-            ((l, t), (r, t)),
-            ((l, t), (l, b)),
-            ((l, b), (r, b)),
-            ((r, t), (r, b)),
-        ] {
-            let shape = ColliderBuilder::capsule_from_endpoints(
-                Vector::new(a.0, a.1),
-                Vector::new(z.0, z.1),
-                WALL_RADIUS,
-            );
-            world.insert_collider(static_shape(shape), None);
-        }
-
-        self.pistons.clear();
-        for i in 0..n {
-            // The reference's pistons are kinematic bodies that are only ever
-            // teleported, so they always have zero velocity. Here each piston is a
-            // parentless (static) collider moved by `Collider::set_translation`: the
-            // same teleport with zero velocity by construction, and cheaper than 20
-            // kinematic bodies, which rapier would integrate and refit every sub-step.
-            // A segment (0,0)-(30,0) of radius 5 at the body position: a capsule.
-            let shape = ColliderBuilder::capsule_from_endpoints(
-                Vector::new(0.0, 0.0),
-                Vector::new(30.0, 0.0),
-                PISTON_RADIUS,
-            )
-            .translation(Vector::new(piston_body_x(i), self.piston_y[i]));
-            let handle = world.insert_collider(static_shape(shape), None);
-            self.pistons.push(handle);
-        }
-
-        // Mass 0.75 and a uniform disc's moment m r^2 / 2, as pymunk's
-        // moment_for_circle(m, 0, 40). Pymunk never sleeps, so neither does the ball, and
-        // it has no angular-velocity cap (module docs, cause 1).
-        let ball_body = RigidBodyBuilder::dynamic()
-            .translation(Vector::new(ball_x, ball_y))
-            .angvel(angvel)
-            .can_sleep(false)
-            .allow_fast_rotation(true);
-        let ball_shape = ColliderBuilder::ball(BALL_RADIUS)
-            .mass(self.config.ball_mass)
-            .friction(self.config.ball_friction)
-            .restitution(self.config.ball_elasticity)
-            .friction_combine_rule(CoefficientCombineRule::Multiply)
-            .restitution_combine_rule(CoefficientCombineRule::Multiply)
-            .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS);
-        let (ball, ball_collider) = world.insert(ball_body, ball_shape);
-        self.ball = ball;
-        self.ball_collider = ball_collider;
-        self.world = world;
-        self.shown = BallPose {
-            x: ball_x,
-            y: ball_y,
-            angle: 0.0,
-        };
-        self.angle = 0.0;
+        // The order pistonball adds them: top, left, bottom, right.
+        let mut shapes: Vec<Segment> = [
+            ([l, t], [r, t]),
+            ([l, t], [l, b]),
+            ([l, b], [r, b]),
+            ([r, t], [r, b]),
+        ]
+        .into_iter()
+        .map(|(a, b)| Segment {
+            body: [0.0, 0.0],
+            a,
+            b,
+            radius: f64::from(WALL_RADIUS),
+        })
+        .collect();
+        // Each piston: a kinematic body at (45 + 40 i, y) with a segment (0,0)-(30,0) of
+        // radius 5, only ever teleported, so its velocity is always 0.
+        shapes.extend((0..n).map(|i| Segment {
+            body: piston_body(i, self.piston_y[i]),
+            a: [0.0, 0.0],
+            b: [f64::from(PISTON_WIDTH - 2.0 * PISTON_RADIUS), 0.0],
+            radius: f64::from(PISTON_RADIUS),
+        }));
+        let ball = BallBody::at_rest(f64::from(ball_x), f64::from(ball_y), f64::from(angvel));
+        self.space = BallSpace::new(space_params(&self.config), ball, shapes);
     }
 
-    /// One physics step of 1/20 s, keeping the pose the reference would show (module
-    /// docs, cause 3) and removing the push-out velocity (cause 2).
+    /// One physics step of 1/20 s.
     fn physics_substep(&mut self) {
-        let (x, y) = self.raw_ball_position();
-        self.shown = BallPose {
-            x,
-            y,
-            angle: self.angle,
-        };
-        let hooks = PushOutFriction {
-            ball: self.ball,
-            gravity_dt: GRAVITY * DT,
-            erp_inv_dt: solver::CHIPMUNK_ERP / DT,
-        };
-        self.world.step_with_events(&hooks, &());
-        // The angle as Chipmunk integrates it, w dt per step (rapier's own pose turns by
-        // atan(w dt), a linearised rotation; only the angle shown depends on it).
-        self.angle += self.world.bodies[self.ball].angvel() * DT;
-        self.strip_push_out_velocity();
+        self.space.step(f64::from(DT));
     }
 
-    /// Chipmunk solves position correction as a separate bias velocity that moves the
-    /// ball and is then discarded; with rapier's relax pass off, that push-out stays in
-    /// the ball's velocity. A ball resting on or pushed by a piston has zero real
-    /// velocity along the contact normal (restitution is 0), so any separating
-    /// velocity along the normal of a contact that carried load is push-out: remove it.
-    fn strip_push_out_velocity(&mut self) {
-        let mut v = self.world.bodies[self.ball].linvel();
-        let mut changed = false;
-        for pair in self
-            .world
-            .narrow_phase
-            .contact_pairs_with(self.ball_collider)
-        {
-            let PairContacts::Rigid(contacts) = &pair.contacts else {
-                continue;
-            };
-            for manifold in &contacts.manifolds {
-                let load: f32 = manifold.points.iter().map(|p| p.data.impulse).sum();
-                if load <= 0.0 {
-                    continue;
-                }
-                // The normal points from collider 1 to collider 2; orient it away from
-                // the surface, into the ball.
-                let n = if pair.collider2 == self.ball_collider {
-                    manifold.data.normal
-                } else {
-                    -manifold.data.normal
-                };
-                let vn = v.dot(n);
-                if vn > 0.0 {
-                    v -= n * vn;
-                    changed = true;
-                }
-            }
-        }
-        if changed {
-            self.world.bodies[self.ball].set_linvel(v, true);
-        }
+    /// Teleports piston i to `y` (its velocity stays 0).
+    fn move_piston(&mut self, i: usize, y: f32) {
+        self.piston_y[i] = y;
+        self.space.set_shape_body(WALL_COUNT + i, piston_body(i, y));
     }
 
     /// The piston velocity (in units of 4 px, positive = up) for an action.
@@ -432,10 +254,7 @@ impl Game {
             let v = self.action_velocity(action);
             let y = (self.piston_y[i] - v * PIXELS_PER_POSITION).clamp(PISTON_Y_MIN, PISTON_Y_MAX);
             if y != self.piston_y[i] {
-                self.piston_y[i] = y;
-                if let Some(piston) = self.world.colliders.get_mut(self.pistons[i]) {
-                    piston.set_translation(Vector::new(piston_body_x(i), y));
-                }
+                self.move_piston(i, y);
             }
             self.physics_substep();
         }
@@ -512,40 +331,35 @@ impl Game {
         self.distance
     }
 
-    fn ball_body(&self) -> &RigidBody {
-        &self.world.bodies[self.ball]
-    }
-    fn raw_ball_position(&self) -> (f32, f32) {
-        let t = self.ball_body().translation();
-        (t.x, t.y)
-    }
-    /// Ball centre in px, as the reference reports it after the same sub-steps.
+    /// Ball centre in px, as the reference reports it after the same steps.
     pub fn ball_position(&self) -> (f32, f32) {
-        (self.shown.x, self.shown.y)
+        let p = self.space.ball.p;
+        (p[0] as f32, p[1] as f32)
     }
     /// Ball velocity in px/s.
     pub fn ball_velocity(&self) -> (f32, f32) {
-        let v = self.ball_body().linvel();
-        (v.x, v.y)
+        let v = self.space.ball.v;
+        (v[0] as f32, v[1] as f32)
     }
     /// Ball angular velocity in rad/s (pymunk's sign: y is down).
     pub fn ball_angvel(&self) -> f32 {
-        self.ball_body().angvel()
+        self.space.ball.w as f32
     }
     /// Ball angle in radians, accumulated since the start (as pymunk's `angle`).
     pub fn ball_angle(&self) -> f32 {
-        self.shown.angle
+        self.space.ball.a as f32
     }
     /// The ball's state in the reference's units and signs: centre (px, y down),
     /// velocity (px/s), angle (rad, accumulated) and angular velocity (rad/s).
     pub fn ball_state(&self) -> BallState {
+        let (x, y) = self.ball_position();
         let (vx, vy) = self.ball_velocity();
         BallState {
-            x: self.shown.x,
-            y: self.shown.y,
+            x,
+            y,
             vx,
             vy,
-            angle: self.shown.angle,
+            angle: self.ball_angle(),
             angvel: self.ball_angvel(),
         }
     }
@@ -557,13 +371,12 @@ impl Game {
     /// Test and tooling hook: puts the ball at (x, y) with the given velocities, in the
     /// reference's convention: the next sub-step moves it by (vx, vy) dt first.
     pub fn set_ball_state(&mut self, x: f32, y: f32, vx: f32, vy: f32, angvel: f32) {
-        if let Some(body) = self.world.bodies.get_mut(self.ball) {
-            body.set_translation(Vector::new(x + vx * DT, y + vy * DT), true);
-            body.set_linvel(Vector::new(vx, vy), true);
-            body.set_angvel(angvel, true);
-        }
-        self.shown.x = x;
-        self.shown.y = y;
+        let ball = &mut self.space.ball;
+        ball.p = [f64::from(x), f64::from(y)];
+        ball.v = [f64::from(vx), f64::from(vy)];
+        ball.v_bias = [0.0, 0.0];
+        ball.w = f64::from(angvel);
+        ball.w_bias = 0.0;
     }
 
     /// Starts an episode in a given state instead of a drawn one, as the reference
@@ -585,11 +398,7 @@ impl Game {
 
     /// Test and tooling hook: teleports piston i to `y` (clamped to the range).
     pub fn set_piston_y(&mut self, i: usize, y: f32) {
-        let y = y.clamp(PISTON_Y_MIN, PISTON_Y_MAX);
-        self.piston_y[i] = y;
-        if let Some(piston) = self.world.colliders.get_mut(self.pistons[i]) {
-            piston.set_translation(Vector::new(piston_body_x(i), y));
-        }
+        self.move_piston(i, y.clamp(PISTON_Y_MIN, PISTON_Y_MAX));
     }
 
     /// One physics sub-step with no piston move (for tests of the contact model).
@@ -608,13 +417,6 @@ impl Game {
             piston_y: &self.piston_y,
         }
     }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct BallPose {
-    x: f32,
-    y: f32,
-    angle: f32,
 }
 
 /// The ball's state in the reference's units (see `Game::ball_state`).
@@ -711,47 +513,29 @@ impl StartState {
     }
 }
 
-/// Contact hook for the ball. It adds Chipmunk's slop to each contact's separation
-/// (module docs). And with friction solved in the biased pass (module docs, cause 2), its Coulomb limit would be `mu * (real + push-out impulse)`; Chipmunk
-/// limits friction by the real normal impulse alone. Each contact's friction
-/// coefficient is scaled by the real share, estimated before the solve from the
-/// ball's approach speed after gravity (the real impulse) and the position
-/// correction it will get (erp * penetration / dt, the push-out impulse).
-struct PushOutFriction {
-    ball: RigidBodyHandle,
-    gravity_dt: f32,
-    erp_inv_dt: f32,
+/// The walls are shapes 0..4 of the space, the pistons follow.
+const WALL_COUNT: usize = 4;
+
+/// Piston i's body position for height y.
+fn piston_body(i: usize, y: f32) -> [f64; 2] {
+    [f64::from(piston_body_x(i)), f64::from(y)]
 }
 
-impl PhysicsHooks for PushOutFriction {
-    fn modify_solver_contacts(&self, context: &mut ContactModificationContext) {
-        let ball_is_1 = context.rigid_body1 == Some(self.ball);
-        let Some(body) = context.bodies.get(self.ball) else {
-            return;
-        };
-        let ModifiableContacts::Rigid(manifold) = &mut context.contacts else {
-            return;
-        };
-        // Into the ball, away from the surface.
-        let n = if ball_is_1 {
-            -*manifold.normal
-        } else {
-            *manifold.normal
-        };
-        let v = body.linvel() + Vector::new(0.0, self.gravity_dt);
-        let approach = (-v.dot(n)).max(0.0);
-        // Chipmunk's slop: the first 0.1 px of overlap is not corrected.
-        for c in manifold.solver_contacts.iter_mut() {
-            c.dist += COLLISION_SLOP;
-        }
-        let depth = manifold
-            .solver_contacts
-            .iter()
-            .map(|c| -c.dist)
-            .fold(0.0f32, f32::max);
-        let push = depth * self.erp_inv_dt;
-        if push > 0.0 {
-            *manifold.friction *= approach / (approach + push);
-        }
+/// The space pistonball builds (spec section 3), with the config's ball.
+fn space_params(config: &Config) -> SpaceParams {
+    let mass = f64::from(config.ball_mass);
+    let radius = f64::from(BALL_RADIUS);
+    SpaceParams {
+        gravity: [0.0, f64::from(GRAVITY)],
+        iterations: SOLVER_ITERATIONS,
+        slop: f64::from(COLLISION_SLOP),
+        collision_bias: COLLISION_BIAS,
+        persistence: COLLISION_PERSISTENCE,
+        ball_radius: radius,
+        ball_mass: mass,
+        // pymunk's moment_for_circle(m, 0, r): a uniform disc.
+        ball_moment: mass * radius * radius / 2.0,
+        friction: f64::from(config.ball_friction) * f64::from(STATIC_FRICTION),
+        elasticity: f64::from(config.ball_elasticity) * f64::from(STATIC_ELASTICITY),
     }
 }

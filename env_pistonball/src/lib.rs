@@ -1,5 +1,7 @@
-//! Pistonball (PettingZoo `pistonball_v6`) on rapier2d.
+//! Pistonball (PettingZoo `pistonball_v6`) on a copy of Chipmunk's step for its one
+//! dynamic body, the ball (`ball_space`).
 
+pub mod ball_space;
 pub mod batch;
 pub mod config;
 pub mod game;

@@ -74,9 +74,10 @@ fn contact_bias_test() {
     );
 }
 
-/// Rapier caps angular velocity at pi/4 rad per step (15.71 rad/s at dt = 1/20) unless
-/// a body allows fast rotation; the reference has no cap and draws up to 18.85 rad/s.
-/// A ball in free flight keeps its spin.
+/// The reference has no angular-velocity cap and draws up to 18.85 rad/s (rapier
+/// capped it at pi/4 rad per step, 15.71 rad/s at dt = 1/20). A ball in free flight
+/// keeps its spin, and its angle turns by w dt in every step, starting with the first
+/// (Chipmunk moves the bodies before it solves).
 #[test]
 fn no_angular_velocity_cap() {
     let mut config = Config::paper();
@@ -87,7 +88,7 @@ fn no_angular_velocity_cap() {
         game.physics_step();
     }
     assert_eq!(game.ball_angvel(), -18.8);
-    // The angle accumulates (pymunk's `angle` is not wrapped): two steps shown.
+    // The angle accumulates (pymunk's `angle` is not wrapped).
     let angle = game.ball_angle();
-    assert!((angle - 2.0 * -18.8 * 0.05).abs() < 1e-4, "{angle}");
+    assert!((angle - 3.0 * -18.8 * 0.05).abs() < 1e-4, "{angle}");
 }

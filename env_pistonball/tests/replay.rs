@@ -14,16 +14,61 @@ fn load(name: &str) -> TraceFile {
 }
 
 /// Eight heuristic episodes of the reference at n = 20 with random rotation, replayed
-/// open loop: the bounds on the median |x error| after 1 and 5 cycles.
+/// open loop. With Chipmunk's contact model (`env_pistonball::ball_space`) the ball
+/// follows the reference to within rounding for the first cycles (median |x error|
+/// 0.000 px after 1, 3 and 5 cycles, p90 0.62 / 0.41 / 0.03 px); the rapier port
+/// before it was off by a median of 0.086 / 0.064 / 1.80 px (p90 7.9 / 17.6 / 35.6).
 #[test]
 fn heuristic_episodes_follow_the_reference() {
     let file = load("heuristic_n20_seeds100-107.json");
     let replayed = replay_file(&file).unwrap();
-    let x = error_table(&file, &replayed, 0, &[1, 5]);
+    let x = error_table(&file, &replayed, 0, &[1, 3, 5]);
     eprintln!("{x:?}");
     assert_eq!(x[0].episodes, 8);
-    assert!(x[0].median <= 1.0, "median |x error| after 1 cycle: {x:?}");
-    assert!(x[1].median <= 3.0, "median |x error| after 5 cycles: {x:?}");
+    for row in &x {
+        assert!(
+            row.median <= 0.01,
+            "median |x error| after {} cycles: {x:?}",
+            row.cycle
+        );
+        assert!(
+            row.p90 <= 1.0,
+            "p90 |x error| after {} cycles: {x:?}",
+            row.cycle
+        );
+    }
+}
+
+/// The clean probe replayed through its first two cycles: every one of the 13 spins
+/// (landing, sliding, rolling, catching in a notch) gives the reference's ball state
+/// to 0.01 px and 0.1 rad/s. The rapier port was 10.5 px off in x after one cycle
+/// for every spin of 9.4 rad/s or more (it landed beside the notch at x = 760 and
+/// shared the impact with the neighbour's rounded end differently). Solving the
+/// contacts in shape order (walls, then pistons left to right) instead of the
+/// reverse moves even the ball without spin 17.9 px off its flat top in the first
+/// cycle: the rounded end, solved first, takes the landing.
+#[test]
+fn the_spin_probe_follows_the_reference_state_by_state() {
+    let file = load("spin_drop_n20.json");
+    let replayed = replay_file(&file).unwrap();
+    for (e, (ours, reference)) in replayed.iter().zip(&file.episodes).enumerate() {
+        for cycle in 0..2 {
+            let (a, b) = (ours.ball[cycle], reference.ball[cycle]);
+            let err = |f: usize| (f64::from(a[f]) - b[f]).abs();
+            assert!(
+                err(0) < 0.01 && err(1) < 0.01,
+                "w {}: position after {} cycles {a:?} vs the reference's {b:?}",
+                reference.init.ball_angvel,
+                cycle + 1
+            );
+            assert!(
+                err(5) < 0.1,
+                "w {}: angular velocity after {} cycles {a:?} vs {b:?}",
+                reference.init.ball_angvel,
+                cycle + 1
+            );
+        }
+    }
 }
 
 /// The clean probe: the ball dropped with spin w onto 20 level, holding pistons.

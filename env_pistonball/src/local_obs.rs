@@ -16,8 +16,8 @@
 //! | 5 | some part of the ball is inside the crop | 1 or 0 |
 //! | 6 | ball centre x minus piston centre x (60 + 40 i) | / 100 (visible range (-100, 100)) |
 //! | 7 | ball centre y | (y - 410) / 100 (0 at the start height) |
-//! | 8 | ball velocity x | / 200 px/s |
-//! | 9 | ball velocity y | / 200 px/s |
+//! | 8 | ball velocity x | / 200 px/s, clipped to [-1, 1] |
+//! | 9 | ball velocity y | / 200 px/s, clipped to [-1, 1] |
 //! | 10 | ball angular velocity | / (6 pi) rad/s (the random start range) |
 //! | 11 | sin of the ball's angle | (the rotation marker the pixels show) |
 //! | 12 | cos of the ball's angle | |
@@ -79,8 +79,8 @@ pub fn features(game: &Game, i: usize) -> [f32; N_FEATURES] {
             1.0,
             (ball.x - piston_centre_x(i)) / 100.0,
             (ball.y - 410.0) / 100.0,
-            ball.vx / 200.0,
-            ball.vy / 200.0,
+            (ball.vx / 200.0).clamp(-1.0, 1.0),
+            (ball.vy / 200.0).clamp(-1.0, 1.0),
             ball.angvel / (6.0 * std::f32::consts::PI),
             ball.angle.sin(),
             ball.angle.cos(),

@@ -13,8 +13,8 @@
 //! | 6 | ball centre x minus piston centre x, global | / (40 n) |
 //! | 7 | ball centre x in the play area | (x - 40) / (20 n) - 1 |
 //! | 8 | ball centre y | (y - 410) / 100 (0 at the start height) |
-//! | 9 | ball velocity x | / 200 px/s |
-//! | 10 | ball velocity y | / 200 px/s |
+//! | 9 | ball velocity x | / 200 px/s, clipped to [-1, 1] |
+//! | 10 | ball velocity y | / 200 px/s, clipped to [-1, 1] (a ball falling off a high piston onto a low one reaches about 300) |
 //! | 11 | ball angular velocity | / (6 pi) rad/s (the random start range) |
 //! | 12 | time: cycles done / max_cycles | * 2 - 1 |
 //! | 13 | is the leftmost piston | 1 or 0 |
@@ -56,8 +56,8 @@ pub fn features(game: &Game, i: usize) -> [f32; N_FEATURES] {
         dx / play,
         (bx - 40.0) / (play / 2.0) - 1.0,
         (by - 410.0) / 100.0,
-        vx / 200.0,
-        vy / 200.0,
+        (vx / 200.0).clamp(-1.0, 1.0),
+        (vy / 200.0).clamp(-1.0, 1.0),
         game.ball_angvel() / (6.0 * std::f32::consts::PI),
         game.frames() as f32 / max_cycles * 2.0 - 1.0,
         f32::from(u8::from(i == 0)),

@@ -1,4 +1,4 @@
-"""PettingZoo's pistonball_v6 on cliplab's Rust port (rapier2d).
+"""PettingZoo's pistonball_v6 on cliplab's Rust port (Chipmunk's step, in Rust).
 
     from cliplab_pistonball import parallel_env
     env = parallel_env(n_pistons=20, continuous=False)

@@ -47,8 +47,9 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
     * Observations are always up to date. (The reference paints its screen
       only when ``render_mode`` is set, so with ``render_mode=None`` its pixel
       observations never show the ball.)
-    * The physics is rapier2d, not Chipmunk: the same rules, close but not
-      identical trajectories.
+    * The physics is a Rust copy of Chipmunk's step for the one ball: replayed
+      reference episodes match to rounding for the first cycles; the order in
+      which Chipmunk lists two contacts is approximated, so paths can part later.
     """
 
     metadata = {

@@ -15,7 +15,7 @@ use env_pistonball::config::Config;
 #[command(
     name = "env-pistonball",
     version,
-    about = "Pistonball (pistonball_v6) on rapier2d"
+    about = "Pistonball (pistonball_v6) on Chipmunk's contact model"
 )]
 pub struct Cli {
     #[command(subcommand)]

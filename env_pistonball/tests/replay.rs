@@ -51,7 +51,7 @@ fn heuristic_episodes_follow_the_reference() {
 fn the_spin_probe_follows_the_reference_state_by_state() {
     let file = load("spin_drop_n20.json");
     let replayed = replay_file(&file).unwrap();
-    for (e, (ours, reference)) in replayed.iter().zip(&file.episodes).enumerate() {
+    for (ours, reference) in replayed.iter().zip(&file.episodes) {
         for cycle in 0..2 {
             let (a, b) = (ours.ball[cycle], reference.ball[cycle]);
             let err = |f: usize| (f64::from(a[f]) - b[f]).abs();

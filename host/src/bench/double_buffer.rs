@@ -89,7 +89,7 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
     sets.push(("rollout.n_workers".into(), args.n_workers.to_string()));
     cfg.set_many(&sets).context("benchmark settings")?;
     let steps = args.steps.unwrap_or(match preset {
-        Preset::Cpu => 200,
+        Preset::Cpu | Preset::PaperMlp => 200,
         Preset::Paper => 20,
     });
     let dev = cfg.device.train_device()?;

@@ -127,7 +127,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let mut report = Vec::new();
     for preset in presets {
         let (updates, repeats) = match preset {
-            Preset::Cpu => (args.updates.unwrap_or(10), args.repeats.unwrap_or(3)),
+            Preset::Cpu | Preset::PaperMlp => {
+                (args.updates.unwrap_or(10), args.repeats.unwrap_or(3))
+            }
             Preset::Paper => (args.updates.unwrap_or(1), args.repeats.unwrap_or(1)),
         };
         let mut runs = Vec::new();

@@ -29,6 +29,11 @@ pub enum Preset {
     /// The paper's setting: pixels64 + CNN, Adam 1e-3 / eps 1e-5, gamma 0.99,
     /// c1 = c2 = 0.1, minibatch 32, 3 passes, 5000 episodes.
     Paper,
+    /// Every setting of `paper` except the observations and the network:
+    /// `local` observations (each piston's own crop, as vectors) and the MLP,
+    /// one thread (bit-reproducible); fast enough on a CPU for many seeds.
+    #[serde(rename = "paper-mlp")]
+    PaperMlp,
 }
 
 /// Which implementation of `VecEnv` steps the environments.
@@ -186,13 +191,29 @@ impl Preset {
         match self {
             Preset::Cpu => "cpu",
             Preset::Paper => "paper",
+            Preset::PaperMlp => "paper-mlp",
         }
+    }
+
+    /// Every preset, in the order `host config keys` lists them.
+    pub const ALL: [Preset; 3] = [Preset::Cpu, Preset::Paper, Preset::PaperMlp];
+
+    /// The preset called `name` (as `--preset` spells it).
+    pub fn from_name(name: &str) -> anyhow::Result<Preset> {
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+                anyhow!("unknown preset `{name}`; presets: {}", names.join(", "))
+            })
     }
 
     pub fn config(self) -> TrainConfig {
         match self {
             Preset::Cpu => cpu_preset(),
             Preset::Paper => paper_preset(),
+            Preset::PaperMlp => paper_mlp_preset(),
         }
     }
 }
@@ -271,6 +292,26 @@ fn paper_preset() -> TrainConfig {
             ..cpu.ppo
         },
         ..cpu
+    }
+}
+
+/// The paper's optimisation and rollout on the observations the paper's
+/// agents have (only the piston's own crop: `local`), through the MLP
+/// instead of the CNN, so that 5000-episode runs take minutes, not days.
+/// Nothing else differs from `paper`; one thread makes runs bit-reproducible.
+fn paper_mlp_preset() -> TrainConfig {
+    let paper = paper_preset();
+    TrainConfig {
+        threads: 1,
+        env: EnvConfig {
+            obs_mode: ObsMode::Local,
+            ..paper.env
+        },
+        model: ModelConfig {
+            kind: ModelKind::Mlp,
+            ..paper.model
+        },
+        ..paper
     }
 }
 
@@ -571,7 +612,7 @@ mod tests {
 
     #[test]
     fn presets_validate_and_use_the_papers_environment() {
-        for preset in [Preset::Cpu, Preset::Paper] {
+        for preset in Preset::ALL {
             let c = preset.config();
             c.validate().unwrap();
             assert_eq!(c.env.n_pistons, 15);
@@ -588,6 +629,36 @@ mod tests {
         );
         assert_eq!((paper.ppo.value_coef, paper.ppo.entropy_coef), (0.1, 0.1));
         assert_eq!((paper.ppo.minibatch_size, paper.episodes), (32, 5000));
+    }
+
+    #[test]
+    fn paper_mlp_is_the_paper_preset_with_local_observations_the_mlp_and_one_thread() {
+        let paper = Preset::Paper.config();
+        let mlp = Preset::PaperMlp.config();
+        assert_eq!(mlp.env.obs_mode, ObsMode::Local);
+        assert_eq!(mlp.model_kind(), ModelKind::Mlp);
+        assert_eq!(mlp.threads, 1);
+        // Everything else is the paper's: undo the three differences and
+        // the configs are equal.
+        let mut back = mlp.clone();
+        back.env.obs_mode = paper.env.obs_mode;
+        back.model.kind = paper.model.kind;
+        back.threads = paper.threads;
+        assert_eq!(back, paper);
+        assert_eq!((mlp.rollout.n_envs, mlp.rollout.steps), (1, 125));
+        assert_eq!((mlp.ppo.epochs, mlp.ppo.minibatch_size), (3, 32));
+    }
+
+    #[test]
+    fn presets_are_found_by_their_command_line_names() {
+        use clap::ValueEnum;
+        for preset in Preset::ALL {
+            assert_eq!(Preset::from_name(preset.name()).unwrap(), preset);
+            let clap_name = preset.to_possible_value().unwrap();
+            assert_eq!(clap_name.get_name(), preset.name());
+        }
+        let err = Preset::from_name("paper_mlp").unwrap_err().to_string();
+        assert!(err.contains("paper-mlp"), "{err}");
     }
 
     #[test]

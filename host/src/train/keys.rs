@@ -166,8 +166,8 @@ pub const KEYS: &[Key] = &[
     ),
     key(
         "env.obs_mode",
-        Choice(&["vector", "pixels64"]),
-        "observations: vector features (MLP) or the paper's 4x64x64 grey stack (CNN)",
+        Choice(&["vector", "local", "pixels64"]),
+        "observations: vector features of the whole scene (MLP), local: only the piston's own crop's features (MLP), or the paper's 4x64x64 grey stack (CNN)",
     ),
     key(
         "rollout.n_envs",
@@ -304,31 +304,28 @@ pub fn run(cmd: ConfigCmd) -> anyhow::Result<ExitCode> {
 
 /// The table `host config keys` prints.
 pub fn listing() -> anyhow::Result<String> {
-    let cpu = Preset::Cpu.config().to_table()?;
-    let paper = Preset::Paper.config().to_table()?;
+    let tables = Preset::ALL
+        .iter()
+        .map(|p| p.config().to_table())
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let value = |table: &toml::Table, key: &str| {
         super::config::leaf(table, key).map_or_else(String::new, |v| match v {
             toml::Value::String(s) => s.clone(),
             other => other.to_string(),
         })
     };
-    let mut rows = vec![[
-        "key".to_string(),
-        "cpu".into(),
-        "paper".into(),
-        "allowed".into(),
-        "meaning".into(),
-    ]];
+    let mut header = vec!["key".to_string()];
+    header.extend(Preset::ALL.iter().map(|p| p.name().to_string()));
+    header.extend(["allowed".into(), "meaning".into()]);
+    let mut rows = vec![header];
     for k in KEYS {
-        rows.push([
-            k.key.to_string(),
-            value(&cpu, k.key),
-            value(&paper, k.key),
-            k.allowed.describe(),
-            k.meaning.to_string(),
-        ]);
+        let mut row = vec![k.key.to_string()];
+        row.extend(tables.iter().map(|t| value(t, k.key)));
+        row.extend([k.allowed.describe(), k.meaning.to_string()]);
+        rows.push(row);
     }
-    let mut widths = [0usize; 4];
+    let aligned = rows[0].len() - 1;
+    let mut widths = vec![0usize; aligned];
     for row in &rows {
         for (w, cell) in widths.iter_mut().zip(row) {
             *w = (*w).max(cell.len());
@@ -341,7 +338,7 @@ pub fn listing() -> anyhow::Result<String> {
         for (w, cell) in widths.iter().zip(row) {
             out.push_str(&format!("{cell:<w$}  "));
         }
-        out.push_str(&row[4]);
+        out.push_str(&row[aligned]);
         out.push('\n');
     }
     Ok(out)
@@ -392,6 +389,21 @@ mod tests {
             .find(|l| l.starts_with("ppo.minibatch_size "))
             .unwrap();
         assert!(mb.contains("1920") && mb.contains(" 32 "), "{mb}");
+        let header = text.lines().find(|l| l.starts_with("key ")).unwrap();
+        assert!(
+            header.contains(" cpu ")
+                && header.contains(" paper ")
+                && header.contains(" paper-mlp "),
+            "{header}"
+        );
+        let obs = text
+            .lines()
+            .find(|l| l.starts_with("env.obs_mode "))
+            .unwrap();
+        assert!(
+            obs.contains(" vector ") && obs.contains(" pixels64 ") && obs.contains(" local "),
+            "{obs}"
+        );
     }
 
     #[test]

@@ -134,6 +134,8 @@ pub fn synthetic_grid(n_pistons: &[u32], seeds: &[u64], episodes: u64) -> Grid {
         episodes: Some(episodes),
         preset: Some("cpu".into()),
         sets: vec![],
+        rows: vec![],
+        tables: vec![],
     }
 }
 

@@ -66,6 +66,9 @@ pub struct SeedStats {
     /// First episode at which the rolling success reaches each of [`REACH_THRESHOLDS`].
     pub reach: Vec<Option<usize>>,
     pub auc: f64,
+    /// Mean clip fraction of the updates in the "last" window (the level
+    /// the paper's Fig. 5 says it settles at); `None` without updates there.
+    pub late_clip_fraction: Option<f64>,
 }
 
 /// Episodes to a success threshold over seeds.
@@ -180,7 +183,19 @@ pub fn seed_stats(seed: u64, m: &RunMetrics) -> Option<SeedStats> {
             .map(|&t| episodes_to_reach(&success, ROLLING_WINDOW, t))
             .collect(),
         auc: success_auc(&success, ROLLING_WINDOW)?,
+        late_clip_fraction: late_clip_fraction(m, (episodes - last_window) as u64),
     })
+}
+
+/// Mean clip fraction of the updates made after episode `after`.
+fn late_clip_fraction(m: &RunMetrics, after: u64) -> Option<f64> {
+    let late: Vec<f64> = m
+        .updates
+        .iter()
+        .filter(|u| u.episodes > after)
+        .map(|u| u.clip_fraction)
+        .collect();
+    super::stats::mean(&late)
 }
 
 fn averages_ci(
@@ -375,14 +390,31 @@ pub enum CurveMetric {
     Length,
     Return,
     Success,
+    /// Share of samples where the clipping branch sets L (Fig. 5's other reading).
+    ActiveClipFraction,
+    /// Mean of the plugin's L per update (Fig. 7's policy loss, sign as L).
+    PolicyObjective,
+    ValueLoss,
+    /// -L + c1 L_value - c2 entropy (Fig. 7's total loss).
+    TotalLoss,
 }
 
 impl CurveMetric {
+    /// The curves every report draws.
     pub const ALL: [CurveMetric; 4] = [
         CurveMetric::ClipFraction,
         CurveMetric::Length,
         CurveMetric::Return,
         CurveMetric::Success,
+    ];
+
+    /// Per-update curves drawn where the metrics have them (the paper's
+    /// Figs. 5 and 7).
+    pub const UPDATES: [CurveMetric; 4] = [
+        CurveMetric::ActiveClipFraction,
+        CurveMetric::PolicyObjective,
+        CurveMetric::ValueLoss,
+        CurveMetric::TotalLoss,
     ];
 
     /// File-name fragment.
@@ -392,6 +424,10 @@ impl CurveMetric {
             CurveMetric::Length => "length",
             CurveMetric::Return => "return",
             CurveMetric::Success => "success",
+            CurveMetric::ActiveClipFraction => "active_clip_fraction",
+            CurveMetric::PolicyObjective => "policy_objective",
+            CurveMetric::ValueLoss => "value_loss",
+            CurveMetric::TotalLoss => "total_loss",
         }
     }
 
@@ -402,12 +438,24 @@ impl CurveMetric {
             CurveMetric::Length => "episode length",
             CurveMetric::Return => "episode return",
             CurveMetric::Success => "success rate",
+            CurveMetric::ActiveClipFraction => "active clip fraction (clip branch sets L)",
+            CurveMetric::PolicyObjective => "policy objective mean L",
+            CurveMetric::ValueLoss => "value loss",
+            CurveMetric::TotalLoss => "total loss -L + c1 L_V - c2 H",
         }
     }
 
+    /// Whether the curve starts at 0 (fractions).
+    pub fn from_zero(self) -> bool {
+        matches!(
+            self,
+            CurveMetric::ClipFraction | CurveMetric::ActiveClipFraction
+        )
+    }
+
     /// One seed's per-episode series, smoothed by the trailing rolling mean
-    /// over [`ROLLING_WINDOW`] episodes; `None` before the first update for
-    /// the clip fraction.
+    /// over [`ROLLING_WINDOW`] episodes; per-update quantities are `None`
+    /// before the first update (and where the metrics lack them).
     pub fn series(self, m: &RunMetrics) -> Vec<Option<f64>> {
         let smooth = |v: Vec<f64>| {
             rolling_mean(&v, ROLLING_WINDOW)
@@ -424,16 +472,31 @@ impl CurveMetric {
                     .map(|s| f64::from(u8::from(*s)))
                     .collect(),
             ),
-            CurveMetric::ClipFraction => {
-                let raw = m.clip_fraction_per_episode();
-                let first = raw.iter().position(Option::is_some).unwrap_or(raw.len());
-                let known: Vec<f64> = raw[first..].iter().map(|v| v.unwrap_or(0.0)).collect();
-                std::iter::repeat_n(None, first)
-                    .chain(rolling_mean(&known, ROLLING_WINDOW).into_iter().map(Some))
-                    .collect()
+            CurveMetric::ClipFraction => smooth_updates(m.clip_fraction_per_episode()),
+            CurveMetric::ActiveClipFraction => {
+                smooth_updates(m.update_value_per_episode(|u| u.active_clip_fraction))
+            }
+            CurveMetric::PolicyObjective => {
+                smooth_updates(m.update_value_per_episode(|u| u.policy_objective))
+            }
+            CurveMetric::ValueLoss => smooth_updates(m.update_value_per_episode(|u| u.value_loss)),
+            CurveMetric::TotalLoss => {
+                smooth_updates(m.update_value_per_episode(|u| m.total_loss(u)))
             }
         }
     }
+}
+
+/// Rolling mean of a per-episode series of update values from its first
+/// value on; all `None` when any later value is missing (an old run).
+fn smooth_updates(raw: Vec<Option<f64>>) -> Vec<Option<f64>> {
+    let first = raw.iter().position(Option::is_some).unwrap_or(raw.len());
+    let Some(known) = raw[first..].iter().copied().collect::<Option<Vec<f64>>>() else {
+        return vec![None; raw.len()];
+    };
+    std::iter::repeat_n(None, first)
+        .chain(rolling_mean(&known, ROLLING_WINDOW).into_iter().map(Some))
+        .collect()
 }
 
 /// One row's curve: (episode, mean over seeds with interval).

@@ -5,6 +5,7 @@ use std::process::{Command, ExitCode, Stdio};
 
 use anyhow::{Context, bail};
 
+use super::grid_file::read_grid_file;
 use super::plugin_info;
 use super::report::{ReportFiles, build_report};
 use super::runner::{Invocation, RESERVED_SETS, TrainerProcess, run_study};
@@ -16,17 +17,24 @@ use crate::train::config::{Preset, split_assignments};
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:\n  \
     host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..3 --n-pistons 15 --out study\n  \
-    host compare --objectives plugins/libppo.so --param eps=0.1,0.2 --set ppo.minibatch_size=32 --episodes 500 --out eps-study")]
+    host compare --objectives plugins/libppo.so --param eps=0.1,0.2 --set ppo.minibatch_size=32 --episodes 500 --out eps-study\n  \
+    host compare --grid docs/studies/paper.toml --seeds 0..5 --jobs 2 --out runs/paper")]
 pub struct CompareArgs {
     /// Objective plugins, comma-separated (e.g. plugins/libppo.so,plugins/libalr.so).
-    #[arg(long, value_delimiter = ',', required = true)]
+    #[arg(long, value_delimiter = ',', required_unless_present = "grid")]
     pub objectives: Vec<PathBuf>,
+    /// A grid file listing the study's rows one by one, each with its own
+    /// parameters and trainer overrides (docs/studies/paper.toml is the
+    /// paper's grid; the format is in host/src/compare/grid_file.rs).
+    /// Replaces --objectives and --param.
+    #[arg(long, conflicts_with_all = ["objectives", "params"])]
+    pub grid: Option<PathBuf>,
     /// Seeds: a range `0..5` (end excluded), `0..=4`, or a list `0,1,7`.
     #[arg(long, default_value = "0..5")]
     pub seeds: String,
-    /// Piston counts, comma-separated.
-    #[arg(long = "n-pistons", value_delimiter = ',', default_value = "15,20")]
-    pub n_pistons: Vec<u32>,
+    /// Piston counts, comma-separated (default: the grid file's, else 15,20).
+    #[arg(long = "n-pistons", value_delimiter = ',')]
+    pub n_pistons: Option<Vec<u32>>,
     /// Parameter values to sweep, `name=v1,v2,...`; repeatable. They apply to
     /// the plugins that declare the parameter; the others run their defaults.
     #[arg(long = "param", value_name = "NAME=V1,V2")]
@@ -34,8 +42,8 @@ pub struct CompareArgs {
     /// Episodes per run (default: the trainer's, or the preset's).
     #[arg(long)]
     pub episodes: Option<u64>,
-    /// Trainer preset passed to every cell (cpu or paper).
-    #[arg(long, value_parser = ["cpu", "paper"])]
+    /// Trainer preset passed to every cell (cpu, paper or paper-mlp).
+    #[arg(long, value_parser = ["cpu", "paper", "paper-mlp"])]
     pub preset: Option<String>,
     /// Extra trainer override `key=value` for every cell; repeatable (e.g.
     /// `--set ppo.minibatch_size=32`; `host config keys` lists them). seed,
@@ -133,39 +141,21 @@ fn print_report_files(files: &ReportFiles) {
     println!("{}", files.html.display());
 }
 
+/// Piston counts of a study when neither --n-pistons nor the grid file names them.
+pub const DEFAULT_PISTONS: [u32; 2] = [15, 20];
+
 /// The study's grid from the command line: plugins identified, seeds and
 /// parameter values parsed and checked against the plugins.
 pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
+    if let Some(path) = &args.grid {
+        return grid_from_file(args, path);
+    }
     let mut objectives: Vec<PluginRecord> = Vec::new();
     for given in &args.objectives {
-        let path = std::fs::canonicalize(given).with_context(|| {
-            format!(
-                "objective plugin {} not found (build the plugins with `cargo build --release` and copy them with `host install-plugins`)",
-                given.display()
-            )
-        })?;
-        let record = plugin_info::describe(&path, &given.display().to_string())?;
-        if let Some(other) = objectives.iter().find(|o| o.key == record.key) {
-            bail!(
-                "{} and {} both call themselves {}: give each objective once",
-                other.given_path,
-                record.given_path,
-                record.key
-            );
-        }
-        objectives.push(record);
+        add_plugin(&mut objectives, given)?;
     }
     let seeds = parse_seeds(&args.seeds)?;
-    if args.n_pistons.is_empty() {
-        bail!("--n-pistons is empty; give at least one piston count, e.g. --n-pistons 15,20");
-    }
-    let mut n_pistons = Vec::new();
-    for &n in &args.n_pistons {
-        if n_pistons.contains(&n) {
-            bail!("--n-pistons lists {n} twice");
-        }
-        n_pistons.push(n);
-    }
+    let n_pistons = piston_counts(args.n_pistons.as_deref().unwrap_or(&DEFAULT_PISTONS))?;
     let sweeps = args
         .params
         .iter()
@@ -201,17 +191,8 @@ pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
             );
         }
     }
-    for set in &args.sets {
-        let Some((key, _)) = set.split_once('=') else {
-            bail!("--set {set} is not key=value");
-        };
-        if RESERVED_SETS.contains(&key.trim()) {
-            bail!(
-                "--set {key}=... is set by the study itself; use --seeds, --n-pistons or --episodes instead"
-            );
-        }
-    }
-    check_sets(args)?;
+    check_reserved(&args.sets, "--set")?;
+    check_sets(args.preset.as_deref(), &args.sets, &n_pistons)?;
     if args.episodes == Some(0) {
         bail!("--episodes 0 would train nothing");
     }
@@ -223,6 +204,8 @@ pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
         episodes: args.episodes,
         preset: args.preset.clone(),
         sets: args.sets.clone(),
+        rows: Vec::new(),
+        tables: Vec::new(),
     };
     for (variant, plugin) in grid.variants() {
         plugin_info::check_params(plugin, &variant.params)
@@ -231,15 +214,123 @@ pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
     Ok(grid)
 }
 
+/// The grid of a `--grid` file. --preset, --episodes and --n-pistons
+/// override the file's; --set adds to its `sets`.
+fn grid_from_file(args: &CompareArgs, path: &Path) -> anyhow::Result<Grid> {
+    if !args.objectives.is_empty() || !args.params.is_empty() {
+        bail!(
+            "--grid {} lists its rows itself: drop --objectives and --param (or drop --grid)",
+            path.display()
+        );
+    }
+    let file = read_grid_file(path)?;
+    let mut objectives: Vec<PluginRecord> = Vec::new();
+    let mut rows = Vec::new();
+    for (mut row, plugin_path) in file.rows {
+        row.objective = add_plugin(&mut objectives, &plugin_path)
+            .with_context(|| format!("grid file {}, row {}", path.display(), row.name))?;
+        rows.push(row);
+    }
+    let seeds = parse_seeds(&args.seeds)?;
+    let counts = args.n_pistons.clone().or(file.n_pistons);
+    let n_pistons = piston_counts(counts.as_deref().unwrap_or(&DEFAULT_PISTONS))?;
+    let preset = args.preset.clone().or(file.preset);
+    let episodes = args.episodes.or(file.episodes);
+    if episodes == Some(0) {
+        bail!("episodes = 0 would train nothing");
+    }
+    let mut sets = file.sets;
+    sets.extend(args.sets.iter().cloned());
+    check_reserved(&sets, "--set (or the grid file's sets)")?;
+    for row in &rows {
+        let context = || format!("grid file {}, row {}", path.display(), row.name);
+        check_reserved(&row.sets, "a row's sets").with_context(context)?;
+        let plugin = objectives
+            .iter()
+            .find(|p| p.key == row.objective)
+            .context("internal: a row's plugin was not identified")?;
+        plugin_info::check_params(plugin, &row.params).with_context(context)?;
+        let mut all = sets.clone();
+        all.extend(row.sets.iter().cloned());
+        check_sets(preset.as_deref(), &all, &n_pistons).with_context(context)?;
+    }
+    Ok(Grid {
+        objectives,
+        sweeps: Vec::new(),
+        n_pistons,
+        seeds,
+        episodes,
+        preset,
+        sets,
+        rows,
+        tables: file.tables,
+    })
+}
+
+/// Identifies the plugin at `given` and adds it unless the same file is
+/// there already; returns its key. Two files of one name are refused.
+fn add_plugin(objectives: &mut Vec<PluginRecord>, given: &Path) -> anyhow::Result<String> {
+    let path = std::fs::canonicalize(given).with_context(|| {
+        format!(
+            "objective plugin {} not found (build the plugins with `cargo build --release` and copy them with `host install-plugins`)",
+            given.display()
+        )
+    })?;
+    if let Some(known) = objectives.iter().find(|o| o.path == path) {
+        return Ok(known.key.clone());
+    }
+    let record = plugin_info::describe(&path, &given.display().to_string())?;
+    if let Some(other) = objectives.iter().find(|o| o.key == record.key) {
+        bail!(
+            "{} and {} both call themselves {}: give each objective once",
+            other.given_path,
+            record.given_path,
+            record.key
+        );
+    }
+    let key = record.key.clone();
+    objectives.push(record);
+    Ok(key)
+}
+
+fn piston_counts(given: &[u32]) -> anyhow::Result<Vec<u32>> {
+    if given.is_empty() {
+        bail!("--n-pistons is empty; give at least one piston count, e.g. --n-pistons 15,20");
+    }
+    let mut n_pistons = Vec::new();
+    for &n in given {
+        if n_pistons.contains(&n) {
+            bail!("--n-pistons lists {n} twice");
+        }
+        n_pistons.push(n);
+    }
+    Ok(n_pistons)
+}
+
+/// Refuses overrides of the keys the study sets per cell.
+fn check_reserved(sets: &[String], what: &str) -> anyhow::Result<()> {
+    for set in sets {
+        let Some((key, _)) = set.split_once('=') else {
+            bail!("{what}: {set} is not key=value");
+        };
+        if RESERVED_SETS.contains(&key.trim()) {
+            bail!(
+                "{what}: {key}=... is set by the study itself; use --seeds, --n-pistons or --episodes instead"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Refuses `--set` values the trainer would refuse, before anything runs:
 /// applied to the preset's config, as every cell's trainer will apply them.
-fn check_sets(args: &CompareArgs) -> anyhow::Result<()> {
-    let preset = match args.preset.as_deref() {
-        Some("paper") => Preset::Paper,
-        _ => Preset::Cpu,
+fn check_sets(preset: Option<&str>, sets: &[String], n_pistons: &[u32]) -> anyhow::Result<()> {
+    let preset = match preset {
+        Some(name) => Preset::from_name(name)?,
+        None => Preset::Cpu,
     };
-    let assignments = split_assignments(&args.sets)?;
-    for n in &args.n_pistons {
+    let assignments = split_assignments(sets)?;
+    for n in n_pistons {
         let mut cell = assignments.clone();
         cell.push(("env.n_pistons".into(), n.to_string()));
         preset

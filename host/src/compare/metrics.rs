@@ -33,6 +33,13 @@ pub struct UpdateRow {
     pub clip_fraction: f64,
     #[serde(default)]
     pub active_clip_fraction: Option<f64>,
+    /// Mean of the plugin's L over the update's samples.
+    #[serde(default)]
+    pub policy_objective: Option<f64>,
+    #[serde(default)]
+    pub value_loss: Option<f64>,
+    #[serde(default)]
+    pub entropy: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -49,6 +56,9 @@ enum Row {
 pub struct RunMetrics {
     pub episodes: Vec<EpisodeRow>,
     pub updates: Vec<UpdateRow>,
+    /// c1 and c2 of the run (`ppo.value_coef`, `ppo.entropy_coef` of its
+    /// config.toml), to rebuild the total loss; `None` when unknown.
+    pub loss_weights: Option<(f64, f64)>,
 }
 
 impl RunMetrics {
@@ -67,17 +77,34 @@ impl RunMetrics {
     /// Clip fraction at each episode: that of the latest update that ran at
     /// or before the episode's end, `None` before the first update.
     pub fn clip_fraction_per_episode(&self) -> Vec<Option<f64>> {
+        self.update_value_per_episode(|u| Some(u.clip_fraction))
+    }
+
+    /// `value` of the latest update that ran at or before each episode's
+    /// end; `None` before the first update and where `value` is `None`.
+    pub fn update_value_per_episode(
+        &self,
+        value: impl Fn(&UpdateRow) -> Option<f64>,
+    ) -> Vec<Option<f64>> {
         let mut updates = self.updates.iter().peekable();
         let mut current = None;
         self.episodes
             .iter()
             .map(|e| {
                 while let Some(u) = updates.next_if(|u| u.episodes <= e.episode) {
-                    current = Some(u.clip_fraction);
+                    current = value(u);
                 }
                 current
             })
             .collect()
+    }
+
+    /// What the trainer minimised at an update (host/src/train/update.rs):
+    /// -L_policy + c1 L_value - c2 entropy, with the policy term's value
+    /// taken as -mean(L) (the injected term has its gradient, not its value).
+    pub fn total_loss(&self, u: &UpdateRow) -> Option<f64> {
+        let (c1, c2) = self.loss_weights?;
+        Some(-u.policy_objective? + c1 * u.value_loss? - c2 * u.entropy?)
     }
 }
 
@@ -166,6 +193,19 @@ mod tests {
         assert_eq!(m.updates.len(), 1);
         assert_eq!(m.returns(), vec![-1.5, 2.0]);
         assert_eq!(m.clip_fraction_per_episode(), vec![Some(0.25), Some(0.25)]);
+        assert_eq!(m.updates[0].entropy, Some(1.0));
+        assert_eq!(m.total_loss(&m.updates[0]), None, "no weights, no total");
+    }
+
+    #[test]
+    fn total_loss_is_what_the_trainer_minimises() {
+        let text = r#"{"type":"episode","episode":1,"length":10,"return":1,"success":false}
+{"type":"update","episodes":1,"clip_fraction":0.1,"policy_objective":0.5,"value_loss":2.0,"entropy":1.0}
+"#;
+        let mut m = parse_metrics(text, "t").unwrap();
+        m.loss_weights = Some((0.1, 0.1));
+        let total = m.total_loss(&m.updates[0]).unwrap();
+        assert!((total - (-0.5 + 0.2 - 0.1)).abs() < 1e-12, "{total}");
     }
 
     #[test]

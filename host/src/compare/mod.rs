@@ -17,9 +17,12 @@
 //! `docs/study-six-objectives-cpu.md` at the repository root reports the six-objective cpu-preset study.
 
 pub mod analysis;
+pub mod claims;
 pub mod cli;
 pub mod doc;
+pub mod grid_file;
 pub mod metrics;
+pub mod paper_report;
 pub mod plots;
 pub mod plugin_info;
 pub mod report;

@@ -82,11 +82,7 @@ fn y_range(panels: &[CurvePanel], metric: CurveMetric) -> (f64, f64) {
     if !lo.is_finite() || !hi.is_finite() {
         return (0.0, 1.0);
     }
-    let lo = if metric == CurveMetric::ClipFraction {
-        0.0
-    } else {
-        lo
-    };
+    let lo = if metric.from_zero() { 0.0 } else { lo };
     let pad = ((hi - lo) * 0.05).max(1e-3);
     (if lo == 0.0 { 0.0 } else { lo - pad }, hi + pad)
 }
@@ -157,7 +153,7 @@ where
         let position = match metric {
             // Success and return rise to the top: the legend goes where the curves are not.
             CurveMetric::Success | CurveMetric::Return => SeriesLabelPosition::LowerRight,
-            CurveMetric::Length | CurveMetric::ClipFraction => SeriesLabelPosition::UpperRight,
+            _ => SeriesLabelPosition::UpperRight,
         };
         chart
             .configure_series_labels()

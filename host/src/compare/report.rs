@@ -11,8 +11,10 @@ use super::analysis::{
     CurveMetric, PistonRuns, PistonStats, REACH_THRESHOLDS, SeedRun, VariantRuns, analyse,
     learning_curves,
 };
+use super::claims::{ClaimResult, evaluate, paper_claims};
 use super::doc::{Block, to_html, to_markdown};
-use super::metrics::{finished_summary, read_metrics};
+use super::metrics::{RunMetrics, finished_summary, read_metrics};
+use super::paper_report;
 use super::plots::write_curve_figure;
 use super::plugin_info::plot_objective_curves;
 use super::stats::{
@@ -43,6 +45,9 @@ struct ReportJson<'a> {
     confidence: f64,
     rolling_window: usize,
     pistons: &'a [PistonStats],
+    /// The paper's claims, decided (studies of a grid file with tables).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    claims: Option<&'a [ClaimResult]>,
 }
 
 /// Rebuilds the report of the study in `dir` from its stored metrics.
@@ -79,8 +84,27 @@ pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
         }
     }
 
+    // A grid file with tables is the paper's study: its tables, figures and claims.
+    let mut paper_blocks = Vec::new();
+    let mut claims = None;
+    if !study.grid.tables.is_empty() {
+        paper_blocks.extend(paper_report::tables(&study.grid, &stats));
+        if any_runs {
+            paper_blocks.extend(paper_report::figures(
+                dir,
+                &fig_dir,
+                &study.grid,
+                &runs,
+                &mut figures,
+            )?);
+        }
+        let results = evaluate(&stats, &paper_claims(), &Bootstrap::tables());
+        paper_blocks.extend(paper_report::claims(&results));
+        claims = Some(results);
+    }
+
     let objective_block = objective_curves(dir, &study, &fig_dir, &mut figures, &mut warnings);
-    let blocks = document(
+    let mut blocks = document(
         dir,
         &study,
         &stats,
@@ -88,6 +112,12 @@ pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
         objective_block,
         &warnings,
     );
+    // After the method, before the per-piston-count sections.
+    let at = blocks
+        .iter()
+        .position(|b| matches!(b, Block::Heading(2, t) if t.ends_with(" pistons")))
+        .unwrap_or(blocks.len());
+    blocks.splice(at..at, paper_blocks);
 
     let markdown = dir.join("report.md");
     let html = dir.join("report.html");
@@ -103,6 +133,7 @@ pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
         confidence: CONFIDENCE,
         rolling_window: ROLLING_WINDOW,
         pistons: &stats,
+        claims: claims.as_deref(),
     };
     std::fs::write(&json, serde_json::to_string_pretty(&report_json)?)
         .with_context(|| format!("cannot write {}", json.display()))?;
@@ -156,7 +187,7 @@ fn collect_runs(dir: &Path, study: &Study, warnings: &mut Vec<String>) -> Vec<Pi
                                 short(&plugin.sha256)
                             ));
                         }
-                        match read_metrics(&run_dir) {
+                        match read_metrics(&run_dir).map(|m| RunMetrics { loss_weights: loss_weights(&run_dir), ..m }) {
                             Ok(metrics) if metrics.episodes.is_empty() => {
                                 warnings.push(format!("cell {}: metrics.jsonl has no episodes; left out", cell.id));
                             }
@@ -169,6 +200,15 @@ fn collect_runs(dir: &Path, study: &Study, warnings: &mut Vec<String>) -> Vec<Pi
                 .collect(),
         })
         .collect()
+}
+
+/// c1 and c2 from a run's config.toml (`ppo.value_coef`, `ppo.entropy_coef`).
+fn loss_weights(run_dir: &Path) -> Option<(f64, f64)> {
+    let text = std::fs::read_to_string(run_dir.join("config.toml")).ok()?;
+    let table: toml::Table = text.parse().ok()?;
+    let ppo = table.get("ppo")?;
+    let number = |key: &str| ppo.get(key)?.as_float();
+    Some((number("value_coef")?, number("entropy_coef")?))
 }
 
 fn objective_curves(

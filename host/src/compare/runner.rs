@@ -64,7 +64,8 @@ pub fn trainer_args(job: &CellJob) -> Vec<OsString> {
     if let Some(preset) = &job.grid.preset {
         args.extend(["--preset".into(), preset.into()]);
     }
-    for set in &job.grid.sets {
+    // The grid's overrides, then the cell's row's own (a later --set wins).
+    for set in job.grid.sets.iter().chain(&cell.sets) {
         args.extend(["--set".into(), set.into()]);
     }
     args.extend(["--set".into(), format!("seed={}", cell.seed).into()]);
@@ -412,6 +413,23 @@ fn check_compatible(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Re
             requested.sets, existing.sets
         ));
     }
+    // A cell id both grids have must mean the same training (a grid-file
+    // row renamed onto another's settings, or its --set changed, would
+    // otherwise reuse runs of other settings).
+    let old_cells = existing.cells();
+    for new in requested.cells() {
+        if let Some(old) = old_cells.iter().find(|c| c.id == new.id)
+            && old.settings() != new.settings()
+        {
+            diffs.push(format!(
+                "cell {} was {:?}, now {:?} (objective, parameters, row --sets)",
+                new.id,
+                old.settings(),
+                new.settings()
+            ));
+            break;
+        }
+    }
     if diffs.is_empty() {
         return Ok(());
     }
@@ -436,6 +454,7 @@ fn adopt_grid(study: &mut Study, grid: Grid) -> usize {
         .map(|new| match old.iter().position(|c| c.id == new.id) {
             Some(i) => Cell {
                 plugin_path: new.plugin_path,
+                row: new.row,
                 ..old.swap_remove(i)
             },
             None => new,

@@ -67,7 +67,8 @@ pub struct ParamValue {
 
 /// What the study runs: objectives x applicable parameter values x piston
 /// counts x seeds, each cell trained with the same episodes, preset and extra
-/// `--set` overrides.
+/// `--set` overrides. A grid file (`--grid`) lists its [`Row`]s instead of
+/// the product of objectives and parameter values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Grid {
     pub objectives: Vec<PluginRecord>,
@@ -78,6 +79,58 @@ pub struct Grid {
     pub preset: Option<String>,
     /// Extra `key=value` trainer overrides applied to every cell.
     pub sets: Vec<String>,
+    /// The rows of a grid file; when present they replace objectives x sweeps.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rows: Vec<Row>,
+    /// The grid file's tables: which rows the report shows together.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tables: Vec<TableSpec>,
+}
+
+/// One row of a grid file: an objective with fixed parameter values and its
+/// own trainer overrides (e.g. MP-MAPPO: ppo with `mp.paths=2`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// File-safe and unique: the cell ids' prefix.
+    pub name: String,
+    /// The report's name for the row, e.g. `MP-MAPPO (K = 2)`.
+    pub label: String,
+    /// Key of the row's plugin in [`Grid::objectives`].
+    pub objective: String,
+    pub params: Vec<ParamValue>,
+    /// `key=value` trainer overrides of this row, after the grid's own.
+    pub sets: Vec<String>,
+    /// The paper's numbers for this row, per piston count (report only).
+    #[serde(default)]
+    pub paper: Vec<PaperNumbers>,
+}
+
+/// A row's length / return / success as the paper reports them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PaperNumbers {
+    pub n_pistons: u32,
+    pub length: f64,
+    #[serde(rename = "return")]
+    pub ret: f64,
+    pub success: f64,
+}
+
+/// A table of the report: some rows of the grid side by side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TableSpec {
+    pub title: String,
+    /// Row names, in display order.
+    pub rows: Vec<String>,
+    /// What the table tests, shown under its title.
+    #[serde(default)]
+    pub note: String,
+}
+
+/// The name and label of a grid-file row, carried by its variant and cells.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RowName {
+    pub name: String,
+    pub label: String,
 }
 
 /// An objective with one combination of its swept parameter values: one row
@@ -86,11 +139,18 @@ pub struct Grid {
 pub struct Variant {
     pub objective: String,
     pub params: Vec<ParamValue>,
+    /// Set for the rows of a grid file (their name is the slug).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub row: Option<RowName>,
 }
 
 impl Variant {
-    /// The id fragment, e.g. `alr-eps0.05` (`alr` without swept parameters).
+    /// The id fragment, e.g. `alr-eps0.05` (`alr` without swept parameters;
+    /// a grid-file row's name).
     pub fn slug(&self) -> String {
+        if let Some(row) = &self.row {
+            return row.name.clone();
+        }
         let mut s = self.objective.clone();
         for p in &self.params {
             s.push_str(&format!("-{}{}", file_safe(&p.name), p.value));
@@ -98,8 +158,11 @@ impl Variant {
         s
     }
 
-    /// The table label, e.g. `alr (eps=0.05)`.
+    /// The table label, e.g. `alr (eps=0.05)`, or a grid-file row's label.
     pub fn label(&self) -> String {
+        if let Some(row) = &self.row {
+            return row.label.clone();
+        }
         if self.params.is_empty() {
             self.objective.clone()
         } else {
@@ -114,8 +177,20 @@ impl Variant {
 }
 
 impl Grid {
-    /// Every (objective, parameter values) combination, in command-line order.
+    /// Every (objective, parameter values) combination, in command-line order;
+    /// a grid file's rows in file order. Rows whose plugin is missing are
+    /// left out (a grid file is checked when it is read).
     pub fn variants(&self) -> Vec<(Variant, &PluginRecord)> {
+        if !self.rows.is_empty() {
+            return self
+                .rows
+                .iter()
+                .filter_map(|row| {
+                    let plugin = self.objectives.iter().find(|p| p.key == row.objective)?;
+                    Some((row.variant(), plugin))
+                })
+                .collect();
+        }
         let mut out = Vec::new();
         for plugin in &self.objectives {
             let applicable: Vec<&ParamSweep> = self
@@ -144,6 +219,7 @@ impl Grid {
                     Variant {
                         objective: plugin.key.clone(),
                         params,
+                        row: None,
                     },
                     plugin,
                 ));
@@ -163,6 +239,8 @@ impl Grid {
                         objective: variant.objective.clone(),
                         plugin_path: plugin.path.clone(),
                         params: variant.params.clone(),
+                        row: variant.row.clone(),
+                        sets: self.row_sets(&variant).to_vec(),
                         n_pistons,
                         seed,
                         status: CellStatus::Pending,
@@ -172,6 +250,33 @@ impl Grid {
             }
         }
         cells
+    }
+
+    /// The trainer overrides of a variant's own row (none outside grid files).
+    pub fn row_sets(&self, variant: &Variant) -> &[String] {
+        variant
+            .row
+            .as_ref()
+            .and_then(|r| self.rows.iter().find(|row| row.name == r.name))
+            .map_or(&[], |row| row.sets.as_slice())
+    }
+
+    /// The row called `name`, if the grid has rows.
+    pub fn row(&self, name: &str) -> Option<&Row> {
+        self.rows.iter().find(|r| r.name == name)
+    }
+}
+
+impl Row {
+    pub fn variant(&self) -> Variant {
+        Variant {
+            objective: self.objective.clone(),
+            params: self.params.clone(),
+            row: Some(RowName {
+                name: self.name.clone(),
+                label: self.label.clone(),
+            }),
+        }
     }
 }
 
@@ -207,11 +312,18 @@ pub struct Attempt {
 /// One training run of the grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
-    /// `<objective>[-<param><value>...]-n<N>-s<seed>`; also the run folder's name.
+    /// `<objective>[-<param><value>...]-n<N>-s<seed>` (`<row name>-n<N>-s<seed>`
+    /// in a grid file's study); also the run folder's name.
     pub id: String,
     pub objective: String,
     pub plugin_path: PathBuf,
     pub params: Vec<ParamValue>,
+    /// The grid-file row the cell belongs to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub row: Option<RowName>,
+    /// The row's own trainer overrides (after the grid's `--set`s).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sets: Vec<String>,
     pub n_pistons: u32,
     pub seed: u64,
     pub status: CellStatus,
@@ -223,7 +335,14 @@ impl Cell {
         Variant {
             objective: self.objective.clone(),
             params: self.params.clone(),
+            row: self.row.clone(),
         }
+    }
+
+    /// What trains the cell besides its seed and piston count: two cells
+    /// with one id must agree on it to share a run.
+    pub fn settings(&self) -> (&str, &[ParamValue], &[String]) {
+        (&self.objective, &self.params, &self.sets)
     }
 
     /// The run directory, relative to the study folder.
@@ -390,6 +509,8 @@ mod tests {
             episodes: None,
             preset: None,
             sets: vec![],
+            rows: vec![],
+            tables: vec![],
         };
         let slugs: Vec<String> = grid.variants().iter().map(|(v, _)| v.slug()).collect();
         assert_eq!(
@@ -406,5 +527,80 @@ mod tests {
         assert_eq!(cells.len(), 5 * 2 * 3);
         assert_eq!(cells[0].id, "ppo-eps0.05-n15-s0");
         assert_eq!(cells[5].id, "ppo-eps0.05-n20-s2");
+    }
+
+    #[test]
+    fn rows_replace_the_product_and_carry_their_sets_into_the_cells() {
+        let row = |name: &str, label: &str, objective: &str, eps: f64, sets: &[&str]| Row {
+            name: name.into(),
+            label: label.into(),
+            objective: objective.into(),
+            params: vec![ParamValue {
+                name: "eps".into(),
+                value: eps,
+            }],
+            sets: sets.iter().map(|s| s.to_string()).collect(),
+            paper: vec![],
+        };
+        let grid = Grid {
+            objectives: vec![plugin("ppo", &["eps"]), plugin("alr", &["eps"])],
+            sweeps: vec![],
+            n_pistons: vec![15, 20],
+            seeds: vec![0, 1],
+            episodes: None,
+            preset: None,
+            sets: vec!["ppo.lr=1e-3".into()],
+            rows: vec![
+                row("ppo", "MAPPO", "ppo", 0.2, &[]),
+                row("mp2", "MP-MAPPO (K = 2)", "ppo", 0.2, &["mp.paths=2"]),
+                row("alr-eps0.05", "MAPPO-ALR, e = 0.05", "alr", 0.05, &[]),
+            ],
+            tables: vec![],
+        };
+        let labels: Vec<String> = grid.variants().iter().map(|(v, _)| v.label()).collect();
+        assert_eq!(labels, ["MAPPO", "MP-MAPPO (K = 2)", "MAPPO-ALR, e = 0.05"]);
+        let cells = grid.cells();
+        assert_eq!(cells.len(), 3 * 2 * 2);
+        let mp: Vec<&Cell> = cells.iter().filter(|c| c.id.starts_with("mp2-")).collect();
+        assert_eq!(mp[0].id, "mp2-n15-s0");
+        assert!(
+            mp.iter()
+                .all(|c| c.sets == ["mp.paths=2"] && c.objective == "ppo")
+        );
+        assert!(
+            cells
+                .iter()
+                .filter(|c| c.id.starts_with("ppo-"))
+                .all(|c| c.sets.is_empty())
+        );
+        // A cell finds its row's variant again (the report groups by it).
+        assert_eq!(mp[0].variant(), grid.variants()[1].0);
+        let safe = |id: &str| {
+            id.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
+        };
+        assert!(cells.iter().all(|c| safe(&c.id)), "ids must be file-safe");
+    }
+
+    #[test]
+    fn a_plain_study_manifest_reads_and_writes_without_row_fields() {
+        let grid = Grid {
+            objectives: vec![plugin("ppo", &["eps"])],
+            sweeps: vec![],
+            n_pistons: vec![15],
+            seeds: vec![0],
+            episodes: Some(3),
+            preset: None,
+            sets: vec![],
+            rows: vec![],
+            tables: vec![],
+        };
+        let text = serde_json::to_string(&Study::new(grid.clone(), None)).unwrap();
+        assert!(
+            !text.contains("\"rows\"") && !text.contains("\"row\""),
+            "{text}"
+        );
+        let back: Study = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.grid, grid);
     }
 }

@@ -25,11 +25,14 @@
 //! `docs/study-six-objectives-cpu.md` at the repository root reports the six-objective cpu-preset study.
 
 pub mod analysis;
+pub mod claims;
 pub mod cli;
 pub mod cluster_cli;
 pub mod collect;
 pub mod doc;
+pub mod grid_file;
 pub mod metrics;
+pub mod paper_report;
 pub mod plan;
 pub mod plots;
 pub mod plugin_info;

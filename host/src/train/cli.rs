@@ -16,7 +16,8 @@ use crate::rundir::{self, config_file, metrics};
 #[command(after_help = "Examples:\n  \
     host --objective plugins/libalr.so\n  \
     host --objective plugins/libppo.so --param eps=0.1 --set episodes=500 --set env.n_pistons=20\n  \
-    host --resume runs/20261214-101500-alr --set episodes=4000\n\
+    host --resume runs/20261214-101500-alr --set episodes=4000\n  \
+    host --objective plugins/libalr.so --seeds 0..8 --out runs/alr-group\n\
     Every --set key, with its default, range and meaning: host config keys")]
 pub struct TrainArgs {
     /// The objective plugin, e.g. plugins/libalr.so (required unless --resume).
@@ -49,6 +50,12 @@ pub struct TrainArgs {
     /// may extend it; nothing else may change).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
+    /// Train a seed group: these seeds of one configuration in one process
+    /// with one batched network update (`0..8` is seeds 0 to 7; `0,3,7` a
+    /// list; both combine, `0..4,10`). Each seed gets its own run directory
+    /// `<out>/seed-<s>/`; `--resume <out>` continues the whole group.
+    #[arg(long, value_name = "SEEDS")]
+    pub seeds: Option<String>,
 }
 
 /// The config a fresh run uses: preset, then --config, then --set, in order.
@@ -67,18 +74,21 @@ pub fn resolve_config(args: &TrainArgs) -> anyhow::Result<TrainConfig> {
 }
 
 /// A run ready to train: its settings, its plugin and its directory.
-struct Prepared {
-    cfg: TrainConfig,
-    plugin: PluginObjective,
-    run_dir: PathBuf,
-    resume: bool,
+pub(crate) struct Prepared {
+    pub(crate) cfg: TrainConfig,
+    pub(crate) plugin: PluginObjective,
+    pub(crate) run_dir: PathBuf,
+    pub(crate) resume: bool,
     /// One writer per run directory, held until the run ends.
-    _lock: crate::lock::DirLock,
+    pub(crate) _lock: crate::lock::DirLock,
 }
 
 /// `--resume DIR`: the run's own config.toml, `episodes` alone changeable.
 /// None: the run already finished at that target (nothing is rewritten).
-fn prepare_resume(args: &TrainArgs, run: &std::path::Path) -> anyhow::Result<Option<Prepared>> {
+pub(crate) fn prepare_resume(
+    args: &TrainArgs,
+    run: &std::path::Path,
+) -> anyhow::Result<Option<Prepared>> {
     if args.objective.is_some()
         || args.config.is_some()
         || !args.param.is_empty()
@@ -138,6 +148,23 @@ fn prepare_resume(args: &TrainArgs, run: &std::path::Path) -> anyhow::Result<Opt
 /// A new run: everything is checked (config, then plugin and parameters)
 /// before the run directory is created.
 fn prepare_fresh(args: &TrainArgs) -> anyhow::Result<Prepared> {
+    let (cfg, plugin) = resolve_fresh(args)?;
+    let run_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| rundir::default_run_dir(plugin.objective.name()));
+    let lock = create_run_dir(args, &cfg, &plugin, &run_dir)?;
+    Ok(Prepared {
+        cfg,
+        plugin,
+        run_dir,
+        resume: false,
+        _lock: lock,
+    })
+}
+
+/// The settings and the loaded plugin of a new run (nothing written yet).
+pub(crate) fn resolve_fresh(args: &TrainArgs) -> anyhow::Result<(TrainConfig, PluginObjective)> {
     let cfg = resolve_config(args)?;
     // `--config RUN/config.toml` brings its run's plugin and parameters.
     let recorded = match &args.config {
@@ -166,34 +193,42 @@ fn prepare_fresh(args: &TrainArgs) -> anyhow::Result<Prepared> {
             rec.sha256
         );
     }
-    let run_dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| rundir::default_run_dir(plugin.objective.name()));
+    Ok((cfg, plugin))
+}
+
+/// Creates and locks a new run directory holding the run's `config.toml`.
+pub(crate) fn create_run_dir(
+    args: &TrainArgs,
+    cfg: &TrainConfig,
+    plugin: &PluginObjective,
+    run_dir: &std::path::Path,
+) -> anyhow::Result<crate::lock::DirLock> {
     let preset = args.preset.unwrap_or(Preset::Cpu).name();
-    let text = config_file::resolved_toml(&cfg, &plugin.info(), preset)?;
-    std::fs::create_dir_all(&run_dir)
+    let text = config_file::resolved_toml(cfg, &plugin.info(), preset)?;
+    std::fs::create_dir_all(run_dir)
         .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
     let lock = crate::lock::DirLock::acquire(
-        &run_dir,
+        run_dir,
         "run directory",
         "choose another --out, or wait for that run to end",
     )?;
-    rundir::create(&run_dir, &text)?;
+    rundir::create(run_dir, &text)?;
     if args.verbose {
         eprintln!("{text}");
     }
     tracing::info!("run directory {}", run_dir.display());
-    Ok(Prepared {
-        cfg,
-        plugin,
-        run_dir,
-        resume: false,
-        _lock: lock,
-    })
+    Ok(lock)
 }
 
 pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    if args.seeds.is_some()
+        || args
+            .resume
+            .as_deref()
+            .is_some_and(super::group_cli::is_group_dir)
+    {
+        return super::group_cli::run_group(args);
+    }
     let run = match &args.resume {
         Some(dir) => match prepare_resume(&args, dir)? {
             Some(run) => run,
@@ -225,7 +260,7 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// The line a completed run prints.
-fn done_line(result: &TrainResult, run_dir: &std::path::Path) -> String {
+pub(crate) fn done_line(result: &TrainResult, run_dir: &std::path::Path) -> String {
     let e = &result.state.episode_rows;
     let all = metrics::means(e);
     let last = metrics::means(&e[e.len().saturating_sub(100)..]);

@@ -11,6 +11,9 @@
 //! the 1-based update whose every minibatch sees it; `value` is `nan`
 //! (default), `inf` or `-inf`. The value replaces the checked quantity (the
 //! first sample where it is per-sample) right before its check.
+//!
+//! `<point>@<update>[:<value>]#<seed>` limits it to the run with that seed:
+//! in a seed group (`host train --seeds`) only that seed sees it.
 
 use std::cell::Cell;
 use std::sync::OnceLock;
@@ -30,13 +33,25 @@ struct Spec {
     point: String,
     update: u64,
     value: f32,
+    seed: Option<u64>,
 }
 
 thread_local! {
     static CURRENT_UPDATE: Cell<u64> = const { Cell::new(0) };
+    static CURRENT_SEED: Cell<Option<u64>> = const { Cell::new(None) };
 }
 
 fn parse(text: &str) -> Result<Spec, String> {
+    let (text, seed) = match text.split_once('#') {
+        Some((t, seed)) => (
+            t,
+            Some(
+                seed.parse()
+                    .map_err(|_| format!("seed `{seed}` is not a number"))?,
+            ),
+        ),
+        None => (text, None),
+    };
     let (point, rest) = text.split_once('@').ok_or("no `@<update>`")?;
     let (update, value) = rest.split_once(':').unwrap_or((rest, "nan"));
     if !POINTS.contains(&point) {
@@ -55,6 +70,7 @@ fn parse(text: &str) -> Result<Spec, String> {
         point: point.to_string(),
         update,
         value,
+        seed,
     })
 }
 
@@ -78,12 +94,22 @@ pub fn enter_update(update: u64) {
     }
 }
 
+/// Records which seed's numbers the checks below see (a group sets it per
+/// seed; a single run once).
+pub fn enter_seed(seed: u64) {
+    if spec().is_some() {
+        CURRENT_SEED.with(|c| c.set(Some(seed)));
+    }
+}
+
 /// Overwrites `x` with the injected value if `point` is the one asked for
 /// in the current update.
 pub fn poison<T: From<f32>>(point: &str, x: &mut T) {
     if let Some(s) = spec()
         && s.point == point
         && CURRENT_UPDATE.with(Cell::get) == s.update
+        && s.seed
+            .is_none_or(|want| CURRENT_SEED.with(Cell::get) == Some(want))
     {
         *x = T::from(s.value);
     }
@@ -103,5 +129,9 @@ mod tests {
         assert!(parse("loss").is_err());
         assert!(parse("loss@x").is_err());
         assert!(parse("loss@1:0").is_err());
+        let s = parse("ratio@2:inf#7").unwrap();
+        assert_eq!((s.update, s.seed), (2, Some(7)));
+        assert!(parse("ratio@2").unwrap().seed.is_none());
+        assert!(parse("ratio@2#x").is_err());
     }
 }

@@ -37,7 +37,7 @@ pub struct Mlp {
 /// scalar `tanhf`, which took two thirds of a cpu-preset training's perf
 /// samples (README, "Training throughput"); its sigmoid costs one `expf` per
 /// element.
-fn tanh_of<const D: usize>(x: Tensor<D>, how: TanhImpl) -> Tensor<D> {
+pub(crate) fn tanh_of<const D: usize>(x: Tensor<D>, how: TanhImpl) -> Tensor<D> {
     match how {
         TanhImpl::Libm => tanh(x),
         // tanh(x) = 2 sigmoid(2x) - 1; autodiff differentiates it through
@@ -141,6 +141,39 @@ impl Mlp {
             self.actor_head.forward(a),
             self.critic_head.forward(c).reshape([n]),
         )
+    }
+}
+
+impl Mlp {
+    /// The layers in visiting order (actor torso, actor head, critic torso,
+    /// critic head): what a seed group stacks (`super::group_model`).
+    pub(crate) fn layers(&self) -> Vec<&Linear> {
+        let mut out: Vec<&Linear> = self.actor.iter().collect();
+        out.push(&self.actor_head);
+        out.extend(self.critic.iter());
+        out.push(&self.critic_head);
+        out
+    }
+
+    /// The same network with `layers` (in [`Mlp::layers`]'s order, as many
+    /// as it has) in place of its own.
+    pub(crate) fn with_layers(&self, mut layers: Vec<Linear>) -> Mlp {
+        let depth = self.actor.len();
+        assert_eq!(layers.len(), 2 * depth + 2, "internal: layer count");
+        let mut critic = layers.split_off(depth + 1);
+        let critic_head = critic.pop().expect("counted above");
+        let actor_head = layers.pop().expect("counted above");
+        Mlp {
+            actor: layers,
+            actor_head,
+            critic,
+            critic_head,
+            tanh: self.tanh,
+        }
+    }
+
+    pub(crate) fn tanh_impl(&self) -> TanhImpl {
+        self.tanh
     }
 }
 

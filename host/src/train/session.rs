@@ -142,6 +142,26 @@ impl Session {
         })
     }
 
+    /// The run's (only) policy path: what a seed group stacks.
+    pub(crate) fn learner(&self) -> &Learner {
+        &self.paths[0]
+    }
+
+    /// Replaces the policy path (a seed group's update writes it back).
+    pub(crate) fn set_learner(&mut self, learner: Learner) {
+        self.paths[0] = learner;
+    }
+
+    /// Observation elements per agent.
+    pub(crate) fn obs_len(&self) -> usize {
+        self.obs_len
+    }
+
+    /// The training (autodiff) device.
+    pub(crate) fn device(&self) -> &Device {
+        &self.dev
+    }
+
     /// Collects the next rollout; `None` when it stopped early (the target
     /// was reached, or Ctrl-C).
     pub fn collect(
@@ -252,6 +272,7 @@ impl Session {
         };
         let index = self.journal.state.update;
         let mut rng = rng_for(req.config.seed, RNG_UPDATE, update_stream(k, index));
+        super::fault_injection::enter_seed(req.config.seed);
         let args = UpdateArgs {
             objective: req.objective as &dyn ClipObjective,
             cfg: &req.config.ppo,

@@ -120,10 +120,14 @@ pub fn fresh_model_from(
     rng: &mut Pcg64,
 ) -> (ActorCritic, ModuleOptimizer) {
     let model = ActorCritic::new(cfg.model_kind(), &cfg.model, obs_len, rng, dev);
-    let optim = AdamConfig::new()
+    (model, fresh_optim(cfg))
+}
+
+/// A new Adam optimiser (no state yet) for `cfg`.
+pub fn fresh_optim(cfg: &TrainConfig) -> ModuleOptimizer {
+    AdamConfig::new()
         .with_epsilon(cfg.ppo.adam_eps as f32)
-        .init();
-    (model, optim)
+        .init()
 }
 
 /// Observation elements per agent of a config.

@@ -159,14 +159,14 @@ pub fn minibatch_loss(
 }
 
 /// What the objective wrote for a minibatch.
-struct ObjectiveOut {
-    l: Vec<f32>,
-    g: Vec<f32>,
-    active: Vec<u8>,
+pub(crate) struct ObjectiveOut {
+    pub(crate) l: Vec<f32>,
+    pub(crate) g: Vec<f32>,
+    pub(crate) active: Vec<u8>,
 }
 
 impl ObjectiveOut {
-    fn new(n: usize) -> Self {
+    pub(crate) fn new(n: usize) -> Self {
         ObjectiveOut {
             l: vec![0.0; n],
             g: vec![0.0; n],
@@ -193,7 +193,7 @@ fn value_loss(values: Tensor<1>, mb: &Minibatch, clip: f64, dev: &Device) -> Ten
 
 /// The policy side of a minibatch's statistics, from its ratios and the
 /// objective's outputs; `e` is the clip range of the clip fraction.
-fn minibatch_stats(r_host: &[f32], out: &ObjectiveOut, e: f64) -> MinibatchStats {
+pub(crate) fn minibatch_stats(r_host: &[f32], out: &ObjectiveOut, e: f64) -> MinibatchStats {
     let n = r_host.len();
     let nf = n as f64;
     let approx_kl = r_host
@@ -384,7 +384,7 @@ pub fn update(
     ))
 }
 
-fn accumulate(acc: &mut MinibatchStats, s: &MinibatchStats) {
+pub(crate) fn accumulate(acc: &mut MinibatchStats, s: &MinibatchStats) {
     let w = s.n as f64;
     acc.n += s.n;
     acc.policy_objective += s.policy_objective * w;

@@ -1,0 +1,346 @@
+//! Training a seed group: S runs of one configuration that differ only in
+//! their seed, in one process, with one batched network update per
+//! minibatch for all of them ([`super::group_update`]).
+//!
+//! Each seed is a complete run of its own: its [`Session`] (environments,
+//! collector, journal, run directory with today's files), its own RNG
+//! streams, value normaliser and Adam state. Before each update the seeds'
+//! networks and optimisers are stacked into a group, and after it written
+//! back, so checkpoints are single-seed checkpoints (`--resume` and
+//! `host eval` work on any seed's directory). A seed that reaches its
+//! episode budget finishes and leaves the group; a seed that meets a
+//! non-finite number saves its last good state and stops, and the update
+//! is redone for the others without it (the same numbers they would have
+//! had: nothing of theirs depends on it).
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{anyhow, bail};
+
+use super::config::{ModelKind, TrainConfig};
+use super::group_loss::GroupError;
+use super::group_model::{self, param_ids};
+use super::group_optim;
+use super::group_update::{GroupArgs, SeedBatch, group_update};
+use super::model::ActorCritic;
+use super::paths::{Learner, update_stream};
+use super::rollout::RolloutBuffer;
+use super::session::Session;
+use super::setup::{RNG_UPDATE, fresh_optim, interrupted, rng_for};
+use super::trainer::{Outcome, RunTiming, TrainRequest, TrainResult, advantages};
+use super::update::{Batch, UpdateStats, UpdateTiming};
+
+/// How one seed of a group ended.
+pub struct MemberOutcome {
+    pub seed: u64,
+    pub run_dir: PathBuf,
+    pub result: anyhow::Result<TrainResult>,
+}
+
+/// A group's outcome: each seed's, and where the group's time went.
+pub struct GroupResult {
+    pub members: Vec<MemberOutcome>,
+    pub timing: RunTiming,
+}
+
+struct Member<'a> {
+    req: TrainRequest<'a>,
+    /// None once the seed finished or stopped.
+    run: Option<Session>,
+    result: Option<anyhow::Result<TrainResult>>,
+}
+
+/// A rollout of one member, with its advantages and value targets.
+struct Collected {
+    member: usize,
+    buf: RolloutBuffer,
+    adv: Vec<f32>,
+    targets: Vec<f32>,
+    started: Instant,
+    env_steps_before: u64,
+}
+
+/// What a group may hold: at least one seed, no seed twice, no run
+/// directory twice, and configs equal but for the seed. The MLP only, one
+/// policy path only.
+pub fn check_group(reqs: &[TrainRequest]) -> anyhow::Result<()> {
+    let Some(first) = reqs.first() else {
+        bail!("an empty seed list: give at least one seed, e.g. --seeds 0..4 or --seeds 0,3,7");
+    };
+    let mut seeds = BTreeSet::new();
+    let mut dirs = BTreeSet::new();
+    for r in reqs {
+        if !seeds.insert(r.config.seed) {
+            bail!(
+                "seed {} appears twice in the seed list: each seed trains once per group (drop the repeat)",
+                r.config.seed
+            );
+        }
+        if !dirs.insert(r.run_dir.clone()) {
+            bail!(
+                "two seeds of the group share the run directory {}",
+                r.run_dir.display()
+            );
+        }
+        let mut same = r.config.clone();
+        same.seed = first.config.seed;
+        if same != first.config {
+            bail!(
+                "the runs of a group must differ only in their seed, but seed {}'s settings differ from seed {}'s: train them as separate groups",
+                r.config.seed,
+                first.config.seed
+            );
+        }
+    }
+    check_config(&first.config)
+}
+
+/// What a group's shared config may be: plain MAPPO with the MLP.
+pub fn check_config(cfg: &TrainConfig) -> anyhow::Result<()> {
+    if cfg.mp.paths > 1 {
+        bail!(
+            "seed groups train plain MAPPO only (mp.paths = {}): run MP-MAPPO seeds one per process (without --seeds)",
+            cfg.mp.paths
+        );
+    }
+    if cfg.model_kind() == ModelKind::Cnn {
+        bail!(
+            "seed groups train the MLP only (this config uses the CNN): use env.obs_mode=vector, or train CNN seeds one per process (without --seeds)"
+        );
+    }
+    Ok(())
+}
+
+/// Trains every seed of the group to its own end. The run directories must
+/// exist and hold `config.toml`. A seed's failure is its own outcome; only
+/// a failure of the shared update (a plugin error) stops the whole group.
+pub fn train_group(reqs: Vec<TrainRequest>) -> anyhow::Result<GroupResult> {
+    check_group(&reqs)?;
+    let started = Instant::now();
+    let mut members = Vec::with_capacity(reqs.len());
+    for req in reqs {
+        let run = Session::open(&req)?;
+        members.push(Member {
+            req,
+            run: Some(run),
+            result: None,
+        });
+    }
+    let mut timing = RunTiming::default();
+    while members.iter().any(|m| m.run.is_some()) {
+        let collected = collect_all(&mut members, &mut timing)?;
+        let t_update = Instant::now();
+        let stats = update_all(&mut members, &collected, &mut timing.update)?;
+        let update_time_s = t_update.elapsed().as_secs_f64();
+        for (i, st) in stats {
+            let c = &collected[i];
+            end_update(&mut members[c.member], c, st, update_time_s)?;
+        }
+        if interrupted() {
+            for m in members.iter_mut().filter(|m| m.run.is_some()) {
+                finish(m, true);
+            }
+        }
+    }
+    timing.total_s = started.elapsed().as_secs_f64();
+    Ok(GroupResult {
+        members: members
+            .into_iter()
+            .map(|m| MemberOutcome {
+                seed: m.req.config.seed,
+                run_dir: m.req.run_dir,
+                result: m
+                    .result
+                    .unwrap_or_else(|| Err(anyhow!("internal: a seed without an outcome"))),
+            })
+            .collect(),
+        timing,
+    })
+}
+
+/// Every running seed's next rollout, with its advantages; seeds whose
+/// rollout ended early (episode budget, Ctrl-C) finish, seeds whose
+/// environments failed stop (their updates so far are saved).
+fn collect_all(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result<Vec<Collected>> {
+    let mut out = Vec::new();
+    for (i, m) in members.iter_mut().enumerate() {
+        let Some(run) = m.run.as_mut() else { continue };
+        let started = Instant::now();
+        let env_steps_before = run.journal.state.env_steps;
+        match run.collect(&m.req, &mut timing.collect) {
+            Ok(Some(buf)) => {
+                let t_gae = Instant::now();
+                let (adv, targets) = advantages(&buf, run.collector_norm(), &m.req.config.ppo);
+                timing.gae_s += t_gae.elapsed().as_secs_f64();
+                out.push(Collected {
+                    member: i,
+                    buf,
+                    adv,
+                    targets,
+                    started,
+                    env_steps_before,
+                });
+            }
+            Ok(None) => finish(m, interrupted()),
+            Err(e) => {
+                m.run = None;
+                m.result = Some(Err(e));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The group update of the collected seeds; a seed with a non-finite
+/// number is stopped at its last good state and the rest redo the update.
+/// Returns (index into `collected`, statistics) of the seeds that updated.
+fn update_all(
+    members: &mut [Member],
+    collected: &[Collected],
+    timing: &mut UpdateTiming,
+) -> anyhow::Result<Vec<(usize, UpdateStats)>> {
+    let mut set: Vec<usize> = (0..collected.len()).collect();
+    while !set.is_empty() {
+        match try_update(members, collected, &set, timing) {
+            Ok(stats) => return Ok(stats),
+            Err(GroupError::Seed { member, error }) => {
+                let m = &mut members[collected[set[member]].member];
+                let mut run = m
+                    .run
+                    .take()
+                    .ok_or_else(|| anyhow!("internal: a stopped seed in the update"))?;
+                let e = run.stop_at_last_good(error);
+                tracing::warn!("seed {} stopped: {e:#}", m.req.config.seed);
+                m.result = Some(Err(e));
+                set.remove(member);
+            }
+            Err(GroupError::Failed(e)) => return Err(e),
+        }
+    }
+    Ok(Vec::new())
+}
+
+/// One group update of the seeds `set` (indices into `collected`); on
+/// success their new networks and optimisers are written back.
+fn try_update(
+    members: &mut [Member],
+    collected: &[Collected],
+    set: &[usize],
+    timing: &mut UpdateTiming,
+) -> Result<Vec<(usize, UpdateStats)>, GroupError> {
+    let (learners, stats) = {
+        let runs = set
+            .iter()
+            .map(|&i| {
+                let m = &members[collected[i].member];
+                m.run
+                    .as_ref()
+                    .map(|r| (m, r, &collected[i]))
+                    .ok_or_else(|| anyhow!("internal: a stopped seed in the update"))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let (first, first_run, _) = runs[0];
+        let cfg = &first.req.config;
+        let dev = first_run.device().clone();
+        let models: Vec<&ActorCritic> = runs.iter().map(|(_, r, _)| &r.learner().model).collect();
+        let group = group_model::stack(&models)?;
+        let group_ids = param_ids(&group);
+        let seed_ids: Vec<_> = models.iter().map(|m| param_ids(*m)).collect();
+        let optims: Vec<_> = runs
+            .iter()
+            .zip(&seed_ids)
+            .map(|((_, r, _), ids)| (&r.learner().optim, ids.as_slice()))
+            .collect();
+        let mut optim = group_optim::stack(&optims, &group_ids, fresh_optim(cfg))?;
+        let obs_fns: Vec<_> = runs
+            .iter()
+            .map(|(_, r, c)| {
+                let (buf, obs_len) = (&c.buf, r.obs_len());
+                move |i: usize, out: &mut Vec<f32>| buf.obs.row_into(i, obs_len, out)
+            })
+            .collect();
+        let index = first_run.journal.state.update;
+        let mut batches: Vec<SeedBatch> = runs
+            .iter()
+            .zip(&obs_fns)
+            .map(|((m, r, c), obs)| SeedBatch {
+                batch: Batch {
+                    obs,
+                    obs_len: r.obs_len(),
+                    actions: &c.buf.actions,
+                    logp: &c.buf.logp,
+                    adv: &c.adv,
+                    values: &c.buf.values_norm,
+                    targets: &c.targets,
+                },
+                rng: rng_for(m.req.config.seed, RNG_UPDATE, update_stream(0, index)),
+                seed: m.req.config.seed,
+            })
+            .collect();
+        let args = GroupArgs {
+            objective: first.req.objective,
+            cfg: &cfg.ppo,
+            dev: &dev,
+            index: index + 1,
+        };
+        let (group, stats) = group_update(group, &mut optim, &mut batches, &args, timing)?;
+        let new_models = group_model::unstack(&group, &models)?;
+        let mut learners = Vec::with_capacity(set.len());
+        for (s, (model, ids)) in new_models.into_iter().zip(&seed_ids).enumerate() {
+            let optim = group_optim::unstack(&optim, &group_ids, s, ids, fresh_optim(cfg))?;
+            learners.push(Learner { model, optim });
+        }
+        (learners, stats)
+    };
+    for (&i, learner) in set.iter().zip(learners) {
+        if let Some(run) = members[collected[i].member].run.as_mut() {
+            run.set_learner(learner);
+        }
+    }
+    Ok(set.iter().copied().zip(stats).collect())
+}
+
+/// After a seed's update: its row, its boundary, its checkpoint, and its
+/// end if it reached `max_updates`.
+fn end_update(
+    m: &mut Member,
+    c: &Collected,
+    stats: UpdateStats,
+    update_time_s: f64,
+) -> anyhow::Result<()> {
+    let Some(run) = m.run.as_mut() else {
+        return Ok(());
+    };
+    let cfg = &m.req.config;
+    run.journal
+        .log_update(stats, c.env_steps_before, c.started, update_time_s)?;
+    run.journal.mark_boundary();
+    if cfg.checkpoint_every > 0 && run.journal.state.update % cfg.checkpoint_every == 0 {
+        run.save_checkpoint()?;
+        run.journal.report_checkpoint(m.req.quiet);
+    }
+    if m.req
+        .max_updates
+        .is_some_and(|max| run.journal.state.update >= max)
+    {
+        finish(m, false);
+    }
+    Ok(())
+}
+
+/// Ends a seed's run (final checkpoint, and for a completed run its summary).
+fn finish(m: &mut Member, interrupted: bool) {
+    let Some(run) = m.run.take() else { return };
+    let outcome = if interrupted {
+        Outcome::Interrupted
+    } else {
+        Outcome::Completed
+    };
+    m.result = Some(run.finish(&m.req, interrupted).map(|state| TrainResult {
+        outcome,
+        state,
+        timing: RunTiming::default(),
+    }));
+}

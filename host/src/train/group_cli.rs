@@ -1,0 +1,250 @@
+//! `host train --seeds 0..8`: a seed group's arguments, its run
+//! directories (`<out>/seed-<s>/`, each a complete single-seed run
+//! directory), `--resume <out>` for the whole group, and the closing report.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+
+use super::cli::{TrainArgs, create_run_dir, done_line, prepare_resume, resolve_fresh};
+use super::config::{TrainConfig, split_assignment};
+use super::group::{check_config, train_group};
+use super::plugin::PluginObjective;
+use super::setup::install_interrupt_handler;
+use super::trainer::{Outcome, TrainRequest};
+use crate::rundir;
+
+/// The seeds of `--seeds`: `A..B` (A to B - 1), single numbers, and
+/// comma-separated combinations of both, in the order given.
+pub fn parse_seeds(spec: &str) -> anyhow::Result<Vec<u64>> {
+    let number = |t: &str| -> anyhow::Result<u64> {
+        t.trim().parse().with_context(|| {
+            format!("--seeds {spec:?}: `{t}` is not a seed (give e.g. 0..8, or 0,3,7)")
+        })
+    };
+    let mut seeds = Vec::new();
+    for part in spec.split(',').filter(|p| !p.trim().is_empty()) {
+        match part.split_once("..") {
+            Some((a, b)) => seeds.extend(number(a)?..number(b)?),
+            None => seeds.push(number(part)?),
+        }
+    }
+    if seeds.is_empty() {
+        bail!(
+            "--seeds {spec:?} is an empty seed list: give at least one seed, e.g. --seeds 0..4 (seeds 0 to 3)"
+        );
+    }
+    let mut seen = BTreeSet::new();
+    if let Some(s) = seeds.iter().find(|s| !seen.insert(**s)) {
+        bail!("--seeds {spec:?} names seed {s} twice: each seed trains once per group");
+    }
+    Ok(seeds)
+}
+
+/// Seed s's run directory in a group directory.
+pub fn seed_dir(group: &Path, seed: u64) -> PathBuf {
+    group.join(format!("seed-{seed}"))
+}
+
+/// The `seed-<s>/` run directories of a group directory, by seed.
+pub fn seed_dirs(group: &Path) -> anyhow::Result<Vec<(u64, PathBuf)>> {
+    let entries = std::fs::read_dir(group)
+        .with_context(|| format!("cannot read the group directory {}", group.display()))?;
+    let mut out = Vec::new();
+    for entry in entries {
+        let path = entry?.path();
+        let seed = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix("seed-"))
+            .and_then(|s| s.parse::<u64>().ok());
+        if let Some(seed) = seed
+            && path.join("config.toml").is_file()
+        {
+            out.push((seed, path));
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// A group directory: no `config.toml` of its own, `seed-<s>/` runs inside.
+pub fn is_group_dir(dir: &Path) -> bool {
+    !dir.join("config.toml").exists() && seed_dirs(dir).is_ok_and(|d| !d.is_empty())
+}
+
+/// One seed's run, ready to train.
+struct SeedRun {
+    cfg: TrainConfig,
+    run_dir: PathBuf,
+    resume: bool,
+    _lock: crate::lock::DirLock,
+}
+
+/// A group ready to train: one plugin for all, a run per seed.
+struct GroupRun {
+    plugin: PluginObjective,
+    runs: Vec<SeedRun>,
+}
+
+fn prepare_fresh_group(args: &TrainArgs, spec: &str) -> anyhow::Result<GroupRun> {
+    let seeds = parse_seeds(spec)?;
+    for assignment in &args.set {
+        if split_assignment(assignment)?.0 == "seed" {
+            bail!("--seeds gives the group's seeds: drop --set seed=...");
+        }
+    }
+    let (cfg, plugin) = resolve_fresh(args)?;
+    check_config(&cfg)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| rundir::default_run_dir(plugin.objective.name()));
+    let mut runs = Vec::with_capacity(seeds.len());
+    for seed in seeds {
+        let cfg = TrainConfig {
+            seed,
+            ..cfg.clone()
+        };
+        let run_dir = seed_dir(&out, seed);
+        let lock = create_run_dir(args, &cfg, &plugin, &run_dir)?;
+        runs.push(SeedRun {
+            cfg,
+            run_dir,
+            resume: false,
+            _lock: lock,
+        });
+    }
+    Ok(GroupRun { plugin, runs })
+}
+
+/// `--resume GROUP`: every seed's run that has not finished yet. None when
+/// all have.
+fn prepare_group_resume(args: &TrainArgs, group: &Path) -> anyhow::Result<Option<GroupRun>> {
+    if args.seeds.is_some() {
+        bail!(
+            "--resume {} continues the whole group with its own seeds: drop --seeds",
+            group.display()
+        );
+    }
+    let dirs = seed_dirs(group)?;
+    if dirs.is_empty() {
+        bail!(
+            "{} holds no seed-<s>/ run directories to resume",
+            group.display()
+        );
+    }
+    let mut plugin = None;
+    let mut runs = Vec::new();
+    for (_, dir) in dirs {
+        let Some(p) = prepare_resume(args, &dir)? else {
+            continue;
+        };
+        if let Some(first) = &plugin {
+            same_objective(first, &p.plugin, &dir)?;
+        } else {
+            plugin = Some(p.plugin);
+        }
+        runs.push(SeedRun {
+            cfg: p.cfg,
+            run_dir: p.run_dir,
+            resume: true,
+            _lock: p._lock,
+        });
+    }
+    Ok(plugin.map(|plugin| GroupRun { plugin, runs }))
+}
+
+fn same_objective(a: &PluginObjective, b: &PluginObjective, dir: &Path) -> anyhow::Result<()> {
+    let (a, b) = (a.info(), b.info());
+    if a.sha256 != b.sha256 || a.params != b.params {
+        bail!(
+            "{} was trained with another plugin or other parameters than the group's first seed: resume it on its own",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+pub fn run_group(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    let group = match (&args.resume, &args.seeds) {
+        (Some(dir), _) => match prepare_group_resume(&args, dir)? {
+            Some(g) => g,
+            None => {
+                println!(
+                    "{}: every seed already finished; nothing to do",
+                    dir.display()
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+        },
+        (None, Some(spec)) => prepare_fresh_group(&args, spec)?,
+        (None, None) => bail!("internal: a group without --seeds or --resume"),
+    };
+    // SAFETY: nothing else runs yet: no workers, no pool, no tensor work.
+    unsafe { super::device::set_threads(group.runs[0].cfg.threads) };
+    install_interrupt_handler();
+    let reqs = group
+        .runs
+        .iter()
+        .map(|r| TrainRequest {
+            config: r.cfg.clone(),
+            objective: &group.plugin,
+            info: group.plugin.info(),
+            run_dir: r.run_dir.clone(),
+            quiet: args.quiet,
+            resume: r.resume,
+            finish_files: true,
+            max_updates: None,
+        })
+        .collect();
+    let result = train_group(reqs)?;
+    let (mut failed, mut stopped) = (0, 0);
+    for m in &result.members {
+        match &m.result {
+            Ok(r) if r.outcome == Outcome::Completed => {
+                println!("seed {}: {}", m.seed, done_line(r, &m.run_dir));
+            }
+            Ok(_) => stopped += 1,
+            Err(e) => {
+                failed += 1;
+                eprintln!("seed {}: error: {e:#}", m.seed);
+            }
+        }
+    }
+    Ok(match (failed, stopped) {
+        (0, 0) => ExitCode::SUCCESS,
+        (0, _) => ExitCode::from(130),
+        _ => {
+            eprintln!(
+                "{failed} of {} seeds failed (the others' runs are complete)",
+                result.members.len()
+            );
+            ExitCode::FAILURE
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_seeds;
+
+    #[test]
+    fn seed_lists() {
+        assert_eq!(parse_seeds("0..4").unwrap(), vec![0, 1, 2, 3]);
+        assert_eq!(parse_seeds("0..2,10, 7").unwrap(), vec![0, 1, 10, 7]);
+        let empty = parse_seeds("3..3").unwrap_err().to_string();
+        assert!(empty.contains("empty seed list"), "{empty}");
+        assert!(parse_seeds("").unwrap_err().to_string().contains("empty"));
+        let twice = parse_seeds("0..3,2").unwrap_err().to_string();
+        assert!(twice.contains("seed 2 twice"), "{twice}");
+        assert!(
+            parse_seeds("a..3")
+                .unwrap_err()
+                .to_string()
+                .contains("is not a seed")
+        );
+    }
+}

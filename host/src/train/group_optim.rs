@@ -1,0 +1,193 @@
+//! A seed group's Adam state, moved between the group's optimiser and the
+//! seeds' own. burn's Adam is per element (moments, and a step count per
+//! parameter that every seed of a lock-step group shares), so seed s's
+//! state is seed s's slice of each group moment: stacking the seeds'
+//! records along a leading axis, and slicing them back, is exact.
+//!
+//! Both sides go through burn's optimiser record (burnpack bytes: per
+//! parameter id, tensors `"{id}.<field>"` and scalars such as the step
+//! count), so nothing here depends on how Adam's state is laid out beyond
+//! "tensors of the parameter's shape, plus scalars".
+
+use std::collections::BTreeMap;
+
+use anyhow::{Context, anyhow, bail};
+use burn::module::ParamId;
+use burn::optim::ModuleOptimizer;
+use burn::tensor::Bytes;
+use burn_pack::{DType, Reader, Scalar, Writer};
+
+/// One parameter's optimiser state.
+#[derive(Default)]
+struct ParamState {
+    /// field -> (dtype, raw bytes).
+    tensors: BTreeMap<String, (DType, Vec<u8>)>,
+    scalars: BTreeMap<String, Scalar>,
+    path: Option<String>,
+}
+
+/// burn's per-parameter scalar holding the rank of the state's tensors.
+const RANK_KEY: &str = "__rank";
+
+/// Parameter ids (in visiting order) with their shapes.
+pub type Ids = [(ParamId, Vec<usize>)];
+
+fn split_key(key: &str) -> Option<(u64, &str)> {
+    let (id, rest) = key.split_once('.')?;
+    Some((id.parse().ok()?, rest))
+}
+
+fn read(optim: &ModuleOptimizer) -> anyhow::Result<BTreeMap<u64, ParamState>> {
+    let bytes = optim
+        .into_bytes()
+        .map_err(|e| anyhow!("reading an optimiser's state: {e:?}"))?;
+    let reader = Reader::from_bytes(bytes).map_err(|e| anyhow!("optimiser record: {e:?}"))?;
+    let mut out: BTreeMap<u64, ParamState> = BTreeMap::new();
+    for (key, value) in reader.scalars() {
+        if let Some((id, rest)) = split_key(key) {
+            out.entry(id)
+                .or_default()
+                .scalars
+                .insert(rest.into(), *value);
+        }
+    }
+    for (key, path) in reader.metadata() {
+        if let Ok(id) = key.parse::<u64>() {
+            out.entry(id).or_default().path = Some(path.clone());
+        }
+    }
+    let tensors = reader
+        .into_tensors()
+        .map_err(|e| anyhow!("optimiser record: {e:?}"))?;
+    for t in tensors {
+        let (name, dtype, _shape, _, bytes) = t
+            .into_parts()
+            .map_err(|e| anyhow!("optimiser record: {e:?}"))?;
+        let (id, rest) =
+            split_key(&name).ok_or_else(|| anyhow!("optimiser record: tensor `{name}`"))?;
+        let data = bytes.to_vec();
+        out.entry(id)
+            .or_default()
+            .tensors
+            .insert(rest.into(), (dtype, data));
+    }
+    Ok(out)
+}
+
+fn write(
+    states: Vec<(ParamId, Vec<usize>, ParamState)>,
+    fresh: ModuleOptimizer,
+) -> anyhow::Result<ModuleOptimizer> {
+    let mut tensors = Vec::new();
+    let mut scalars = Vec::new();
+    let mut paths = Vec::new();
+    for (id, shape, state) in states {
+        let id = id.val();
+        for (field, (dtype, data)) in state.tensors {
+            tensors.push(burn_pack::Tensor::new(
+                format!("{id}.{field}"),
+                dtype,
+                shape.clone(),
+                Some(id),
+                Bytes::from_bytes_vec(data),
+            ));
+        }
+        for (field, value) in state.scalars {
+            // The state's rank is its parameter's: 3 in the group, 1 or 2 for a seed.
+            let value = if field == RANK_KEY {
+                Scalar::from(shape.len())
+            } else {
+                value
+            };
+            scalars.push((format!("{id}.{field}"), value));
+        }
+        if let Some(path) = state.path {
+            paths.push((id.to_string(), path));
+        }
+    }
+    let mut writer = Writer::new(tensors);
+    for (key, value) in &scalars {
+        writer = writer.with_scalar(key, *value);
+    }
+    for (key, value) in &paths {
+        writer = writer.with_metadata(key, value);
+    }
+    let bytes = writer
+        .into_bytes()
+        .map_err(|e| anyhow!("writing an optimiser record: {e:?}"))?;
+    fresh
+        .from_bytes(bytes)
+        .map_err(|e| anyhow!("loading an optimiser record: {e:?}"))
+}
+
+/// The group optimiser whose state is the seeds' states stacked: `seeds`
+/// (seed order) with their models' ids, `group` the group model's ids in
+/// the same parameter order. Seeds that have not stepped yet give a fresh one.
+pub fn stack(
+    seeds: &[(&ModuleOptimizer, &Ids)],
+    group: &Ids,
+    fresh: ModuleOptimizer,
+) -> anyhow::Result<ModuleOptimizer> {
+    let mut read_all = seeds
+        .iter()
+        .map(|(o, _)| read(o))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if read_all.iter().all(BTreeMap::is_empty) {
+        return Ok(fresh);
+    }
+    let mut states = Vec::with_capacity(group.len());
+    for (j, (gid, gshape)) in group.iter().enumerate() {
+        let mut merged = ParamState::default();
+        for (s, (_, ids)) in seeds.iter().enumerate() {
+            let own = ids
+                .get(j)
+                .ok_or_else(|| anyhow!("internal: parameter count"))?;
+            let st = read_all[s].remove(&own.0.val()).with_context(|| {
+                format!("seed {s} of the group has no optimiser state for parameter {j}")
+            })?;
+            if s == 0 {
+                merged.scalars = st.scalars;
+                merged.path = st.path;
+            } else if st.scalars != merged.scalars {
+                bail!("internal: the seeds of a group disagree on the optimiser's step count");
+            }
+            for (field, (dtype, data)) in st.tensors {
+                let e = merged
+                    .tensors
+                    .entry(field)
+                    .or_insert_with(|| (dtype, Vec::new()));
+                e.1.extend_from_slice(&data);
+            }
+        }
+        states.push((*gid, gshape.clone(), merged));
+    }
+    write(states, fresh)
+}
+
+/// Seed `s`'s optimiser from the group's (see [`stack`]); `fresh` if the
+/// group has not stepped.
+pub fn unstack(
+    group_optim: &ModuleOptimizer,
+    group: &Ids,
+    s: usize,
+    seed_ids: &Ids,
+    fresh: ModuleOptimizer,
+) -> anyhow::Result<ModuleOptimizer> {
+    let mut all = read(group_optim)?;
+    if all.is_empty() {
+        return Ok(fresh);
+    }
+    let mut states = Vec::with_capacity(group.len());
+    for ((gid, gshape), (id, shape)) in group.iter().zip(seed_ids) {
+        let mut st = all
+            .remove(&gid.val())
+            .ok_or_else(|| anyhow!("internal: the group optimiser lacks a parameter"))?;
+        let seeds = gshape.first().copied().unwrap_or(1).max(1);
+        for (_, data) in st.tensors.values_mut() {
+            let chunk = data.len() / seeds;
+            *data = data[s * chunk..(s + 1) * chunk].to_vec();
+        }
+        states.push((*id, shape.clone(), st));
+    }
+    write(states, fresh)
+}

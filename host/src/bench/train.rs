@@ -12,10 +12,11 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 
-use crate::train::config::{Preset, split_assignments};
+use crate::train::config::{Preset, TrainConfig, split_assignments};
 use crate::train::device;
+use crate::train::group::{GroupResult, train_group};
 use crate::train::plugin::PluginObjective;
-use crate::train::trainer::{self, TrainRequest};
+use crate::train::trainer::{self, RunTiming, TrainRequest};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {
@@ -34,6 +35,11 @@ pub struct BenchArgs {
     /// Settings applied to every preset, e.g. `--set threads=2`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Seed-group sizes to measure side by side, e.g. `1,4,8,16`: S seeds
+    /// trained as one group (`host train --seeds`); 1 is the plain
+    /// single-seed trainer. Env steps/s are the group's total. Default: 1.
+    #[arg(long, value_delimiter = ',', value_name = "S,...")]
+    pub group_sizes: Vec<usize>,
     /// One JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -55,32 +61,72 @@ struct Measurement {
     other_share: f64,
 }
 
-fn measure(
-    preset: Preset,
-    updates: u64,
-    sets: &[(String, String)],
-    plugin: &PluginObjective,
-) -> anyhow::Result<Measurement> {
+/// The preset's config for a benchmark run of `updates` updates.
+fn bench_config(preset: Preset, sets: &[(String, String)]) -> anyhow::Result<TrainConfig> {
     let mut cfg = preset.config();
     cfg.episodes = u64::MAX / 2;
     cfg.checkpoint_every = 0;
     cfg.set_many(sets).context("--set")?;
+    Ok(cfg)
+}
+
+/// One measurement: the plain trainer for `seeds = 1`, a seed group of
+/// `seeds` (seeds 0..S) otherwise.
+fn measure(
+    preset: Preset,
+    updates: u64,
+    seeds: usize,
+    sets: &[(String, String)],
+    plugin: &PluginObjective,
+) -> anyhow::Result<Measurement> {
+    let cfg = bench_config(preset, sets)?;
     let dir = std::env::temp_dir().join(format!("cliplab-bench-train-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).context("creating a scratch run directory")?;
-    let result = trainer::train(TrainRequest {
-        config: cfg.clone(),
+    let request = |seed: u64, run_dir: PathBuf| TrainRequest {
+        config: TrainConfig {
+            seed,
+            ..cfg.clone()
+        },
         objective: plugin,
         info: plugin.info(),
-        run_dir: dir.clone(),
+        run_dir,
         quiet: true,
         resume: false,
         finish_files: false,
         max_updates: Some(updates),
-    });
+    };
+    let result = if seeds <= 1 {
+        trainer::train(request(cfg.seed, dir.clone())).map(|r| (r.state.env_steps, r.timing))
+    } else {
+        let mut reqs = Vec::with_capacity(seeds);
+        for s in 0..seeds as u64 {
+            let run_dir = dir.join(format!("seed-{s}"));
+            std::fs::create_dir_all(&run_dir).context("creating a scratch run directory")?;
+            reqs.push(request(s, run_dir));
+        }
+        group_steps(train_group(reqs))
+    };
     let _ = std::fs::remove_dir_all(&dir);
-    let result = result?;
-    let t = result.timing;
+    let (env_steps, t) = result?;
+    Ok(shares(&cfg, env_steps, &t))
+}
+
+/// A group's total env steps (every seed must have completed).
+fn group_steps(result: anyhow::Result<GroupResult>) -> anyhow::Result<(u64, RunTiming)> {
+    let group = result?;
+    let mut steps = 0;
+    for m in group.members {
+        steps += m
+            .result
+            .with_context(|| format!("seed {} of the benchmark group", m.seed))?
+            .state
+            .env_steps;
+    }
+    Ok((steps, group.timing))
+}
+
+fn shares(cfg: &TrainConfig, env_steps: u64, t: &RunTiming) -> Measurement {
     let total = t.total_s.max(1e-9);
     let known = t.collect.env_s
         + t.collect.inference_s
@@ -88,12 +134,12 @@ fn measure(
         + t.update.backward_s
         + t.update.forward_s
         + t.update.optimizer_s;
-    Ok(Measurement {
+    Measurement {
         device: cfg.device.name(),
-        env_steps: result.state.env_steps,
-        samples: result.state.env_steps * cfg.env.n_pistons as u64,
+        env_steps,
+        samples: env_steps * cfg.env.n_pistons as u64,
         seconds: total,
-        env_steps_per_s: result.state.env_steps as f64 / total,
+        env_steps_per_s: env_steps as f64 / total,
         env_share: t.collect.env_s / total,
         inference_share: t.collect.inference_s / total,
         objective_share: t.update.objective_s / total,
@@ -101,7 +147,7 @@ fn measure(
         update_forward_share: t.update.forward_s / total,
         optimizer_share: t.update.optimizer_s / total,
         other_share: (total - known).max(0.0) / total,
-    })
+    }
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
@@ -124,51 +170,82 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         // SAFETY: as above.
         unsafe { device::set_threads(Preset::Cpu.config().threads) };
     }
+    let sizes = if args.group_sizes.is_empty() {
+        vec![1]
+    } else {
+        args.group_sizes.clone()
+    };
+    if sizes.contains(&0) {
+        anyhow::bail!("--group-sizes: a group has at least one seed");
+    }
     let mut report = Vec::new();
     for preset in presets {
         let (updates, repeats) = match preset {
             Preset::Cpu => (args.updates.unwrap_or(10), args.repeats.unwrap_or(3)),
             Preset::Paper => (args.updates.unwrap_or(1), args.repeats.unwrap_or(1)),
         };
-        let mut runs = Vec::new();
+        // Repeats interleave the sizes, so drift in the machine's load
+        // touches every size alike.
+        let mut runs: Vec<Vec<Measurement>> = vec![Vec::new(); sizes.len()];
         for _ in 0..repeats.max(1) {
-            runs.push(measure(preset, updates.max(1), &sets, &plugin)?);
+            for (i, &s) in sizes.iter().enumerate() {
+                runs[i].push(measure(preset, updates.max(1), s, &sets, &plugin)?);
+            }
         }
-        runs.sort_by(|a, b| a.env_steps_per_s.total_cmp(&b.env_steps_per_s));
-        let median = runs[runs.len() / 2];
-        if !args.json {
-            println!(
-                "{:6} {:>9.2} env steps/s on {} (median of {}, {} updates each, {} env steps in {:.1} s)",
-                preset.name(),
-                median.env_steps_per_s,
-                median.device,
-                runs.len(),
-                updates,
-                median.env_steps,
-                median.seconds
-            );
-            println!(
-                "       env {:.1}%  inference {:.1}%  plugin {:.2}%  backward {:.1}%  update forward {:.1}%  optimiser {:.1}%  other {:.1}%",
-                100.0 * median.env_share,
-                100.0 * median.inference_share,
-                100.0 * median.objective_share,
-                100.0 * median.backward_share,
-                100.0 * median.update_forward_share,
-                100.0 * median.optimizer_share,
-                100.0 * median.other_share
-            );
+        let mut base = None;
+        for (&s, mut runs) in sizes.iter().zip(runs) {
+            runs.sort_by(|a, b| a.env_steps_per_s.total_cmp(&b.env_steps_per_s));
+            let median = runs[runs.len() / 2];
+            let base_rate = *base.get_or_insert(median.env_steps_per_s);
+            if !args.json {
+                print_row(preset, s, updates, runs.len(), &median, base_rate);
+            }
+            report.push(serde_json::json!({
+                "preset": preset.name(),
+                "seeds": s,
+                "updates": updates,
+                "repeats": runs.len(),
+                "device": median.device,
+                "median": median,
+                "ratio_to_first_size": median.env_steps_per_s / base_rate,
+                "runs": runs,
+            }));
         }
-        report.push(serde_json::json!({
-            "preset": preset.name(),
-            "updates": updates,
-            "repeats": runs.len(),
-            "device": median.device,
-            "median": median,
-            "runs": runs,
-        }));
     }
     if args.json {
         println!("{}", serde_json::json!({ "results": report }));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn print_row(
+    preset: Preset,
+    seeds: usize,
+    updates: u64,
+    repeats: usize,
+    m: &Measurement,
+    base: f64,
+) {
+    println!(
+        "{:6} S={:<3} {:>9.2} env steps/s ({:.2}x the first size) on {} (median of {}, {} updates each, {} env steps in {:.1} s)",
+        preset.name(),
+        seeds,
+        m.env_steps_per_s,
+        m.env_steps_per_s / base,
+        m.device,
+        repeats,
+        updates,
+        m.env_steps,
+        m.seconds
+    );
+    println!(
+        "       env {:.1}%  inference {:.1}%  plugin {:.2}%  backward {:.1}%  update forward {:.1}%  optimiser {:.1}%  other {:.1}%",
+        100.0 * m.env_share,
+        100.0 * m.inference_share,
+        100.0 * m.objective_share,
+        100.0 * m.backward_share,
+        100.0 * m.update_forward_share,
+        100.0 * m.optimizer_share,
+        100.0 * m.other_share
+    );
 }

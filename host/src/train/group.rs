@@ -18,10 +18,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail};
+use burn::module::ParamId;
+use burn::optim::ModuleOptimizer;
 
 use super::config::{ModelKind, TrainConfig};
 use super::group_loss::GroupError;
-use super::group_model::{self, param_ids};
+use super::group_model::{self, GroupMlp, param_ids};
 use super::group_optim;
 use super::group_update::{GroupArgs, SeedBatch, group_update};
 use super::model::ActorCritic;
@@ -244,16 +246,8 @@ fn try_update(
         let (first, first_run, _) = runs[0];
         let cfg = &first.req.config;
         let dev = first_run.device().clone();
-        let models: Vec<&ActorCritic> = runs.iter().map(|(_, r, _)| &r.learner().model).collect();
-        let group = group_model::stack(&models)?;
-        let group_ids = param_ids(&group);
-        let seed_ids: Vec<_> = models.iter().map(|m| param_ids(*m)).collect();
-        let optims: Vec<_> = runs
-            .iter()
-            .zip(&seed_ids)
-            .map(|((_, r, _), ids)| (&r.learner().optim, ids.as_slice()))
-            .collect();
-        let mut optim = group_optim::stack(&optims, &group_ids, fresh_optim(cfg))?;
+        let learners: Vec<&Learner> = runs.iter().map(|(_, r, _)| r.learner()).collect();
+        let (group, mut optim, ids) = stack_learners(&learners, cfg)?;
         let obs_fns: Vec<_> = runs
             .iter()
             .map(|(_, r, c)| {
@@ -286,13 +280,7 @@ fn try_update(
             index: index + 1,
         };
         let (group, stats) = group_update(group, &mut optim, &mut batches, &args, timing)?;
-        let new_models = group_model::unstack(&group, &models)?;
-        let mut learners = Vec::with_capacity(set.len());
-        for (s, (model, ids)) in new_models.into_iter().zip(&seed_ids).enumerate() {
-            let optim = group_optim::unstack(&optim, &group_ids, s, ids, fresh_optim(cfg))?;
-            learners.push(Learner { model, optim });
-        }
-        (learners, stats)
+        (split_learners(&group, &optim, &ids, &learners, cfg)?, stats)
     };
     for (&i, learner) in set.iter().zip(learners) {
         if let Some(run) = members[collected[i].member].run.as_mut() {
@@ -300,6 +288,51 @@ fn try_update(
         }
     }
     Ok(set.iter().copied().zip(stats).collect())
+}
+
+/// Parameter ids of the group's network and of each seed's, in one order.
+struct Ids {
+    group: Vec<(ParamId, Vec<usize>)>,
+    seeds: Vec<Vec<(ParamId, Vec<usize>)>>,
+}
+
+/// The seeds' networks and Adam states stacked into the group's.
+fn stack_learners(
+    learners: &[&Learner],
+    cfg: &TrainConfig,
+) -> anyhow::Result<(GroupMlp, ModuleOptimizer, Ids)> {
+    let models: Vec<&ActorCritic> = learners.iter().map(|l| &l.model).collect();
+    let group = group_model::stack(&models)?;
+    let ids = Ids {
+        group: param_ids(&group),
+        seeds: models.iter().map(|m| param_ids(*m)).collect(),
+    };
+    let optims: Vec<_> = learners
+        .iter()
+        .zip(&ids.seeds)
+        .map(|(l, i)| (&l.optim, i.as_slice()))
+        .collect();
+    let optim = group_optim::stack(&optims, &ids.group, fresh_optim(cfg))?;
+    Ok((group, optim, ids))
+}
+
+/// Each seed's network and Adam state from the group's, under the seed's
+/// own parameter ids (`own`, seed order).
+fn split_learners(
+    group: &GroupMlp,
+    optim: &ModuleOptimizer,
+    ids: &Ids,
+    own: &[&Learner],
+    cfg: &TrainConfig,
+) -> anyhow::Result<Vec<Learner>> {
+    let models: Vec<&ActorCritic> = own.iter().map(|l| &l.model).collect();
+    let new_models = group_model::unstack(group, &models)?;
+    let mut learners = Vec::with_capacity(own.len());
+    for (s, (model, seed_ids)) in new_models.into_iter().zip(&ids.seeds).enumerate() {
+        let optim = group_optim::unstack(optim, &ids.group, s, seed_ids, fresh_optim(cfg))?;
+        learners.push(Learner { model, optim });
+    }
+    Ok(learners)
 }
 
 /// After a seed's update: its row, its boundary, its checkpoint, and its

@@ -202,7 +202,7 @@ pub fn param_ids<M: Module>(m: &M) -> Vec<(ParamId, Vec<usize>)> {
 mod tests {
     use super::*;
     use crate::train::config::{ModelKind, TrainConfig};
-    use burn::tensor::TensorData;
+    use burn::tensor::{Device, TensorData};
     use rand::SeedableRng;
     use rand_pcg::Pcg64;
 

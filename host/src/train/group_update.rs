@@ -247,3 +247,265 @@ fn clip_per_seed(model: &GroupMlp, grads: &mut GradientsParams, norms: &[f64], m
         .collect();
     model.visit(&mut Scale { grads, factors });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::config::TrainConfig;
+    use super::super::group_model::{self, param_ids};
+    use super::super::group_optim;
+    use super::super::model::ActorCritic;
+    use super::super::objective::InlinePpoClip;
+    use super::super::setup::{RNG_INIT, RNG_UPDATE, fresh_model_from, fresh_optim, rng_for};
+    use super::super::update::update;
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    const N: usize = 64;
+    const OBS: usize = 15;
+
+    /// A seed's samples; `adv_scale` sets how large its gradient is.
+    struct Data {
+        obs: Vec<f32>,
+        actions: Vec<i64>,
+        logp: Vec<f32>,
+        adv: Vec<f32>,
+        values: Vec<f32>,
+        targets: Vec<f32>,
+    }
+
+    fn data(seed: u64, adv_scale: f32) -> Data {
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let mut v = |n: usize, lo: f32, hi: f32| -> Vec<f32> {
+            (0..n).map(|_| rng.random_range(lo..hi)).collect()
+        };
+        let obs = v(N * OBS, -1.0, 1.0);
+        let adv = v(N, -adv_scale, adv_scale);
+        let values = v(N, -0.01, 0.01);
+        let targets = values.iter().map(|x| x * adv_scale).collect();
+        let logp = vec![(1.0f32 / 3.0).ln(); N];
+        let actions = (0..N as i64).map(|i| i % 3).collect();
+        Data {
+            obs,
+            actions,
+            logp,
+            adv,
+            values,
+            targets,
+        }
+    }
+
+    fn with_batch<R>(d: &Data, f: impl FnOnce(Batch) -> R) -> R {
+        let obs =
+            |i: usize, out: &mut Vec<f32>| out.extend_from_slice(&d.obs[i * OBS..(i + 1) * OBS]);
+        f(Batch {
+            obs: &obs,
+            obs_len: OBS,
+            actions: &d.actions,
+            logp: &d.logp,
+            adv: &d.adv,
+            values: &d.values,
+            targets: &d.targets,
+        })
+    }
+
+    fn config() -> TrainConfig {
+        let mut cfg = TrainConfig::default();
+        cfg.ppo.minibatch_size = 16;
+        cfg.ppo.epochs = 2;
+        cfg.ppo.max_grad_norm = 2.0;
+        // Raw advantages, so a seed's scale sets its gradient's size.
+        cfg.ppo.normalize_advantages = false;
+        cfg.model.hidden = 16;
+        cfg
+    }
+
+    fn weights(m: &ActorCritic) -> Vec<f32> {
+        let mut out = Vec::new();
+        struct W<'a>(&'a mut Vec<f32>);
+        impl ModuleVisitor for W<'_> {
+            fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+                self.0
+                    .extend(p.val().into_data().try_into_vec::<f32>().unwrap());
+            }
+        }
+        m.visit(&mut W(&mut out));
+        out
+    }
+
+    /// Two updates of each seed alone: (weights, statistics) per update.
+    fn alone(cfg: &TrainConfig, seed: u64, d: &Data) -> Vec<(Vec<f32>, UpdateStats)> {
+        let dev = Device::flex().autodiff();
+        let (mut model, mut optim) =
+            fresh_model_from(cfg, OBS, &dev, &mut rng_for(seed, RNG_INIT, 0));
+        let objective = InlinePpoClip { eps: 0.2 };
+        (0..2u64)
+            .map(|u| {
+                let args = super::super::update::UpdateArgs {
+                    objective: &objective,
+                    cfg: &cfg.ppo,
+                    dev: &dev,
+                    index: u + 1,
+                };
+                let mut rng = rng_for(seed, RNG_UPDATE, u);
+                let (m, stats) = with_batch(d, |b| {
+                    update(
+                        model.clone(),
+                        &mut optim,
+                        &b,
+                        &args,
+                        &mut rng,
+                        &mut Default::default(),
+                    )
+                })
+                .unwrap();
+                model = m;
+                (weights(&model), stats)
+            })
+            .collect()
+    }
+
+    /// The same two updates with the seeds as one group, going through the
+    /// per-seed record between updates as the trainer does.
+    fn grouped(cfg: &TrainConfig, seeds: &[u64], ds: &[Data]) -> Vec<Vec<(Vec<f32>, UpdateStats)>> {
+        let dev = Device::flex().autodiff();
+        let mut learners: Vec<_> = seeds
+            .iter()
+            .map(|&s| fresh_model_from(cfg, OBS, &dev, &mut rng_for(s, RNG_INIT, 0)))
+            .collect();
+        let objective = InlinePpoClip { eps: 0.2 };
+        let mut out = vec![Vec::new(); seeds.len()];
+        for u in 0..2u64 {
+            let models: Vec<&ActorCritic> = learners.iter().map(|l| &l.0).collect();
+            let group = group_model::stack(&models).unwrap();
+            let gids = param_ids(&group);
+            let ids: Vec<_> = models.iter().map(|m| param_ids(*m)).collect();
+            let optims: Vec<_> = learners
+                .iter()
+                .zip(&ids)
+                .map(|(l, i)| (&l.1, i.as_slice()))
+                .collect();
+            let mut optim = group_optim::stack(&optims, &gids, fresh_optim(cfg)).unwrap();
+            let obs_fns: Vec<_> = ds
+                .iter()
+                .map(|d| {
+                    move |i: usize, o: &mut Vec<f32>| {
+                        o.extend_from_slice(&d.obs[i * OBS..(i + 1) * OBS])
+                    }
+                })
+                .collect();
+            let mut batches: Vec<SeedBatch> = ds
+                .iter()
+                .zip(&obs_fns)
+                .zip(seeds)
+                .map(|((d, f), &seed)| SeedBatch {
+                    batch: Batch {
+                        obs: f,
+                        obs_len: OBS,
+                        actions: &d.actions,
+                        logp: &d.logp,
+                        adv: &d.adv,
+                        values: &d.values,
+                        targets: &d.targets,
+                    },
+                    rng: rng_for(seed, RNG_UPDATE, u),
+                    seed,
+                })
+                .collect();
+            let args = GroupArgs {
+                objective: &objective,
+                cfg: &cfg.ppo,
+                dev: &dev,
+                index: u + 1,
+            };
+            let (group, stats) = group_update(
+                group,
+                &mut optim,
+                &mut batches,
+                &args,
+                &mut Default::default(),
+            )
+            .unwrap();
+            let new_models = group_model::unstack(&group, &models).unwrap();
+            let mut next = Vec::new();
+            for (k, model) in new_models.into_iter().enumerate() {
+                let o = group_optim::unstack(&optim, &gids, k, &ids[k], fresh_optim(cfg)).unwrap();
+                out[k].push((weights(&model), stats[k]));
+                next.push((model, o));
+            }
+            learners = next;
+        }
+        out
+    }
+
+    fn assert_close(a: &[(Vec<f32>, UpdateStats)], b: &[(Vec<f32>, UpdateStats)], what: &str) {
+        for (u, ((wa, sa), (wb, sb))) in a.iter().zip(b).enumerate() {
+            assert_eq!(wa.len(), wb.len());
+            let worst = wa
+                .iter()
+                .zip(wb)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst <= 1e-6,
+                "{what}, update {}: weights differ by {worst}",
+                u + 1
+            );
+            for (x, y) in [
+                (sa.policy_objective, sb.policy_objective),
+                (sa.value_loss, sb.value_loss),
+                (sa.entropy, sb.entropy),
+                (sa.grad_norm, sb.grad_norm),
+            ] {
+                assert!(
+                    (x - y).abs() <= 1e-6 * y.abs().max(1.0),
+                    "{what}, update {}: {x} vs {y}",
+                    u + 1
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_group_update_is_each_seeds_own_update_with_per_seed_clipping() {
+        let cfg = config();
+        // Seed 7's gradients are far above the clip norm, seed 8's far below:
+        // a clip over the group (one factor) would scale seed 8 too.
+        let ds = [data(1, 50.0), data(2, 0.001)];
+        let seeds = [7, 8];
+        let group = grouped(&cfg, &seeds, &ds);
+        for (k, (&seed, d)) in seeds.iter().zip(&ds).enumerate() {
+            let own = alone(&cfg, seed, d);
+            assert_close(&group[k], &own, &format!("seed {seed}"));
+        }
+        let norms: Vec<f64> = group.iter().map(|g| g[0].1.grad_norm).collect();
+        assert!(
+            norms[0] > 2.0 * cfg.ppo.max_grad_norm,
+            "seed 7 not clipped: {norms:?}"
+        );
+        assert!(
+            norms[1] < 0.5 * cfg.ppo.max_grad_norm,
+            "seed 8 clipped: {norms:?}"
+        );
+    }
+
+    #[test]
+    fn one_seeds_data_changes_no_other_seeds_weights() {
+        let cfg = config();
+        let a = grouped(
+            &cfg,
+            &[0, 1, 2],
+            &[data(10, 1.0), data(11, 1.0), data(12, 1.0)],
+        );
+        let b = grouped(
+            &cfg,
+            &[0, 1, 2],
+            &[data(10, 1.0), data(11, 1.0), data(99, 30.0)],
+        );
+        for k in 0..2 {
+            for u in 0..2 {
+                assert_eq!(a[k][u].0, b[k][u].0, "seed {k}, update {}", u + 1);
+            }
+        }
+        assert_ne!(a[2][1].0, b[2][1].0, "seed 2's new data changed nothing");
+    }
+}

@@ -1,0 +1,212 @@
+//! Seed groups (`host train --seeds`): S seeds trained in one process with
+//! one batched update give each seed the run it gets alone, in a run
+//! directory of its own; one seed's data or failure touches no other seed;
+//! a group reruns and resumes to the same metrics; bad seed lists are refused.
+//!
+//! Needs the release build of the workspace: `cargo build --release --workspace` first.
+
+#[path = "train_support.rs"]
+mod support;
+
+use std::path::Path;
+use std::process::Output;
+
+use support::{host, metrics_without_timing, ok, train, train_cmd};
+
+const EPISODES: &str = "episodes=8";
+
+fn group(out: &Path, seeds: &str, extra: &[&str]) -> Output {
+    train_cmd(out, &["--seeds", seeds, "--set", EPISODES])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn updates(rows: &[serde_json::Value]) -> Vec<&serde_json::Value> {
+    rows.iter().filter(|r| r["type"] == "update").collect()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn a_group_gives_every_seed_its_single_seed_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("group");
+    ok(&group(&g, "0..3", &[]));
+    for seed in 0..3u64 {
+        let single = dir.path().join(format!("single-{seed}"));
+        let s = seed.to_string();
+        ok(&train(
+            &single,
+            &["--set", EPISODES, "--set", &format!("seed={s}")],
+        ));
+        let run = g.join(format!("seed-{seed}"));
+        // Today's files, each seed's own.
+        for file in [
+            "config.toml",
+            "metrics.jsonl",
+            "metrics.csv",
+            "summary.json",
+            "curves.png",
+        ] {
+            assert!(run.join(file).is_file(), "seed {seed}: no {file}");
+        }
+        let (a, b) = (
+            metrics_without_timing(&run),
+            metrics_without_timing(&single),
+        );
+        let (ua, ub) = (updates(&a), updates(&b));
+        assert!(ua.len() >= 3, "seed {seed}: {} updates", ua.len());
+        // The first update's losses and gradient norm agree to float tolerance...
+        for key in [
+            "policy_objective",
+            "value_loss",
+            "entropy",
+            "grad_norm",
+            "approx_kl",
+        ] {
+            let (x, y) = (ua[0][key].as_f64().unwrap(), ub[0][key].as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-6 * y.abs().max(1e-3),
+                "seed {seed}, first update, {key}: group {x} vs single {y}"
+            );
+        }
+        // ...and on flex with one thread every row is bit-identical (the
+        // weights too: every later row depends on them).
+        assert_eq!(
+            a, b,
+            "seed {seed}: the group's metrics differ from the single run's"
+        );
+    }
+    // The seeds differ from each other (the comparisons above can fail).
+    assert_ne!(
+        metrics_without_timing(&g.join("seed-0")),
+        metrics_without_timing(&g.join("seed-1"))
+    );
+}
+
+#[test]
+fn another_seed_in_the_group_changes_nothing_of_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    ok(&group(&a, "0,1,2", &[]));
+    ok(&group(&b, "0,1,5", &[]));
+    for seed in ["seed-0", "seed-1"] {
+        assert_eq!(
+            metrics_without_timing(&a.join(seed)),
+            metrics_without_timing(&b.join(seed)),
+            "{seed} changed with its neighbour's data"
+        );
+    }
+    assert_ne!(
+        metrics_without_timing(&a.join("seed-2")),
+        metrics_without_timing(&b.join("seed-5"))
+    );
+}
+
+#[test]
+fn a_group_reruns_and_resumes_to_the_same_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b, c) = (
+        dir.path().join("a"),
+        dir.path().join("b"),
+        dir.path().join("c"),
+    );
+    ok(&group(&a, "3..5", &[]));
+    ok(&group(&b, "3..5", &[]));
+    for seed in ["seed-3", "seed-4"] {
+        assert_eq!(
+            metrics_without_timing(&a.join(seed)),
+            metrics_without_timing(&b.join(seed)),
+            "{seed}: a rerun of the group differs"
+        );
+    }
+    // Stop at 4 episodes, resume the whole group to 8.
+    ok(&train_cmd(&c, &["--seeds", "3..5", "--set", "episodes=4"])
+        .output()
+        .unwrap());
+    let resumed = host()
+        .arg("--resume")
+        .arg(&c)
+        .args(["--set", EPISODES, "--quiet"])
+        .output()
+        .unwrap();
+    ok(&resumed);
+    for seed in ["seed-3", "seed-4"] {
+        assert_eq!(
+            metrics_without_timing(&a.join(seed)),
+            metrics_without_timing(&c.join(seed)),
+            "{seed}: the resumed group differs from the uninterrupted one"
+        );
+    }
+    // One seed's directory resumes on its own as a plain run.
+    let one = host()
+        .arg("--resume")
+        .arg(c.join("seed-3"))
+        .args(["--set", "episodes=10", "--quiet"])
+        .output()
+        .unwrap();
+    ok(&one);
+}
+
+#[test]
+fn a_non_finite_value_in_one_seed_stops_that_seed_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("g");
+    let out = train_cmd(&g, &["--seeds", "0..3", "--set", EPISODES])
+        .env("CLIPLAB_INJECT_NONFINITE", "loss@2#1")
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "a failed seed must fail the command");
+    let err = stderr(&out);
+    assert!(err.contains("seed 1: error"), "{err}");
+    assert!(
+        err.contains("non-finite value in loss during update 2"),
+        "{err}"
+    );
+    assert!(err.contains("1 of 3 seeds failed"), "{err}");
+    // Seed 1 kept its last good state (update 1) and no summary.
+    let one = g.join("seed-1");
+    assert!(!one.join("summary.json").exists());
+    assert_eq!(updates(&metrics_without_timing(&one)).len(), 1);
+    assert!(one.join("checkpoints/update-000001/model.bpk").is_file());
+    // The others ran to the end, exactly as without the fault.
+    let clean = dir.path().join("clean");
+    ok(&group(&clean, "0,2", &[]));
+    for seed in ["seed-0", "seed-2"] {
+        assert!(g.join(seed).join("summary.json").is_file(), "{seed}");
+        assert_eq!(
+            metrics_without_timing(&g.join(seed)),
+            metrics_without_timing(&clean.join(seed)),
+            "{seed} was touched by seed 1's fault"
+        );
+    }
+}
+
+#[test]
+fn bad_seed_lists_and_ungroupable_configs_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[&str], &str); 5] = [
+        ("4..4", &[], "empty seed list"),
+        ("0,1,1", &[], "names seed 1 twice"),
+        ("0..2", &["--set", "seed=3"], "drop --set seed"),
+        ("0..2", &["--set", "mp.paths=2"], "plain MAPPO only"),
+        ("0..2", &["--set", "env.obs_mode=pixels64"], "MLP only"),
+    ];
+    for (i, (seeds, extra, want)) in cases.iter().enumerate() {
+        let out_dir = dir.path().join(format!("bad-{i}"));
+        let out = group(&out_dir, seeds, extra);
+        assert!(
+            !out.status.success(),
+            "--seeds {seeds} {extra:?} was accepted"
+        );
+        let err = stderr(&out);
+        assert!(err.contains(want), "--seeds {seeds} {extra:?}: {err}");
+        assert!(
+            !out_dir.join("seed-0").exists(),
+            "{seeds}: a run directory was created"
+        );
+    }
+}

@@ -8,12 +8,16 @@
 //! files and the owner file. Every pool start, and `host clean`, sweeps the
 //! owner files of this user: a run whose owner is gone and whose iceoryx2
 //! nodes are all dead loses its `/dev/shm` files and its root folder.
+//! The same sweep removes dead runs of the older shared layout
+//! (`$TMPDIR/cliplab-iox2`, see [`legacy`]).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use abi::{runtime_dir, wire};
 use anyhow::Context;
+
+pub mod legacy;
 
 const OWNER_SUFFIX: &str = "owner";
 
@@ -105,14 +109,22 @@ fn parse_owner(text: &str) -> Option<Owner> {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Removed {
     pub run: String,
-    pub owner_pid: u32,
+    /// The dead host's pid (unknown for runs of the old layout).
+    pub owner_pid: Option<u32>,
     /// The `/dev/shm` files and the root folder, as they were named.
     pub paths: Vec<PathBuf>,
 }
 
-/// Removes the files of every run of this user whose owner is gone.
+/// Removes the files of every run of this user whose owner is gone, in the
+/// runtime folder and in the old layout's folder.
 /// Runs whose owner lives, or whose workers still live, are left alone.
 pub fn sweep_dead_runs() -> anyhow::Result<Vec<Removed>> {
+    let mut removed = sweep_owned_runs()?;
+    removed.extend(legacy::sweep_legacy_runs(&legacy::legacy_dir())?);
+    Ok(removed)
+}
+
+fn sweep_owned_runs() -> anyhow::Result<Vec<Removed>> {
     let dir = runtime_dir::user_dir();
     let entries = match std::fs::read_dir(&dir) {
         Ok(e) => e,
@@ -171,7 +183,7 @@ fn remove_dead_run(owner: &Owner, owner_path: &Path) -> anyhow::Result<Option<Re
         .with_context(|| format!("cannot remove {}", owner_path.display()))?;
     Ok(Some(Removed {
         run: run.clone(),
-        owner_pid: owner.process.pid,
+        owner_pid: Some(owner.process.pid),
         paths,
     }))
 }
@@ -183,7 +195,7 @@ pub fn sweep_quietly() {
             for r in removed {
                 tracing::warn!(
                     run = %r.run,
-                    pid = r.owner_pid,
+                    pid = ?r.owner_pid,
                     files = r.paths.len(),
                     "removed the shared memory of a dead run"
                 );
@@ -207,12 +219,10 @@ pub fn run_clean(_args: CleanArgs) -> anyhow::Result<ExitCode> {
         );
     }
     for r in &removed {
-        println!(
-            "removed run {} (host pid {}, gone): {} entries",
-            r.run,
-            r.owner_pid,
-            r.paths.len()
-        );
+        let owner = r.owner_pid.map_or("no live process".to_string(), |pid| {
+            format!("host pid {pid}, gone")
+        });
+        println!("removed run {} ({owner}): {} entries", r.run, r.paths.len());
         for p in &r.paths {
             println!("  {}", p.display());
         }

@@ -24,6 +24,20 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// A training into `run_dir` that runs until stopped, once it has done an
+/// update; with its pool's run name.
+fn start_endless_training(run_dir: &std::path::Path) -> (std::process::Child, String) {
+    let mut child = train_cmd(run_dir, &["--set", "episodes=1000000"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let run = wait_for(&mut child, "the run's owner file", || run_of_pid(pid));
+    wait_for(&mut child, "the first update", || has_update_row(run_dir));
+    (child, run)
+}
+
 /// Case 4: after `kill -9` of a training host, the next run removes the
 /// dead run's `/dev/shm` files, its iceoryx2 root folder and owner file.
 #[test]
@@ -31,14 +45,7 @@ fn a_new_run_removes_what_a_killed_host_left() {
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("killed");
-    let mut child = train_cmd(&run_dir, &["--set", "episodes=1000000"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let pid = child.id();
-    let run = wait_for(&mut child, "the run's owner file", || run_of_pid(pid));
-    wait_for(&mut child, "the first update", || has_update_row(&run_dir));
+    let (mut child, run) = start_endless_training(&run_dir);
     assert!(!abi::wire::run_shm_files(&run).is_empty());
     child.kill().unwrap();
     child.wait().unwrap();
@@ -101,14 +108,7 @@ fn every_shared_memory_file_of_a_live_run_is_owner_only() {
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("live");
-    let mut child = train_cmd(&run_dir, &["--set", "episodes=1000000"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let pid = child.id();
-    let run = wait_for(&mut child, "the run's owner file", || run_of_pid(pid));
-    wait_for(&mut child, "the first update", || has_update_row(&run_dir));
+    let (mut child, run) = start_endless_training(&run_dir);
     let files = abi::wire::run_shm_files(&run);
     let modes: Vec<(String, u32)> = files
         .iter()

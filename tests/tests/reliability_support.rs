@@ -75,3 +75,36 @@ pub fn all_rows_parse(run: &Path) -> usize {
     }
     text.lines().count()
 }
+
+/// The pids of `pid`'s live child processes (from `/proc/*/stat`).
+pub fn children_of(pid: u32) -> Vec<u32> {
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    entries
+        .filter_map(Result::ok)
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|&child| {
+            let stat = std::fs::read_to_string(format!("/proc/{child}/stat")).unwrap_or_default();
+            // Fields after the command name: state, ppid, ...
+            let rest = stat.rfind(')').map_or("", |i| &stat[i + 1..]);
+            let mut fields = rest.split_whitespace();
+            let state = fields.next();
+            state != Some("Z") && fields.next() == Some(pid.to_string().as_str())
+        })
+        .collect()
+}
+
+/// The update rows of `run`'s metrics.jsonl (empty while there is none).
+pub fn update_rows(run: &Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["type"] == "update")
+        .collect()
+}
+
+/// The sum of one counter column over `rows`.
+pub fn column_sum(rows: &[serde_json::Value], column: &str) -> u64 {
+    rows.iter().map(|r| r[column].as_u64().unwrap_or(0)).sum()
+}

@@ -42,10 +42,45 @@ pub struct PoolConfig {
     pub max_respawns: usize,
     /// Extra arguments for `env-pistonball serve` (e.g. `--set k=v`).
     pub extra_worker_args: Vec<String>,
-    /// Fault injection for tests, `(worker, steps)`: the first process of
-    /// that worker slot aborts on the step request after `steps` answered
-    /// ones (its replacement does not).
-    pub inject_crash: Option<(usize, u64)>,
+    /// Fault injection for tests (see [`InjectedCrash`]).
+    pub inject_crash: Option<InjectedCrash>,
+}
+
+/// A test's injected worker crash: a process of slot `worker` aborts on the
+/// step request after `after_steps` answered ones. Only the slot's first
+/// process crashes, unless `every_process` (then every replacement crashes
+/// too, until the pool gives up after [`PoolConfig::max_respawns`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InjectedCrash {
+    pub worker: usize,
+    pub after_steps: u64,
+    pub every_process: bool,
+}
+
+impl InjectedCrash {
+    /// Parses `WORKER:STEPS` (the first process crashes) or
+    /// `WORKER:STEPS:every` (every process of the slot crashes).
+    pub fn parse(text: &str) -> Option<InjectedCrash> {
+        let mut parts = text.split(':').map(str::trim);
+        let worker = parts.next()?.parse().ok()?;
+        let after_steps = parts.next()?.parse().ok()?;
+        let every_process = match parts.next() {
+            None => false,
+            Some("every") => true,
+            Some(_) => return None,
+        };
+        parts.next().is_none().then_some(InjectedCrash {
+            worker,
+            after_steps,
+            every_process,
+        })
+    }
+
+    /// Whether the process started for this slot after `respawns`
+    /// replacements is to crash.
+    pub fn hits(&self, worker: usize, respawns: usize) -> bool {
+        self.worker == worker && (respawns == 0 || self.every_process)
+    }
 }
 
 impl PoolConfig {
@@ -129,5 +164,17 @@ mod tests {
         assert_eq!(split_envs(8, 2), vec![4, 4]);
         assert_eq!(split_envs(7, 3), vec![3, 2, 2]);
         assert_eq!(split_envs(5, 5), vec![1; 5]);
+    }
+
+    #[test]
+    fn injected_crashes_parse_and_hit_the_first_or_every_process() {
+        let once = InjectedCrash::parse("1:12").unwrap();
+        assert!(!once.every_process && once.after_steps == 12);
+        assert!(once.hits(1, 0) && !once.hits(1, 1) && !once.hits(0, 0));
+        let every = InjectedCrash::parse(" 1 : 12 : every").unwrap();
+        assert!(every.hits(1, 0) && every.hits(1, 5) && !every.hits(0, 5));
+        for bad in ["", "1", "1:x", "1:2:always", "1:2:every:3"] {
+            assert_eq!(InjectedCrash::parse(bad), None, "{bad:?}");
+        }
     }
 }

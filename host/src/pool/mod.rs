@@ -36,7 +36,7 @@ use iceoryx2::prelude::ipc;
 use tracing::{info, warn};
 
 use crate::vecenv::{EnvSpec, Restart, StepView, VecEnv};
-pub use config::{PoolConfig, PoolEvent, WorkerMode};
+pub use config::{InjectedCrash, PoolConfig, PoolEvent, WorkerMode};
 use config::{check_config, split_envs};
 use link::WorkerLink;
 pub use local::{LocalVecEnv, env_spec};

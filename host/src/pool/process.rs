@@ -14,6 +14,8 @@ use anyhow::{Context, bail};
 /// Environment variable that overrides where the worker binary is.
 pub const ENV_EXE_VAR: &str = "CLIPLAB_ENV_EXE";
 const EXE_NAME: &str = "env-pistonball";
+/// A spawned worker's log filter when the user set no `RUST_LOG`.
+const WORKER_DEFAULT_LOG: &str = "warn";
 /// Lines of a worker's stderr kept for error messages.
 const TAIL_LINES: usize = 12;
 
@@ -90,6 +92,12 @@ impl WorkerProcess {
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::piped());
+        // A worker's own info lines (ready, shutdown) are per-worker noise
+        // in a training's output: warnings and errors only, unless the user
+        // chose the level (`RUST_LOG=debug` shows them, as the README says).
+        if std::env::var_os("RUST_LOG").is_none() {
+            cmd.env("RUST_LOG", WORKER_DEFAULT_LOG);
+        }
         // SAFETY: the closure runs in the forked child before exec and only
         // calls async-signal-safe functions (signal, prctl, getppid, _exit).
         unsafe {

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use abi::wire::{self, RequestKind};
 use anyhow::bail;
-use tracing::{info, warn};
+use tracing::{debug, warn};
 
 use super::link::Reply;
 use super::process::{SpawnSpec, WorkerProcess};
@@ -20,11 +20,10 @@ impl Pool {
         };
         let slot = &self.slots[w];
         let mut extra_args = self.cfg.extra_worker_args.clone();
-        if let Some((victim, steps)) = self.cfg.inject_crash
-            && victim == w
-            && slot.respawns == 0
+        if let Some(crash) = self.cfg.inject_crash
+            && crash.hits(w, slot.respawns)
         {
-            extra_args.push(format!("--crash-after-steps={steps}"));
+            extra_args.push(format!("--crash-after-steps={}", crash.after_steps));
         }
         let process = WorkerProcess::spawn(&SpawnSpec {
             exe,
@@ -34,7 +33,7 @@ impl Pool {
             config_toml: &self.cfg.env.to_toml_string(),
             extra_args: &extra_args,
         })?;
-        info!(worker = w, pid = process.pid(), "worker started");
+        debug!(worker = w, pid = process.pid(), "worker started");
         self.slots[w].process = Some(process);
         Ok(())
     }
@@ -60,7 +59,7 @@ impl Pool {
                     if expected_pid.is_none() {
                         self.slots[w].process = Some(WorkerProcess::Attached { pid: header.pid });
                     }
-                    info!(worker = w, pid = header.pid, "worker said hello");
+                    debug!(worker = w, pid = header.pid, "worker said hello");
                     return Ok(());
                 }
             }

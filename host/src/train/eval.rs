@@ -20,7 +20,8 @@ use crate::vecenv::VecEnv;
 #[derive(clap::Args, Debug, Clone)]
 #[command(after_help = "Examples:\n  \
     host eval runs/20261214-101500-alr\n  \
-    host eval runs/20261214-101500-alr --greedy --episodes 200 --record alr.gif")]
+    host eval runs/20261214-101500-alr --greedy --episodes 200 --record alr.gif\n  \
+    host eval runs/20261214-101500-mp2 --path all")]
 pub struct EvalArgs {
     /// A run directory written by `host train`.
     pub run: PathBuf,
@@ -39,10 +40,34 @@ pub struct EvalArgs {
     /// Parallel environments.
     #[arg(long, default_value_t = 8)]
     pub n_envs: usize,
-    /// MP-MAPPO: the policy path to evaluate (default: the one the run
-    /// would have collected with next, its current pick).
-    #[arg(long)]
-    pub path: Option<usize>,
+    /// MP-MAPPO: the policy path to evaluate, a number or `all` (every
+    /// path on the same episodes, one table row each). Default: the path
+    /// the run would have collected with next, its current pick.
+    #[arg(long, value_parser = parse_path_choice)]
+    pub path: Option<PathChoice>,
+}
+
+/// Which policy paths `host eval` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathChoice {
+    One(usize),
+    All,
+}
+
+fn parse_path_choice(text: &str) -> Result<PathChoice, String> {
+    if text == "all" {
+        return Ok(PathChoice::All);
+    }
+    text.parse()
+        .map(PathChoice::One)
+        .map_err(|_| format!("{text:?} is not a path: give a path number (0, 1, ...) or `all`"))
+}
+
+/// What an evaluation measured.
+struct Figures {
+    lengths: Vec<f64>,
+    returns: Vec<f64>,
+    successes: usize,
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
@@ -54,22 +79,67 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let dir = checkpoint::latest(&args.run)?;
     let (paths, state) = checkpoint::load(&dir, fresh_paths(&cfg, obs_len(&cfg), &dev))?;
     let current = state.mp.as_ref().map_or(0, |mp| mp.picker.current);
-    let k = args.path.unwrap_or(current);
-    let Some(path) = paths.into_iter().nth(k) else {
-        bail!(
-            "--path {k}: the run has {} policy paths (0..={})",
-            cfg.mp.paths,
-            cfg.mp.paths - 1
-        );
+    let chosen: Vec<usize> = match args.path.unwrap_or(PathChoice::One(current)) {
+        PathChoice::All => (0..paths.len()).collect(),
+        PathChoice::One(k) if k < paths.len() => vec![k],
+        PathChoice::One(k) => bail!(
+            "--path {k}: the run has {} policy paths (0..={}), or give --path all",
+            paths.len(),
+            paths.len() - 1
+        ),
     };
-    if cfg.mp.paths > 1 {
+    if cfg.mp.paths > 1 && chosen.len() == 1 {
         eprintln!(
-            "evaluating policy path {k} of {} (current pick: {current})",
-            cfg.mp.paths
+            "evaluating policy path {} of {} (current pick: {current})",
+            chosen[0], cfg.mp.paths
         );
     }
-    let model = path.model.valid();
-    let idev = dev.inner();
+    let mut results = Vec::new();
+    for (k, path) in paths.into_iter().enumerate() {
+        if !chosen.contains(&k) {
+            continue;
+        }
+        let model = path.model.valid();
+        results.push((k, evaluate(&model, &cfg, &args)?));
+        if let Some(gif) = args.record.as_ref().filter(|_| results.len() == 1) {
+            let frames = record_episode(
+                &model,
+                &cfg,
+                args.seed,
+                args.greedy,
+                &dev.clone().inner(),
+                gif,
+            )?;
+            println!(
+                "wrote {} ({frames} frames of one episode at 20 fps, path {k})",
+                gif.display()
+            );
+        }
+    }
+    println!(
+        "{} after {} training episodes (update {}), {} evaluation episodes, {} policy, seed {}:",
+        args.run.display(),
+        state.episodes,
+        state.update,
+        results[0].1.lengths.len(),
+        if args.greedy { "greedy" } else { "sampled" },
+        args.seed
+    );
+    match results.as_slice() {
+        [(_, one)] if args.path != Some(PathChoice::All) => print_figures(one),
+        all => print_path_table(all, current),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `model` for `args.episodes` episodes on environments seeded from
+/// `args.seed` (the same episodes for every model).
+fn evaluate(
+    model: &super::model::ActorCritic,
+    cfg: &super::config::TrainConfig,
+    args: &EvalArgs,
+) -> anyhow::Result<Figures> {
+    let idev = cfg.device.train_device()?.inner();
     let n_envs = args.n_envs.clamp(1, args.episodes as usize);
     // Each environment contributes a fixed quota of episodes, so short
     // (successful) episodes are not over-represented by finishing first.
@@ -88,11 +158,15 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         }
     }
     let mut done = vec![0u64; n_envs];
-    let (mut lengths, mut returns, mut successes) = (Vec::new(), Vec::new(), 0usize);
+    let mut figures = Figures {
+        lengths: Vec::new(),
+        returns: Vec::new(),
+        successes: 0,
+    };
     let mut rng = rng_for(args.seed, RNG_ROLLOUT, u64::MAX);
     let mut actions = vec![0.0f32; n_envs * spec.n_agents];
     while done.iter().zip(&quota).any(|(d, q)| d < q) {
-        let (logits, _) = infer(&model, &obs, len, &idev)?;
+        let (logits, _) = infer(model, &obs, len, &idev)?;
         for (i, a) in actions.iter_mut().enumerate() {
             *a = choose(
                 &log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]),
@@ -106,38 +180,40 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
                 continue;
             }
             done[ep.env] += 1;
-            lengths.push(f64::from(ep.length));
-            returns.push(f64::from(ep.ret));
-            successes += usize::from(ep.success);
+            figures.lengths.push(f64::from(ep.length));
+            figures.returns.push(f64::from(ep.ret));
+            figures.successes += usize::from(ep.success);
         }
         obs.clear();
         for c in &view.chunks {
             obs.push_bytes(c.obs);
         }
     }
-    if let Some(path) = &args.record {
-        let frames = record_episode(&model, &cfg, args.seed, args.greedy, &idev, path)?;
-        println!(
-            "wrote {} ({frames} frames of one episode at 20 fps)",
-            path.display()
-        );
-    }
-    let (lm, llo, lhi) = mean_ci95(&lengths);
-    let (rm, rlo, rhi) = mean_ci95(&returns);
-    let (sm, slo, shi) = wilson95(successes, lengths.len());
-    println!(
-        "{} after {} training episodes (update {}), {} evaluation episodes, {} policy, seed {}:",
-        args.run.display(),
-        state.episodes,
-        state.update,
-        lengths.len(),
-        if args.greedy { "greedy" } else { "sampled" },
-        args.seed
-    );
+    Ok(figures)
+}
+
+fn print_figures(f: &Figures) {
+    let (lm, llo, lhi) = mean_ci95(&f.lengths);
+    let (rm, rlo, rhi) = mean_ci95(&f.returns);
+    let (sm, slo, shi) = wilson95(f.successes, f.lengths.len());
     println!("  length   {lm:8.2}  95% CI [{llo:.2}, {lhi:.2}]");
     println!("  return   {rm:8.2}  95% CI [{rlo:.2}, {rhi:.2}]");
     println!("  success  {sm:8.3}  95% CI [{slo:.3}, {shi:.3}] (Wilson)");
-    Ok(ExitCode::SUCCESS)
+}
+
+/// One row per policy path, the current pick marked.
+fn print_path_table(results: &[(usize, Figures)], current: usize) {
+    println!("| path | length (95% CI) | return (95% CI) | success (95% CI, Wilson) |");
+    println!("|---|---|---|---|");
+    for (k, f) in results {
+        let (lm, llo, lhi) = mean_ci95(&f.lengths);
+        let (rm, rlo, rhi) = mean_ci95(&f.returns);
+        let (sm, slo, shi) = wilson95(f.successes, f.lengths.len());
+        let mark = if *k == current { " (current pick)" } else { "" };
+        println!(
+            "| {k}{mark} | {lm:.2} [{llo:.2}, {lhi:.2}] | {rm:.2} [{rlo:.2}, {rhi:.2}] | {sm:.3} [{slo:.3}, {shi:.3}] |"
+        );
+    }
 }
 
 /// Plays one episode of a single environment (seeded `seed`) with the

@@ -96,8 +96,33 @@ impl ClipObjective for Counting {
     }
 }
 
-/// Objective calls of two updates of a tiny in-process run.
-fn calls_of_two_updates(sets: &[(&str, &str)]) -> usize {
+/// A tiny in-process run of two updates with `sets` on top of the base
+/// settings, into `dir` (its final checkpoint is at update 2).
+fn two_updates(sets: &[(&str, &str)], objective: &dyn ClipObjective, dir: &std::path::Path) {
+    let mut cfg = tiny_config(sets);
+    cfg.episodes = 1_000_000;
+    let info = crate::rundir::config_file::ObjectiveInfo {
+        name: "counting".into(),
+        version: "0".into(),
+        path: String::new(),
+        sha256: String::new(),
+        params: Vec::new(),
+    };
+    let result = train(TrainRequest {
+        config: cfg,
+        objective,
+        info,
+        run_dir: dir.to_path_buf(),
+        quiet: true,
+        resume: false,
+        finish_files: false,
+        max_updates: Some(2),
+    })
+    .unwrap();
+    assert_eq!(result.state.update, 2);
+}
+
+fn tiny_config(sets: &[(&str, &str)]) -> TrainConfig {
     let mut cfg = TrainConfig::default();
     let base = [
         ("env.max_cycles", "30"),
@@ -116,32 +141,66 @@ fn calls_of_two_updates(sets: &[(&str, &str)]) -> usize {
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
     cfg.set_many(&all).unwrap();
-    cfg.episodes = 1_000_000;
+    cfg
+}
+
+/// Objective calls of two updates of a tiny in-process run.
+fn calls_of_two_updates(sets: &[(&str, &str)]) -> usize {
     let objective = Counting {
         inner: InlinePpoClip { eps: 0.2 },
         calls: AtomicUsize::new(0),
     };
     let dir = tempfile::tempdir().unwrap();
-    let info = crate::rundir::config_file::ObjectiveInfo {
-        name: "counting".into(),
-        version: "0".into(),
-        path: String::new(),
-        sha256: String::new(),
-        params: Vec::new(),
-    };
-    let result = train(TrainRequest {
-        config: cfg,
-        objective: &objective,
-        info,
-        run_dir: dir.path().to_path_buf(),
-        quiet: true,
-        resume: false,
-        finish_files: false,
-        max_updates: Some(2),
-    })
-    .unwrap();
-    assert_eq!(result.state.update, 2);
+    two_updates(sets, &objective, dir.path());
     objective.calls.load(Ordering::SeqCst)
+}
+
+/// `mp.pick = fixed`, two paths: after two updates the checkpoint's path 1
+/// is its initial network and an optimiser that never stepped, byte for
+/// byte, while path 0's both moved (so the comparison can fail).
+#[test]
+fn fixed_pick_leaves_path_1s_parameters_and_optimiser_state_untouched() {
+    let sets = [("mp.paths", "2"), ("mp.pick", "fixed")];
+    let dir = tempfile::tempdir().unwrap();
+    two_updates(&sets, &InlinePpoClip { eps: 0.2 }, dir.path());
+
+    let cfg = tiny_config(&sets);
+    let dev = cfg.device.train_device().unwrap();
+    let n = obs_len(&cfg);
+    let latest = crate::rundir::checkpoint::latest(dir.path()).unwrap();
+    let (saved, state) =
+        crate::rundir::checkpoint::load(&latest, fresh_paths(&cfg, n, &dev)).unwrap();
+    assert_eq!(state.update, 2);
+    let fresh = fresh_paths(&cfg, n, &dev);
+    let optim_bytes = |l: &super::paths::Learner| l.optim.into_bytes().unwrap().to_vec();
+
+    assert_eq!(
+        outputs(&saved[1].model, n, &dev),
+        outputs(&fresh[1].model, n, &dev),
+        "path 1's parameters changed"
+    );
+    assert_eq!(
+        optim_bytes(&saved[1]),
+        optim_bytes(&fresh[1]),
+        "path 1's optimiser state changed"
+    );
+    let on_disk = std::fs::read(latest.join("optim-1.bpk")).unwrap();
+    assert_eq!(
+        on_disk,
+        optim_bytes(&fresh[1]),
+        "optim-1.bpk is not a fresh optimiser"
+    );
+
+    assert_ne!(
+        outputs(&saved[0].model, n, &dev),
+        outputs(&fresh[0].model, n, &dev),
+        "path 0 did not learn"
+    );
+    assert_ne!(
+        optim_bytes(&saved[0]),
+        optim_bytes(&fresh[0]),
+        "path 0's optimiser never stepped"
+    );
 }
 
 #[test]

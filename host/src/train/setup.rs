@@ -12,7 +12,7 @@ use rand_pcg::Pcg64;
 use super::config::{EnvBackend, TrainConfig};
 use super::model::ActorCritic;
 use crate::pool::local::LocalVecEnv;
-use crate::pool::{Pool, PoolConfig};
+use crate::pool::{InjectedCrash, Pool, PoolConfig};
 use crate::splitmix::splitmix64;
 use crate::vecenv::VecEnv;
 
@@ -74,26 +74,31 @@ pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn Ve
 
 /// Fault injection for the end-to-end tests (a worker crash at a chosen step
 /// of a real training): `CLIPLAB_INJECT_WORKER_CRASH=W:N` makes worker W's
-/// first process abort on its step request after N answered ones.
+/// first process abort on its step request after N answered ones;
+/// `W:N:every` makes every process of slot W do so (the pool gives up).
 pub const INJECT_CRASH_VAR: &str = "CLIPLAB_INJECT_WORKER_CRASH";
 
-fn injected_crash() -> anyhow::Result<Option<(usize, u64)>> {
+fn injected_crash() -> anyhow::Result<Option<InjectedCrash>> {
     let Ok(text) = std::env::var(INJECT_CRASH_VAR) else {
         return Ok(None);
     };
-    let parsed = text
-        .split_once(':')
-        .and_then(|(w, n)| Some((w.trim().parse().ok()?, n.trim().parse().ok()?)));
-    match parsed {
+    match InjectedCrash::parse(&text) {
         Some(x) => {
+            let which = if x.every_process {
+                "every"
+            } else {
+                "the first"
+            };
             tracing::warn!(
-                "{INJECT_CRASH_VAR}={text}: worker {} will crash after {} steps",
-                x.0,
-                x.1
+                "{INJECT_CRASH_VAR}={text}: {which} process of worker {} will crash after {} steps",
+                x.worker,
+                x.after_steps
             );
             Ok(Some(x))
         }
-        None => bail!("{INJECT_CRASH_VAR}={text:?}: expected WORKER:STEPS, e.g. 1:20"),
+        None => bail!(
+            "{INJECT_CRASH_VAR}={text:?}: expected WORKER:STEPS or WORKER:STEPS:every, e.g. 1:20"
+        ),
     }
 }
 

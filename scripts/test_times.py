@@ -48,7 +48,9 @@ def main():
     rows, tests, failed = [], [], []
     for label, exe, cwd in test_binaries():
         start = time.monotonic()
-        run = subprocess.run([exe, "-Z", "unstable-options", "--report-time"],
+        # Examples run by the tests have no libtest harness (no flags).
+        flags = [] if " example " in label else ["-Z", "unstable-options", "--report-time"]
+        run = subprocess.run([exe] + flags,
                              cwd=cwd, env=env, capture_output=True, text=True)
         wall = time.monotonic() - start
         n = 0

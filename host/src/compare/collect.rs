@@ -266,6 +266,8 @@ mod tests {
                 episodes: Some(5),
                 preset: None,
                 sets: vec![],
+                rows: vec![],
+                tables: vec![],
             },
             None,
         )

@@ -479,3 +479,45 @@ fn bad_input_is_refused_clearly_and_overwrites_nothing() {
     // And run-cell on a study that was never planned.
     refused(&run_cell(&empty, "0"), "is not a study folder");
 }
+
+/// A task starts by removing what dead runs left on its node: a dead run
+/// planted by hand (shared-memory file, iceoryx2 root folder, owner file of
+/// an exited process) is gone after one `run-cell`. The tiny study's cells
+/// step their environments in process, so nothing but run-cell's own sweep
+/// can remove it.
+#[test]
+fn run_cell_sweeps_the_leftovers_of_dead_runs_before_it_trains() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("study");
+    let cells = plan(&out);
+    assert!(!cells.is_empty());
+
+    let run = format!("cluster-sweep-{}", std::process::id());
+    let mut exited = Command::new("true").spawn().unwrap();
+    let dead_pid = exited.id();
+    exited.wait().unwrap();
+    abi::runtime_dir::ensure().unwrap();
+    let root = abi::wire::run_root(&run);
+    std::fs::create_dir_all(root.join("nodes")).unwrap();
+    let shm =
+        Path::new(abi::wire::SHM_DIR).join(format!("{}test.dynamic", abi::wire::shm_prefix(&run)));
+    std::fs::write(&shm, b"x").unwrap();
+    let owner = root.with_extension("owner");
+    std::fs::write(&owner, format!("run {run}\npid {dead_pid}\nstart 1\n")).unwrap();
+
+    let o = host(&[
+        "compare".into(),
+        "run-cell".into(),
+        out.display().to_string(),
+        "--index".into(),
+        "0".into(),
+    ]);
+    assert!(o.status.success(), "run-cell failed:\n{}", stderr(&o));
+    assert!(
+        !shm.exists() && !root.exists() && !owner.exists(),
+        "run-cell left the dead run's files: shm {} root {} owner {}",
+        shm.exists(),
+        root.exists(),
+        owner.exists()
+    );
+}

@@ -11,26 +11,15 @@
 //!
 //! Needs the release build of the workspace: `cargo build --release --workspace`.
 
+#[path = "train_support.rs"]
+mod support;
+
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// target/release, the folder above this test's deps/.
-fn release_dir() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    exe.parent().and_then(Path::parent).unwrap().to_path_buf()
-}
-
-fn built(name: &str) -> PathBuf {
-    let path = release_dir().join(name);
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo build --release --workspace` before this test",
-        path.display()
-    );
-    path
-}
+use support::built;
 
 /// The tiny study: 2 objectives x 2 seeds x 15 pistons, 20 episodes of a
 /// tiny network (about 3 s a cell), a checkpoint after every update.
@@ -505,13 +494,7 @@ fn run_cell_sweeps_the_leftovers_of_dead_runs_before_it_trains() {
     let owner = root.with_extension("owner");
     std::fs::write(&owner, format!("run {run}\npid {dead_pid}\nstart 1\n")).unwrap();
 
-    let o = host(&[
-        "compare".into(),
-        "run-cell".into(),
-        out.display().to_string(),
-        "--index".into(),
-        "0".into(),
-    ]);
+    let o = run_cell(&out, "0");
     assert!(o.status.success(), "run-cell failed:\n{}", stderr(&o));
     assert!(
         !shm.exists() && !root.exists() && !owner.exists(),

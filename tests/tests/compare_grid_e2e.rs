@@ -7,23 +7,13 @@
 //!
 //! Needs the release build of the workspace: `cargo build --release --workspace`.
 
-use std::path::{Path, PathBuf};
+#[path = "train_support.rs"]
+mod support;
+
+use std::path::Path;
+
 use std::process::{Command, Output};
-
-fn release_dir() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    exe.parent().and_then(Path::parent).unwrap().to_path_buf()
-}
-
-fn built(name: &str) -> PathBuf {
-    let path = release_dir().join(name);
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo build --release --workspace` before this test",
-        path.display()
-    );
-    path
-}
+use support::built;
 
 /// The grid file: small and quick settings shared, MP-MAPPO's paths per row.
 fn grid_text(mp_paths: u32) -> String {

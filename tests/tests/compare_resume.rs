@@ -239,11 +239,22 @@ fn a_study_grows_by_more_seeds_without_retraining_but_refuses_other_settings() {
         msg.contains("other settings") && msg.contains("--episodes Some(30) instead of Some(20)"),
         "{msg}"
     );
+    // A rebuild of the same objective (other file bytes, the same outputs
+    // on the probe) continues the study without retraining anything...
     let mut rebuilt = synthetic_grid(&[15], &[0, 1], 20);
     rebuilt.objectives[0].sha256 = "f".repeat(64);
+    let none = FakeTrainer::new(usize::MAX);
+    let out = run_study(&dir, rebuilt.clone(), &invocation(), &none, 1, false).unwrap();
+    assert_eq!((out.skipped, out.finished), (6, 0));
+    assert!(none.calls().is_empty(), "{:?}", none.calls());
+    assert_eq!(load(&dir).grid.objectives[0].sha256, "f".repeat(64));
+    // ... but another objective under the same name does not.
+    rebuilt.objectives[0].sha256 = "d".repeat(64);
+    rebuilt.objectives[0].behaviour_sha256 = Some("e".repeat(64));
     let err = run_study(&dir, rebuilt, &invocation(), &FakeTrainer::new(0), 1, false).unwrap_err();
     assert!(
-        format!("{err:#}").contains("plugin good changed since the study began"),
+        format!("{err:#}").contains("plugin good changed since the study began")
+            && format!("{err:#}").contains("its outputs on the probe differ"),
         "{err:#}"
     );
 }

@@ -107,6 +107,7 @@ pub fn plugin(key: &str, params: &[(&str, f64)]) -> PluginRecord {
         given_path: format!("plugins/lib{key}.so"),
         path: PathBuf::from(format!("/nonexistent/lib{key}.so")),
         sha256: format!("{key:0>64}"),
+        behaviour_sha256: Some(format!("{key:b>64}")),
         params: params
             .iter()
             .map(|(n, d)| ParamRecord {

@@ -255,6 +255,7 @@ mod tests {
             given_path: "libppo.so".into(),
             path: "/p/libppo.so".into(),
             sha256: "00".into(),
+            behaviour_sha256: None,
             params: vec![],
         };
         Study::new(

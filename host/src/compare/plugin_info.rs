@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::Context;
 
 use super::study::{ParamRecord, ParamValue, PluginRecord, file_safe};
-use crate::objective::{Objective, plot_objectives};
+use crate::objective::{Objective, behaviour_sha256, plot_objectives};
 
 /// Loads the plugin at `path` (absolute) and describes it; `given` is the
 /// path as the user wrote it.
@@ -20,6 +20,7 @@ pub fn describe(path: &Path, given: &str) -> anyhow::Result<PluginRecord> {
         given_path: given.to_string(),
         path: path.to_path_buf(),
         sha256: objective.sha256(),
+        behaviour_sha256: Some(behaviour_sha256(&objective)),
         params: objective
             .params()
             .iter()
@@ -62,9 +63,9 @@ pub fn plot_objective_curves(
                 plugin.path.display()
             )
         })?;
-        if objective.sha256() != plugin.sha256 {
+        if !is_recorded_objective(&objective, plugin) {
             anyhow::bail!(
-                "plugin {} at {} changed since the study ran (sha256 differs); its curves would not be the trained objective's",
+                "plugin {} at {} changed since the study ran (its file and its outputs differ from the recorded build's); its curves would not be the trained objective's",
                 plugin.key,
                 plugin.path.display()
             );
@@ -74,4 +75,14 @@ pub fn plot_objective_curves(
     }
     let refs: Vec<(&Objective, Vec<f64>)> = loaded.iter().map(|(o, v)| (o, v.clone())).collect();
     plot_objectives(&refs, stem)
+}
+
+/// Whether the loaded `objective` is the one `plugin` records: the same
+/// file, or a rebuild that computes the same numbers.
+pub fn is_recorded_objective(objective: &Objective, plugin: &PluginRecord) -> bool {
+    objective.sha256() == plugin.sha256
+        || plugin
+            .behaviour_sha256
+            .as_ref()
+            .is_some_and(|b| *b == behaviour_sha256(objective))
 }

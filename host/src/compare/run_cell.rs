@@ -25,9 +25,11 @@ use serde::{Deserialize, Serialize};
 use super::cli::file_sha256;
 use super::metrics::finished_summary;
 use super::plan::{PLAN_FILE, read_plan, write_atomically};
+use super::plugin_info::is_recorded_objective;
 use super::runner::{CellJob, trainer_args};
 use super::study::{Cell, LOGS_DIR, Study, unix_now};
 use crate::lock::{DirLock, LOCK_FILE, host_name};
+use crate::objective::Objective;
 use crate::train::cli::TrainArgs;
 
 /// Folder of the cells' claims inside the study folder.
@@ -260,13 +262,20 @@ fn check_builds(study: &Study, cell: &Cell) -> anyhow::Result<()> {
     };
     match file_sha256(&plugin.path) {
         Some(sha) if sha == plugin.sha256 => Ok(()),
-        Some(sha) => bail!(
-            "the plugin {} (sha256 {}) is not the build the study was planned with (sha256 {}): \
-             restore that build on this machine or plan a new study",
-            plugin.path.display(),
-            short(&sha),
-            short(&plugin.sha256)
-        ),
+        Some(sha) => {
+            let rebuilt_same = Objective::load(&plugin.path)
+                .is_ok_and(|objective| is_recorded_objective(&objective, plugin));
+            if rebuilt_same {
+                return Ok(());
+            }
+            bail!(
+                "the plugin {} (sha256 {}) is not the build the study was planned with (sha256 {}), \
+                 and its outputs differ from that build's: restore that build on this machine or plan a new study",
+                plugin.path.display(),
+                short(&sha),
+                short(&plugin.sha256)
+            )
+        }
         None => bail!(
             "cannot read the plugin {} on {}: every machine needs it at that path (a shared folder)",
             plugin.path.display(),

@@ -392,17 +392,23 @@ fn worker(
 }
 
 /// Whether a study made for `existing` can continue as `requested`: the same
-/// training settings (episodes, preset, `--set` overrides) and the same build
-/// of every plugin both name. Objectives, parameter values, piston counts and
+/// training settings (episodes, preset, `--set` overrides) and the same
+/// objective for every plugin both name (the same file, or a rebuild with
+/// the same outputs: [`PluginRecord::same_objective`]). Objectives, parameter values, piston counts and
 /// seeds may change: a study grows by adding seeds, say, without retraining.
 fn check_compatible(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Result<()> {
     let mut diffs = Vec::new();
     for old in &existing.objectives {
         if let Some(new) = requested.objectives.iter().find(|p| p.key == old.key)
-            && new.sha256 != old.sha256
+            && !old.same_objective(new)
         {
+            let why = if old.behaviour_sha256.is_some() {
+                "its outputs on the probe differ"
+            } else {
+                "the study predates output fingerprints, so only the file could be compared"
+            };
             diffs.push(format!(
-                "plugin {} changed since the study began (sha256 {} then, {} now)",
+                "plugin {} changed since the study began (file sha256 {} then, {} now; {why})",
                 old.key,
                 &old.sha256[..old.sha256.len().min(16)],
                 &new.sha256[..new.sha256.len().min(16)]

@@ -41,11 +41,25 @@ pub struct PluginRecord {
     pub given_path: String,
     /// Absolute path, passed to the trainer.
     pub path: PathBuf,
+    /// SHA-256 of the library file.
     pub sha256: String,
+    /// SHA-256 of what the plugin computes on a fixed probe
+    /// ([`crate::objective::behaviour_sha256`]): the same for a rebuild of
+    /// the same objective in another checkout, whose file bytes differ.
+    /// Absent in studies made before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub behaviour_sha256: Option<String>,
     pub params: Vec<ParamRecord>,
 }
 
 impl PluginRecord {
+    /// Whether `other` is this plugin's objective: the same file, or a
+    /// build whose outputs on the probe are bit for bit the same.
+    pub fn same_objective(&self, other: &PluginRecord) -> bool {
+        self.sha256 == other.sha256
+            || matches!((&self.behaviour_sha256, &other.behaviour_sha256), (Some(a), Some(b)) if a == b)
+    }
+
     pub fn has_param(&self, name: &str) -> bool {
         self.params.iter().any(|p| p.name == name)
     }
@@ -480,6 +494,7 @@ mod tests {
             given_path: format!("lib{key}.so"),
             path: PathBuf::from(format!("/p/lib{key}.so")),
             sha256: "00".into(),
+            behaviour_sha256: None,
             params: params
                 .iter()
                 .map(|n| ParamRecord {

@@ -55,20 +55,21 @@ pub fn run_checks(objective: &Objective) -> Vec<CheckOutcome> {
 /// A human description of the plugin (the descriptor).
 pub fn describe(objective: &Objective) -> String {
     format!(
-        "plugin      {}\nname        {}\nversion     {}\nabi         {}.{}\nsha256      {}\ndescription {}\nparameters\n{}",
+        "plugin      {}\nname        {}\nversion     {}\nabi         {}.{}\nsha256      {}\noutputs     {} (sha256 of its outputs on a fixed probe: equal for a rebuild of the same objective)\ndescription {}\nparameters\n{}",
         objective.path().display(),
         objective.name(),
         objective.version(),
         ffi::ABI_MAJOR,
         objective.abi_minor(),
         objective.sha256(),
+        super::behaviour_sha256(objective),
         objective.description(),
         table_text(objective.params())
     )
 }
 
 /// The defaults, each parameter at each of its extremes, and all at once.
-fn parameter_sets(objective: &Objective) -> Vec<Vec<f64>> {
+pub(super) fn parameter_sets(objective: &Objective) -> Vec<Vec<f64>> {
     let defaults: Vec<f64> = objective.params().iter().map(|p| p.default).collect();
     let mut sets = vec![defaults.clone()];
     let extremes: Vec<(f64, f64)> = objective.params().iter().map(|p| p.extremes()).collect();

@@ -9,6 +9,7 @@ pub mod bench;
 pub mod check;
 pub mod cli;
 mod eval;
+mod fingerprint;
 pub mod install;
 mod loader;
 pub mod locate;
@@ -16,6 +17,7 @@ mod params;
 mod plot;
 
 pub use eval::{EvalError, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
+pub use fingerprint::behaviour_sha256;
 pub use loader::{LoadError, Objective};
 pub use params::{ParamError, ParamSpec, parse_override, table_text};
 pub use plot::plot_objectives;

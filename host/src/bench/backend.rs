@@ -6,9 +6,9 @@
 //! is one `update::update` pass over exactly one minibatch (forward, the
 //! inline PPO objective, backward, global-norm clipping, Adam), an inference
 //! is `rollout::infer` on a batch of the rollout's size. Repeats interleave the
-//! backends (backend A, backend B, A, B, ...), so that a change in the
-//! machine's load hits all of them alike; the medians are reported with their
-//! ratio to flex.
+//! backends and the workloads (every workload on every backend once, then
+//! again, ...), so that a change in the machine's load hits all of them
+//! alike; the medians are reported with their ratio to flex.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -22,7 +22,7 @@ use rand_pcg::Pcg64;
 
 use crate::train::config::{ModelKind, Preset, TanhImpl, TrainConfig};
 use crate::train::device::{self, Backend};
-use crate::train::model::ActorCritic;
+use crate::train::model::{ActorCritic, PoolOrder};
 use crate::train::objective::InlinePpoClip;
 use crate::train::rollout::{ObsRows, infer};
 use crate::train::update::{Batch, UpdateArgs, UpdateTiming, update};
@@ -59,6 +59,8 @@ struct Workload {
     config: TrainConfig,
     work: Work,
     batch: usize,
+    /// The CNN's ReLU/max-pool order (the same function either way).
+    pool_order: PoolOrder,
 }
 
 fn workloads(with_cnn: bool) -> Vec<Workload> {
@@ -79,13 +81,20 @@ fn workloads(with_cnn: bool) -> Vec<Workload> {
         (cpu_libm.clone(), Work::Train, cpu.ppo.minibatch_size),
         (cpu.clone(), Work::Infer, infer_cpu),
         (cpu_libm, Work::Infer, infer_cpu),
-    ];
+    ]
+    .into_iter()
+    .map(|(c, w, b)| (c, w, b, PoolOrder::default()))
+    .collect::<Vec<_>>();
     if with_cnn {
-        out.push((paper.clone(), Work::Train, paper.ppo.minibatch_size));
-        out.push((paper, Work::Infer, infer_paper));
+        // The CNN in its order and in the other, which computes the same
+        // numbers: the gain of pooling before the ReLU.
+        for order in [PoolOrder::PoolThenRelu, PoolOrder::ReluThenPool] {
+            out.push((paper.clone(), Work::Train, paper.ppo.minibatch_size, order));
+            out.push((paper.clone(), Work::Infer, infer_paper, order));
+        }
     }
     out.into_iter()
-        .map(|(config, work, batch)| {
+        .map(|(config, work, batch, pool_order)| {
             let net = match config.model_kind() {
                 ModelKind::Cnn => "CNN",
                 _ => "MLP",
@@ -95,7 +104,10 @@ fn workloads(with_cnn: bool) -> Vec<Workload> {
                 Work::Infer => "inference",
             };
             let tanh = match (config.model_kind(), config.model.tanh) {
-                (ModelKind::Cnn, _) => "",
+                (ModelKind::Cnn, _) => match pool_order {
+                    PoolOrder::PoolThenRelu => ", max-pool then ReLU",
+                    PoolOrder::ReluThenPool => ", ReLU then max-pool",
+                },
                 (_, TanhImpl::Sigmoid) => ", sigmoid tanh",
                 (_, TanhImpl::Libm) => ", libm tanh",
             };
@@ -104,6 +116,7 @@ fn workloads(with_cnn: bool) -> Vec<Workload> {
                 config,
                 work,
                 batch,
+                pool_order,
             }
         })
         .collect()
@@ -154,13 +167,16 @@ impl Subject {
     fn new(backend: Backend, w: &Workload, obs_len: usize) -> anyhow::Result<Self> {
         let dev = backend.train_device()?;
         let mut rng = Pcg64::seed_from_u64(7);
-        let model = ActorCritic::new(
+        let model = match ActorCritic::new(
             w.config.model_kind(),
             &w.config.model,
             obs_len,
             &mut rng,
             &dev,
-        );
+        ) {
+            ActorCritic::Cnn(cnn) => ActorCritic::Cnn(cnn.with_pool_order(w.pool_order)),
+            mlp => mlp,
+        };
         let optim = AdamConfig::new()
             .with_epsilon(w.config.ppo.adam_eps as f32)
             .init();
@@ -269,26 +285,48 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         println!("\n| workload |{head}{ratios}");
         println!("|---|{}", "---|".repeat(backends.len() + others.count()));
     }
-    let mut report = Vec::new();
-    for w in workloads(!args.no_cnn) {
-        let obs_len = w.config.env.obs_layout().shape.iter().product();
-        let mut rng = Pcg64::seed_from_u64(11);
-        let samples = Samples::new(obs_len, w.batch, &mut rng);
-        let mut subjects = backends
-            .iter()
-            .map(|&b| Subject::new(b, &w, obs_len))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        let mut times = vec![Vec::with_capacity(args.repeats); subjects.len()];
-        for rep in 0..=args.repeats {
-            for (k, subject) in subjects.iter_mut().enumerate() {
+    // Every workload's subjects first, then the repeats with the workloads
+    // interleaved too (A1 B1 C1 ..., A2 B2 C2 ...): two workloads that are
+    // compared (the tanh forms, the pool orders) meet the same load.
+    struct Bench {
+        w: Workload,
+        samples: Samples,
+        subjects: Vec<Subject>,
+        times: Vec<Vec<f64>>,
+    }
+    let mut rng = Pcg64::seed_from_u64(11);
+    let mut benches = workloads(!args.no_cnn)
+        .into_iter()
+        .map(|w| {
+            let obs_len = w.config.env.obs_layout().shape.iter().product();
+            let samples = Samples::new(obs_len, w.batch, &mut rng);
+            let subjects = backends
+                .iter()
+                .map(|&b| Subject::new(b, &w, obs_len))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let times = vec![Vec::with_capacity(args.repeats); subjects.len()];
+            Ok(Bench {
+                w,
+                samples,
+                subjects,
+                times,
+            })
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    for rep in 0..=args.repeats {
+        for b in &mut benches {
+            for (k, subject) in b.subjects.iter_mut().enumerate() {
                 let seconds = subject
-                    .run(&w, &samples, &mut rng)
-                    .with_context(|| format!("{} on {}", w.label, subject.backend.name()))?;
+                    .run(&b.w, &b.samples, &mut rng)
+                    .with_context(|| format!("{} on {}", b.w.label, subject.backend.name()))?;
                 if rep > 0 {
-                    times[k].push(seconds);
+                    b.times[k].push(seconds);
                 }
             }
         }
+    }
+    let mut report = Vec::new();
+    for Bench { w, times, .. } in &benches {
         let medians: Vec<f64> = times.iter().map(|t| median(t)).collect();
         let flex = backends
             .iter()

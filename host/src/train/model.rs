@@ -58,6 +58,23 @@ pub struct Cnn {
     fc: Linear,
     actor: Linear,
     critic: Linear,
+    #[module(skip)]
+    order: PoolOrder,
+}
+
+/// Where the CNN's ReLU sits relative to each 2x2 max-pool. Both orders are
+/// the same function with the same gradients, bit for bit: max and ReLU are
+/// both monotone, so relu(max v) = max(relu v) exactly, and the gradient
+/// reaches the same element of each window (the first maximum) or, where
+/// the window's maximum is <= 0, is zero either way. Pooling first applies
+/// the ReLU (forward and backward) to a quarter of the elements; the other
+/// order is kept for the benchmark that measures the difference
+/// (`host bench backend`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PoolOrder {
+    #[default]
+    PoolThenRelu,
+    ReluThenPool,
 }
 
 // The CNN variant is larger; there is one network per trainer, so boxing
@@ -193,15 +210,30 @@ impl Cnn {
             fc,
             actor,
             critic,
+            order: PoolOrder::default(),
+        }
+    }
+
+    /// The same network with ReLU and max-pool in `order`.
+    pub(crate) fn with_pool_order(mut self, order: PoolOrder) -> Cnn {
+        self.order = order;
+        self
+    }
+
+    /// ReLU and 2x2 max-pool of one convolution's output, in `self.order`.
+    fn relu_pool(&self, x: Tensor<4>) -> Tensor<4> {
+        match self.order {
+            PoolOrder::PoolThenRelu => relu(self.pool.forward(x)),
+            PoolOrder::ReluThenPool => self.pool.forward(relu(x)),
         }
     }
 
     fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
         let n = obs.dims()[0];
         let x: Tensor<4> = obs.reshape([n, CNN_INPUT[0], CNN_INPUT[1], CNN_INPUT[2]]);
-        let x = self.pool.forward(relu(self.c1.forward(x)));
-        let x = self.pool.forward(relu(self.c2.forward(x)));
-        let x = self.pool.forward(relu(self.c3.forward(x)));
+        let x = self.relu_pool(self.c1.forward(x));
+        let x = self.relu_pool(self.c2.forward(x));
+        let x = self.relu_pool(self.c3.forward(x));
         let h = relu(self.fc.forward(x.flatten::<2>(1, 3)));
         (
             self.actor.forward(h.clone()),
@@ -394,6 +426,65 @@ mod tests {
         };
         assert_eq!(out(1), out(1));
         assert_ne!(out(1), out(2));
+    }
+
+    /// Every parameter's gradient, in visiting order.
+    fn param_grads(m: &Cnn, grads: &burn::optim::GradientsParams) -> Vec<Vec<f32>> {
+        struct G<'a>(&'a burn::optim::GradientsParams, Vec<Vec<f32>>);
+        impl burn::module::ModuleVisitor for G<'_> {
+            fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+                let g = self
+                    .0
+                    .get::<D>(p.id)
+                    .expect("every parameter has a gradient");
+                self.1.push(g.into_data().try_into_vec::<f32>().unwrap());
+            }
+        }
+        let mut v = G(grads, Vec::new());
+        m.visit(&mut v);
+        v.1
+    }
+
+    #[test]
+    fn pooling_before_relu_is_the_same_network_bit_for_bit() {
+        let dev = Device::flex().autodiff();
+        let cfg = super::super::config::TrainConfig::default().model;
+        let ActorCritic::Cnn(first) =
+            ActorCritic::new(ModelKind::Cnn, &cfg, 0, &mut Pcg64::seed_from_u64(3), &dev)
+        else {
+            panic!("asked for the CNN");
+        };
+        let len: usize = CNN_INPUT.iter().product();
+        // Three random observations and an all-zero one, whose windows are
+        // ties of equal values everywhere.
+        let mut rng = Pcg64::seed_from_u64(4);
+        let mut xs: Vec<f32> = (0..3 * len)
+            .map(|_| rand::Rng::random_range(&mut rng, 0.0..1.0))
+            .collect();
+        xs.extend(std::iter::repeat_n(0.0, len));
+        let run = |order: PoolOrder| {
+            let net = first.clone().with_pool_order(order);
+            let obs = Tensor::<2>::from_data(TensorData::new(xs.clone(), [4, len]), &dev);
+            let (logits, values) = net.forward(obs);
+            let loss = logits.clone().sum() + values.clone().mul_scalar(0.7).sum();
+            let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &net);
+            let host = |t: Tensor<2>| t.into_data().try_into_vec::<f32>().unwrap();
+            (
+                host(logits),
+                host(values.reshape([4, 1])),
+                param_grads(&net, &grads),
+            )
+        };
+        let (l_pool, v_pool, g_pool) = run(PoolOrder::PoolThenRelu);
+        let (l_relu, v_relu, g_relu) = run(PoolOrder::ReluThenPool);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&l_pool), bits(&l_relu), "logits");
+        assert_eq!(bits(&v_pool), bits(&v_relu), "values");
+        assert_eq!(g_pool.len(), g_relu.len());
+        for (k, (a, b)) in g_pool.iter().zip(&g_relu).enumerate() {
+            assert!(a.iter().any(|&x| x != 0.0), "parameter {k} got no gradient");
+            assert_eq!(bits(a), bits(b), "gradient of parameter {k}");
+        }
     }
 
     #[test]

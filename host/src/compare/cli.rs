@@ -424,12 +424,7 @@ pub fn parse_sweep(text: &str) -> anyhow::Result<ParamSweep> {
 pub fn file_sha256(path: &Path) -> Option<String> {
     use sha2::{Digest, Sha256};
     let bytes = std::fs::read(path).ok()?;
-    Some(
-        Sha256::digest(&bytes)
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect(),
-    )
+    Some(crate::objective::hex(&Sha256::digest(&bytes)))
 }
 
 /// The checkout's commit (with `-dirty` if tracked files changed), if `cwd`

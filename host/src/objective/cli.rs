@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
-use super::{Objective, check, parse_override, plot_objectives};
+use super::{Objective, Outputs, check, parse_override, plot_objectives};
 
 #[derive(clap::Subcommand)]
 pub enum ObjectiveCmd {
@@ -106,22 +106,18 @@ fn run_eval(objective: &Objective, overrides: &[String]) -> anyhow::Result<ExitC
         }
     }
     let n = ratio.len();
-    let (mut loss, mut dloss, mut active) = (vec![0.0; n], vec![0.0; n], vec![0u8; n]);
-    objective.eval(
-        &ratio,
-        &adv,
-        &params,
-        &mut loss,
-        &mut dloss,
-        Some(&mut active),
-    )?;
+    let Outputs {
+        loss,
+        dloss_dr,
+        active,
+    } = objective.eval_outputs(&ratio, &adv, &params)?;
     let mut out = BufWriter::new(std::io::stdout().lock());
     writeln!(out, "r,A,L,dLdr,active")?;
     for i in 0..n {
         writeln!(
             out,
             "{},{},{},{},{}",
-            ratio[i], adv[i], loss[i], dloss[i], active[i]
+            ratio[i], adv[i], loss[i], dloss_dr[i], active[i]
         )?;
     }
     out.flush()?;

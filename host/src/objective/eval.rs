@@ -66,6 +66,14 @@ pub enum EvalError {
     },
 }
 
+/// Everything a plugin wrote for a set of samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outputs {
+    pub loss: Vec<f32>,
+    pub dloss_dr: Vec<f32>,
+    pub active: Vec<u8>,
+}
+
 /// What one raw call returned.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawOutcome {
@@ -133,6 +141,30 @@ impl Objective {
             });
         }
         Ok(())
+    }
+
+    /// [`Objective::eval`] into new buffers, the active-clip flag included.
+    pub fn eval_outputs(
+        &self,
+        ratio: &[f32],
+        adv: &[f32],
+        params: &[f64],
+    ) -> Result<Outputs, EvalError> {
+        let n = ratio.len();
+        let mut out = Outputs {
+            loss: vec![0.0; n],
+            dloss_dr: vec![0.0; n],
+            active: vec![0; n],
+        };
+        self.eval(
+            ratio,
+            adv,
+            params,
+            &mut out.loss,
+            &mut out.dloss_dr,
+            Some(&mut out.active),
+        )?;
+        Ok(out)
     }
 
     /// Calls the plugin's `eval` as is: no parameter checks, no pre-fill, no

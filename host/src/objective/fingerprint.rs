@@ -20,8 +20,8 @@
 
 use sha2::{Digest, Sha256};
 
-use super::Objective;
 use super::check::parameter_sets;
+use super::{Objective, hex};
 
 const ADVANTAGES: [f32; 7] = [-2.5, -1.0, -0.25, 0.0, 0.25, 1.0, 2.5];
 
@@ -45,27 +45,18 @@ pub fn behaviour_sha256(objective: &Objective) -> String {
             hash.update(v.to_le_bytes());
         }
         let (ratio, adv) = probe_samples(&params);
-        let n = ratio.len();
-        let (mut loss, mut dloss, mut active) = (vec![0f32; n], vec![0f32; n], vec![0u8; n]);
-        match objective.eval(
-            &ratio,
-            &adv,
-            &params,
-            &mut loss,
-            &mut dloss,
-            Some(&mut active),
-        ) {
-            Ok(()) => {
-                for i in 0..n {
-                    hash.update(loss[i].to_le_bytes());
-                    hash.update(dloss[i].to_le_bytes());
-                    hash.update([active[i]]);
+        match objective.eval_outputs(&ratio, &adv, &params) {
+            Ok(out) => {
+                for i in 0..ratio.len() {
+                    hash.update(out.loss[i].to_le_bytes());
+                    hash.update(out.dloss_dr[i].to_le_bytes());
+                    hash.update([out.active[i]]);
                 }
             }
             Err(e) => hash.update(format!("refused: {e}").as_bytes()),
         }
     }
-    hash.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    hex(&hash.finalize())
 }
 
 /// Every (ratio, advantage) pair of the probe for one parameter set.

@@ -383,7 +383,8 @@ fn read_params(path: &Path, desc: &ObjectiveDescriptor) -> Result<Vec<ParamSpec>
     Ok(specs)
 }
 
-fn hex(bytes: &[u8]) -> String {
+/// Lower-case hex of `bytes` (how hashes are written).
+pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 

@@ -16,8 +16,8 @@ pub mod locate;
 mod params;
 mod plot;
 
-pub use eval::{EvalError, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
+pub use eval::{EvalError, Outputs, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
 pub use fingerprint::behaviour_sha256;
-pub use loader::{LoadError, Objective};
+pub use loader::{LoadError, Objective, hex};
 pub use params::{ParamError, ParamSpec, parse_override, table_text};
 pub use plot::plot_objectives;

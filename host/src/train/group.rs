@@ -25,14 +25,14 @@ use super::config::{ModelKind, TrainConfig};
 use super::group_loss::GroupError;
 use super::group_model::{self, GroupMlp, param_ids};
 use super::group_optim;
-use super::group_update::{GroupArgs, SeedBatch, group_update};
+use super::group_update::{SeedBatch, group_update};
 use super::model::ActorCritic;
 use super::paths::{Learner, update_stream};
 use super::rollout::RolloutBuffer;
 use super::session::Session;
 use super::setup::{RNG_UPDATE, fresh_optim, interrupted, rng_for};
 use super::trainer::{Outcome, RunTiming, TrainRequest, TrainResult, advantages};
-use super::update::{Batch, UpdateStats, UpdateTiming};
+use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming};
 
 /// How one seed of a group ended.
 pub struct MemberOutcome {
@@ -273,7 +273,7 @@ fn try_update(
                 seed: m.req.config.seed,
             })
             .collect();
-        let args = GroupArgs {
+        let args = UpdateArgs {
             objective: first.req.objective,
             cfg: &cfg.ppo,
             dev: &dev,

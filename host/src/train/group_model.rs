@@ -16,7 +16,7 @@ use burn::nn::Linear;
 use burn::tensor::Tensor;
 
 use super::config::TanhImpl;
-use super::model::{ActorCritic, Mlp, tanh_of};
+use super::model::{ActorCritic, Mlp, Towers, split_towers};
 
 /// A linear layer per seed: `weight` `[S, d_in, d_out]`, `bias` `[S, 1, d_out]`.
 #[derive(Module, Debug)]
@@ -95,18 +95,17 @@ impl GroupMlp {
     /// `obs` `[S, n, obs_len]`; returns logits `[S, n, 3]` and values `[S, n]`.
     pub fn forward(&self, obs: Tensor<3>) -> (Tensor<3>, Tensor<2>) {
         let [s, n, _] = obs.dims();
-        let mut a = obs.clone();
-        for layer in &self.actor {
-            a = tanh_of(layer.forward(a), self.tanh);
+        let (logits, value) = self.towers().forward(obs, self.tanh, GroupLinear::forward);
+        (logits, value.reshape([s, n]))
+    }
+
+    fn towers(&self) -> Towers<'_, GroupLinear> {
+        Towers {
+            actor: &self.actor,
+            actor_head: &self.actor_head,
+            critic: &self.critic,
+            critic_head: &self.critic_head,
         }
-        let mut c = obs;
-        for layer in &self.critic {
-            c = tanh_of(layer.forward(c), self.tanh);
-        }
-        (
-            self.actor_head.forward(a),
-            self.critic_head.forward(c).reshape([s, n]),
-        )
     }
 
     /// Seeds in the group.
@@ -145,12 +144,9 @@ pub fn stack(models: &[&ActorCritic]) -> anyhow::Result<GroupMlp> {
         let layers: Vec<&Linear> = mlps.iter().map(|m| m.layers()[i]).collect();
         group.push(GroupLinear::stack(&layers)?);
     }
-    let depth = (n_layers - 2) / 2;
-    let mut critic = group.split_off(depth + 1);
-    let critic_head = critic.pop().expect("two heads");
-    let actor_head = group.pop().expect("two heads");
+    let (actor, actor_head, critic, critic_head) = split_towers(group, first.depth());
     Ok(GroupMlp {
-        actor: group,
+        actor,
         actor_head,
         critic,
         critic_head,
@@ -161,7 +157,7 @@ pub fn stack(models: &[&ActorCritic]) -> anyhow::Result<GroupMlp> {
 /// The seeds' networks with the group's values; `own` (seed order) gives
 /// each its structure and parameter ids.
 pub fn unstack(group: &GroupMlp, own: &[&ActorCritic]) -> anyhow::Result<Vec<ActorCritic>> {
-    let layers = group_layers(group);
+    let layers = group.towers().layers();
     own.iter()
         .enumerate()
         .map(|(s, model)| {
@@ -175,14 +171,6 @@ pub fn unstack(group: &GroupMlp, own: &[&ActorCritic]) -> anyhow::Result<Vec<Act
             Ok(ActorCritic::Mlp(m.with_layers(seeds)))
         })
         .collect()
-}
-
-fn group_layers(g: &GroupMlp) -> Vec<&GroupLinear> {
-    let mut out: Vec<&GroupLinear> = g.actor.iter().collect();
-    out.push(&g.actor_head);
-    out.extend(g.critic.iter());
-    out.push(&g.critic_head);
-    out
 }
 
 /// The float parameter ids of a module in visiting order, with their shapes.

@@ -7,17 +7,17 @@
 
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand_pcg::Pcg64;
 
-use super::config::PpoConfig;
 use super::error::StepError;
 use super::fault_injection;
 use super::group_loss::{GroupError, LossArgs, group_loss};
 use super::group_model::GroupMlp;
-use super::objective::ClipObjective;
-use super::update::{Batch, MinibatchStats, UpdateStats, UpdateTiming, accumulate, gather};
+use super::update::{
+    Batch, MinibatchStats, UpdateArgs, UpdateStats, UpdateTiming, accumulate, gather,
+};
 
 /// One seed's part of a group update.
 pub struct SeedBatch<'a> {
@@ -25,15 +25,6 @@ pub struct SeedBatch<'a> {
     /// Its shuffling stream (a single run's for that seed and update).
     pub rng: Pcg64,
     pub seed: u64,
-}
-
-/// What a group update learns with.
-pub struct GroupArgs<'a> {
-    pub objective: &'a dyn ClipObjective,
-    pub cfg: &'a PpoConfig,
-    pub dev: &'a Device,
-    /// The update's number (1 for the first), for messages.
-    pub index: u64,
 }
 
 /// Per seed, the running sums of an update's statistics.
@@ -50,7 +41,7 @@ pub fn group_update(
     mut model: GroupMlp,
     optim: &mut ModuleOptimizer,
     seeds: &mut [SeedBatch],
-    args: &GroupArgs,
+    args: &UpdateArgs,
     timing: &mut UpdateTiming,
 ) -> Result<(GroupMlp, Vec<UpdateStats>), GroupError> {
     fault_injection::enter_update(args.index);
@@ -258,6 +249,7 @@ mod tests {
     use super::super::setup::{RNG_INIT, RNG_UPDATE, fresh_model_from, fresh_optim, rng_for};
     use super::super::update::update;
     use super::*;
+    use burn::tensor::Device;
     use rand::{Rng, SeedableRng};
 
     const N: usize = 64;
@@ -294,18 +286,26 @@ mod tests {
         }
     }
 
-    fn with_batch<R>(d: &Data, f: impl FnOnce(Batch) -> R) -> R {
-        let obs =
-            |i: usize, out: &mut Vec<f32>| out.extend_from_slice(&d.obs[i * OBS..(i + 1) * OBS]);
-        f(Batch {
-            obs: &obs,
+    /// `d`'s observation rows, for [`Batch::obs`].
+    fn obs_rows(d: &Data) -> impl Fn(usize, &mut Vec<f32>) + '_ {
+        move |i: usize, out: &mut Vec<f32>| out.extend_from_slice(&d.obs[i * OBS..(i + 1) * OBS])
+    }
+
+    fn batch<'a>(d: &'a Data, obs: &'a dyn Fn(usize, &mut Vec<f32>)) -> Batch<'a> {
+        Batch {
+            obs,
             obs_len: OBS,
             actions: &d.actions,
             logp: &d.logp,
             adv: &d.adv,
             values: &d.values,
             targets: &d.targets,
-        })
+        }
+    }
+
+    fn with_batch<R>(d: &Data, f: impl FnOnce(Batch) -> R) -> R {
+        let obs = obs_rows(d);
+        f(batch(d, &obs))
     }
 
     fn config() -> TrainConfig {
@@ -385,33 +385,18 @@ mod tests {
                 .map(|(l, i)| (&l.1, i.as_slice()))
                 .collect();
             let mut optim = group_optim::stack(&optims, &gids, fresh_optim(cfg)).unwrap();
-            let obs_fns: Vec<_> = ds
-                .iter()
-                .map(|d| {
-                    move |i: usize, o: &mut Vec<f32>| {
-                        o.extend_from_slice(&d.obs[i * OBS..(i + 1) * OBS])
-                    }
-                })
-                .collect();
+            let obs_fns: Vec<_> = ds.iter().map(obs_rows).collect();
             let mut batches: Vec<SeedBatch> = ds
                 .iter()
                 .zip(&obs_fns)
                 .zip(seeds)
                 .map(|((d, f), &seed)| SeedBatch {
-                    batch: Batch {
-                        obs: f,
-                        obs_len: OBS,
-                        actions: &d.actions,
-                        logp: &d.logp,
-                        adv: &d.adv,
-                        values: &d.values,
-                        targets: &d.targets,
-                    },
+                    batch: batch(d, f),
                     rng: rng_for(seed, RNG_UPDATE, u),
                     seed,
                 })
                 .collect();
-            let args = GroupArgs {
+            let args = UpdateArgs {
                 objective: &objective,
                 cfg: &cfg.ppo,
                 dev: &dev,

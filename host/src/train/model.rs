@@ -146,47 +146,95 @@ impl Mlp {
 
     fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
         let n = obs.dims()[0];
-        let mut a = obs.clone();
-        for layer in &self.actor {
-            a = tanh_of(layer.forward(a), self.tanh);
-        }
-        let mut c = obs;
-        for layer in &self.critic {
-            c = tanh_of(layer.forward(c), self.tanh);
-        }
-        (
-            self.actor_head.forward(a),
-            self.critic_head.forward(c).reshape([n]),
-        )
+        let (logits, value) = self.towers().forward(obs, self.tanh, |l, x| l.forward(x));
+        (logits, value.reshape([n]))
     }
+}
+
+/// The layers of an MLP's separate actor and critic torsos and their heads,
+/// for any layer type: a seed's [`Linear`] on `[n, d]` or a seed group's
+/// batched layer on `[S, n, d]` (`super::group_model`), so both networks
+/// are one function.
+pub(crate) struct Towers<'a, L> {
+    pub actor: &'a [L],
+    pub actor_head: &'a L,
+    pub critic: &'a [L],
+    pub critic_head: &'a L,
+}
+
+impl<'a, L> Towers<'a, L> {
+    /// Logits and the critic's output (last axis of size 1), each torso
+    /// layer followed by tanh; `apply` runs one layer.
+    pub fn forward<const D: usize>(
+        &self,
+        obs: Tensor<D>,
+        tanh: TanhImpl,
+        apply: impl Fn(&L, Tensor<D>) -> Tensor<D>,
+    ) -> (Tensor<D>, Tensor<D>) {
+        let torso = |layers: &[L], mut x: Tensor<D>| {
+            for layer in layers {
+                x = tanh_of(apply(layer, x), tanh);
+            }
+            x
+        };
+        let a = torso(self.actor, obs.clone());
+        let c = torso(self.critic, obs);
+        (apply(self.actor_head, a), apply(self.critic_head, c))
+    }
+
+    /// The layers in visiting order: actor torso, actor head, critic torso,
+    /// critic head.
+    pub fn layers(&self) -> Vec<&'a L> {
+        let mut out: Vec<&'a L> = self.actor.iter().collect();
+        out.push(self.actor_head);
+        out.extend(self.critic.iter());
+        out.push(self.critic_head);
+        out
+    }
+}
+
+/// Layers in [`Towers::layers`]'s order back into (actor torso, actor head,
+/// critic torso, critic head), for torsos of `depth` layers each.
+pub(crate) fn split_towers<L>(mut layers: Vec<L>, depth: usize) -> (Vec<L>, L, Vec<L>, L) {
+    assert_eq!(layers.len(), 2 * depth + 2, "internal: layer count");
+    let mut critic = layers.split_off(depth + 1);
+    let critic_head = critic.pop().expect("counted above");
+    let actor_head = layers.pop().expect("counted above");
+    (layers, actor_head, critic, critic_head)
 }
 
 impl Mlp {
     /// The layers in visiting order (actor torso, actor head, critic torso,
     /// critic head): what a seed group stacks (`super::group_model`).
     pub(crate) fn layers(&self) -> Vec<&Linear> {
-        let mut out: Vec<&Linear> = self.actor.iter().collect();
-        out.push(&self.actor_head);
-        out.extend(self.critic.iter());
-        out.push(&self.critic_head);
-        out
+        self.towers().layers()
+    }
+
+    fn towers(&self) -> Towers<'_, Linear> {
+        Towers {
+            actor: &self.actor,
+            actor_head: &self.actor_head,
+            critic: &self.critic,
+            critic_head: &self.critic_head,
+        }
     }
 
     /// The same network with `layers` (in [`Mlp::layers`]'s order, as many
     /// as it has) in place of its own.
-    pub(crate) fn with_layers(&self, mut layers: Vec<Linear>) -> Mlp {
-        let depth = self.actor.len();
-        assert_eq!(layers.len(), 2 * depth + 2, "internal: layer count");
-        let mut critic = layers.split_off(depth + 1);
-        let critic_head = critic.pop().expect("counted above");
-        let actor_head = layers.pop().expect("counted above");
+    pub(crate) fn with_layers(&self, layers: Vec<Linear>) -> Mlp {
+        let (actor, actor_head, critic, critic_head) = split_towers(layers, self.depth());
         Mlp {
-            actor: layers,
+            actor,
             actor_head,
             critic,
             critic_head,
             tanh: self.tanh,
         }
+    }
+
+    /// Layers in each torso.
+    pub(crate) fn depth(&self) -> usize {
+        self.actor.len()
     }
 
     pub(crate) fn tanh_impl(&self) -> TanhImpl {

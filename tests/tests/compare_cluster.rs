@@ -436,9 +436,13 @@ fn bad_input_is_refused_clearly_and_overwrites_nothing() {
     );
     assert_eq!(snapshot(&out), other);
 
-    // The same host build, but a plugin other than the one planned.
+    // The same host build, but a plugin other than the one planned (another
+    // file whose outputs differ: a rebuild with the same outputs would do).
     study["sessions"][0]["host_sha256"] = sha.into();
+    let outputs = study["grid"]["objectives"][0]["behaviour_sha256"].clone();
+    assert_eq!(outputs.as_str().map(str::len), Some(64), "{outputs}");
     study["grid"]["objectives"][0]["sha256"] = "1".repeat(64).into();
+    study["grid"]["objectives"][0]["behaviour_sha256"] = "2".repeat(64).into();
     std::fs::write(
         out.join("study.json"),
         serde_json::to_string(&study).unwrap(),
@@ -447,9 +451,19 @@ fn bad_input_is_refused_clearly_and_overwrites_nothing() {
     let plugin = snapshot(&out);
     refused(
         &run_cell(&out, "0"),
-        "is not the build the study was planned with",
+        "and its outputs differ from that build's",
     );
     assert_eq!(snapshot(&out), plugin);
+    // Another file with the planned outputs (the same source built in
+    // another checkout) is the planned objective: the cell trains.
+    study["grid"]["objectives"][0]["behaviour_sha256"] = outputs;
+    std::fs::write(
+        out.join("study.json"),
+        serde_json::to_string(&study).unwrap(),
+    )
+    .unwrap();
+    let o = run_cell(&out, "0");
+    assert!(o.status.success(), "{}", stderr(&o));
 
     // Collect on a folder that is no study.
     let empty = tmp.path().join("not-a-study");

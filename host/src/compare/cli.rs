@@ -8,17 +8,19 @@ use anyhow::{Context, bail};
 use super::grid_file::read_grid_file;
 use super::plugin_info;
 use super::report::{ReportFiles, build_report};
-use super::runner::{Invocation, RESERVED_SETS, TrainerProcess, run_study};
+use super::runner::{Invocation, RESERVED_SETS, RunOptions, TrainerProcess, run_study_with};
 use super::study::{Grid, ParamSweep, PluginRecord};
 use crate::train::config::{Preset, split_assignments};
 
 /// Run a study: every objective x applicable parameter value x piston count x
-/// seed is trained as its own `host train` process; then the report is built.
+/// seed is trained as its own `host train` run (up to --group-seeds of them
+/// in one process); then the report is built.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:\n  \
     host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..3 --n-pistons 15 --out study\n  \
     host compare --objectives plugins/libppo.so --param eps=0.1,0.2 --set ppo.minibatch_size=32 --episodes 500 --out eps-study\n  \
-    host compare --grid docs/studies/paper.toml --seeds 0..5 --jobs 2 --out runs/paper")]
+    host compare --grid docs/studies/paper.toml --seeds 0..5 --jobs 2 --out runs/paper\n  \
+    host compare --objectives plugins/libppo.so --seeds 0..5 --group-seeds 1 --out one-per-process")]
 pub struct CompareArgs {
     /// Objective plugins, comma-separated (e.g. plugins/libppo.so,plugins/libalr.so).
     #[arg(long, value_delimiter = ',', required_unless_present = "grid")]
@@ -50,9 +52,16 @@ pub struct CompareArgs {
     /// env.n_pistons and episodes are set by the study itself.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Training processes at a time (default: the number of cores).
+    /// Training processes at a time (default: the number of cores). With
+    /// seed groups, J groups train at a time.
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Seeds of one cell configuration trained together in one process
+    /// (`host train --seeds`, one batched update for all), at most N per
+    /// process, each seed in its own cell folder; 1 trains every cell
+    /// alone. The CNN and MP-MAPPO (mp.paths > 1) always train alone.
+    #[arg(long = "group-seeds", value_name = "N")]
+    pub group_seeds: Option<usize>,
     /// Study folder (created, or resumed if it holds this study already).
     #[arg(long)]
     pub out: PathBuf,
@@ -71,9 +80,25 @@ pub struct ReportArgs {
     pub study: PathBuf,
 }
 
+/// Seeds per training process when --group-seeds is not given: a paper
+/// study's 5 seeds of a cell in one process (see the README's measurement).
+pub const DEFAULT_GROUP_SEEDS: usize = 5;
+
 pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
+    let group_seeds = match args.group_seeds {
+        Some(0) => bail!(
+            "--group-seeds 0 would put no seed in a process; give at least 1 (1 trains every cell alone)"
+        ),
+        Some(n) => n,
+        None => DEFAULT_GROUP_SEEDS,
+    };
     let grid = grid_from_args(&args)?;
     if args.plan {
+        if args.group_seeds.is_some_and(|n| n > 1) {
+            bail!(
+                "--plan writes one row per cell (each `run-cell` task trains one cell): drop --group-seeds"
+            );
+        }
         return super::plan::run_plan(&args.out, grid);
     }
     let jobs = match args.jobs {
@@ -93,16 +118,20 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
     )?;
     let cells = grid.cells().len();
     eprintln!(
-        "study {}: {cells} cells, {jobs} at a time",
+        "study {}: {cells} cells, {jobs} processes at a time, up to {group_seeds} seeds per process",
         args.out.display()
     );
-    let outcome = run_study(
+    let options = RunOptions {
+        jobs,
+        group_seeds,
+        log_progress: true,
+    };
+    let outcome = run_study_with(
         &args.out,
         grid,
         &invocation,
         &TrainerProcess { exe },
-        jobs,
-        true,
+        &options,
     )?;
     eprintln!(
         "{} cells trained, {} already finished (skipped), {} crashed",

@@ -1,6 +1,7 @@
 //! Comparison studies: `host compare` trains the grid objectives x parameter
 //! values x piston counts x seeds as independent `host train` processes
-//! (resumable, crashes recorded in `study.json`), and `host report` turns the
+//! (with `--group-seeds N`, up to N seeds of one configuration per process;
+//! resumable, crashes recorded in `study.json`), and `host report` turns the
 //! stored metrics into paper-style tables with bootstrap confidence
 //! intervals, probabilities of improvement and learning curves.
 //!
@@ -31,6 +32,7 @@ pub mod cluster_cli;
 pub mod collect;
 pub mod doc;
 pub mod grid_file;
+pub mod groups;
 pub mod metrics;
 pub mod paper_report;
 pub mod plan;

@@ -1,7 +1,10 @@
 //! Running a study's cells: at most J training processes at a time, each an
-//! ordinary `host train` run; finished cells (a `summary.json` with
-//! `"completed": true`) are skipped, crashed and interrupted cells rerun, and
-//! every attempt is recorded in `study.json`.
+//! ordinary `host train` run of one cell, or with `--group-seeds N` a seed
+//! group (`host train --seeds`) of up to N cells that differ only in their
+//! seed ([`super::groups`]), each seed in its own cell folder; finished cells
+//! (a `summary.json` with `"completed": true`) are skipped, crashed and
+//! interrupted cells rerun (a group's cells from their checkpoints), and
+//! every attempt is recorded in `study.json`, one per cell.
 //!
 //! The process that trains a cell sits behind [`CellRunner`], so resuming can
 //! be tested without real training.
@@ -9,7 +12,7 @@
 use std::collections::VecDeque;
 use std::ffi::OsString;
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Mutex;
@@ -17,6 +20,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 
+use super::groups::{Job, plan_jobs, run_dir_template};
 use super::metrics::finished_summary;
 use super::study::{
     Attempt, CELLS_DIR, Cell, CellStatus, Grid, LOGS_DIR, Session, Study, unix_now,
@@ -40,6 +44,20 @@ pub struct CellExit {
     pub description: String,
 }
 
+/// Everything a runner needs to train a seed group of cells in one process.
+pub struct GroupJob<'a> {
+    /// The group's cells, in seed order; they differ only in their seed.
+    pub cells: Vec<&'a Cell>,
+    pub grid: &'a Grid,
+    /// Each seed's run directory with its seed as `{seed}`
+    /// (`<study>/cells/alr-n15-s{seed}`), as `host train` takes it.
+    pub run_dirs: PathBuf,
+    /// Each cell's stderr log, in `cells` order: each gets the group's stderr.
+    pub stderr_logs: Vec<PathBuf>,
+    /// Continue every cell's checkpoint (else every cell starts afresh).
+    pub resume: bool,
+}
+
 /// Trains one cell. Implementations must write the run into `job.run_dir`
 /// and may be called from several threads at once.
 pub trait CellRunner: Sync {
@@ -48,6 +66,22 @@ pub trait CellRunner: Sync {
     /// Trains the cell, blocking until it ends. `Err` only when the process
     /// could not be started at all.
     fn run(&self, job: &CellJob) -> anyhow::Result<CellExit>;
+    /// The exact command that trains a seed group, for the manifest.
+    fn group_command(&self, job: &GroupJob) -> Vec<String> {
+        lossy(group_trainer_args(job))
+    }
+    /// Trains a seed group, each seed into its cell's run directory,
+    /// blocking until it ends. `Err` only when the process could not be
+    /// started at all.
+    fn run_group(&self, _job: &GroupJob) -> anyhow::Result<CellExit> {
+        bail!("this runner trains one cell per process: run the study with --group-seeds 1")
+    }
+}
+
+fn lossy(args: impl IntoIterator<Item = OsString>) -> Vec<String> {
+    args.into_iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect()
 }
 
 /// Reserved `--set` keys: the study sets them per cell.
@@ -55,31 +89,65 @@ pub const RESERVED_SETS: [&str; 3] = ["seed", "env.n_pistons", "episodes"];
 
 /// The `host train` arguments of a cell (without the executable).
 pub fn trainer_args(job: &CellJob) -> Vec<OsString> {
-    let cell = job.cell;
+    let mut args = cell_settings_args(job.cell, job.grid, Some(job.cell.seed));
+    args.extend(["--out".into(), job.run_dir.clone().into(), "--quiet".into()]);
+    args
+}
+
+/// The `host train --seeds` arguments of a seed group (without the
+/// executable): a fresh group's settings, or `--resume` of its cells.
+pub fn group_trainer_args(job: &GroupJob) -> Vec<OsString> {
+    let seeds = job
+        .cells
+        .iter()
+        .map(|c| c.seed.to_string())
+        .collect::<Vec<_>>()
+        .join(",");
+    let mut args: Vec<OsString> = match job.cells.first() {
+        Some(first) if !job.resume => {
+            let mut args = cell_settings_args(first, job.grid, None);
+            args.extend(["--out".into(), job.run_dirs.clone().into()]);
+            args
+        }
+        _ => vec![
+            "train".into(),
+            "--resume".into(),
+            job.run_dirs.clone().into(),
+        ],
+    };
+    args.extend(["--seeds".into(), seeds.into(), "--quiet".into()]);
+    args
+}
+
+/// `train` and the settings of `cell`: its plugin, the grid's preset and
+/// overrides, its own, its seed (unless None: a group's seeds are its
+/// own), piston count, episodes and parameters.
+fn cell_settings_args(cell: &Cell, grid: &Grid, seed: Option<u64>) -> Vec<OsString> {
     let mut args: Vec<OsString> = vec![
         "train".into(),
         "--objective".into(),
         cell.plugin_path.clone().into(),
     ];
-    if let Some(preset) = &job.grid.preset {
+    if let Some(preset) = &grid.preset {
         args.extend(["--preset".into(), preset.into()]);
     }
     // The grid's overrides, then the cell's row's own (a later --set wins).
-    for set in job.grid.sets.iter().chain(&cell.sets) {
+    for set in grid.sets.iter().chain(&cell.sets) {
         args.extend(["--set".into(), set.into()]);
     }
-    args.extend(["--set".into(), format!("seed={}", cell.seed).into()]);
+    if let Some(seed) = seed {
+        args.extend(["--set".into(), format!("seed={seed}").into()]);
+    }
     args.extend([
         "--set".into(),
         format!("env.n_pistons={}", cell.n_pistons).into(),
     ]);
-    if let Some(episodes) = job.grid.episodes {
+    if let Some(episodes) = grid.episodes {
         args.extend(["--set".into(), format!("episodes={episodes}").into()]);
     }
     for p in &cell.params {
         args.extend(["--param".into(), format!("{}={}", p.name, p.value).into()]);
     }
-    args.extend(["--out".into(), job.run_dir.clone().into(), "--quiet".into()]);
     args
 }
 
@@ -109,6 +177,56 @@ impl CellRunner for TrainerProcess {
         Ok(CellExit {
             description: describe_status(status),
         })
+    }
+
+    fn group_command(&self, job: &GroupJob) -> Vec<String> {
+        lossy(std::iter::once(self.exe.clone().into_os_string()).chain(group_trainer_args(job)))
+    }
+
+    fn run_group(&self, job: &GroupJob) -> anyhow::Result<CellExit> {
+        let mut logs = Vec::with_capacity(job.stderr_logs.len());
+        for path in &job.stderr_logs {
+            logs.push(
+                File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
+            );
+        }
+        let mut child = Command::new(&self.exe)
+            .args(group_trainer_args(job))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .with_context(|| format!("cannot start the trainer {}", self.exe.display()))?;
+        // Every cell's log gets the group's whole stderr, as it comes.
+        if let Some(mut stderr) = child.stderr.take() {
+            // Ends when the trainer (and every worker it started) closes it.
+            let _ = std::io::copy(&mut stderr, &mut Tee(logs));
+        }
+        let status = child.wait().context("lost the trainer process")?;
+        Ok(CellExit {
+            description: describe_status(status),
+        })
+    }
+}
+
+/// Writes everything to each of its files.
+struct Tee(Vec<File>);
+
+impl Write for Tee {
+    // A log that cannot be written must not stop the pipe being drained
+    // (the trainer would block on a full pipe): its errors are dropped.
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        for f in &mut self.0 {
+            let _ = f.write_all(buf);
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        for f in &mut self.0 {
+            let _ = f.flush();
+        }
+        Ok(())
     }
 }
 
@@ -169,8 +287,20 @@ pub struct Invocation {
     pub host_sha256: Option<String>,
 }
 
+/// How a study session trains its cells.
+#[derive(Clone, Copy, Debug)]
+pub struct RunOptions {
+    /// Training processes at a time.
+    pub jobs: usize,
+    /// Seeds of one configuration per process at most (1: every cell alone).
+    pub group_seeds: usize,
+    /// Progress lines on stderr.
+    pub log_progress: bool,
+}
+
 /// Creates or resumes the study in `dir` for `grid` and trains every cell
-/// that is not finished, `jobs` at a time. A study may grow or shrink its
+/// that is not finished, `jobs` at a time, each cell in a process of its
+/// own. A study may grow or shrink its
 /// objectives, parameter values, piston counts and seeds between sessions,
 /// but a study trained with other settings or plugin builds is refused (its
 /// finished cells would not be comparable).
@@ -182,10 +312,28 @@ pub fn run_study(
     jobs: usize,
     log_progress: bool,
 ) -> anyhow::Result<RunOutcome> {
+    let options = RunOptions {
+        jobs,
+        group_seeds: 1,
+        log_progress,
+    };
+    run_study_with(dir, grid, invocation, runner, &options)
+}
+
+/// [`run_study`] with seed groups: cells that differ only in their seed
+/// train up to `options.group_seeds` per process.
+pub fn run_study_with(
+    dir: &Path,
+    grid: Grid,
+    invocation: &Invocation,
+    runner: &dyn CellRunner,
+    options: &RunOptions,
+) -> anyhow::Result<RunOutcome> {
+    let (jobs, log_progress) = (options.jobs, options.log_progress);
     let mut study = open_study(dir, grid, invocation, log_progress)?;
 
     let mut outcome = RunOutcome::default();
-    let mut queue = VecDeque::new();
+    let mut pending = Vec::new();
     for (index, cell) in study.cells.iter_mut().enumerate() {
         let run_dir = dir.join(cell.rel_dir());
         if finished_summary(&run_dir).is_some() {
@@ -202,13 +350,19 @@ pub fn run_study(
             }
         }
         cell.status = CellStatus::Pending;
-        queue.push_back(index);
+        pending.push(index);
     }
     // Seeds outermost, so a study stopped early has every objective on the same seeds.
-    queue.make_contiguous().sort_by_key(|&i| {
+    pending.sort_by_key(|&i| {
         let c = &study.cells[i];
         (c.seed, c.n_pistons, i)
     });
+    let plan = plan_jobs(&study, dir, &pending, options.group_seeds)?;
+    if log_progress {
+        for (why, cells) in &plan.ungrouped {
+            eprintln!("{cells} cells train one seed per process: {why}");
+        }
+    }
 
     let session_start = Instant::now();
     study.sessions.push(Session {
@@ -222,16 +376,17 @@ pub fn run_study(
     });
     study.save(dir)?;
 
-    let total = queue.len();
+    let total = pending.len();
+    let processes = plan.jobs.len();
     let state = Mutex::new(Shared {
         study,
-        queue,
+        queue: plan.jobs.into(),
         outcome,
         done: 0,
     });
     let first_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     std::thread::scope(|scope| {
-        for _ in 0..jobs.clamp(1, total.max(1)) {
+        for _ in 0..jobs.clamp(1, processes.max(1)) {
             scope.spawn(|| {
                 if let Err(e) = worker(dir, &state, runner, total, log_progress) {
                     let mut slot = first_error.lock().unwrap_or_else(|p| p.into_inner());
@@ -284,9 +439,59 @@ pub fn open_study(
 
 struct Shared {
     study: Study,
-    queue: VecDeque<usize>,
+    queue: VecDeque<Job>,
     outcome: RunOutcome,
+    /// Cells whose process ended.
     done: usize,
+}
+
+/// A job claimed by a worker: its cells (copies) and where they write.
+struct Claimed {
+    job: Job,
+    indices: Vec<usize>,
+    cells: Vec<Cell>,
+    run_dirs: Vec<PathBuf>,
+    stderr_logs: Vec<PathBuf>,
+    grid: Grid,
+}
+
+impl Claimed {
+    fn cell_job(&self) -> CellJob<'_> {
+        CellJob {
+            cell: &self.cells[0],
+            grid: &self.grid,
+            run_dir: self.run_dirs[0].clone(),
+            stderr_log: self.stderr_logs[0].clone(),
+        }
+    }
+
+    /// The group job of a claimed group; None for a single cell.
+    fn group_job(&self, dir: &Path) -> Option<GroupJob<'_>> {
+        let Job::Group { resume, .. } = self.job else {
+            return None;
+        };
+        Some(GroupJob {
+            cells: self.cells.iter().collect(),
+            grid: &self.grid,
+            run_dirs: dir.join(run_dir_template(&self.cells[0])),
+            stderr_logs: self.stderr_logs.clone(),
+            resume,
+        })
+    }
+
+    fn command(&self, dir: &Path, runner: &dyn CellRunner) -> Vec<String> {
+        match self.group_job(dir) {
+            Some(group) => runner.group_command(&group),
+            None => runner.command(&self.cell_job()),
+        }
+    }
+
+    fn run(&self, dir: &Path, runner: &dyn CellRunner) -> anyhow::Result<CellExit> {
+        match self.group_job(dir) {
+            Some(group) => runner.run_group(&group),
+            None => runner.run(&self.cell_job()),
+        }
+    }
 }
 
 fn worker(
@@ -296,64 +501,96 @@ fn worker(
     total: usize,
     log_progress: bool,
 ) -> anyhow::Result<()> {
-    loop {
-        // Claim a cell and record the attempt before starting it.
-        let (index, cell, grid, job_paths) = {
-            let mut s = state.lock().unwrap_or_else(|p| p.into_inner());
-            let Some(index) = s.queue.pop_front() else {
-                return Ok(());
-            };
-            let cell = s.study.cells[index].clone();
-            let run_dir = dir.join(cell.rel_dir());
-            let stderr_log = dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id));
-            // Whatever is there is an unfinished run; the trainer starts afresh.
-            if run_dir.exists() {
-                std::fs::remove_dir_all(&run_dir).with_context(|| {
-                    format!("cannot clear the unfinished run {}", run_dir.display())
-                })?;
-            }
-            let grid = s.study.grid.clone();
-            let command = runner.command(&CellJob {
-                cell: &cell,
-                grid: &grid,
-                run_dir: run_dir.clone(),
-                stderr_log: stderr_log.clone(),
-            });
-            let c = &mut s.study.cells[index];
-            c.status = CellStatus::Running;
-            c.attempts.push(Attempt {
-                started_unix: unix_now(),
-                wall_s: None,
-                outcome: "running".to_string(),
-                exit: None,
-                stderr_tail: String::new(),
-                command,
-                host: None,
-                cpu_model: None,
-            });
-            s.study.save(dir)?;
-            (index, cell, grid, (run_dir, stderr_log))
-        };
-
-        let (run_dir, stderr_log) = job_paths;
-        let job = CellJob {
-            cell: &cell,
-            grid: &grid,
-            run_dir: run_dir.clone(),
-            stderr_log: stderr_log.clone(),
-        };
+    while let Some(claimed) = claim(dir, state, runner)? {
         let started = Instant::now();
-        let exit = runner.run(&job);
+        let exit = claimed.run(dir, runner);
         let wall_s = started.elapsed().as_secs_f64();
-        let finished = finished_summary(&run_dir).is_some();
-
-        let mut s = state.lock().unwrap_or_else(|p| p.into_inner());
-        s.done += 1;
-        let done = s.done;
         let exit_text = match &exit {
             Ok(e) => e.description.clone(),
             Err(e) => format!("could not start: {e:#}"),
         };
+        let lines = record_end(dir, state, &claimed, wall_s, &exit_text, total)?;
+        if log_progress {
+            lines.iter().for_each(|l| eprintln!("{l}"));
+        }
+        // The trainer cannot be started at all: every other cell would fail the same way.
+        exit?;
+    }
+    Ok(())
+}
+
+/// Takes the next job off the queue, clears the unfinished runs it starts
+/// afresh and records an attempt for each of its cells before it starts.
+fn claim(
+    dir: &Path,
+    state: &Mutex<Shared>,
+    runner: &dyn CellRunner,
+) -> anyhow::Result<Option<Claimed>> {
+    let mut s = state.lock().unwrap_or_else(|p| p.into_inner());
+    let Some(job) = s.queue.pop_front() else {
+        return Ok(None);
+    };
+    let indices = job.cells();
+    let cells: Vec<Cell> = indices.iter().map(|&i| s.study.cells[i].clone()).collect();
+    let run_dirs: Vec<PathBuf> = cells.iter().map(|c| dir.join(c.rel_dir())).collect();
+    let stderr_logs = cells
+        .iter()
+        .map(|c| dir.join(LOGS_DIR).join(format!("{}.stderr", c.id)))
+        .collect();
+    let resume = matches!(job, Job::Group { resume: true, .. });
+    for run_dir in run_dirs.iter().filter(|d| !resume && d.exists()) {
+        // Whatever is there is an unfinished run; the trainer starts afresh.
+        std::fs::remove_dir_all(run_dir)
+            .with_context(|| format!("cannot clear the unfinished run {}", run_dir.display()))?;
+    }
+    let claimed = Claimed {
+        job,
+        indices,
+        cells,
+        run_dirs,
+        stderr_logs,
+        grid: s.study.grid.clone(),
+    };
+    let command = claimed.command(dir, runner);
+    for &i in &claimed.indices {
+        let c = &mut s.study.cells[i];
+        c.status = CellStatus::Running;
+        c.attempts.push(Attempt {
+            started_unix: unix_now(),
+            wall_s: None,
+            outcome: "running".to_string(),
+            exit: None,
+            stderr_tail: String::new(),
+            command: command.clone(),
+            host: None,
+            cpu_model: None,
+        });
+    }
+    s.study.save(dir)?;
+    Ok(Some(claimed))
+}
+
+/// Records how each cell of an ended job came out (finished: its run
+/// directory says so); returns the progress lines.
+fn record_end(
+    dir: &Path,
+    state: &Mutex<Shared>,
+    claimed: &Claimed,
+    wall_s: f64,
+    exit_text: &str,
+    total: usize,
+) -> anyhow::Result<Vec<String>> {
+    let mut s = state.lock().unwrap_or_else(|p| p.into_inner());
+    let mut lines = Vec::new();
+    for ((&index, cell), (run_dir, stderr_log)) in claimed
+        .indices
+        .iter()
+        .zip(&claimed.cells)
+        .zip(claimed.run_dirs.iter().zip(&claimed.stderr_logs))
+    {
+        let finished = finished_summary(run_dir).is_some();
+        s.done += 1;
+        let done = s.done;
         let c = &mut s.study.cells[index];
         c.status = if finished {
             CellStatus::Finished
@@ -362,33 +599,26 @@ fn worker(
         };
         if let Some(a) = c.attempts.last_mut() {
             a.wall_s = Some(wall_s);
-            a.exit = Some(exit_text.clone());
+            a.exit = Some(exit_text.to_string());
             a.outcome = if finished { "finished" } else { "crashed" }.to_string();
             if !finished {
-                a.stderr_tail = log_tail(&stderr_log, 20);
+                a.stderr_tail = log_tail(stderr_log, 20);
             }
         }
         if finished {
             s.outcome.finished += 1;
+            lines.push(format!("[{done}/{total}] finished {} in {wall_s:.0} s", cell.id));
         } else {
             s.outcome.crashed.push(cell.id.clone());
+            lines.push(format!(
+                "[{done}/{total}] CRASHED {} after {wall_s:.0} s ({exit_text}); log: {}",
+                cell.id,
+                stderr_log.display()
+            ));
         }
-        s.study.save(dir)?;
-        drop(s);
-        if log_progress {
-            if finished {
-                eprintln!("[{done}/{total}] finished {} in {wall_s:.0} s", cell.id);
-            } else {
-                eprintln!(
-                    "[{done}/{total}] CRASHED {} after {wall_s:.0} s ({exit_text}); log: {}",
-                    cell.id,
-                    stderr_log.display()
-                );
-            }
-        }
-        // The trainer cannot be started at all: every other cell would fail the same way.
-        exit?;
     }
+    s.study.save(dir)?;
+    Ok(lines)
 }
 
 /// Whether a study made for `existing` can continue as `requested`: the same

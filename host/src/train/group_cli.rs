@@ -1,6 +1,11 @@
 //! `host train --seeds 0..8`: a seed group's arguments, its run
 //! directories (`<out>/seed-<s>/`, each a complete single-seed run
 //! directory), `--resume <out>` for the whole group, and the closing report.
+//!
+//! A `{seed}` in `--out` names each seed's run directory itself
+//! (`--out study/cells/alr-n15-s{seed}`): `host compare --group-seeds`
+//! trains a group straight into its cells' folders that way, and
+//! `--resume 'study/cells/alr-n15-s{seed}' --seeds 0,1` continues them.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -43,9 +48,24 @@ pub fn parse_seeds(spec: &str) -> anyhow::Result<Vec<u64>> {
     Ok(seeds)
 }
 
-/// Seed s's run directory in a group directory.
-pub fn seed_dir(group: &Path, seed: u64) -> PathBuf {
-    group.join(format!("seed-{seed}"))
+/// The placeholder in `--out` (and `--resume` with `--seeds`) that stands
+/// for each seed's number.
+pub const SEED_PLACEHOLDER: &str = "{seed}";
+
+/// Whether `out` names one run directory per seed through [`SEED_PLACEHOLDER`].
+pub fn is_seed_template(out: &Path) -> bool {
+    out.to_string_lossy().contains(SEED_PLACEHOLDER)
+}
+
+/// Seed s's run directory: `out` with `{seed}` replaced by s if it has one,
+/// else `<out>/seed-<s>/` in the group directory `out`.
+pub fn seed_dir(out: &Path, seed: u64) -> PathBuf {
+    let text = out.to_string_lossy();
+    if text.contains(SEED_PLACEHOLDER) {
+        PathBuf::from(text.replace(SEED_PLACEHOLDER, &seed.to_string()))
+    } else {
+        out.join(format!("seed-{seed}"))
+    }
 }
 
 /// The `seed-<s>/` run directories of a group directory, by seed.
@@ -120,22 +140,40 @@ fn prepare_fresh_group(args: &TrainArgs, spec: &str) -> anyhow::Result<GroupRun>
     Ok(GroupRun { plugin, runs })
 }
 
+/// The run directories `--resume` continues: `GROUP/seed-<s>/`, or with
+/// `--seeds` the seeds' directories of a `{seed}` template.
+fn resume_dirs(args: &TrainArgs, group: &Path) -> anyhow::Result<Vec<(u64, PathBuf)>> {
+    match (&args.seeds, is_seed_template(group)) {
+        (Some(spec), true) => Ok(parse_seeds(spec)?
+            .into_iter()
+            .map(|s| (s, seed_dir(group, s)))
+            .collect()),
+        (Some(_), false) => bail!(
+            "--resume {} continues the whole group with its own seeds: drop --seeds \
+             (--seeds goes with a {SEED_PLACEHOLDER} template, --resume 'cells/run-s{SEED_PLACEHOLDER}')",
+            group.display()
+        ),
+        (None, true) => bail!(
+            "--resume {} names one run directory per seed: give the seeds with --seeds",
+            group.display()
+        ),
+        (None, false) => {
+            let dirs = seed_dirs(group)?;
+            if dirs.is_empty() {
+                bail!(
+                    "{} holds no seed-<s>/ run directories to resume",
+                    group.display()
+                );
+            }
+            Ok(dirs)
+        }
+    }
+}
+
 /// `--resume GROUP`: every seed's run that has not finished yet. None when
 /// all have.
 fn prepare_group_resume(args: &TrainArgs, group: &Path) -> anyhow::Result<Option<GroupRun>> {
-    if args.seeds.is_some() {
-        bail!(
-            "--resume {} continues the whole group with its own seeds: drop --seeds",
-            group.display()
-        );
-    }
-    let dirs = seed_dirs(group)?;
-    if dirs.is_empty() {
-        bail!(
-            "{} holds no seed-<s>/ run directories to resume",
-            group.display()
-        );
-    }
+    let dirs = resume_dirs(args, group)?;
     let mut plugin = None;
     let mut runs = Vec::new();
     for (_, dir) in dirs {
@@ -229,7 +267,20 @@ pub fn run_group(args: TrainArgs) -> anyhow::Result<ExitCode> {
 
 #[cfg(test)]
 mod tests {
-    use super::parse_seeds;
+    use super::{parse_seeds, seed_dir};
+    use std::path::{Path, PathBuf};
+
+    #[test]
+    fn seed_directories() {
+        assert_eq!(
+            seed_dir(Path::new("runs/g"), 3),
+            PathBuf::from("runs/g/seed-3")
+        );
+        assert_eq!(
+            seed_dir(Path::new("study/cells/alr-n15-s{seed}"), 12),
+            PathBuf::from("study/cells/alr-n15-s12")
+        );
+    }
 
     #[test]
     fn seed_lists() {

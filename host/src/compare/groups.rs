@@ -91,7 +91,11 @@ pub fn plan_jobs(
     for ((_, resume), ok, mut cells) in configs {
         cells.sort_by_key(|&i| study.cells[i].seed);
         for (chunk_no, chunk) in cells.chunks(group_seeds).enumerate() {
-            let first = chunk.iter().map(|&i| position(i)).min().unwrap_or(usize::MAX);
+            let first = chunk
+                .iter()
+                .map(|&i| position(i))
+                .min()
+                .unwrap_or(usize::MAX);
             if ok {
                 let job = Job::Group {
                     cells: chunk.to_vec(),
@@ -99,7 +103,11 @@ pub fn plan_jobs(
                 };
                 ordered.push((chunk_no, first, job));
             } else {
-                ordered.extend(chunk.iter().map(|&i| (chunk_no, position(i), Job::Single(i))));
+                ordered.extend(
+                    chunk
+                        .iter()
+                        .map(|&i| (chunk_no, position(i), Job::Single(i))),
+                );
             }
         }
     }

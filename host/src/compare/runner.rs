@@ -607,7 +607,10 @@ fn record_end(
         }
         if finished {
             s.outcome.finished += 1;
-            lines.push(format!("[{done}/{total}] finished {} in {wall_s:.0} s", cell.id));
+            lines.push(format!(
+                "[{done}/{total}] finished {} in {wall_s:.0} s",
+                cell.id
+            ));
         } else {
             s.outcome.crashed.push(cell.id.clone());
             lines.push(format!(

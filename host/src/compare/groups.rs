@@ -66,40 +66,48 @@ pub fn plan_jobs(
         plan.jobs = queue.iter().map(|&i| Job::Single(i)).collect();
         return Ok(plan);
     }
-    // (configuration, resume point) -> (groupable, cells in queue order).
-    let mut configs: Vec<((String, Option<String>), bool, Vec<usize>)> = Vec::new();
+    let mut buckets: Vec<Bucket> = Vec::new();
     let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
     for &i in queue {
         let cell = &study.cells[i];
-        let ok = match groupable(&study.grid, cell) {
+        let groupable = match groupable(&study.grid, cell) {
             Ok(()) => true,
             Err(why) => {
                 *reasons.entry(format!("{why:#}")).or_default() += 1;
                 false
             }
         };
-        let key = (group_key(cell), resume_point(&dir.join(cell.rel_dir())));
-        match configs.iter_mut().find(|(k, _, _)| *k == key) {
-            Some((_, _, cells)) => cells.push(i),
-            None => configs.push((key, ok, vec![i])),
+        let config = group_key(cell);
+        let resume_point = resume_point(&dir.join(cell.rel_dir()));
+        match buckets
+            .iter_mut()
+            .find(|b| b.config == config && b.resume_point == resume_point)
+        {
+            Some(b) => b.cells.push(i),
+            None => buckets.push(Bucket {
+                config,
+                resume_point,
+                groupable,
+                cells: vec![i],
+            }),
         }
     }
     let position = |i: usize| queue.iter().position(|&q| q == i).unwrap_or(usize::MAX);
     // (chunk number within its configuration, first queue position, job):
     // the first N seeds of every configuration, then the next N, ...
     let mut ordered: Vec<(usize, usize, Job)> = Vec::new();
-    for ((_, resume), ok, mut cells) in configs {
-        cells.sort_by_key(|&i| study.cells[i].seed);
-        for (chunk_no, chunk) in cells.chunks(group_seeds).enumerate() {
+    for mut b in buckets {
+        b.cells.sort_by_key(|&i| study.cells[i].seed);
+        for (chunk_no, chunk) in b.cells.chunks(group_seeds).enumerate() {
             let first = chunk
                 .iter()
                 .map(|&i| position(i))
                 .min()
                 .unwrap_or(usize::MAX);
-            if ok {
+            if b.groupable {
                 let job = Job::Group {
                     cells: chunk.to_vec(),
-                    resume: resume.is_some(),
+                    resume: b.resume_point.is_some(),
                 };
                 ordered.push((chunk_no, first, job));
             } else {
@@ -115,6 +123,14 @@ pub fn plan_jobs(
     plan.jobs = ordered.into_iter().map(|(_, _, job)| job).collect();
     plan.ungrouped = reasons.into_iter().collect();
     Ok(plan)
+}
+
+/// Cells of one configuration at one resume point, in queue order.
+struct Bucket {
+    config: String,
+    resume_point: Option<String>,
+    groupable: bool,
+    cells: Vec<usize>,
 }
 
 /// What a group's cells share: everything but the seed.

@@ -58,8 +58,9 @@ pub struct CompareArgs {
     pub jobs: Option<usize>,
     /// Seeds of one cell configuration trained together in one process
     /// (`host train --seeds`, one batched update for all), at most N per
-    /// process, each seed in its own cell folder; 1 trains every cell
-    /// alone. The CNN and MP-MAPPO (mp.paths > 1) always train alone.
+    /// process, each seed in its own cell folder (default: 5, the paper
+    /// study's seeds per cell); 1 trains every cell alone. The CNN and
+    /// MP-MAPPO (mp.paths > 1) always train alone.
     #[arg(long = "group-seeds", value_name = "N")]
     pub group_seeds: Option<usize>,
     /// Study folder (created, or resumed if it holds this study already).

@@ -22,7 +22,24 @@
 //! ```
 //!
 //! Without `prepare`, `sample` is `fn(f32, f32, &[f64]) -> Sample` and gets the
-//! parameter values in table order. The generated `eval` checks the arguments
+//! parameter values in table order:
+//!
+//! ```no_run
+//! use abi::clip::{ClipParams, Sample, PPO};
+//!
+//! fn ppo(r: f32, adv: f32, params: &[f64]) -> Sample {
+//!     PPO.sample(&ClipParams::from_params(params), r, adv)
+//! }
+//!
+//! abi::export_objective! {
+//!     name: "ppo",
+//!     description: "PPO's clipped surrogate min(r A, clip(r, 1-e, 1+e) A).",
+//!     params: [abi::sdk::EPS],
+//!     sample: ppo,
+//! }
+//! ```
+//!
+//! The generated `eval` checks the arguments
 //! and the parameter values against the table (returning
 //! `CLIPLAB_STATUS_INVALID_ARGUMENT` with a message), and catches any panic in
 //! the plugin's code, returning `CLIPLAB_STATUS_PANIC` with the panic message:
@@ -374,17 +391,7 @@ macro_rules! export_objective {
         sample: $sample:path $(,)?
     ) => {
         $crate::export_objective!(@descriptor $name, $description, [$($param),*]);
-
-        unsafe extern "C" fn __cliplab_eval(args: *const $crate::ffi::EvalArgs) -> $crate::ffi::Status {
-            // SAFETY: `args` is what the host passed, as the ABI requires.
-            unsafe {
-                $crate::sdk::dispatch(args, __CLIPLAB_PARAMS, |mut buffers| {
-                    let prepared = $prepare(buffers.params);
-                    buffers.fill(#[inline(always)] |r, a| $sample(r, a, &prepared));
-                    Ok(())
-                })
-            }
-        }
+        $crate::export_objective!(@eval $sample, |params| $prepare(params));
     };
     (
         name: $name:literal,
@@ -393,13 +400,20 @@ macro_rules! export_objective {
         sample: $sample:path $(,)?
     ) => {
         $crate::export_objective!(@descriptor $name, $description, [$($param),*]);
-
+        // The parameters as they are: `&prepared` is a `&&[f64]`, which
+        // `$sample` takes as its `&[f64]`.
+        $crate::export_objective!(@eval $sample, |params| params);
+    };
+    // The entry's eval: `$prepared` (of `$params`, the call's parameter
+    // values) is computed once per call, then `$sample` fills every sample.
+    (@eval $sample:path, |$params:ident| $prepared:expr) => {
         unsafe extern "C" fn __cliplab_eval(args: *const $crate::ffi::EvalArgs) -> $crate::ffi::Status {
             // SAFETY: `args` is what the host passed, as the ABI requires.
             unsafe {
                 $crate::sdk::dispatch(args, __CLIPLAB_PARAMS, |mut buffers| {
-                    let params = buffers.params;
-                    buffers.fill(#[inline(always)] |r, a| $sample(r, a, params));
+                    let $params = buffers.params;
+                    let prepared = $prepared;
+                    buffers.fill(#[inline(always)] |r, a| $sample(r, a, &prepared));
                     Ok(())
                 })
             }

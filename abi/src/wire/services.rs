@@ -111,26 +111,7 @@ pub fn open_request_service(
     run_name: &str,
     worker_id: usize,
 ) -> Result<RequestService, WireError> {
-    node.service_builder(&service_name(run_name, &format!("w{worker_id}/request"))?)
-        .publish_subscribe::<[u8]>()
-        .user_header::<RequestHeader>()
-        .payload_alignment(
-            Alignment::new(PAYLOAD_ALIGN).ok_or_else(|| WireError("bad alignment".into()))?,
-        )
-        .max_publishers(2)
-        .max_subscribers(2)
-        .max_nodes(4)
-        .history_size(0)
-        .subscriber_max_buffer_size(2)
-        .subscriber_max_borrowed_samples(1)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| {
-            wire_err(
-                format!("cannot open the request service of worker {worker_id}"),
-                e,
-            )
-        })
+    open_worker_service(node, run_name, worker_id, "request", (2, 2))
 }
 
 /// Opens (or creates) worker `worker_id`'s reply service.
@@ -144,23 +125,37 @@ pub fn open_reply_service(
     run_name: &str,
     worker_id: usize,
 ) -> Result<ReplyService, WireError> {
-    node.service_builder(&service_name(run_name, &format!("w{worker_id}/reply"))?)
+    open_worker_service(node, run_name, worker_id, "reply", (1, 1))
+}
+
+/// Opens (or creates) the publish-subscribe service `w{worker_id}/{kind}`:
+/// `[u8]` payload behind a `Header`, two publishers, `(subscribers, buffer)`:
+/// how many subscribers and how many samples each may queue, one borrowed
+/// sample each, history 0, 4 nodes.
+fn open_worker_service<Header: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    run_name: &str,
+    worker_id: usize,
+    kind: &str,
+    (subscribers, buffer): (usize, usize),
+) -> Result<publish_subscribe::PortFactory<ipc::Service, [u8], Header>, WireError> {
+    node.service_builder(&service_name(run_name, &format!("w{worker_id}/{kind}"))?)
         .publish_subscribe::<[u8]>()
-        .user_header::<ReplyHeader>()
+        .user_header::<Header>()
         .payload_alignment(
             Alignment::new(PAYLOAD_ALIGN).ok_or_else(|| WireError("bad alignment".into()))?,
         )
         .max_publishers(2)
-        .max_subscribers(1)
+        .max_subscribers(subscribers)
         .max_nodes(4)
         .history_size(0)
-        .subscriber_max_buffer_size(1)
+        .subscriber_max_buffer_size(buffer)
         .subscriber_max_borrowed_samples(1)
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| {
             wire_err(
-                format!("cannot open the reply service of worker {worker_id}"),
+                format!("cannot open the {kind} service of worker {worker_id}"),
                 e,
             )
         })
@@ -202,52 +197,62 @@ pub fn open_host_wake(
         .map_err(|e| wire_err("cannot open the host's wake-up event", e))
 }
 
-/// The host's publisher on a worker's request service: one loaned sample,
-/// fixed size (`Static`), sized for `capacity` payload bytes.
+/// A publisher with one loaned sample, fixed size (`Static`), sized for
+/// `capacity` payload bytes: with the service limits above it preallocates
+/// 3 samples. Both directions use it (`what` names the port in errors).
+fn static_publisher<Header: std::fmt::Debug + ZeroCopySend>(
+    service: &publish_subscribe::PortFactory<ipc::Service, [u8], Header>,
+    capacity: usize,
+    what: &str,
+) -> Result<Publisher<ipc::Service, [u8], Header>, WireError> {
+    service
+        .publisher_builder()
+        .initial_max_slice_len(capacity.max(1))
+        .allocation_strategy(AllocationStrategy::Static)
+        .max_loaned_samples(1)
+        .create()
+        .map_err(|e| wire_err(format!("cannot create the {what} publisher"), e))
+}
+
+/// A subscriber that queues up to `buffer` samples.
+fn subscriber<Header: std::fmt::Debug + ZeroCopySend>(
+    service: &publish_subscribe::PortFactory<ipc::Service, [u8], Header>,
+    buffer: usize,
+    what: &str,
+) -> Result<Subscriber<ipc::Service, [u8], Header>, WireError> {
+    service
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|e| wire_err(format!("cannot create the {what} subscriber"), e))
+}
+
+/// The host's publisher on a worker's request service, sized for `capacity`
+/// payload bytes.
 pub fn request_publisher(
     service: &RequestService,
     capacity: usize,
 ) -> Result<RequestPublisher, WireError> {
-    service
-        .publisher_builder()
-        .initial_max_slice_len(capacity.max(1))
-        .allocation_strategy(AllocationStrategy::Static)
-        .max_loaned_samples(1)
-        .create()
-        .map_err(|e| wire_err("cannot create the request publisher", e))
+    static_publisher(service, capacity, "request")
 }
 
-/// The worker's subscriber on its request service.
+/// The worker's subscriber on its request service (buffer 2, as the service).
 pub fn request_subscriber(service: &RequestService) -> Result<RequestSubscriber, WireError> {
-    service
-        .subscriber_builder()
-        .buffer_size(2)
-        .create()
-        .map_err(|e| wire_err("cannot create the request subscriber", e))
+    subscriber(service, 2, "request")
 }
 
-/// The worker's publisher on its reply service: one loaned sample, fixed
-/// size, so with the service limits it preallocates 3 samples.
+/// The worker's publisher on its reply service, sized for `capacity`
+/// payload bytes.
 pub fn reply_publisher(
     service: &ReplyService,
     capacity: usize,
 ) -> Result<ReplyPublisher, WireError> {
-    service
-        .publisher_builder()
-        .initial_max_slice_len(capacity.max(1))
-        .allocation_strategy(AllocationStrategy::Static)
-        .max_loaned_samples(1)
-        .create()
-        .map_err(|e| wire_err("cannot create the reply publisher", e))
+    static_publisher(service, capacity, "reply")
 }
 
-/// The host's subscriber on a worker's reply service.
+/// The host's subscriber on a worker's reply service (buffer 1, as the service).
 pub fn reply_subscriber(service: &ReplyService) -> Result<ReplySubscriber, WireError> {
-    service
-        .subscriber_builder()
-        .buffer_size(1)
-        .create()
-        .map_err(|e| wire_err("cannot create the reply subscriber", e))
+    subscriber(service, 1, "reply")
 }
 
 /// A notifier on an event service, signalling `event_id`.

@@ -6,6 +6,10 @@ use std::process::Command;
 
 use abi::ffi;
 
+#[path = "support/c_compiler.rs"]
+mod c_compiler;
+use c_compiler::c_compiler;
+
 /// `"sizeof(T)"` stays as is, `"T.field"` becomes `offsetof(T, field)`, and a
 /// macro name is used verbatim.
 fn c_expression(name: &str) -> String {
@@ -33,20 +37,9 @@ fn rust_layout_matches_the_c_compiler() {
     let source = dir.path().join("layout.c");
     let exe = dir.path().join("layout");
     std::fs::write(&source, program).expect("write layout.c");
-    let compiler = cc::Build::new()
-        .target(abi::BUILD_TARGET)
-        .host(abi::BUILD_HOST)
-        .opt_level(0)
-        .cargo_metadata(false)
-        .try_get_compiler()
-        .expect("a C compiler (cc) is needed for the layout test");
-    let status = compiler
-        .to_command()
-        .arg("-std=c11")
+    let status = c_compiler(0)
         .arg("-Wall")
         .arg("-Werror")
-        .arg("-I")
-        .arg(ffi::HEADER_DIR)
         .arg(&source)
         .arg("-o")
         .arg(&exe)

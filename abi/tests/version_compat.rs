@@ -10,6 +10,10 @@ use std::process::{Command, Output};
 
 use abi::ffi;
 
+#[path = "support/c_compiler.rs"]
+mod c_compiler;
+use c_compiler::c_compiler;
+
 /// Versions around the current one, the extremes and an unreleased 0.x.
 fn versions() -> Vec<(u32, u32)> {
     let (major, minor) = (ffi::ABI_MAJOR, ffi::ABI_MINOR);
@@ -37,22 +41,8 @@ fn compile(dir: &Path, name: &str, source: &str, link: bool) -> (Output, std::pa
     let src = dir.join(format!("{name}.c"));
     let out = dir.join(name);
     std::fs::write(&src, source).expect("write the C source");
-    let compiler = cc::Build::new()
-        .target(abi::BUILD_TARGET)
-        .host(abi::BUILD_HOST)
-        .opt_level(0)
-        .cargo_metadata(false)
-        .try_get_compiler()
-        .expect("a C compiler (cc) is needed for this test");
-    let mut cmd = compiler.to_command();
-    cmd.args([
-        "-std=c11",
-        "-Wall",
-        "-Wextra",
-        "-Werror",
-        "-I",
-        ffi::HEADER_DIR,
-    ]);
+    let mut cmd = c_compiler(0);
+    cmd.args(["-Wall", "-Wextra", "-Werror"]);
     if !link {
         cmd.arg("-c");
     }

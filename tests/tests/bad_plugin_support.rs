@@ -1,8 +1,14 @@
 //! A C plugin template for the tests: a correct PPO objective with `-D`
 //! switches that break one thing each (see the `MODE` and other macros).
-//! Used by the loader tests and by the trainer's non-finite-output test.
+//! Used by the loader tests, the checker's tests, the trainer's
+//! non-finite-output test; `build_source` builds any test's own C plugin.
+#![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+
+#[path = "../../abi/tests/support/c_compiler.rs"]
+mod c_compiler;
+use c_compiler::build_plugin;
 
 /// A correct PPO plugin, with switches that break one thing each.
 pub const BAD_PLUGIN_C: &str = r#"
@@ -92,25 +98,10 @@ pub fn build_source(dir: &Path, stem: &str, code: &str, defines: &[&str]) -> Pat
     let source = dir.join(format!("{stem}.c"));
     std::fs::write(&source, code).unwrap();
     let lib = dir.join(format!("lib{stem}.so"));
-    let compiler = cc::Build::new()
-        .target(abi::BUILD_TARGET)
-        .host(abi::BUILD_HOST)
-        .opt_level(1)
-        .cargo_metadata(false)
-        .try_get_compiler()
-        .expect("a C compiler (cc)");
-    let mut cmd = compiler.to_command();
-    cmd.args(["-shared", "-fPIC", "-std=c11", "-I", abi::ffi::HEADER_DIR]);
-    for d in defines {
-        cmd.arg(format!("-D{d}"));
-    }
-    let status = cmd
-        .arg(&source)
-        .arg("-o")
-        .arg(&lib)
-        .arg("-lm")
-        .status()
-        .unwrap();
-    assert!(status.success(), "building {stem}");
+    let defines = defines.iter().map(|d| format!("-D{d}"));
+    assert!(
+        build_plugin(1, defines, &source, &lib).success(),
+        "building {stem}"
+    );
     lib
 }

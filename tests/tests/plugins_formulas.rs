@@ -8,6 +8,10 @@ use std::path::{Path, PathBuf};
 
 use host::objective::{Objective, locate};
 
+#[path = "../../abi/tests/support/c_compiler.rs"]
+mod c_compiler;
+use c_compiler::build_plugin;
+
 #[derive(Clone, Copy, PartialEq, Debug)]
 enum Kind {
     Ppo,
@@ -219,30 +223,7 @@ fn dualclip_c_standalone_build_matches_the_spec() {
     let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("../plugins/dualclip_c/dualclip.c");
     let dir = tempfile::tempdir().unwrap();
     let lib: PathBuf = dir.path().join("libdualclip_standalone.so");
-    let compiler = cc::Build::new()
-        .target(abi::BUILD_TARGET)
-        .host(abi::BUILD_HOST)
-        .opt_level(2)
-        .cargo_metadata(false)
-        .try_get_compiler()
-        .expect("a C compiler (cc)");
-    let status = compiler
-        .to_command()
-        .args([
-            "-shared",
-            "-fPIC",
-            "-std=c11",
-            "-Wall",
-            "-Werror",
-            "-I",
-            abi::ffi::HEADER_DIR,
-        ])
-        .arg(&source)
-        .arg("-o")
-        .arg(&lib)
-        .arg("-lm")
-        .status()
-        .unwrap();
+    let status = build_plugin(2, ["-Wall", "-Werror"], &source, &lib);
     assert!(
         status.success(),
         "dualclip.c must build standalone against the header"

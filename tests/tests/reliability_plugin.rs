@@ -3,6 +3,8 @@
 //! refuses non-finite input rows itself instead of blaming the plugin.
 //! Needs the release build of the workspace: `cargo build --release --workspace`.
 
+#[path = "bad_plugin_support.rs"]
+mod bad_plugin;
 #[path = "train_support.rs"]
 mod support;
 
@@ -42,26 +44,8 @@ CLIPLAB_EXPORT const cliplab_objective *cliplab_objective_entry(void) { return &
 "#;
 
 fn build_unresolved(dir: &Path) -> PathBuf {
-    let source = dir.join("unresolved.c");
-    std::fs::write(&source, UNRESOLVED_C).unwrap();
-    let lib = dir.join("libunresolved.so");
-    let compiler = cc::Build::new()
-        .target(abi::BUILD_TARGET)
-        .host(abi::BUILD_HOST)
-        .opt_level(1)
-        .cargo_metadata(false)
-        .try_get_compiler()
-        .expect("a C compiler (cc)");
-    let status = compiler
-        .to_command()
-        .args(["-shared", "-fPIC", "-std=c11", "-I", abi::ffi::HEADER_DIR])
-        .arg(&source)
-        .arg("-o")
-        .arg(&lib)
-        .status()
-        .unwrap();
-    assert!(status.success(), "building the plugin");
-    lib
+    // Linked with libm, as every test plugin: that does not define the missing function.
+    bad_plugin::build_source(dir, "unresolved", UNRESOLVED_C, &[])
 }
 
 /// Case 5: `objective check` and `train` refuse the plugin with exit code 1

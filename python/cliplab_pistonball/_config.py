@@ -35,13 +35,20 @@ _BOOLS = ("continuous", "random_drop", "random_rotate")
 SEED_MAX = 2**64 - 1
 
 
+def constructor_args(values):
+    """The environment arguments (the names in DEFAULTS) out of a constructor's
+    ``locals()``, so each constructor spells its keyword arguments once, in
+    its signature."""
+    return {name: values[name] for name in DEFAULTS}
+
+
 def core_args(**kwargs):
-    """The arguments in the Rust constructors' order, type-checked.
+    """The Rust constructors' configuration dict (the names in DEFAULTS), type-checked.
 
     Values are range-checked on the Rust side (env_pistonball's Config), which
     raises ValueError naming the argument and its allowed range.
     """
-    out = []
+    out = {}
     for name in DEFAULTS:
         value = kwargs[name]
         if name in _INTS:
@@ -59,7 +66,7 @@ def core_args(**kwargs):
         elif name == "obs_mode":
             if not isinstance(value, str):
                 raise TypeError(f"obs_mode must be a string (one of {', '.join(OBS_MODES)}), got {value!r}")
-        out.append(value)
+        out[name] = value
     return out
 
 

@@ -19,6 +19,7 @@ from ._config import (
     action_space,
     actions_to_f32,
     check_seed,
+    constructor_args,
     core_args,
     observation_space,
 )
@@ -73,18 +74,7 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
         render_mode=None,
         obs_mode=DEFAULTS["obs_mode"],
     ):
-        args = dict(
-            n_pistons=n_pistons,
-            time_penalty=time_penalty,
-            continuous=continuous,
-            random_drop=random_drop,
-            random_rotate=random_rotate,
-            ball_mass=ball_mass,
-            ball_friction=ball_friction,
-            ball_elasticity=ball_elasticity,
-            max_cycles=max_cycles,
-            obs_mode=obs_mode,
-        )
+        args = constructor_args(locals())
         EzPickle.__init__(self, render_mode=render_mode, **args)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -99,7 +89,7 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
                     "render_mode='human' opens a pygame window: pip install pygame-ce "
                     "(or use render_mode='rgb_array')"
                 ) from e
-        self._core = _core.Core(*core_args(**args))
+        self._core = _core.Core(core_args(**args))
         self.render_mode = render_mode
         self.n_pistons = self._core.n_pistons
         self.continuous = bool(continuous)

@@ -8,7 +8,15 @@ import numpy as np
 from gymnasium import spaces
 
 from . import _core
-from ._config import DEFAULTS, InvalidAction, action_space, check_seed, core_args, observation_space
+from ._config import (
+    DEFAULTS,
+    InvalidAction,
+    action_space,
+    check_seed,
+    constructor_args,
+    core_args,
+    observation_space,
+)
 
 
 class VectorPistonball:
@@ -55,19 +63,8 @@ class VectorPistonball:
     ):
         if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, numbers.Integral):
             raise TypeError(f"num_envs must be an integer, got {num_envs!r}")
-        args = core_args(
-            n_pistons=n_pistons,
-            time_penalty=time_penalty,
-            continuous=continuous,
-            random_drop=random_drop,
-            random_rotate=random_rotate,
-            ball_mass=ball_mass,
-            ball_friction=ball_friction,
-            ball_elasticity=ball_elasticity,
-            max_cycles=max_cycles,
-            obs_mode=obs_mode,
-        )
-        self._core = _core.VecCore(int(num_envs), check_seed(None), *args)
+        args = core_args(**constructor_args(locals()))
+        self._core = _core.VecCore(int(num_envs), check_seed(None), args)
         self._seeded = False
         self.num_envs = self._core.num_envs
         self.n_pistons = self._core.n_pistons

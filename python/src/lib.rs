@@ -54,12 +54,12 @@ fn guarded<T>(what: &str, broken: &mut bool, f: impl FnOnce() -> PyResult<T>) ->
     }
 }
 
-/// The environment configuration from `pistonball_v6`'s constructor
-/// arguments, each set through `Config::set` so that values are parsed and
-/// range-checked exactly as on the `env-pistonball` command line, and the
-/// error names the argument and its allowed values.
-#[allow(clippy::too_many_arguments)]
-fn build_config(
+/// `pistonball_v6`'s constructor arguments and `obs_mode`, as both classes
+/// take them: one dict, its values type-checked by the Python side
+/// (`_config.core_args`).
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+struct ConfigArgs {
     n_pistons: i64,
     time_penalty: f64,
     continuous: bool,
@@ -69,20 +69,26 @@ fn build_config(
     ball_friction: f64,
     ball_elasticity: f64,
     max_cycles: i64,
-    obs_mode: &str,
-) -> PyResult<Config> {
+    obs_mode: String,
+}
+
+/// The environment configuration from the constructor arguments, each set
+/// through `Config::set` so that values are parsed and range-checked exactly
+/// as on the `env-pistonball` command line, and the error names the argument
+/// and its allowed values.
+fn build_config(args: &ConfigArgs) -> PyResult<Config> {
     let mut config = Config::default();
     let fields: [(&str, String); 10] = [
-        ("n_pistons", n_pistons.to_string()),
-        ("time_penalty", time_penalty.to_string()),
-        ("continuous", continuous.to_string()),
-        ("random_drop", random_drop.to_string()),
-        ("random_rotate", random_rotate.to_string()),
-        ("ball_mass", ball_mass.to_string()),
-        ("ball_friction", ball_friction.to_string()),
-        ("ball_elasticity", ball_elasticity.to_string()),
-        ("max_cycles", max_cycles.to_string()),
-        ("obs_mode", obs_mode.to_string()),
+        ("n_pistons", args.n_pistons.to_string()),
+        ("time_penalty", args.time_penalty.to_string()),
+        ("continuous", args.continuous.to_string()),
+        ("random_drop", args.random_drop.to_string()),
+        ("random_rotate", args.random_rotate.to_string()),
+        ("ball_mass", args.ball_mass.to_string()),
+        ("ball_friction", args.ball_friction.to_string()),
+        ("ball_elasticity", args.ball_elasticity.to_string()),
+        ("max_cycles", args.max_cycles.to_string()),
+        ("obs_mode", args.obs_mode.clone()),
     ];
     for (field, value) in &fields {
         config
@@ -188,31 +194,8 @@ impl Core {
 #[pymethods]
 impl Core {
     #[new]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        n_pistons: i64,
-        time_penalty: f64,
-        continuous: bool,
-        random_drop: bool,
-        random_rotate: bool,
-        ball_mass: f64,
-        ball_friction: f64,
-        ball_elasticity: f64,
-        max_cycles: i64,
-        obs_mode: &str,
-    ) -> PyResult<Core> {
-        let config = build_config(
-            n_pistons,
-            time_penalty,
-            continuous,
-            random_drop,
-            random_rotate,
-            ball_mass,
-            ball_friction,
-            ball_elasticity,
-            max_cycles,
-            obs_mode,
-        )?;
+    fn new(config: ConfigArgs) -> PyResult<Core> {
+        let config = build_config(&config)?;
         let mut broken = false;
         guarded("the constructor", &mut broken, || {
             Ok(Core {
@@ -394,15 +377,25 @@ impl Core {
 struct VecCore {
     config: Config,
     batch: BatchEnv,
+    // The arrays the batch writes in place, each readable from Python as
+    // `<name>_buffer` (pyo3's getter hands out the array itself, not a copy).
+    #[pyo3(get, name = "obs_buffer")]
     obs: Py<PyArray1<u8>>,
+    #[pyo3(get, name = "final_obs_buffer")]
     final_obs: Py<PyArray1<u8>>,
+    #[pyo3(get, name = "reward_buffer")]
     rewards: Py<PyArray1<f32>>,
+    #[pyo3(get, name = "terminated_buffer")]
     terminated: Py<PyArray1<u8>>,
+    #[pyo3(get, name = "truncated_buffer")]
     truncated: Py<PyArray1<u8>>,
     /// Per environment, the last finished episode: return (mean over agents),
     /// length, success. Written for the environments that finished this step.
+    #[pyo3(get, name = "episode_return_buffer")]
     episode_return: Py<PyArray1<f32>>,
+    #[pyo3(get, name = "episode_length_buffer")]
     episode_length: Py<PyArray1<u32>>,
+    #[pyo3(get, name = "episode_success_buffer")]
     episode_success: Py<PyArray1<u8>>,
     finished: Vec<EpisodeStats>,
     broken: bool,
@@ -496,22 +489,7 @@ impl VecCore {
 #[pymethods]
 impl VecCore {
     #[new]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        num_envs: i64,
-        seed: u64,
-        n_pistons: i64,
-        time_penalty: f64,
-        continuous: bool,
-        random_drop: bool,
-        random_rotate: bool,
-        ball_mass: f64,
-        ball_friction: f64,
-        ball_elasticity: f64,
-        max_cycles: i64,
-        obs_mode: &str,
-    ) -> PyResult<VecCore> {
+    fn new(py: Python<'_>, num_envs: i64, seed: u64, config: ConfigArgs) -> PyResult<VecCore> {
         // A bound keeps the buffers of a sane size (4096 pixel environments
         // of 20 pistons are already 13 GB of observations).
         const MAX_ENVS: i64 = 4096;
@@ -521,18 +499,7 @@ impl VecCore {
             )));
         }
         let n_envs = num_envs as usize;
-        let config = build_config(
-            n_pistons,
-            time_penalty,
-            continuous,
-            random_drop,
-            random_rotate,
-            ball_mass,
-            ball_friction,
-            ball_elasticity,
-            max_cycles,
-            obs_mode,
-        )?;
+        let config = build_config(&config)?;
         let mut broken = false;
         guarded("the constructor", &mut broken, || {
             let batch = BatchEnv::new(&config, &seeds_for(seed, n_envs))
@@ -605,39 +572,6 @@ impl VecCore {
         });
         self.broken = broken;
         result
-    }
-
-    #[getter]
-    fn obs_buffer(&self, py: Python<'_>) -> Py<PyArray1<u8>> {
-        self.obs.clone_ref(py)
-    }
-    #[getter]
-    fn final_obs_buffer(&self, py: Python<'_>) -> Py<PyArray1<u8>> {
-        self.final_obs.clone_ref(py)
-    }
-    #[getter]
-    fn reward_buffer(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
-        self.rewards.clone_ref(py)
-    }
-    #[getter]
-    fn terminated_buffer(&self, py: Python<'_>) -> Py<PyArray1<u8>> {
-        self.terminated.clone_ref(py)
-    }
-    #[getter]
-    fn truncated_buffer(&self, py: Python<'_>) -> Py<PyArray1<u8>> {
-        self.truncated.clone_ref(py)
-    }
-    #[getter]
-    fn episode_return_buffer(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
-        self.episode_return.clone_ref(py)
-    }
-    #[getter]
-    fn episode_length_buffer(&self, py: Python<'_>) -> Py<PyArray1<u32>> {
-        self.episode_length.clone_ref(py)
-    }
-    #[getter]
-    fn episode_success_buffer(&self, py: Python<'_>) -> Py<PyArray1<u8>> {
-        self.episode_success.clone_ref(py)
     }
 
     #[getter]

@@ -114,31 +114,22 @@ impl BatchEnv {
     fn check(&self, out: &StepBuffers<'_>) {
         let agents = self.n_envs() * self.n_agents();
         let obs = agents * self.bytes_per_agent;
-        assert_eq!(
-            out.obs.len(),
-            obs,
-            "obs buffer: n_envs * n_agents * bytes_per_agent bytes"
-        );
-        assert_eq!(
-            out.final_obs.len(),
-            obs,
-            "final_obs buffer: same size as obs"
-        );
-        assert_eq!(
-            out.rewards.len(),
-            agents,
-            "rewards buffer: n_envs * n_agents"
-        );
-        assert_eq!(
-            out.terminated.len(),
-            self.n_envs(),
-            "terminated buffer: n_envs (all pistons end an episode together)"
-        );
-        assert_eq!(
-            out.truncated.len(),
-            self.n_envs(),
-            "truncated buffer: n_envs (all pistons end an episode together)"
-        );
+        let n_envs = self.n_envs();
+        let per_env = "n_envs (all pistons end an episode together)";
+        for (len, expected, what, rule) in [
+            (
+                out.obs.len(),
+                obs,
+                "obs",
+                "n_envs * n_agents * bytes_per_agent bytes",
+            ),
+            (out.final_obs.len(), obs, "final_obs", "same size as obs"),
+            (out.rewards.len(), agents, "rewards", "n_envs * n_agents"),
+            (out.terminated.len(), n_envs, "terminated", per_env),
+            (out.truncated.len(), n_envs, "truncated", per_env),
+        ] {
+            assert_eq!(len, expected, "{what} buffer: {rule}");
+        }
     }
 
     /// Starts a new episode in every environment (the next one of each stream) and

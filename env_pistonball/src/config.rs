@@ -176,21 +176,15 @@ fn parse<T: std::str::FromStr>(
 }
 
 impl Config {
-    /// The paper's settings: 15 pistons, discrete actions, no random drop, the
-    /// reference's random rotation (the paper does not change it).
+    /// The paper's settings: 15 pistons, discrete actions, no random drop;
+    /// the rest as the reference (random rotation too: the paper does not
+    /// change it).
     pub fn paper() -> Self {
         Config {
             n_pistons: 15,
-            time_penalty: -0.1,
             continuous: false,
             random_drop: false,
-            random_rotate: true,
-            ball_mass: 0.75,
-            ball_friction: 0.3,
-            ball_elasticity: 1.5,
-            max_cycles: 125,
-            local_ratio: 0.0,
-            obs_mode: ObsMode::Vector,
+            ..Config::default()
         }
     }
 

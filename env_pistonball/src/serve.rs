@@ -508,17 +508,7 @@ impl Server {
             .replies
             .loan_slice_uninit(layout.total_len())
             .map_err(|e| anyhow::anyhow!("cannot loan a reply sample: {e:?}"))?;
-        let mut header = ReplyHeader::default();
-        identity(
-            &mut header,
-            &self.config,
-            self.n_envs,
-            self.worker_id,
-            self.protocol_version,
-        );
-        header.kind = ReplyKind::Step as u32;
-        header.seq = seq;
-        header.payload_len = layout.total_len() as u64;
+        let mut header = self.reply_header(ReplyKind::Step, seq, layout.total_len());
         let uninit = sample.payload_mut();
         // SAFETY: the loaned slice lies in a mapped shared-memory file. The
         // kernel zero-fills its pages on first touch and later they hold the
@@ -597,6 +587,16 @@ impl Server {
             .loan_slice_uninit(bytes.len())
             .map_err(|e| anyhow::anyhow!("cannot loan a reply sample: {e:?}"))?;
         let mut sample = sample.write_from_slice(bytes);
+        *sample.user_header_mut() = self.reply_header(kind, seq, bytes.len());
+        sample
+            .send()
+            .map_err(|e| anyhow::anyhow!("cannot send the reply: {e:?}"))?;
+        self.notify_host()
+    }
+
+    /// The header of a `kind` reply to request `seq` with `payload_len`
+    /// bytes: this worker's identity, then what this reply is.
+    fn reply_header(&self, kind: ReplyKind, seq: u64, payload_len: usize) -> ReplyHeader {
         let mut header = ReplyHeader::default();
         identity(
             &mut header,
@@ -607,12 +607,8 @@ impl Server {
         );
         header.kind = kind as u32;
         header.seq = seq;
-        header.payload_len = bytes.len() as u64;
-        *sample.user_header_mut() = header;
-        sample
-            .send()
-            .map_err(|e| anyhow::anyhow!("cannot send the reply: {e:?}"))?;
-        self.notify_host()
+        header.payload_len = payload_len as u64;
+        header
     }
 
     fn notify_host(&self) -> anyhow::Result<()> {

@@ -49,6 +49,18 @@ fn median(mut samples: Vec<Duration>) -> Duration {
     samples.get(samples.len() / 2).copied().unwrap_or_default()
 }
 
+/// What the renderer draws: the pistons at `piston_y` and the ball at
+/// (x, y), turned by `angle`.
+fn view(piston_y: &[f32], (ball_x, ball_y, ball_angle): (f32, f32, f32)) -> FrameView<'_> {
+    FrameView {
+        n_pistons: piston_y.len(),
+        ball_x,
+        ball_y,
+        ball_angle,
+        piston_y,
+    }
+}
+
 /// Times `steps` rendering steps for `n_pistons` pistons (both at least 1).
 pub fn measure(n_pistons: usize, steps: usize) -> RenderTimings {
     let steps = steps.max(1);
@@ -61,14 +73,7 @@ pub fn measure(n_pistons: usize, steps: usize) -> RenderTimings {
     let mut ys: Vec<f32> = (0..n).map(|i| 491.0 - 4.0 * (i % 8) as f32).collect();
     let width = frame.width as f32;
     let (mut bx, mut by, mut angle) = (width - 110.0, 410.0f32, 0.0f32);
-    let view = FrameView {
-        n_pistons: n,
-        ball_x: bx,
-        ball_y: by,
-        ball_angle: angle,
-        piston_y: &ys,
-    };
-    frame.draw_reset(&view);
+    frame.draw_reset(&view(&ys, (bx, by, angle)));
     stack.reset(&frame);
     let mut full_frame = Frame::new(n);
     let mut full_stack = GrayStack64::new(n);
@@ -82,15 +87,9 @@ pub fn measure(n_pistons: usize, steps: usize) -> RenderTimings {
         bx = (bx + rng.next_unit() * 24.0 - 12.0).clamp(70.0, width - 70.0);
         by = (by + rng.next_unit() * 12.0 - 6.0).clamp(300.0, 450.0);
         angle += 0.3;
-        let view = FrameView {
-            n_pistons: n,
-            ball_x: bx,
-            ball_y: by,
-            ball_angle: angle,
-            piston_y: &ys,
-        };
+        let state = view(&ys, (bx, by, angle));
         let t0 = Instant::now();
-        frame.draw(&view);
+        frame.draw(&state);
         let t1 = Instant::now();
         for piston in 0..n {
             frame.write_crop(piston, &mut crop);
@@ -102,7 +101,7 @@ pub fn measure(n_pistons: usize, steps: usize) -> RenderTimings {
             stack.write(piston, &mut small);
         }
         let t4 = Instant::now();
-        full_frame.draw_reset(&view);
+        full_frame.draw_reset(&state);
         let t5 = Instant::now();
         full_frame.mark_all_changed();
         full_stack.push(&full_frame);

@@ -28,17 +28,10 @@ fn main() -> anyhow::Result<()> {
 
     let ratio = [0.5f32, 0.9, 1.0, 1.05, 1.2, 2.0];
     let advantage = [1.0f32, -1.0, 0.0, 1.0, 1.0, -1.0];
-    let n = ratio.len();
-    let (mut loss, mut dloss_dr, mut active) = (vec![0.0; n], vec![0.0; n], vec![0u8; n]);
-    // One call for the whole batch; a non-finite output is an error naming the sample.
-    objective.eval(
-        &ratio,
-        &advantage,
-        &params,
-        &mut loss,
-        &mut dloss_dr,
-        Some(&mut active),
-    )?;
+    // One call for the whole batch; a non-finite output is an error naming the
+    // sample. (`Objective::eval` writes into arrays the caller owns instead.)
+    let out = objective.eval_owned(&ratio, &advantage, &params)?;
+    let (loss, dloss_dr, active) = (&out.loss, &out.dloss_dr, &out.active);
 
     println!("{:>6} {:>6} {:>10} {:>10} active", "r", "A", "L", "dL/dr");
     for (i, r) in ratio.iter().enumerate() {

@@ -419,14 +419,19 @@ mod tests {
         }]
     }
 
-    fn greater(a: &'static str, b: &'static str) -> ComparisonSpec {
+    /// Row `a` against row `b` on whole-run success at 15 pistons.
+    fn rows_compared(a: &'static str, b: &'static str, expect: Expect) -> ComparisonSpec {
         cmp(
             Side::Row(a),
             Side::Row(b),
             15,
             ClaimMetric::WholeSuccess,
-            Expect::Greater,
+            expect,
         )
+    }
+
+    fn greater(a: &'static str, b: &'static str) -> ComparisonSpec {
+        rows_compared(a, b, Expect::Greater)
     }
 
     const HIGH: [f64; 6] = [0.80, 0.82, 0.85, 0.81, 0.84, 0.83];
@@ -448,15 +453,7 @@ mod tests {
         assert!(!r.poi.unwrap().excludes(0.5));
         let r = decide(&s, greater("hi", "nowhere"), &boot);
         assert_eq!((r.verdict, r.poi), (Verdict::Absent, None));
-        let par = |a, b| {
-            cmp(
-                Side::Row(a),
-                Side::Row(b),
-                15,
-                ClaimMetric::WholeSuccess,
-                Expect::OnPar,
-            )
-        };
+        let par = |a, b| rows_compared(a, b, Expect::OnPar);
         assert_eq!(
             decide(&s, par("hi", "mid"), &boot).verdict,
             Verdict::NotDistinguishable

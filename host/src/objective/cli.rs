@@ -105,23 +105,14 @@ fn run_eval(objective: &Objective, overrides: &[String]) -> anyhow::Result<ExitC
             adv.push(a);
         }
     }
-    let n = ratio.len();
-    let (mut loss, mut dloss, mut active) = (vec![0.0; n], vec![0.0; n], vec![0u8; n]);
-    objective.eval(
-        &ratio,
-        &adv,
-        &params,
-        &mut loss,
-        &mut dloss,
-        Some(&mut active),
-    )?;
+    let e = objective.eval_owned(&ratio, &adv, &params)?;
     let mut out = BufWriter::new(std::io::stdout().lock());
     writeln!(out, "r,A,L,dLdr,active")?;
-    for i in 0..n {
+    for i in 0..ratio.len() {
         writeln!(
             out,
             "{},{},{},{},{}",
-            ratio[i], adv[i], loss[i], dloss[i], active[i]
+            ratio[i], adv[i], e.loss[i], e.dloss_dr[i], e.active[i]
         )?;
     }
     out.flush()?;

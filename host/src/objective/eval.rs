@@ -66,6 +66,14 @@ pub enum EvalError {
     },
 }
 
+/// Every output of an [`Objective::eval_owned`] call, one element per sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalOutput {
+    pub loss: Vec<f32>,
+    pub dloss_dr: Vec<f32>,
+    pub active: Vec<u8>,
+}
+
 /// What one raw call returned.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawOutcome {
@@ -133,6 +141,30 @@ impl Objective {
             });
         }
         Ok(())
+    }
+
+    /// [`Objective::eval`] into new arrays, the active-clip flags included.
+    pub fn eval_owned(
+        &self,
+        ratio: &[f32],
+        adv: &[f32],
+        params: &[f64],
+    ) -> Result<EvalOutput, EvalError> {
+        let n = ratio.len();
+        let mut out = EvalOutput {
+            loss: vec![0.0; n],
+            dloss_dr: vec![0.0; n],
+            active: vec![0; n],
+        };
+        self.eval(
+            ratio,
+            adv,
+            params,
+            &mut out.loss,
+            &mut out.dloss_dr,
+            Some(&mut out.active),
+        )?;
+        Ok(out)
     }
 
     /// Calls the plugin's `eval` as is: no parameter checks, no pre-fill, no

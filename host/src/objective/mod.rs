@@ -16,7 +16,7 @@ pub mod locate;
 mod params;
 mod plot;
 
-pub use eval::{EvalError, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
+pub use eval::{EvalError, EvalOutput, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
 pub use fingerprint::behaviour_sha256;
 pub use loader::{LoadError, Objective};
 pub use params::{ParamError, ParamSpec, parse_override, table_text};

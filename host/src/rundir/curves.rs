@@ -4,6 +4,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::metrics::{EpisodeMeans, EpisodeRow, rolling};
@@ -81,23 +82,12 @@ where
             (lo - 0.5, hi + 0.5)
         };
         let pad = (hi - lo) * 0.05;
-        let mut chart = ChartBuilder::on(panel)
-            .caption(
-                format!("{name} (points; line: mean of last 100)"),
-                (FONT_FAMILY, 18),
-            )
-            .margin(10)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("episodes")
-            .label_style((FONT_FAMILY, 13))
-            .axis_desc_style((FONT_FAMILY, 14))
-            .draw()
-            .map_err(err)?;
+        let mut chart = panel_chart(
+            panel,
+            &format!("{name} (points; line: mean of last 100)"),
+            x_max,
+            (lo - pad)..(hi + pad),
+        )?;
         chart
             .draw_series(
                 values
@@ -115,23 +105,12 @@ where
             ))
             .map_err(err)?;
     }
-    let mut chart = ChartBuilder::on(&panels[3])
-        .caption("clip fraction per update (|r - 1| > e)", (FONT_FAMILY, 18))
-        .margin(10)
-        .x_label_area_size(36)
-        .y_label_area_size(56)
-        .build_cartesian_2d(
-            0.0..x_max,
-            0.0..clip.iter().fold(0.05f64, |m, c| m.max(c.1 * 1.1)),
-        )
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("episodes")
-        .label_style((FONT_FAMILY, 13))
-        .axis_desc_style((FONT_FAMILY, 14))
-        .draw()
-        .map_err(err)?;
+    let mut chart = panel_chart(
+        &panels[3],
+        "clip fraction per update (|r - 1| > e)",
+        x_max,
+        0.0..clip.iter().fold(0.05f64, |m, c| m.max(c.1 * 1.1)),
+    )?;
     chart
         .draw_series(LineSeries::new(
             clip.iter().map(|&(e, c)| (e as f64, c)),
@@ -140,4 +119,34 @@ where
         .map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
+}
+
+/// One panel's chart: `caption` above, episodes (0 to `x_max`) across, `y`
+/// up, the mesh drawn; every panel of `curves.png` has this frame.
+fn panel_chart<'a, DB>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    x_max: f64,
+    y: std::ops::Range<f64>,
+) -> anyhow::Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("{e:?}");
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT_FAMILY, 18))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..x_max, y)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("episodes")
+        .label_style((FONT_FAMILY, 13))
+        .axis_desc_style((FONT_FAMILY, 14))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
 }

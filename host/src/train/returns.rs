@@ -172,22 +172,30 @@ mod tests {
         }
     }
 
+    /// The trajectory of the next two tests: one stream, 4 steps, bootstrap
+    /// V = 4 after the last, with the given episode ends.
+    fn four_steps<'a>(
+        terminated: &'a [u8],
+        truncated: &'a [u8],
+        truncated_values: &'a [f32],
+    ) -> Rollout<'a> {
+        Rollout {
+            streams: 1,
+            rewards: &[1.0, 2.0, 0.5, -1.0],
+            values: &[0.5, 1.0, 2.0, 3.0],
+            terminated,
+            truncated,
+            truncated_values,
+            last_values: &[4.0],
+        }
+    }
+
     /// One stream, 4 steps: terminated at t = 1 (a new episode starts at
     /// t = 2), then running into the rollout's end (bootstrap from last_values).
     #[test]
     fn gae_by_hand_with_termination_and_rollout_end() {
         let (g, l) = (0.9, 0.5);
-        let rewards = [1.0, 2.0, 0.5, -1.0];
-        let values = [0.5, 1.0, 2.0, 3.0];
-        let r = Rollout {
-            streams: 1,
-            rewards: &rewards,
-            values: &values,
-            terminated: &[0, 1, 0, 0],
-            truncated: &[0, 0, 0, 0],
-            truncated_values: &[9.0; 4],
-            last_values: &[4.0],
-        };
+        let r = four_steps(&[0, 1, 0, 0], &[0, 0, 0, 0], &[9.0; 4]);
         let (adv, ret) = gae(&r, g, l);
         // t=3: delta = -1 + 0.9*4 - 3 = -0.4;             A3 = -0.4
         // t=2: delta = 0.5 + 0.9*3 - 2 = 1.2;             A2 = 1.2 + 0.45*(-0.4) = 1.02
@@ -202,17 +210,7 @@ mod tests {
     #[test]
     fn gae_truncation_bootstraps_from_the_final_observation() {
         let (g, l) = (0.9, 0.5);
-        let rewards = [1.0, 2.0, 0.5, -1.0];
-        let values = [0.5, 1.0, 2.0, 3.0];
-        let r = Rollout {
-            streams: 1,
-            rewards: &rewards,
-            values: &values,
-            terminated: &[0, 0, 0, 0],
-            truncated: &[0, 1, 0, 0],
-            truncated_values: &[0.0, 9.0, 0.0, 0.0],
-            last_values: &[4.0],
-        };
+        let r = four_steps(&[0, 0, 0, 0], &[0, 1, 0, 0], &[0.0, 9.0, 0.0, 0.0]);
         let (adv, _) = gae(&r, g, l);
         // t=1: delta = 2 + 0.9*9 - 1 = 9.1; A1 = 9.1
         // t=0: delta = 1 + 0.9*1 - 0.5 = 1.4; A0 = 1.4 + 0.45*9.1 = 5.495

@@ -19,44 +19,16 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use support::built;
+use support::{built, metrics_without_timing, tiny_study_args};
 
-/// The tiny study: 2 objectives x 2 seeds x 15 pistons, 20 episodes of a
-/// tiny network (about 3 s a cell), a checkpoint after every update.
+/// The tiny study, 20 episodes (about 3 s a cell), a checkpoint after
+/// every update.
 fn study_args(out: &Path) -> Vec<String> {
-    let objectives = format!(
-        "{},{}",
-        built("libppo.so").display(),
-        built("libalr.so").display()
-    );
-    let mut args: Vec<String> = [
-        "compare",
-        "--objectives",
-        &objectives,
-        "--seeds",
-        "0..2",
-        "--n-pistons",
-        "15",
-        "--episodes",
-        "20",
-        "--preset",
-        "cpu",
-    ]
-    .map(String::from)
-    .to_vec();
-    for set in [
-        "ppo.minibatch_size=32",
-        "ppo.epochs=1",
-        "model.hidden=8",
-        "model.layers=1",
-        "rollout.n_envs=2",
-        "rollout.backend=local",
-        "rollout.steps=32",
-        "checkpoint_every=1",
-    ] {
-        args.extend(["--set".to_string(), set.to_string()]);
+    let mut args = tiny_study_args(15);
+    for arg in ["--episodes", "20", "--set", "checkpoint_every=1", "--out"] {
+        args.push(arg.to_string());
     }
-    args.extend(["--out".to_string(), out.display().to_string()]);
+    args.push(out.display().to_string());
     args
 }
 
@@ -168,19 +140,6 @@ fn records(out: &Path, cell: &str) -> Vec<serde_json::Value> {
             .total_cmp(&b["started_unix"].as_f64().unwrap())
     });
     r
-}
-
-/// A run's metrics.jsonl rows without the timing fields.
-fn metrics_without_timing(run_dir: &Path) -> Vec<serde_json::Value> {
-    let text = std::fs::read_to_string(run_dir.join("metrics.jsonl")).unwrap();
-    text.lines()
-        .map(|l| {
-            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
-            let row = v.as_object_mut().unwrap();
-            row.retain(|k, _| !(k.ends_with("_s") || k.contains("per_s")));
-            v
-        })
-        .collect()
 }
 
 #[test]
@@ -383,6 +342,19 @@ fn refused(o: &Output, needle: &str) {
     );
 }
 
+/// Writes `study` as the study's study.json; `run-cell --index 0` must then
+/// be refused with `needle` and leave every file as it was.
+fn run_cell_refuses_study(out: &Path, study: &serde_json::Value, needle: &str) {
+    std::fs::write(
+        out.join("study.json"),
+        serde_json::to_string(study).unwrap(),
+    )
+    .unwrap();
+    let before = snapshot(out);
+    refused(&run_cell(out, "0"), needle);
+    assert_eq!(snapshot(out), before);
+}
+
 #[test]
 fn bad_input_is_refused_clearly_and_overwrites_nothing() {
     let tmp = tempfile::tempdir().unwrap();
@@ -424,32 +396,12 @@ fn bad_input_is_refused_clearly_and_overwrites_nothing() {
         .to_string();
     assert_eq!(sha.len(), 64);
     study["sessions"][0]["host_sha256"] = "0".repeat(64).into();
-    std::fs::write(
-        out.join("study.json"),
-        serde_json::to_string(&study).unwrap(),
-    )
-    .unwrap();
-    let other = snapshot(&out);
-    refused(
-        &run_cell(&out, "0"),
-        "is not the build that planned the study",
-    );
-    assert_eq!(snapshot(&out), other);
+    run_cell_refuses_study(&out, &study, "is not the build that planned the study");
 
     // The same host build, but a plugin other than the one planned.
     study["sessions"][0]["host_sha256"] = sha.into();
     study["grid"]["objectives"][0]["sha256"] = "1".repeat(64).into();
-    std::fs::write(
-        out.join("study.json"),
-        serde_json::to_string(&study).unwrap(),
-    )
-    .unwrap();
-    let plugin = snapshot(&out);
-    refused(
-        &run_cell(&out, "0"),
-        "is not the build the study was planned with",
-    );
-    assert_eq!(snapshot(&out), plugin);
+    run_cell_refuses_study(&out, &study, "is not the build the study was planned with");
 
     // Collect on a folder that is no study.
     let empty = tmp.path().join("not-a-study");

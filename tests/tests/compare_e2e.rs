@@ -8,76 +8,23 @@
 
 #[path = "compare_support.rs"]
 mod support;
+#[path = "train_support.rs"]
+mod train_support;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use support::{parse_interval, section, table_after};
+use train_support::{built, tiny_study_args};
 
 const EPISODES: usize = 6;
 const SEEDS: [u64; 2] = [0, 1];
 const N_PISTONS: u32 = 15;
 
-/// target/release, the folder above this test's deps/.
-fn release_dir() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    exe.parent().and_then(Path::parent).unwrap().to_path_buf()
-}
-
-fn built(name: &str) -> PathBuf {
-    let path = release_dir().join(name);
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo build --release --workspace` before this test",
-        path.display()
-    );
-    path
-}
-
 fn compare(host: &Path, out: &Path) -> std::process::Output {
-    let objectives = format!(
-        "{},{}",
-        built("libppo.so").display(),
-        built("libalr.so").display()
-    );
     Command::new(host)
-        .args([
-            "compare",
-            "--objectives",
-            &objectives,
-            "--seeds",
-            "0..2",
-            "--n-pistons",
-            &N_PISTONS.to_string(),
-        ])
-        .args([
-            "--episodes",
-            &EPISODES.to_string(),
-            "--preset",
-            "cpu",
-            "--jobs",
-            "2",
-        ])
-        // Small and quick: a tiny MLP, two in-process environments, short
-        // rollouts (the minibatch first: each --set is validated in turn).
-        .args([
-            "--set",
-            "ppo.minibatch_size=32",
-            "--set",
-            "ppo.epochs=1",
-            "--set",
-            "model.hidden=8",
-        ])
-        .args([
-            "--set",
-            "model.layers=1",
-            "--set",
-            "rollout.n_envs=2",
-            "--set",
-            "rollout.backend=local",
-        ])
-        .args(["--set", "rollout.steps=32"])
-        .arg("--out")
+        .args(tiny_study_args(N_PISTONS))
+        .args(["--episodes", &EPISODES.to_string(), "--jobs", "2", "--out"])
         .arg(out)
         .output()
         .unwrap()

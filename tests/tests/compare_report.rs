@@ -196,23 +196,8 @@ fn report_numbers_equal_a_recomputation_from_the_metrics() {
         assert_eq!(poi.len(), 3);
         for (row, (a, b)) in poi.iter().zip([(0usize, 1usize), (0, 2), (1, 2)]) {
             let (xs, ys) = (&per_variant_success[a], &per_variant_success[b]);
-            let mut s = 0.0;
-            for x in xs {
-                for y in ys {
-                    s += if x > y {
-                        1.0
-                    } else if x == y {
-                        0.5
-                    } else {
-                        0.0
-                    };
-                }
-            }
             let (est, lo, hi) = parse_interval(&row[2]);
-            assert!(
-                close(est, s / (xs.len() * ys.len()) as f64, 2),
-                "PoI {row:?}"
-            );
+            assert!(close(est, pairwise_poi(xs, ys), 2), "PoI {row:?}");
             let pci = bootstrap_poi(xs, ys, &Bootstrap::tables()).unwrap();
             assert!(
                 close(lo, pci.lo, 2) && close(hi, pci.hi, 2),

@@ -6,6 +6,10 @@ use host::compare::stats::{
     probability_of_improvement, rolling_mean, success_auc,
 };
 
+#[path = "compare_support.rs"]
+mod support;
+use support::pairwise_poi;
+
 fn boot() -> Bootstrap {
     Bootstrap::tables()
 }
@@ -157,20 +161,7 @@ fn poi_interval_matches_exact_enumeration() {
     let mut dist = Vec::new();
     for a in &rx {
         for b in &ry {
-            // Independent formula: count over pairs directly.
-            let mut s = 0.0;
-            for x in a {
-                for y in b {
-                    s += if x > y {
-                        1.0
-                    } else if x == y {
-                        0.5
-                    } else {
-                        0.0
-                    };
-                }
-            }
-            dist.push((s / 9.0, p));
+            dist.push((pairwise_poi(a, b), p));
         }
     }
     let lo = exact_quantile(&mut dist, 0.025, 0.003);

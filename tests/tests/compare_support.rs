@@ -149,6 +149,24 @@ pub fn skill_of(slug: &str) -> f64 {
     }
 }
 
+/// The probability of improvement, P(X > Y) + P(X = Y) / 2, counted over
+/// every pair directly: the tests' formula, independent of the crate's.
+pub fn pairwise_poi(xs: &[f64], ys: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for x in xs {
+        for y in ys {
+            s += if x > y {
+                1.0
+            } else if x == y {
+                0.5
+            } else {
+                0.0
+            };
+        }
+    }
+    s / (xs.len() * ys.len()) as f64
+}
+
 /// Parses `| a | b | c |` into its cells.
 pub fn table_cells(line: &str) -> Vec<String> {
     line.trim()

@@ -21,19 +21,39 @@ fn load_error(path: &Path) -> (LoadError, String) {
     (err, message)
 }
 
-fn eval_error(objective: &Objective, ratio: &[f32]) -> (EvalError, String) {
-    let n = ratio.len();
-    let adv = vec![1.0f32; n];
-    let (mut loss, mut dloss, mut active) = (vec![0.0; n], vec![0.0; n], vec![0u8; n]);
-    let err = objective
+/// Builds the bad plugin with `defines` in a fresh folder; it must be refused.
+fn refused(stem: &str, defines: &[&str]) -> (LoadError, String) {
+    let dir = tempfile::tempdir().unwrap();
+    load_error(&build(dir.path(), stem, defines))
+}
+
+/// Builds and loads the bad plugin with `defines`; its eval of `ratio` must fail.
+fn built_eval_error(stem: &str, defines: &[&str], ratio: &[f32]) -> (EvalError, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let objective = Objective::load(&build(dir.path(), stem, defines)).unwrap();
+    eval_error(&objective, ratio)
+}
+
+/// With eps = 0.2, r = 1.5 and A = 1 is clipped to 1.2; r = 1 is not.
+fn assert_clips_like_ppo(objective: &Objective) {
+    let (mut loss, mut dloss) = ([0.0f32; 2], [0.0f32; 2]);
+    objective
         .eval(
-            ratio,
-            &adv,
+            &[1.0, 1.5],
+            &[1.0, 1.0],
             &[0.2],
             &mut loss,
             &mut dloss,
-            Some(&mut active),
+            None,
         )
+        .unwrap();
+    assert_eq!(loss, [1.0, 1.2]);
+}
+
+fn eval_error(objective: &Objective, ratio: &[f32]) -> (EvalError, String) {
+    let adv = vec![1.0f32; ratio.len()];
+    let err = objective
+        .eval_owned(ratio, &adv, &[0.2])
         .expect_err("the call must fail");
     let message = err.to_string();
     (err, message)
@@ -51,18 +71,7 @@ fn the_baseline_test_plugin_is_good() {
         ),
         ("bad", "0.0.1", 1)
     );
-    let (mut loss, mut dloss) = ([0.0f32; 2], [0.0f32; 2]);
-    objective
-        .eval(
-            &[1.0, 1.5],
-            &[1.0, 1.0],
-            &[0.2],
-            &mut loss,
-            &mut dloss,
-            None,
-        )
-        .unwrap();
-    assert_eq!(loss, [1.0, 1.2]);
+    assert_clips_like_ppo(&objective);
 }
 
 #[test]
@@ -84,8 +93,7 @@ fn not_a_library() {
 
 #[test]
 fn library_without_the_entry_symbol() {
-    let dir = tempfile::tempdir().unwrap();
-    let (err, msg) = load_error(&build(dir.path(), "noentry", &["NO_ENTRY"]));
+    let (err, msg) = refused("noentry", &["NO_ENTRY"]);
     assert!(matches!(err, LoadError::MissingEntry { .. }), "{err:?}");
     assert!(
         msg.contains("does not export the entry symbol `cliplab_objective_entry`"),
@@ -95,8 +103,7 @@ fn library_without_the_entry_symbol() {
 
 #[test]
 fn wrong_major_version() {
-    let dir = tempfile::tempdir().unwrap();
-    let (err, msg) = load_error(&build(dir.path(), "major2", &["MAJOR=2u"]));
+    let (err, msg) = refused("major2", &["MAJOR=2u"]);
     assert!(
         matches!(
             err,
@@ -116,8 +123,7 @@ fn wrong_major_version() {
 
 #[test]
 fn too_small_struct_size() {
-    let dir = tempfile::tempdir().unwrap();
-    let (err, msg) = load_error(&build(dir.path(), "small", &["STRUCT_SIZE=16"]));
+    let (err, msg) = refused("small", &["STRUCT_SIZE=16"]);
     assert!(
         matches!(err, LoadError::DescriptorTooSmall { size: 16, .. }),
         "{err:?}"
@@ -127,20 +133,14 @@ fn too_small_struct_size() {
 
 #[test]
 fn parameter_with_min_above_max() {
-    let dir = tempfile::tempdir().unwrap();
-    let (err, msg) = load_error(&build(
-        dir.path(),
-        "minmax",
-        &["P_MIN=1.0", "P_MAX=0.0", "P_DEFAULT=0.5"],
-    ));
+    let (err, msg) = refused("minmax", &["P_MIN=1.0", "P_MAX=0.0", "P_DEFAULT=0.5"]);
     assert!(matches!(err, LoadError::BadParam { .. }), "{err:?}");
     assert!(msg.contains("parameter \"eps\": min 1 > max 0"), "{msg}");
 }
 
 #[test]
 fn parameter_with_nan_default() {
-    let dir = tempfile::tempdir().unwrap();
-    let (err, msg) = load_error(&build(dir.path(), "nandefault", &["P_DEFAULT=NAN"]));
+    let (err, msg) = refused("nandefault", &["P_DEFAULT=NAN"]);
     assert!(matches!(err, LoadError::BadParam { .. }), "{err:?}");
     assert!(
         msg.contains("default is NaN; min, default and max must be finite"),
@@ -150,8 +150,7 @@ fn parameter_with_nan_default() {
 
 #[test]
 fn default_outside_an_open_range() {
-    let dir = tempfile::tempdir().unwrap();
-    let (_, msg) = load_error(&build(dir.path(), "openmin", &["P_DEFAULT=0.0"]));
+    let (_, msg) = refused("openmin", &["P_DEFAULT=0.0"]);
     assert!(
         msg.contains("default 0 is outside the declared range (0, 1)"),
         "{msg}"
@@ -160,8 +159,7 @@ fn default_outside_an_open_range() {
 
 #[test]
 fn name_that_is_not_utf8() {
-    let dir = tempfile::tempdir().unwrap();
-    let (err, msg) = load_error(&build(dir.path(), "badutf8", &["NAME=\"\\xff\\xfe\""]));
+    let (err, msg) = refused("badutf8", &["NAME=\"\\xff\\xfe\""]);
     assert!(matches!(err, LoadError::InvalidUtf8 { .. }), "{err:?}");
     assert!(
         msg.contains("descriptor's name is not valid UTF-8"),
@@ -171,17 +169,14 @@ fn name_that_is_not_utf8() {
 
 #[test]
 fn null_eval() {
-    let dir = tempfile::tempdir().unwrap();
-    let (err, msg) = load_error(&build(dir.path(), "nulleval", &["NULL_EVAL"]));
+    let (err, msg) = refused("nulleval", &["NULL_EVAL"]);
     assert!(matches!(err, LoadError::NullEval { .. }), "{err:?}");
     assert!(msg.contains("eval is NULL"), "{msg}");
 }
 
 #[test]
 fn eval_that_writes_nan() {
-    let dir = tempfile::tempdir().unwrap();
-    let objective = Objective::load(&build(dir.path(), "nan", &["MODE=1"])).unwrap();
-    let (err, msg) = eval_error(&objective, &[1.0; 8]);
+    let (err, msg) = built_eval_error("nan", &["MODE=1"], &[1.0; 8]);
     assert!(
         matches!(
             err,
@@ -201,9 +196,7 @@ fn eval_that_writes_nan() {
 
 #[test]
 fn eval_that_leaves_outputs_unwritten() {
-    let dir = tempfile::tempdir().unwrap();
-    let objective = Objective::load(&build(dir.path(), "lazy", &["MODE=2"])).unwrap();
-    let (err, msg) = eval_error(&objective, &[1.0; 10]);
+    let (err, msg) = built_eval_error("lazy", &["MODE=2"], &[1.0; 10]);
     assert!(
         matches!(
             err,
@@ -220,9 +213,7 @@ fn eval_that_leaves_outputs_unwritten() {
 
 #[test]
 fn eval_that_reports_an_error() {
-    let dir = tempfile::tempdir().unwrap();
-    let objective = Objective::load(&build(dir.path(), "numeric", &["MODE=4"])).unwrap();
-    let (err, msg) = eval_error(&objective, &[2.5]);
+    let (err, msg) = built_eval_error("numeric", &["MODE=4"], &[2.5]);
     assert!(
         matches!(err, EvalError::Failed { status: 2, .. }),
         "{err:?}"
@@ -231,16 +222,13 @@ fn eval_that_reports_an_error() {
         msg.contains("status 2 (numeric error): bad: cannot do r = 2.5"),
         "{msg}"
     );
-    let objective = Objective::load(&build(dir.path(), "status77", &["MODE=5"])).unwrap();
-    let (_, msg) = eval_error(&objective, &[2.5]);
+    let (_, msg) = built_eval_error("status77", &["MODE=5"], &[2.5]);
     assert!(msg.contains("status 77 (unknown status code)"), "{msg}");
 }
 
 #[test]
 fn eval_with_an_invalid_active_flag() {
-    let dir = tempfile::tempdir().unwrap();
-    let objective = Objective::load(&build(dir.path(), "flag7", &["MODE=6"])).unwrap();
-    let (err, msg) = eval_error(&objective, &[1.0; 4]);
+    let (err, msg) = built_eval_error("flag7", &["MODE=6"], &[1.0; 4]);
     assert!(
         matches!(
             err,
@@ -262,18 +250,7 @@ fn eval_that_panics_is_reported_and_the_host_survives() {
     assert!(matches!(err, EvalError::Panicked { .. }), "{err:?}");
     assert!(msg.contains("fixture_panic: ratio -1 is negative"), "{msg}");
     // Still alive, and the plugin still works.
-    let (mut loss, mut dloss) = ([0.0f32; 2], [0.0f32; 2]);
-    objective
-        .eval(
-            &[1.0, 1.5],
-            &[1.0, 1.0],
-            &[0.2],
-            &mut loss,
-            &mut dloss,
-            None,
-        )
-        .unwrap();
-    assert_eq!(loss, [1.0, 1.2]);
+    assert_clips_like_ppo(&objective);
 }
 
 #[test]

@@ -5,9 +5,13 @@
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
+use std::process::{Command, Output, Stdio};
 
 use host::objective::{Objective, locate, plot_objectives};
+
+#[path = "train_support.rs"]
+mod support;
+use support::ok;
 
 fn host() -> Command {
     Command::new(locate::built_plugin_dir().unwrap().join("host"))
@@ -48,52 +52,37 @@ fn check_passes_on_all_seven_plugins() {
     }
 }
 
-#[test]
-fn eval_reads_and_writes_csv() {
+/// `host objective eval <the ppo plugin> ARGS`, fed `stdin`, its output captured.
+fn eval_ppo(args: &[&str], stdin: &[u8]) -> Output {
     let mut child = host()
         .args(["objective", "eval"])
         .arg(locate::built_plugin("ppo").unwrap())
-        .args(["--param", "eps=0.25"])
+        .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(b"r,A\n1.25,1\n1.3,1\n0.5,-2\n1,0\n")
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    child.stdin.take().unwrap().write_all(stdin).unwrap();
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn eval_reads_and_writes_csv() {
+    let out = eval_ppo(
+        &["--param", "eps=0.25"],
+        b"r,A\n1.25,1\n1.3,1\n0.5,-2\n1,0\n",
+    );
     assert!(out.status.success());
     assert_eq!(
         String::from_utf8(out.stdout).unwrap(),
         "r,A,L,dLdr,active\n1.25,1,1.25,1,0\n1.3,1,1.25,0,1\n0.5,-2,-1.5,-0,1\n1,0,0,0,0\n"
     );
     // A bad row and a bad parameter are clear errors.
-    let mut child = host()
-        .args(["objective", "eval"])
-        .arg(locate::built_plugin("ppo").unwrap())
-        .stdin(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(b"1,1\n1;2\n")
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    let out = eval_ppo(&[], b"1,1\n1;2\n");
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("stdin line 2: expected two fields"));
-    let out = host()
-        .args(["objective", "eval"])
-        .arg(locate::built_plugin("ppo").unwrap())
-        .args(["--param", "eps=2"])
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
+    let out = eval_ppo(&["--param", "eps=2"], b"");
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("eps = 2 is outside its range (0, 1)"));
 }
@@ -109,11 +98,7 @@ fn plot_writes_svg_png_and_csv() {
         .arg(dir.path().join("fig1.png"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     for ext in ["svg", "png"] {
         assert!(
             std::fs::metadata(dir.path().join(format!("fig1.{ext}")))
@@ -165,11 +150,7 @@ fn install_plugins_copies_loadable_libraries() {
         .arg(&dest)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     for name in locate::BUILT_IN_PLUGINS {
         let lib = dest.join(locate::library_file_name(name));
         assert_eq!(Objective::load(&lib).unwrap().name(), name);
@@ -186,9 +167,5 @@ fn install_plugins_copies_loadable_libraries() {
         .args(["objective", "check", "plugins/libalr.so"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
+    ok(&out);
 }

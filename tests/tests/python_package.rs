@@ -10,17 +10,13 @@
 //! It needs the release build first (`cargo build --workspace --release`),
 //! for `env-pistonball`.
 
+#[path = "train_support.rs"]
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// target/release, the folder above this test's deps/.
-fn release_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("the test's own path");
-    exe.parent()
-        .and_then(Path::parent)
-        .expect("the test runs from target/release/deps")
-        .to_path_buf()
-}
+use support::{built, release_dir};
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -47,12 +43,7 @@ fn run(what: &str, command: &mut Command) -> String {
 #[test]
 fn python_package_passes_its_tests() {
     let root = repo_root();
-    let env_pistonball = release_dir().join("env-pistonball");
-    assert!(
-        env_pistonball.is_file(),
-        "{} is missing: run `cargo build --workspace --release` first",
-        env_pistonball.display()
-    );
+    let env_pistonball = built("env-pistonball");
 
     let venv_script = root.join("scripts/python-venv.sh");
     let python = run(

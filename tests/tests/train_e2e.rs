@@ -11,7 +11,7 @@ mod support;
 
 use std::time::{Duration, Instant};
 
-use support::{built, host, metrics_without_timing, ok, train};
+use support::{RUN_FILES, built, host, metrics_without_timing, ok, train};
 
 #[test]
 fn short_run_through_the_pool_writes_the_whole_run_directory() {
@@ -19,14 +19,7 @@ fn short_run_through_the_pool_writes_the_whole_run_directory() {
     let run = dir.path().join("run");
     let out = train(&run, &["--set", "episodes=3", "--param", "eps=0.1"]);
     ok(&out);
-    for file in [
-        "config.toml",
-        "metrics.jsonl",
-        "metrics.csv",
-        "summary.json",
-        "curves.png",
-        "curves.svg",
-    ] {
+    for file in RUN_FILES {
         let path = run.join(file);
         assert!(
             path.is_file() && std::fs::metadata(&path).unwrap().len() > 0,

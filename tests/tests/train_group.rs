@@ -11,7 +11,7 @@ mod support;
 use std::path::Path;
 use std::process::Output;
 
-use support::{host, metrics_without_timing, ok, train, train_cmd};
+use support::{RUN_FILES, host, metrics_without_timing, ok, train, train_cmd};
 
 const EPISODES: &str = "episodes=8";
 
@@ -44,13 +44,7 @@ fn a_group_gives_every_seed_its_single_seed_run() {
         ));
         let run = g.join(format!("seed-{seed}"));
         // Today's files, each seed's own.
-        for file in [
-            "config.toml",
-            "metrics.jsonl",
-            "metrics.csv",
-            "summary.json",
-            "curves.png",
-        ] {
+        for file in RUN_FILES {
             assert!(run.join(file).is_file(), "seed {seed}: no {file}");
         }
         let (a, b) = (

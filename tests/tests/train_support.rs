@@ -25,6 +25,53 @@ pub fn host() -> Command {
     Command::new(built("host"))
 }
 
+/// The compare tests' tiny study, as `host compare` arguments (add
+/// `--episodes` and `--out`): ppo and alr x seeds 0 and 1 x `n_pistons`
+/// pistons, on a tiny network with two in-process environments and short
+/// rollouts (the minibatch first: each `--set` is validated in turn).
+pub fn tiny_study_args(n_pistons: u32) -> Vec<String> {
+    let objectives = format!(
+        "{},{}",
+        built("libppo.so").display(),
+        built("libalr.so").display()
+    );
+    let mut args: Vec<String> = [
+        "compare",
+        "--objectives",
+        &objectives,
+        "--seeds",
+        "0..2",
+        "--n-pistons",
+        &n_pistons.to_string(),
+        "--preset",
+        "cpu",
+    ]
+    .map(String::from)
+    .to_vec();
+    for set in [
+        "ppo.minibatch_size=32",
+        "ppo.epochs=1",
+        "model.hidden=8",
+        "model.layers=1",
+        "rollout.n_envs=2",
+        "rollout.backend=local",
+        "rollout.steps=32",
+    ] {
+        args.extend(["--set".to_string(), set.to_string()]);
+    }
+    args
+}
+
+/// The files of a finished run directory (besides `checkpoints/`).
+pub const RUN_FILES: [&str; 6] = [
+    "config.toml",
+    "metrics.jsonl",
+    "metrics.csv",
+    "summary.json",
+    "curves.png",
+    "curves.svg",
+];
+
 /// A tiny, fast training: 2 environments, short episodes, a small network.
 pub const SMALL: [&str; 12] = [
     "--set",

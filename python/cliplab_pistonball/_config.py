@@ -55,6 +55,9 @@ def core_args(**kwargs):
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
                 raise TypeError(f"{name} must be an integer, got {value!r}")
             value = int(value)
+            # The Rust side takes 64-bit integers and checks the real range.
+            if not -(2**63) <= value < 2**63:
+                raise ValueError(f"invalid value {value} for `{name}`: out of range (not even a 64-bit integer)")
         elif name in _FLOATS:
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise TypeError(f"{name} must be a number, got {value!r}")

@@ -145,6 +145,8 @@ def test_unknown_keyword(make):
         (dict(n_pistons=True), TypeError, "n_pistons must be an integer"),
         (dict(max_cycles=0), ValueError, "max_cycles"),
         (dict(max_cycles=-1), ValueError, "max_cycles"),
+        (dict(n_pistons=2**70), ValueError, "invalid value 1180591620717411303424 for `n_pistons`: out of range"),
+        (dict(max_cycles=-(2**70)), ValueError, "max_cycles"),
         (dict(ball_mass=-1.0), ValueError, "ball_mass"),
         (dict(ball_friction=math.nan), ValueError, "ball_friction"),
         (dict(time_penalty=math.inf), ValueError, "time_penalty"),

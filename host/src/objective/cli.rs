@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
-use super::{Objective, Outputs, check, parse_override, plot_objectives};
+use super::{Objective, check, parse_override, plot_objectives};
 
 #[derive(clap::Subcommand)]
 pub enum ObjectiveCmd {
@@ -105,19 +105,14 @@ fn run_eval(objective: &Objective, overrides: &[String]) -> anyhow::Result<ExitC
             adv.push(a);
         }
     }
-    let n = ratio.len();
-    let Outputs {
-        loss,
-        dloss_dr,
-        active,
-    } = objective.eval_outputs(&ratio, &adv, &params)?;
+    let e = objective.eval_owned(&ratio, &adv, &params)?;
     let mut out = BufWriter::new(std::io::stdout().lock());
     writeln!(out, "r,A,L,dLdr,active")?;
-    for i in 0..n {
+    for i in 0..ratio.len() {
         writeln!(
             out,
             "{},{},{},{},{}",
-            ratio[i], adv[i], loss[i], dloss_dr[i], active[i]
+            ratio[i], adv[i], e.loss[i], e.dloss_dr[i], e.active[i]
         )?;
     }
     out.flush()?;

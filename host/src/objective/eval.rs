@@ -66,9 +66,9 @@ pub enum EvalError {
     },
 }
 
-/// Everything a plugin wrote for a set of samples.
+/// Every output of an [`Objective::eval_owned`] call, one element per sample.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Outputs {
+pub struct EvalOutput {
     pub loss: Vec<f32>,
     pub dloss_dr: Vec<f32>,
     pub active: Vec<u8>,
@@ -143,15 +143,15 @@ impl Objective {
         Ok(())
     }
 
-    /// [`Objective::eval`] into new buffers, the active-clip flag included.
-    pub fn eval_outputs(
+    /// [`Objective::eval`] into new arrays, the active-clip flags included.
+    pub fn eval_owned(
         &self,
         ratio: &[f32],
         adv: &[f32],
         params: &[f64],
-    ) -> Result<Outputs, EvalError> {
+    ) -> Result<EvalOutput, EvalError> {
         let n = ratio.len();
-        let mut out = Outputs {
+        let mut out = EvalOutput {
             loss: vec![0.0; n],
             dloss_dr: vec![0.0; n],
             active: vec![0; n],

@@ -45,7 +45,7 @@ pub fn behaviour_sha256(objective: &Objective) -> String {
             hash.update(v.to_le_bytes());
         }
         let (ratio, adv) = probe_samples(&params);
-        match objective.eval_outputs(&ratio, &adv, &params) {
+        match objective.eval_owned(&ratio, &adv, &params) {
             Ok(out) => {
                 for i in 0..ratio.len() {
                     hash.update(out.loss[i].to_le_bytes());

@@ -247,7 +247,11 @@ fn a_study_grows_by_more_seeds_without_retraining_but_refuses_other_settings() {
     let out = run_study(&dir, rebuilt.clone(), &invocation(), &none, 1, false).unwrap();
     assert_eq!((out.skipped, out.finished), (6, 0));
     assert!(none.calls().is_empty(), "{:?}", none.calls());
-    assert_eq!(load(&dir).grid.objectives[0].sha256, "f".repeat(64));
+    let good = &load(&dir).grid.objectives[0];
+    assert_eq!(good.sha256, "f".repeat(64));
+    // The cells the first build trained are still this objective's.
+    assert_eq!(good.earlier_builds_sha256, vec![format!("{:0>64}", "good")]);
+    assert!(good.is_build(&format!("{:0>64}", "good")) && !good.is_build(&"d".repeat(64)));
     // ... but another objective under the same name does not.
     rebuilt.objectives[0].sha256 = "d".repeat(64);
     rebuilt.objectives[0].behaviour_sha256 = Some("e".repeat(64));

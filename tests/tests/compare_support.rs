@@ -108,6 +108,7 @@ pub fn plugin(key: &str, params: &[(&str, f64)]) -> PluginRecord {
         path: PathBuf::from(format!("/nonexistent/lib{key}.so")),
         sha256: format!("{key:0>64}"),
         behaviour_sha256: Some(format!("{key:b>64}")),
+        earlier_builds_sha256: Vec::new(),
         params: params
             .iter()
             .map(|(n, d)| ParamRecord {

@@ -256,6 +256,7 @@ mod tests {
             path: "/p/libppo.so".into(),
             sha256: "00".into(),
             behaviour_sha256: None,
+            earlier_builds_sha256: Vec::new(),
             params: vec![],
         };
         Study::new(

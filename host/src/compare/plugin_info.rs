@@ -21,6 +21,7 @@ pub fn describe(path: &Path, given: &str) -> anyhow::Result<PluginRecord> {
         path: path.to_path_buf(),
         sha256: objective.sha256(),
         behaviour_sha256: Some(behaviour_sha256(&objective)),
+        earlier_builds_sha256: Vec::new(),
         params: objective
             .params()
             .iter()

@@ -178,7 +178,7 @@ fn collect_runs(dir: &Path, study: &Study, warnings: &mut Vec<String>) -> Vec<Pi
                         let Some(summary) = finished_summary(&run_dir) else { continue };
                         let trained_with = summary.objective.as_ref().and_then(|o| o.sha256.as_deref());
                         if let Some(sha) = trained_with
-                            && sha != plugin.sha256
+                            && !plugin.is_build(sha)
                         {
                             warnings.push(format!(
                                 "cell {} was trained with a plugin build (sha256 {}) other than the study's ({})",

@@ -422,6 +422,7 @@ pub fn open_study(
     Ok(match Study::load(dir)? {
         Some(mut existing) => {
             check_compatible(&existing.grid, &grid, dir)?;
+            let grid = with_build_history(&existing.grid, grid);
             if existing.grid != grid {
                 let dropped = adopt_grid(&mut existing, grid);
                 if log_progress && dropped > 0 {
@@ -699,6 +700,18 @@ fn check_compatible(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Re
 /// and attempts, new cells start pending. Returns how many earlier cells are
 /// no longer in the grid (their runs stay in cells/ and count again if a
 /// later grid includes them).
+/// `requested` with each plugin's earlier builds from `existing` (already
+/// checked to be the same objectives), so the cells they trained stay
+/// this objective's in the report.
+fn with_build_history(existing: &Grid, mut requested: Grid) -> Grid {
+    for new in &mut requested.objectives {
+        if let Some(old) = existing.objectives.iter().find(|p| p.key == new.key) {
+            *new = new.clone().continuing(old);
+        }
+    }
+    requested
+}
+
 fn adopt_grid(study: &mut Study, grid: Grid) -> usize {
     let mut old: Vec<Cell> = std::mem::take(&mut study.cells);
     study.cells = grid

@@ -49,6 +49,10 @@ pub struct PluginRecord {
     /// Absent in studies made before it was recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub behaviour_sha256: Option<String>,
+    /// File hashes of the earlier builds the study continued from, each
+    /// with the same outputs: cells trained by them are this objective's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub earlier_builds_sha256: Vec<String>,
     pub params: Vec<ParamRecord>,
 }
 
@@ -58,6 +62,27 @@ impl PluginRecord {
     pub fn same_objective(&self, other: &PluginRecord) -> bool {
         self.sha256 == other.sha256
             || matches!((&self.behaviour_sha256, &other.behaviour_sha256), (Some(a), Some(b)) if a == b)
+    }
+
+    /// Whether a library file with hash `sha256` is this plugin: its own
+    /// build or one the study continued from.
+    pub fn is_build(&self, sha256: &str) -> bool {
+        self.sha256 == sha256 || self.earlier_builds_sha256.iter().any(|s| s == sha256)
+    }
+
+    /// This record, continuing `earlier` (the same objective): the earlier
+    /// record's file hashes join this one's history.
+    pub fn continuing(mut self, earlier: &PluginRecord) -> PluginRecord {
+        for sha in earlier
+            .earlier_builds_sha256
+            .iter()
+            .chain(std::iter::once(&earlier.sha256))
+        {
+            if !self.is_build(sha) {
+                self.earlier_builds_sha256.push(sha.clone());
+            }
+        }
+        self
     }
 
     pub fn has_param(&self, name: &str) -> bool {
@@ -495,6 +520,7 @@ mod tests {
             path: PathBuf::from(format!("/p/lib{key}.so")),
             sha256: "00".into(),
             behaviour_sha256: None,
+            earlier_builds_sha256: Vec::new(),
             params: params
                 .iter()
                 .map(|n| ParamRecord {

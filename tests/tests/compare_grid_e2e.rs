@@ -13,7 +13,7 @@ mod support;
 use std::path::Path;
 
 use std::process::{Command, Output};
-use support::built;
+use support::{attempt_command, built};
 
 /// The grid file: small and quick settings shared, MP-MAPPO's paths per row.
 fn grid_text(mp_paths: u32) -> String {
@@ -75,14 +75,7 @@ fn study_cells(out: &Path) -> Vec<serde_json::Value> {
 }
 
 fn last_command(cell: &serde_json::Value) -> String {
-    let attempt = cell["attempts"].as_array().unwrap().last().unwrap();
-    let words: Vec<&str> = attempt["command"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|w| w.as_str().unwrap())
-        .collect();
-    words.join(" ")
+    attempt_command(cell["attempts"].as_array().unwrap().last().unwrap())
 }
 
 #[test]

@@ -12,7 +12,7 @@ use std::path::Path;
 use std::sync::Mutex;
 
 use host::compare::runner::{
-    CellExit, CellJob, CellRunner, GroupJob, Invocation, RunOptions, run_study_with, trainer_args,
+    CellExit, CellJob, CellRunner, GroupJob, Invocation, RunOptions, run_study_with,
 };
 use host::compare::study::{CellStatus, Study};
 use host::train::group_cli::seed_dir;
@@ -34,10 +34,7 @@ impl FakeTrainer {
 
 impl CellRunner for FakeTrainer {
     fn command(&self, job: &CellJob) -> Vec<String> {
-        trainer_args(job)
-            .iter()
-            .map(|a| a.to_string_lossy().into_owned())
-            .collect()
+        trainer_command(job)
     }
 
     fn run(&self, job: &CellJob) -> anyhow::Result<CellExit> {

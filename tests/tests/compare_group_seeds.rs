@@ -16,21 +16,11 @@ use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use support::{built, metrics_without_timing};
+use support::{TINY_SETS, attempt_command, built, metrics_without_timing};
 
-/// A tiny study's trainer settings: a small MLP, two in-process
-/// environments, short episodes and rollouts, a checkpoint every 2 updates.
-const SETS: [&str; 9] = [
-    "ppo.minibatch_size=32",
-    "ppo.epochs=1",
-    "model.hidden=8",
-    "model.layers=1",
-    "rollout.n_envs=2",
-    "rollout.backend=local",
-    "rollout.steps=32",
-    "env.max_cycles=40",
-    "checkpoint_every=2",
-];
+/// Besides the tiny study's settings: short episodes, a checkpoint every 2
+/// updates (so a killed group has checkpoints to resume).
+const EXTRA_SETS: [&str; 2] = ["env.max_cycles=40", "checkpoint_every=2"];
 
 /// `host compare` of ALR on 15 pistons, `seeds`, `episodes` per run.
 fn compare_cmd(out: &Path, seeds: &str, episodes: u32, extra: &[&str]) -> Command {
@@ -40,7 +30,7 @@ fn compare_cmd(out: &Path, seeds: &str, episodes: u32, extra: &[&str]) -> Comman
         .arg(built("libalr.so"))
         .args(["--seeds", seeds, "--n-pistons", "15", "--preset", "cpu"])
         .args(["--episodes", &episodes.to_string(), "--jobs", "1"]);
-    for set in SETS {
+    for set in TINY_SETS.iter().chain(&EXTRA_SETS) {
         cmd.args(["--set", set]);
     }
     cmd.args(extra).arg("--out").arg(out);
@@ -77,16 +67,6 @@ fn cells(study: &Path) -> serde_json::Map<String, serde_json::Value> {
 
 fn attempts(cell: &serde_json::Value) -> Vec<serde_json::Value> {
     cell["attempts"].as_array().unwrap().clone()
-}
-
-fn command(attempt: &serde_json::Value) -> String {
-    let words: Vec<&str> = attempt["command"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|w| w.as_str().unwrap())
-        .collect();
-    words.join(" ")
 }
 
 fn cell_dir(study: &Path, id: &str) -> std::path::PathBuf {
@@ -153,11 +133,11 @@ fn a_grouped_study_gives_every_cell_its_ungrouped_metrics() {
         assert_eq!(cell["status"], "finished", "{id}");
         let attempts = attempts(cell);
         assert_eq!(attempts.len(), 1, "{id}");
-        let cmd = command(&attempts[0]);
+        let cmd = attempt_command(&attempts[0]);
         assert!(cmd.contains(&format!("--seeds {seeds} ")), "{id}: {cmd}");
         assert!(cmd.contains("cells/alr-n15-s{seed}"), "{id}: {cmd}");
         assert!(!cmd.contains("--set seed="), "{id}: {cmd}");
-        let alone_cmd = command(&attempts_of(&alone_cells, id)[0]);
+        let alone_cmd = attempt_command(&attempts_of(&alone_cells, id)[0]);
         assert!(alone_cmd.contains("--set seed="), "{id}: {alone_cmd}");
     }
     assert!(grouped.join("report.md").is_file());
@@ -302,7 +282,7 @@ fn a_grouped_study_killed_mid_run_resumes_its_cells_to_the_same_metrics() {
         assert_eq!(a[1]["outcome"], "running", "{id}");
         // The crashed cells resumed their checkpoints, as one group when
         // the kill left them all at one update.
-        let cmd = command(&a[1]);
+        let cmd = attempt_command(&a[1]);
         assert!(cmd.contains("--resume"), "{id}: {cmd}");
         if points.iter().all(|p| *p == points[0]) {
             assert!(cmd.contains("--seeds 0,1,2"), "{id}: {cmd}");
@@ -319,7 +299,7 @@ fn a_grouped_study_killed_mid_run_resumes_its_cells_to_the_same_metrics() {
         assert_eq!(a.len(), 3, "{id}");
         assert_eq!(a[1]["outcome"], "interrupted", "{id}");
         assert_eq!(a[2]["outcome"], "finished", "{id}");
-        assert!(command(&a[2]).contains("--resume"), "{id}");
+        assert!(attempt_command(&a[2]).contains("--resume"), "{id}");
     }
     // Exactly the runs of the uninterrupted study, one seed per process.
     ok(&compare(&alone, "0..3", EPISODES, &["--group-seeds", "1"]));
@@ -400,7 +380,7 @@ fn bad_group_sizes_are_refused_and_ungroupable_cells_train_alone() {
     assert!(err.contains("plain MAPPO only"), "{err}");
     for (id, cell) in cells(&mp) {
         assert_eq!(cell["status"], "finished", "{id}");
-        let cmd = command(&attempts(&cell)[0]);
+        let cmd = attempt_command(&attempts(&cell)[0]);
         assert!(
             cmd.contains("--set seed=") && !cmd.contains("--seeds"),
             "{id}: {cmd}"

@@ -8,7 +8,7 @@ mod support;
 use std::path::Path;
 use std::sync::Mutex;
 
-use host::compare::runner::{CellExit, CellJob, CellRunner, Invocation, run_study, trainer_args};
+use host::compare::runner::{CellExit, CellJob, CellRunner, Invocation, run_study};
 use host::compare::study::{CellStatus, Study};
 use support::*;
 
@@ -34,10 +34,7 @@ impl FakeTrainer {
 
 impl CellRunner for FakeTrainer {
     fn command(&self, job: &CellJob) -> Vec<String> {
-        trainer_args(job)
-            .iter()
-            .map(|a| a.to_string_lossy().into_owned())
-            .collect()
+        trainer_command(job)
     }
 
     fn run(&self, job: &CellJob) -> anyhow::Result<CellExit> {

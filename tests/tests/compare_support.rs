@@ -214,3 +214,12 @@ pub fn section<'a>(md: &'a str, title: &str) -> &'a str {
         None => body,
     }
 }
+
+/// The trainer arguments of a job as text: what a substitute runner
+/// reports as the command it would have run.
+pub fn trainer_command(job: &host::compare::runner::CellJob) -> Vec<String> {
+    host::compare::runner::trainer_args(job)
+        .iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect()
+}

@@ -48,18 +48,33 @@ pub fn tiny_study_args(n_pistons: u32) -> Vec<String> {
     ]
     .map(String::from)
     .to_vec();
-    for set in [
-        "ppo.minibatch_size=32",
-        "ppo.epochs=1",
-        "model.hidden=8",
-        "model.layers=1",
-        "rollout.n_envs=2",
-        "rollout.backend=local",
-        "rollout.steps=32",
-    ] {
+    for set in TINY_SETS {
         args.extend(["--set".to_string(), set.to_string()]);
     }
     args
+}
+
+/// A tiny study's trainer settings: a small MLP, two in-process
+/// environments, short rollouts.
+pub const TINY_SETS: [&str; 7] = [
+    "ppo.minibatch_size=32",
+    "ppo.epochs=1",
+    "model.hidden=8",
+    "model.layers=1",
+    "rollout.n_envs=2",
+    "rollout.backend=local",
+    "rollout.steps=32",
+];
+
+/// An attempt's command (study.json) as one line.
+pub fn attempt_command(attempt: &serde_json::Value) -> String {
+    let words: Vec<&str> = attempt["command"]
+        .as_array()
+        .expect("an attempt has a command")
+        .iter()
+        .map(|w| w.as_str().expect("command words are strings"))
+        .collect();
+    words.join(" ")
 }
 
 /// The files of a finished run directory (besides `checkpoints/`).

@@ -18,9 +18,9 @@ use super::run_cell::{RunCellArgs, run_cell};
     host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..3 --n-pistons 15 --out study\n  \
     host compare --objectives plugins/libppo.so --param eps=0.1,0.2 --set ppo.minibatch_size=32 --episodes 500 --out eps-study\n\
     On a cluster (see contrib/slurm/README.md):\n  \
-    host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..10 --out /shared/study --plan\n  \
-    host compare run-cell /shared/study --index 0       one task per row of /shared/study/plan.tsv\n  \
-    host compare collect /shared/study                  fold the attempts in, then the report")]
+    host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..10 --out /cluster/study --plan\n  \
+    host compare run-cell /cluster/study --index 0       one task per row of /cluster/study/plan.tsv\n  \
+    host compare collect /cluster/study                  fold the attempts in, then the report")]
 pub struct CompareCmd {
     #[command(subcommand)]
     pub cluster: Option<ClusterCmd>,

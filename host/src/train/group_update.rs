@@ -120,20 +120,7 @@ impl SeedAcc {
     }
 
     fn stats(&self) -> UpdateStats {
-        let acc = &self.acc;
-        let total = acc.n.max(1) as f64;
-        UpdateStats {
-            policy_objective: acc.policy_objective / total,
-            value_loss: acc.value_loss / total,
-            entropy: acc.entropy / total,
-            approx_kl: acc.approx_kl / total,
-            clip_fraction: acc.clip_fraction / total,
-            active_clip_fraction: acc.active_clip_fraction / total,
-            ratio_min: acc.ratio_min,
-            ratio_max: acc.ratio_max,
-            grad_norm: self.grad_norm_sum / self.minibatches.max(1) as f64,
-            minibatches: self.minibatches,
-        }
+        UpdateStats::from_sums(&self.acc, self.grad_norm_sum, self.minibatches)
     }
 }
 

@@ -278,6 +278,27 @@ pub fn collect_grads(model: &ActorCritic, grads: &GradientsParams) -> Vec<Option
     c.out
 }
 
+impl UpdateStats {
+    /// An update's statistics from its minibatches' running sums
+    /// ([`accumulate`]): per-sample means, the ratio range, the mean
+    /// gradient norm.
+    pub fn from_sums(acc: &MinibatchStats, grad_norm_sum: f64, minibatches: usize) -> Self {
+        let total = acc.n.max(1) as f64;
+        UpdateStats {
+            policy_objective: acc.policy_objective / total,
+            value_loss: acc.value_loss / total,
+            entropy: acc.entropy / total,
+            approx_kl: acc.approx_kl / total,
+            clip_fraction: acc.clip_fraction / total,
+            active_clip_fraction: acc.active_clip_fraction / total,
+            ratio_min: acc.ratio_min,
+            ratio_max: acc.ratio_max,
+            grad_norm: grad_norm_sum / minibatches.max(1) as f64,
+            minibatches,
+        }
+    }
+}
+
 /// Samples an update learns from, host side; all per-sample arrays have the
 /// same length. Values and targets are normalised.
 pub struct Batch<'a> {
@@ -366,21 +387,9 @@ pub fn update(
             minibatches += 1;
         }
     }
-    let total = acc.n.max(1) as f64;
     Ok((
         model,
-        UpdateStats {
-            policy_objective: acc.policy_objective / total,
-            value_loss: acc.value_loss / total,
-            entropy: acc.entropy / total,
-            approx_kl: acc.approx_kl / total,
-            clip_fraction: acc.clip_fraction / total,
-            active_clip_fraction: acc.active_clip_fraction / total,
-            ratio_min: acc.ratio_min,
-            ratio_max: acc.ratio_max,
-            grad_norm: grad_norm_sum / minibatches.max(1) as f64,
-            minibatches,
-        },
+        UpdateStats::from_sums(&acc, grad_norm_sum, minibatches),
     ))
 }
 

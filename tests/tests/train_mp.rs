@@ -95,7 +95,14 @@ fn fixed_pick_trains_path_0_as_a_plain_run_and_never_touches_path_1() {
         dir.path().join("l"),
         dir.path().join("s"),
     );
-    let fixed = ["--set", "mp.paths=2", "--set", "mp.pick=fixed"];
+    let fixed = [
+        "--set",
+        "mp.paths=2",
+        "--set",
+        "mp.pick=fixed",
+        "--set",
+        "mp.update=picked",
+    ];
     ok(&train(&plain, &EIGHT));
     ok(&train(&long, &with(&fixed)));
     assert_eq!(

@@ -193,7 +193,7 @@ fn beats(
 pub fn paper_claims() -> Vec<ClaimSpec> {
     use ClaimMetric::*;
     let both = [WholeSuccess, WholeReturn];
-    let strugglers = ["ppo", "rb", "mp2"];
+    let strugglers = ["ppo", "rb", "mp2all"];
     let mut struggle = beats("alr", &strugglers, 20, &[WholeSuccess]);
     struggle.extend(beats("ppos", &strugglers, 20, &[WholeSuccess]));
     let mut hybrids = Vec::new();
@@ -204,7 +204,7 @@ pub fn paper_claims() -> Vec<ClaimSpec> {
         hybrids.extend(beats("rb_alr", &["rb"], n, &[WholeSuccess]));
         eps_half.extend(beats("alr", &["alr-eps0.5"], n, &[WholeSuccess]));
         eps_half.extend(beats("ppos", &["ppos-eps0.5"], n, &[WholeSuccess]));
-        clip.extend(beats("alr", &["ppo", "mp2"], n, &[LateClipFraction]));
+        clip.extend(beats("alr", &["ppo", "mp2all"], n, &[LateClipFraction]));
     }
     let less = [15, 20]
         .map(|n| {
@@ -220,7 +220,7 @@ pub fn paper_claims() -> Vec<ClaimSpec> {
     vec![
         ClaimSpec {
             text: "At 15 pistons ALR has the highest success and return (above MAPPO, MAPPO-RB, MAPPOS, MP-MAPPO).",
-            comparisons: beats("alr", &["ppo", "rb", "ppos", "mp2"], 15, &both),
+            comparisons: beats("alr", &["ppo", "rb", "ppos", "mp2all"], 15, &both),
         },
         ClaimSpec {
             text: "At 20 pistons ALR is on par with MAPPOS.",

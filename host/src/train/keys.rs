@@ -278,7 +278,7 @@ pub const KEYS: &[Key] = &[
     key(
         "mp.update",
         Choice(&["picked", "all"]),
-        "which paths learn from a batch: the one that collected it, or every path (own ratio against the collector)",
+        "which paths learn from a batch: every path (own ratio against the collector; the default), or only the one that collected it",
     ),
 ];
 

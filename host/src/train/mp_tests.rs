@@ -160,7 +160,11 @@ fn calls_of_two_updates(sets: &[(&str, &str)]) -> usize {
 /// byte, while path 0's both moved (so the comparison can fail).
 #[test]
 fn fixed_pick_leaves_path_1s_parameters_and_optimiser_state_untouched() {
-    let sets = [("mp.paths", "2"), ("mp.pick", "fixed")];
+    let sets = [
+        ("mp.paths", "2"),
+        ("mp.pick", "fixed"),
+        ("mp.update", "picked"),
+    ];
     let dir = tempfile::tempdir().unwrap();
     two_updates(&sets, &InlinePpoClip { eps: 0.2 }, dir.path());
 
@@ -203,17 +207,43 @@ fn fixed_pick_leaves_path_1s_parameters_and_optimiser_state_untouched() {
     );
 }
 
+/// The default (`mp.update = all`): after two updates every path has
+/// learnt, so the surrogate pick compares trained paths. (With `picked`
+/// the others stay at their initial networks and never win a pick.)
+#[test]
+fn by_default_every_path_learns_from_each_batch() {
+    let sets = [("mp.paths", "2")];
+    let dir = tempfile::tempdir().unwrap();
+    two_updates(&sets, &InlinePpoClip { eps: 0.2 }, dir.path());
+
+    let cfg = tiny_config(&sets);
+    assert_eq!(cfg.mp.update, super::paths::MpUpdate::All);
+    let dev = cfg.device.train_device().unwrap();
+    let n = obs_len(&cfg);
+    let latest = crate::rundir::checkpoint::latest(dir.path()).unwrap();
+    let (saved, _) = crate::rundir::checkpoint::load(&latest, fresh_paths(&cfg, n, &dev)).unwrap();
+    let fresh = fresh_paths(&cfg, n, &dev);
+    for k in 0..2 {
+        assert_ne!(
+            outputs(&saved[k].model, n, &dev),
+            outputs(&fresh[k].model, n, &dev),
+            "path {k} did not learn"
+        );
+    }
+}
+
 #[test]
 fn objective_calls_per_update_for_picked_and_all() {
     // 10 steps x 1 env x 15 pistons = 150 samples: 3 minibatches of 50, 2 epochs.
     assert_eq!(calls_of_two_updates(&[]), 2 * 6);
     // Picked: the collector's 6 calls, then one scoring call per path.
-    assert_eq!(calls_of_two_updates(&[("mp.paths", "2")]), 2 * (6 + 2));
-    // All: both paths learn (6 calls each), then the two scoring calls.
     assert_eq!(
-        calls_of_two_updates(&[("mp.paths", "2"), ("mp.update", "all")]),
-        2 * (2 * 6 + 2)
+        calls_of_two_updates(&[("mp.paths", "2"), ("mp.update", "picked")]),
+        2 * (6 + 2)
     );
+    // All (the default): both paths learn (6 calls each), then the two
+    // scoring calls.
+    assert_eq!(calls_of_two_updates(&[("mp.paths", "2")]), 2 * (2 * 6 + 2));
     assert_eq!(
         calls_of_two_updates(&[("mp.paths", "3"), ("mp.update", "all")]),
         2 * (3 * 6 + 3)

@@ -32,7 +32,11 @@ pub struct MpConfig {
     pub paths: usize,
     /// Which path collects the next batch. Default: `surrogate`.
     pub pick: MpPick,
-    /// Which paths learn from a batch. Default: `picked`.
+    /// Which paths learn from a batch. Default: `all`: with `picked` only
+    /// the collector learns, so under the `surrogate` pick the path just
+    /// updated on a batch always out-scores the frozen ones on it and the
+    /// run never switches (0 switches in 4,470 updates of a 5000-episode
+    /// paper-mlp run): plain MAPPO, bit for bit.
     pub update: MpUpdate,
 }
 
@@ -41,7 +45,7 @@ impl Default for MpConfig {
         MpConfig {
             paths: 1,
             pick: MpPick::Surrogate,
-            update: MpUpdate::Picked,
+            update: MpUpdate::All,
         }
     }
 }

@@ -11,9 +11,7 @@ mod support;
 use std::path::Path;
 use std::sync::Mutex;
 
-use host::compare::runner::{
-    CellExit, CellJob, CellRunner, GroupJob, Invocation, RunOptions, run_study_with,
-};
+use host::compare::runner::{CellExit, CellJob, CellRunner, GroupJob, RunOptions, run_study_with};
 use host::compare::study::{CellStatus, Study};
 use host::train::group_cli::seed_dir;
 use support::*;
@@ -74,15 +72,6 @@ impl CellRunner for FakeTrainer {
                 "exit code 0".into()
             },
         })
-    }
-}
-
-fn invocation() -> Invocation {
-    Invocation {
-        command: vec!["host".into(), "compare".into()],
-        cwd: "/tmp".into(),
-        git_commit: None,
-        host_sha256: None,
     }
 }
 

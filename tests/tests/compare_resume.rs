@@ -8,7 +8,7 @@ mod support;
 use std::path::Path;
 use std::sync::Mutex;
 
-use host::compare::runner::{CellExit, CellJob, CellRunner, Invocation, run_study};
+use host::compare::runner::{CellExit, CellJob, CellRunner, run_study};
 use host::compare::study::{CellStatus, Study};
 use support::*;
 
@@ -65,15 +65,6 @@ impl CellRunner for FakeTrainer {
                 description: "exit code 1".into(),
             })
         }
-    }
-}
-
-fn invocation() -> Invocation {
-    Invocation {
-        command: vec!["host".into(), "compare".into()],
-        cwd: "/tmp".into(),
-        git_commit: None,
-        host_sha256: None,
     }
 }
 

@@ -223,3 +223,13 @@ pub fn trainer_command(job: &host::compare::runner::CellJob) -> Vec<String> {
         .map(|a| a.to_string_lossy().into_owned())
         .collect()
 }
+
+/// The invocation a test's study session records.
+pub fn invocation() -> host::compare::runner::Invocation {
+    host::compare::runner::Invocation {
+        command: vec!["host".into(), "compare".into()],
+        cwd: "/tmp".into(),
+        git_commit: None,
+        host_sha256: None,
+    }
+}

@@ -9,8 +9,8 @@ use super::grid_file::read_grid_file;
 use super::plugin_info;
 use super::report::{ReportFiles, build_report};
 use super::runner::{Invocation, RESERVED_SETS, RunOptions, TrainerProcess, run_study_with};
-use super::study::{Grid, ParamSweep, PluginRecord};
-use crate::train::config::{Preset, split_assignments};
+use super::study::{Grid, ParamSweep, PluginRecord, trainer_config};
+use crate::train::config::Preset;
 
 /// Run a study: every objective x applicable parameter value x piston count x
 /// seed is trained as its own `host train` run (up to --group-seeds of them
@@ -370,17 +370,11 @@ fn check_reserved(sets: &[String], what: &str) -> anyhow::Result<()> {
 /// Refuses `--set` values the trainer would refuse, before anything runs:
 /// applied to the preset's config, as every cell's trainer will apply them.
 fn check_sets(preset: Option<&str>, sets: &[String], n_pistons: &[u32]) -> anyhow::Result<()> {
-    let preset = match preset {
-        Some(name) => Preset::from_name(name)?,
-        None => Preset::Cpu,
-    };
-    let assignments = split_assignments(sets)?;
-    for n in n_pistons {
-        let mut cell = assignments.clone();
-        cell.push(("env.n_pistons".into(), n.to_string()));
-        preset
-            .config()
-            .set_many(&cell)
+    if let Some(name) = preset {
+        Preset::from_name(name)?;
+    }
+    for &n in n_pistons {
+        trainer_config(preset, sets, n)
             .with_context(|| format!("--set, for {n} pistons (see `host config keys`)"))?;
     }
     Ok(())

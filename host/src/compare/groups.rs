@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::study::{Cell, Grid, Study};
-use crate::train::config::{Preset, TrainConfig, split_assignments};
+use super::study::{Cell, Grid, Study, trainer_config};
+use crate::train::config::TrainConfig;
 use crate::train::group::check_config;
 use crate::train::group_cli::SEED_PLACEHOLDER;
 
@@ -178,14 +178,7 @@ fn groupable(grid: &Grid, cell: &Cell) -> anyhow::Result<()> {
 
 /// The training configuration of a cell, as its trainer resolves it.
 fn cell_config(grid: &Grid, cell: &Cell) -> anyhow::Result<TrainConfig> {
-    let preset = match &grid.preset {
-        Some(name) => Preset::from_name(name)?,
-        None => Preset::Cpu,
-    };
-    let mut sets: Vec<String> = grid.sets.iter().chain(&cell.sets).cloned().collect();
-    sets.push(format!("env.n_pistons={}", cell.n_pistons));
-    let mut cfg = preset.config();
-    cfg.set_many(&split_assignments(&sets)?)
-        .with_context(|| format!("the settings of cell {}", cell.id))?;
-    Ok(cfg)
+    let sets: Vec<String> = grid.sets.iter().chain(&cell.sets).cloned().collect();
+    trainer_config(grid.preset.as_deref(), &sets, cell.n_pistons)
+        .with_context(|| format!("the settings of cell {}", cell.id))
 }

@@ -81,7 +81,7 @@ pub fn plot_objective_curves(
 /// Whether the loaded `objective` is the one `plugin` records: the same
 /// file, or a rebuild that computes the same numbers.
 pub fn is_recorded_objective(objective: &Objective, plugin: &PluginRecord) -> bool {
-    objective.sha256() == plugin.sha256
+    plugin.is_build(&objective.sha256())
         || plugin
             .behaviour_sha256
             .as_ref()

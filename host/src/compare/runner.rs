@@ -706,7 +706,7 @@ fn check_compatible(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Re
 fn with_build_history(existing: &Grid, mut requested: Grid) -> Grid {
     for new in &mut requested.objectives {
         if let Some(old) = existing.objectives.iter().find(|p| p.key == new.key) {
-            *new = new.clone().continuing(old);
+            new.remember_builds_of(old);
         }
     }
     requested

@@ -70,9 +70,9 @@ impl PluginRecord {
         self.sha256 == sha256 || self.earlier_builds_sha256.iter().any(|s| s == sha256)
     }
 
-    /// This record, continuing `earlier` (the same objective): the earlier
-    /// record's file hashes join this one's history.
-    pub fn continuing(mut self, earlier: &PluginRecord) -> PluginRecord {
+    /// Adds the file hashes of `earlier` (a record of the same objective
+    /// this one continues) to this record's history.
+    pub fn remember_builds_of(&mut self, earlier: &PluginRecord) {
         for sha in earlier
             .earlier_builds_sha256
             .iter()
@@ -82,7 +82,6 @@ impl PluginRecord {
                 self.earlier_builds_sha256.push(sha.clone());
             }
         }
-        self
     }
 
     pub fn has_param(&self, name: &str) -> bool {
@@ -505,6 +504,26 @@ pub fn file_safe(s: &str) -> String {
             }
         })
         .collect()
+}
+
+/// A cell's training configuration as its trainer resolves it: the preset
+/// (`cpu` when the study names none), then `sets` in order, then the
+/// piston count.
+pub fn trainer_config(
+    preset: Option<&str>,
+    sets: &[String],
+    n_pistons: u32,
+) -> anyhow::Result<crate::train::config::TrainConfig> {
+    use crate::train::config::{Preset, split_assignments};
+    let preset = match preset {
+        Some(name) => Preset::from_name(name)?,
+        None => Preset::Cpu,
+    };
+    let mut assignments = split_assignments(sets)?;
+    assignments.push(("env.n_pistons".into(), n_pistons.to_string()));
+    let mut cfg = preset.config();
+    cfg.set_many(&assignments)?;
+    Ok(cfg)
 }
 
 #[cfg(test)]

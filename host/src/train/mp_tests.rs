@@ -155,6 +155,43 @@ fn calls_of_two_updates(sets: &[(&str, &str)]) -> usize {
     objective.calls.load(Ordering::SeqCst)
 }
 
+/// Two PPO updates of a run with `sets`, then its latest checkpoint's paths
+/// beside freshly initialised ones (what the paths were before training).
+struct AfterTwoUpdates {
+    cfg: TrainConfig,
+    dev: burn::tensor::Device,
+    n: usize,
+    latest: std::path::PathBuf,
+    saved: Vec<super::paths::Learner>,
+    update: u64,
+    fresh: Vec<super::paths::Learner>,
+    /// The run directory; the loaded tensors read their checkpoint files
+    /// lazily, so it must outlive them.
+    dir: tempfile::TempDir,
+}
+
+fn after_two_updates(sets: &[(&str, &str)]) -> AfterTwoUpdates {
+    let dir = tempfile::tempdir().unwrap();
+    two_updates(sets, &InlinePpoClip { eps: 0.2 }, dir.path());
+    let cfg = tiny_config(sets);
+    let dev = cfg.device.train_device().unwrap();
+    let n = obs_len(&cfg);
+    let latest = crate::rundir::checkpoint::latest(dir.path()).unwrap();
+    let (saved, state) =
+        crate::rundir::checkpoint::load(&latest, fresh_paths(&cfg, n, &dev)).unwrap();
+    let fresh = fresh_paths(&cfg, n, &dev);
+    AfterTwoUpdates {
+        cfg,
+        dev,
+        n,
+        latest,
+        saved,
+        update: state.update,
+        fresh,
+        dir,
+    }
+}
+
 /// `mp.pick = fixed`, two paths: after two updates the checkpoint's path 1
 /// is its initial network and an optimiser that never stepped, byte for
 /// byte, while path 0's both moved (so the comparison can fail).
@@ -165,17 +202,17 @@ fn fixed_pick_leaves_path_1s_parameters_and_optimiser_state_untouched() {
         ("mp.pick", "fixed"),
         ("mp.update", "picked"),
     ];
-    let dir = tempfile::tempdir().unwrap();
-    two_updates(&sets, &InlinePpoClip { eps: 0.2 }, dir.path());
-
-    let cfg = tiny_config(&sets);
-    let dev = cfg.device.train_device().unwrap();
-    let n = obs_len(&cfg);
-    let latest = crate::rundir::checkpoint::latest(dir.path()).unwrap();
-    let (saved, state) =
-        crate::rundir::checkpoint::load(&latest, fresh_paths(&cfg, n, &dev)).unwrap();
-    assert_eq!(state.update, 2);
-    let fresh = fresh_paths(&cfg, n, &dev);
+    let AfterTwoUpdates {
+        dev,
+        n,
+        latest,
+        saved,
+        update,
+        fresh,
+        dir: _dir,
+        ..
+    } = after_two_updates(&sets);
+    assert_eq!(update, 2);
     let optim_bytes = |l: &super::paths::Learner| l.optim.into_bytes().unwrap().to_vec();
 
     assert_eq!(
@@ -212,17 +249,18 @@ fn fixed_pick_leaves_path_1s_parameters_and_optimiser_state_untouched() {
 /// the others stay at their initial networks and never win a pick.)
 #[test]
 fn by_default_every_path_learns_from_each_batch() {
-    let sets = [("mp.paths", "2")];
-    let dir = tempfile::tempdir().unwrap();
-    two_updates(&sets, &InlinePpoClip { eps: 0.2 }, dir.path());
-
-    let cfg = tiny_config(&sets);
+    let AfterTwoUpdates {
+        cfg,
+        dev,
+        n,
+        saved,
+        update,
+        fresh,
+        dir: _dir,
+        ..
+    } = after_two_updates(&[("mp.paths", "2")]);
     assert_eq!(cfg.mp.update, super::paths::MpUpdate::All);
-    let dev = cfg.device.train_device().unwrap();
-    let n = obs_len(&cfg);
-    let latest = crate::rundir::checkpoint::latest(dir.path()).unwrap();
-    let (saved, _) = crate::rundir::checkpoint::load(&latest, fresh_paths(&cfg, n, &dev)).unwrap();
-    let fresh = fresh_paths(&cfg, n, &dev);
+    assert_eq!(update, 2);
     for k in 0..2 {
         assert_ne!(
             outputs(&saved[k].model, n, &dev),

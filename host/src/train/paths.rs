@@ -35,7 +35,7 @@ pub struct MpConfig {
     /// Which paths learn from a batch. Default: `all`: with `picked` only
     /// the collector learns, so under the `surrogate` pick the path just
     /// updated on a batch always out-scores the frozen ones on it and the
-    /// run never switches (0 switches in 4,470 updates of a 5000-episode
+    /// run never switches (0 switches in 4,471 updates of a 5000-episode
     /// paper-mlp run): plain MAPPO, bit for bit.
     pub update: MpUpdate,
 }

@@ -204,3 +204,48 @@ fn bad_seed_lists_and_ungroupable_configs_are_refused() {
         );
     }
 }
+
+#[test]
+fn seeds_resumed_from_different_updates_each_get_their_own_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
+    let every = ["--set", "checkpoint_every=1"];
+    ok(&group(&whole, "3..5", &every));
+    ok(&train_cmd(
+        &cut,
+        &[
+            "--seeds",
+            "3..5",
+            "--set",
+            "episodes=4",
+            "--set",
+            "checkpoint_every=1",
+        ],
+    )
+    .output()
+    .unwrap());
+    // Seed 4's newest checkpoint is damaged: it falls back to the one
+    // before, so the two seeds resume from different updates.
+    let ckpts = cut.join("seed-4").join("checkpoints");
+    let newest = std::fs::read_to_string(ckpts.join("latest")).unwrap();
+    std::fs::write(ckpts.join(newest.trim()).join("model.bpk"), b"damaged").unwrap();
+    let resumed = host()
+        .arg("--resume")
+        .arg(&cut)
+        .args(["--set", EPISODES, "--quiet"])
+        .output()
+        .unwrap();
+    ok(&resumed);
+    let err = stderr(&resumed);
+    assert!(
+        err.contains("resume from different updates") && err.contains("is damaged"),
+        "the fall-back and the split are not said: {err}"
+    );
+    for seed in ["seed-3", "seed-4"] {
+        assert_eq!(
+            metrics_without_timing(&whole.join(seed)),
+            metrics_without_timing(&cut.join(seed)),
+            "{seed}: resumed from its own update, it differs from the uninterrupted run"
+        );
+    }
+}

@@ -11,9 +11,10 @@
 //! episode budget finishes and leaves the group; a seed that meets a
 //! non-finite number saves its last good state and stops, and the update
 //! is redone for the others without it (the same numbers they would have
-//! had: nothing of theirs depends on it).
+//! had: nothing of theirs depends on it). Seeds resumed from different
+//! updates train as separate lock-step groups, one after another.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -121,20 +122,79 @@ pub fn check_config(cfg: &TrainConfig) -> anyhow::Result<()> {
 pub fn train_group(reqs: Vec<TrainRequest>) -> anyhow::Result<GroupResult> {
     check_group(&reqs)?;
     let started = Instant::now();
-    let mut members = Vec::with_capacity(reqs.len());
+    let mut opened = Vec::with_capacity(reqs.len());
     for req in reqs {
         let run = Session::open(&req)?;
-        members.push(Member {
+        opened.push(Member {
             req,
             run: Some(run),
             result: None,
         });
     }
     let mut timing = RunTiming::default();
+    let mut done = Vec::with_capacity(opened.len());
+    for (order, mut members) in lock_step_parts(opened) {
+        train_in_lock_step(&mut members, &mut timing)?;
+        done.extend(order.into_iter().zip(members));
+    }
+    done.sort_by_key(|(order, _)| *order);
+    timing.total_s = started.elapsed().as_secs_f64();
+    Ok(GroupResult {
+        members: done
+            .into_iter()
+            .map(|(_, m)| MemberOutcome {
+                seed: m.req.config.seed,
+                run_dir: m.req.run_dir,
+                result: m
+                    .result
+                    .unwrap_or_else(|| Err(anyhow!("internal: a seed without an outcome"))),
+            })
+            .collect(),
+        timing,
+    })
+}
+
+/// The opened seeds split by the update they start from, each part with
+/// the seeds' places in the request. A lock-step update uses one update
+/// index (the RNG stream of the minibatch shuffles) and one Adam step count
+/// for all its seeds, so seeds resumed from different updates (one seed's
+/// newest checkpoint was damaged and it fell back to an older one, or the
+/// run directories were left at different points) must not share one: each
+/// part trains as its own group, one after another, which gives every seed
+/// the run it has alone.
+fn lock_step_parts(opened: Vec<Member>) -> Vec<(Vec<usize>, Vec<Member>)> {
+    let mut by_update: BTreeMap<u64, (Vec<usize>, Vec<Member>)> = BTreeMap::new();
+    for (order, m) in opened.into_iter().enumerate() {
+        let update = m.run.as_ref().map_or(0, |r| r.journal.state.update);
+        let part = by_update.entry(update).or_default();
+        part.0.push(order);
+        part.1.push(m);
+    }
+    if by_update.len() > 1 {
+        let starts: Vec<String> = by_update
+            .iter()
+            .map(|(update, (_, ms))| {
+                let seeds: Vec<String> = ms.iter().map(|m| m.req.config.seed.to_string()).collect();
+                format!("seed {} from update {update}", seeds.join(", "))
+            })
+            .collect();
+        let msg = format!(
+            "the seeds of the group resume from different updates ({}); seeds at different updates cannot update in lock step, so each set trains as its own group, one after another",
+            starts.join("; ")
+        );
+        eprintln!("warning: {msg}");
+        tracing::warn!("{msg}");
+    }
+    by_update.into_values().collect()
+}
+
+/// Trains seeds that start from the same update to their ends, one batched
+/// update per step for all.
+fn train_in_lock_step(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result<()> {
     while members.iter().any(|m| m.run.is_some()) {
-        let collected = collect_all(&mut members, &mut timing)?;
+        let collected = collect_all(members, timing)?;
         let t_update = Instant::now();
-        let stats = update_all(&mut members, &collected, &mut timing.update)?;
+        let stats = update_all(members, &collected, &mut timing.update)?;
         let update_time_s = t_update.elapsed().as_secs_f64();
         for (i, st) in stats {
             let c = &collected[i];
@@ -146,20 +206,7 @@ pub fn train_group(reqs: Vec<TrainRequest>) -> anyhow::Result<GroupResult> {
             }
         }
     }
-    timing.total_s = started.elapsed().as_secs_f64();
-    Ok(GroupResult {
-        members: members
-            .into_iter()
-            .map(|m| MemberOutcome {
-                seed: m.req.config.seed,
-                run_dir: m.req.run_dir,
-                result: m
-                    .result
-                    .unwrap_or_else(|| Err(anyhow!("internal: a seed without an outcome"))),
-            })
-            .collect(),
-        timing,
-    })
+    Ok(())
 }
 
 /// Every running seed's next rollout, with its advantages; seeds whose

@@ -2,6 +2,7 @@
 """Packs a study's finished cells that no earlier pack holds, for committing.
 
     python3 scripts/pack_study_cells.py runs/paper docs/results/paper
+    python3 scripts/pack_study_cells.py --unfinished runs/paper docs/results/paper
 
 writes DEST/cells-<UTC date and time>.tar.gz with the study's current
 study.json and, for each newly finished cell (summary.json says
@@ -9,6 +10,13 @@ study.json and, for each newly finished cell (summary.json says
 checkpoints: a finished cell needs none). Unpack every pack in name order
 into the study folder to resume it (`tar xzf PACK -C runs/paper`); the last
 pack's study.json is the newest.
+
+With --unfinished it writes DEST/unfinished.tar.gz instead (replacing the
+one there): each cell that has a checkpoint but is not finished, with what
+resuming it needs (its top-level files, checkpoints/latest, the checkpoint
+that names and checkpoints/actions.bin), so a study stopped mid-cell
+resumes on another machine from where it stopped rather than from the
+cell's start. Unpack it after the cells-*.tar.gz packs.
 """
 import json
 import sys
@@ -37,14 +45,59 @@ def finished(cell: Path) -> bool:
         return False
 
 
+def resume_files(cell: Path) -> list:
+    """What resuming an unfinished cell needs, or [] for a cell without a checkpoint."""
+    ckpts = cell / "checkpoints"
+    try:
+        latest = ckpts / (ckpts / "latest").read_text().strip()
+    except OSError:
+        return []
+    if not latest.is_dir():
+        return []
+    files = [
+        f
+        for f in cell.iterdir()
+        if f.is_file() and not f.name.startswith(".") and f.suffix not in (".png", ".svg")
+    ]
+    files += [ckpts / "latest", ckpts / "actions.bin"]
+    files += [f for f in latest.iterdir() if f.is_file()]
+    return files
+
+
+def pack_unfinished(study: Path, dest: Path) -> int:
+    cells = sorted(
+        c for c in (study / "cells").iterdir() if c.is_dir() and not finished(c) and resume_files(c)
+    )
+    out = dest / "unfinished.tar.gz"
+    if not cells:
+        out.unlink(missing_ok=True)
+        print("no unfinished cells with a checkpoint")
+        return 0
+    tmp = out.with_suffix(".tmp")
+    with tarfile.open(tmp, "w:gz") as t:
+        t.add(study / "study.json", arcname="study.json")
+        for cell in cells:
+            for f in resume_files(cell):
+                t.add(f, arcname=str(f.relative_to(study)))
+    tmp.replace(out)
+    print(f"{out}: {len(cells)} unfinished cells ({', '.join(c.name for c in cells)})")
+    return 0
+
+
 def main() -> int:
-    if len(sys.argv) != 3:
+    args = sys.argv[1:]
+    unfinished = args[:1] == ["--unfinished"]
+    if unfinished:
+        args = args[1:]
+    if len(args) != 2:
         print(__doc__, file=sys.stderr)
         return 2
-    study, dest = Path(sys.argv[1]), Path(sys.argv[2])
+    study, dest = Path(args[0]), Path(args[1])
     if not (study / "study.json").is_file():
         print(f"{study} holds no study.json: not a study folder", file=sys.stderr)
         return 2
+    if unfinished:
+        return pack_unfinished(study, dest)
     done = packed_cells(dest)
     new = sorted(
         c.name for c in (study / "cells").iterdir() if c.name not in done and finished(c)

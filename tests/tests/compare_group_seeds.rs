@@ -24,10 +24,21 @@ const EXTRA_SETS: [&str; 2] = ["env.max_cycles=40", "checkpoint_every=2"];
 
 /// `host compare` of ALR on 15 pistons, `seeds`, `episodes` per run.
 fn compare_cmd(out: &Path, seeds: &str, episodes: u32, extra: &[&str]) -> Command {
+    compare_cmd_of(&built("libalr.so"), out, seeds, episodes, extra)
+}
+
+/// `compare_cmd` of the plugin file `plugin`.
+fn compare_cmd_of(
+    plugin: &Path,
+    out: &Path,
+    seeds: &str,
+    episodes: u32,
+    extra: &[&str],
+) -> Command {
     let mut cmd = Command::new(built("host"));
     cmd.arg("compare")
         .arg("--objectives")
-        .arg(built("libalr.so"))
+        .arg(plugin)
         .args(["--seeds", seeds, "--n-pistons", "15", "--preset", "cpu"])
         .args(["--episodes", &episodes.to_string(), "--jobs", "1"]);
     for set in TINY_SETS.iter().chain(&EXTRA_SETS) {
@@ -304,6 +315,60 @@ fn a_grouped_study_killed_mid_run_resumes_its_cells_to_the_same_metrics() {
     // Exactly the runs of the uninterrupted study, one seed per process.
     ok(&compare(&alone, "0..3", EPISODES, &["--group-seeds", "1"]));
     assert_same_metrics(&study, &alone, &ids);
+}
+
+#[test]
+fn a_cell_trained_alone_resumes_its_checkpoint_with_a_rebuilt_plugin() {
+    const EPISODES: u32 = 30;
+    let tmp = tempfile::tempdir().unwrap();
+    let (alone, study) = (tmp.path().join("alone"), tmp.path().join("study"));
+    let plugin = tmp.path().join("plugin").join("libalr.so");
+    std::fs::create_dir_all(plugin.parent().unwrap()).unwrap();
+    std::fs::copy(built("libalr.so"), &plugin).unwrap();
+    let id = "alr-n15-s0";
+    let run_dir = cell_dir(&study, id);
+    let alone_only = ["--group-seeds", "1"];
+
+    // 1. The cell's trainer dies mid-run.
+    let mut run = compare_cmd_of(&plugin, &study, "0..1", EPISODES, &alone_only)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_new_checkpoints(&mut run, std::slice::from_ref(&run_dir), &[None]);
+    let trainers = children(run.id());
+    assert_eq!(trainers.len(), 1, "one trainer: {trainers:?}");
+    kill(trainers[0]);
+    assert!(
+        !run.wait().unwrap().success(),
+        "a crashed cell must fail the study"
+    );
+
+    // 2. The plugin is rebuilt (another checkout, another machine): 16 bytes
+    // appended, which the loader ignores; another sha256, the same numbers.
+    let mut bytes = std::fs::read(&plugin).unwrap();
+    bytes.extend_from_slice(&[0x5a; 16]);
+    std::fs::write(&plugin, bytes).unwrap();
+
+    // 3. The study continues the cell's checkpoint with the rebuild.
+    ok(
+        &compare_cmd_of(&plugin, &study, "0..1", EPISODES, &alone_only)
+            .output()
+            .unwrap(),
+    );
+    let a = attempts_of(&cells(&study), id);
+    assert_eq!(a.len(), 2, "{a:?}");
+    assert_eq!(a[0]["outcome"], "crashed");
+    assert_eq!(a[1]["outcome"], "finished");
+    let cmd = attempt_command(&a[1]);
+    assert!(
+        cmd.contains("--resume") && cmd.contains("--recorded-outputs"),
+        "the cell did not continue its checkpoint: {cmd}"
+    );
+
+    // 4. To the metrics of the uninterrupted cell.
+    ok(&compare(&alone, "0..1", EPISODES, &alone_only));
+    assert_same_metrics(&study, &alone, &[id]);
 }
 
 #[test]

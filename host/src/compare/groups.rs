@@ -22,8 +22,9 @@ use crate::train::group_cli::SEED_PLACEHOLDER;
 /// One training process of a study session.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Job {
-    /// A cell trained alone (`host train`), afresh.
-    Single(usize),
+    /// A cell trained alone (`host train`): it continues its checkpoint
+    /// (`resume`), else starts afresh.
+    Single { cell: usize, resume: bool },
     /// Cells of one configuration trained as a seed group (`host train --seeds`).
     Group {
         /// Indices into the study's cells, in seed order.
@@ -37,8 +38,15 @@ pub enum Job {
 impl Job {
     pub fn cells(&self) -> Vec<usize> {
         match self {
-            Job::Single(i) => vec![*i],
+            Job::Single { cell, .. } => vec![*cell],
             Job::Group { cells, .. } => cells.clone(),
+        }
+    }
+
+    /// Whether the job continues its cells' checkpoints.
+    pub fn resumes(&self) -> bool {
+        match self {
+            Job::Single { resume, .. } | Job::Group { resume, .. } => *resume,
         }
     }
 }
@@ -63,7 +71,13 @@ pub fn plan_jobs(
 ) -> anyhow::Result<JobPlan> {
     let mut plan = JobPlan::default();
     if group_seeds <= 1 {
-        plan.jobs = queue.iter().map(|&i| Job::Single(i)).collect();
+        plan.jobs = queue
+            .iter()
+            .map(|&cell| Job::Single {
+                cell,
+                resume: resume_point(&dir.join(study.cells[cell].rel_dir())).is_some(),
+            })
+            .collect();
         return Ok(plan);
     }
     let mut buckets: Vec<Bucket> = Vec::new();
@@ -111,11 +125,10 @@ pub fn plan_jobs(
                 };
                 ordered.push((chunk_no, first, job));
             } else {
-                ordered.extend(
-                    chunk
-                        .iter()
-                        .map(|&i| (chunk_no, position(i), Job::Single(i))),
-                );
+                ordered.extend(chunk.iter().map(|&cell| {
+                    let resume = b.resume_point.is_some();
+                    (chunk_no, position(cell), Job::Single { cell, resume })
+                }));
             }
         }
     }

@@ -77,6 +77,7 @@ pub fn run_plan(dir: &Path, grid: Grid) -> anyhow::Result<ExitCode> {
             grid: &study.grid,
             run_dir: dir.join(cell.rel_dir()),
             stderr_log: dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id)),
+            resume: false,
         });
         let args: Vec<String> = args
             .iter()

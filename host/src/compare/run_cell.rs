@@ -163,15 +163,7 @@ fn cell_argv(
     resume: bool,
 ) -> anyhow::Result<Vec<OsString>> {
     let run_dir = dir.join(cell.rel_dir());
-    if resume {
-        return Ok(vec![
-            OsString::from("train"),
-            "--resume".into(),
-            run_dir.into(),
-            "--quiet".into(),
-        ]);
-    }
-    if run_dir.exists() {
+    if !resume && run_dir.exists() {
         std::fs::remove_dir_all(&run_dir)
             .with_context(|| format!("cannot clear the unfinished run {}", run_dir.display()))?;
     }
@@ -180,6 +172,7 @@ fn cell_argv(
         grid: &study.grid,
         run_dir,
         stderr_log: dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id)),
+        resume,
     }))
 }
 

@@ -3,7 +3,7 @@
 //! group (`host train --seeds`) of up to N cells that differ only in their
 //! seed ([`super::groups`]), each seed in its own cell folder; finished cells
 //! (a `summary.json` with `"completed": true`) are skipped, crashed and
-//! interrupted cells rerun (a group's cells from their checkpoints), and
+//! interrupted cells rerun from their checkpoints, and
 //! every attempt is recorded in `study.json`, one per cell.
 //!
 //! The process that trains a cell sits behind [`CellRunner`], so resuming can
@@ -34,6 +34,8 @@ pub struct CellJob<'a> {
     pub run_dir: PathBuf,
     /// Where the trainer's stderr goes.
     pub stderr_log: PathBuf,
+    /// Continue the run's checkpoint (else the run starts afresh).
+    pub resume: bool,
 }
 
 /// How a cell's process ended (the study decides "finished" from the run
@@ -89,8 +91,30 @@ pub const RESERVED_SETS: [&str; 3] = ["seed", "env.n_pistons", "episodes"];
 
 /// The `host train` arguments of a cell (without the executable).
 pub fn trainer_args(job: &CellJob) -> Vec<OsString> {
-    let mut args = cell_settings_args(job.cell, job.grid, Some(job.cell.seed));
-    args.extend(["--out".into(), job.run_dir.clone().into(), "--quiet".into()]);
+    let mut args = if job.resume {
+        resume_args(&job.run_dir, job.cell, job.grid)
+    } else {
+        let mut args = cell_settings_args(job.cell, job.grid, Some(job.cell.seed));
+        args.extend(["--out".into(), job.run_dir.clone().into()]);
+        args
+    };
+    args.push("--quiet".into());
+    args
+}
+
+/// `train --resume RUN`, with the study's record of the plugin's outputs:
+/// a cell begun with another build of the same plugin (another checkout or
+/// machine: other file bytes, the same numbers) resumes with this one.
+fn resume_args(run: &Path, cell: &Cell, grid: &Grid) -> Vec<OsString> {
+    let mut args: Vec<OsString> = vec!["train".into(), "--resume".into(), run.into()];
+    let outputs = grid
+        .objectives
+        .iter()
+        .find(|p| p.key == cell.objective)
+        .and_then(|p| p.behaviour_sha256.clone());
+    if let Some(outputs) = outputs {
+        args.extend(["--recorded-outputs".into(), outputs.into()]);
+    }
     args
 }
 
@@ -109,7 +133,8 @@ pub fn group_trainer_args(job: &GroupJob) -> Vec<OsString> {
             args.extend(["--out".into(), job.run_dirs.clone().into()]);
             args
         }
-        _ => vec![
+        Some(first) => resume_args(&job.run_dirs, first, job.grid),
+        None => vec![
             "train".into(),
             "--resume".into(),
             job.run_dirs.clone().into(),
@@ -463,6 +488,7 @@ impl Claimed {
             grid: &self.grid,
             run_dir: self.run_dirs[0].clone(),
             stderr_log: self.stderr_logs[0].clone(),
+            resume: self.job.resumes(),
         }
     }
 
@@ -538,7 +564,7 @@ fn claim(
         .iter()
         .map(|c| dir.join(LOGS_DIR).join(format!("{}.stderr", c.id)))
         .collect();
-    let resume = matches!(job, Job::Group { resume: true, .. });
+    let resume = job.resumes();
     for run_dir in run_dirs.iter().filter(|d| !resume && d.exists()) {
         // Whatever is there is an unfinished run; the trainer starts afresh.
         std::fs::remove_dir_all(run_dir)

@@ -1,5 +1,6 @@
 //! `RUN/config.toml`: the resolved training settings, then `[objective]`
-//! (the plugin: path, name, version, sha256 and parameter values) and
+//! (the plugin: path, name, version, sha256, outputs fingerprint and
+//! parameter values) and
 //! `[cliplab]` (version, git commit, preset). Written once when a run
 //! starts; a resume and `host eval` read it back.
 
@@ -18,6 +19,9 @@ pub struct ObjectiveInfo {
     pub version: String,
     pub path: String,
     pub sha256: String,
+    /// The plugin's outputs fingerprint (`objective::behaviour_sha256`):
+    /// what lets a resume tell a rebuild of the same objective from another.
+    pub outputs_sha256: String,
     pub params: Vec<(String, f64)>,
 }
 
@@ -31,6 +35,8 @@ pub struct RunConfig {
     pub params: Vec<String>,
     /// `objective.sha256`; empty when the file has none.
     pub sha256: String,
+    /// `objective.outputs_sha256`; empty in runs started before it was recorded.
+    pub outputs_sha256: String,
     /// `cliplab.preset` (`cpu` when absent).
     pub preset: String,
     /// The file's text.
@@ -74,6 +80,7 @@ pub fn read(run: &Path) -> anyhow::Result<RunConfig> {
         plugin: PathBuf::from(plugin),
         params,
         sha256: text_of(obj.get("sha256")).unwrap_or_default(),
+        outputs_sha256: text_of(obj.get("outputs_sha256")).unwrap_or_default(),
         preset: text_of(table.get("cliplab").and_then(|v| v.get("preset")))
             .unwrap_or_else(|| "cpu".into()),
         text,
@@ -92,6 +99,9 @@ pub fn resolved_toml(
     obj.insert("name".into(), info.name.clone().into());
     obj.insert("version".into(), info.version.clone().into());
     obj.insert("sha256".into(), info.sha256.clone().into());
+    if !info.outputs_sha256.is_empty() {
+        obj.insert("outputs_sha256".into(), info.outputs_sha256.clone().into());
+    }
     let params: toml::Table = info
         .params
         .iter()

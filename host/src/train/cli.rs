@@ -50,6 +50,13 @@ pub struct TrainArgs {
     /// may extend it; nothing else may change).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
+    /// With --resume, for a run whose config.toml predates
+    /// `objective.outputs_sha256`: the outputs fingerprint (`host objective
+    /// check` prints it as `outputs`) of the plugin build that trained it. A
+    /// rebuilt plugin file (another sha256) is then accepted if its own
+    /// outputs are these; `host compare` passes its study's record.
+    #[arg(long, value_name = "SHA256", requires = "resume")]
+    pub recorded_outputs: Option<String>,
     /// Train a seed group: these seeds of one configuration in one process
     /// with one batched network update (`0..8` is seeds 0 to 7; `0,3,7` a
     /// list; both combine, `0..4,10`). Each seed gets its own run directory
@@ -103,7 +110,7 @@ pub(crate) fn prepare_resume(
     if args.verbose {
         eprintln!("{}", recorded.text);
     }
-    let mut cfg = recorded.config;
+    let mut cfg = recorded.config.clone();
     for assignment in &args.set {
         let (key, value) = split_assignment(assignment).context("--set")?;
         if key != "episodes" {
@@ -128,14 +135,7 @@ pub(crate) fn prepare_resume(
         return Ok(None);
     }
     let plugin = PluginObjective::load(&recorded.plugin, &recorded.params)?;
-    let sha = recorded.sha256;
-    if !sha.is_empty() && plugin.objective.sha256() != sha {
-        bail!(
-            "the plugin {} changed since the run started (sha256 {} now, {sha} then): restore it or start a new run",
-            recorded.plugin.display(),
-            plugin.objective.sha256()
-        );
-    }
+    check_same_objective(&plugin, &recorded, args.recorded_outputs.as_deref())?;
     Ok(Some(Prepared {
         cfg,
         plugin,
@@ -143,6 +143,43 @@ pub(crate) fn prepare_resume(
         resume: true,
         _lock: lock,
     }))
+}
+
+/// The plugin a resume loads must be the one the run trained with: the same
+/// file, or a rebuild whose outputs on the fingerprint probe are the
+/// recorded build's (a library's bytes change with the checkout path and
+/// the build, its numbers do not). `given` stands in for a fingerprint the
+/// run's config.toml lacks.
+fn check_same_objective(
+    plugin: &PluginObjective,
+    recorded: &config_file::RunConfig,
+    given: Option<&str>,
+) -> anyhow::Result<()> {
+    let (sha, file) = (&recorded.sha256, recorded.plugin.display());
+    if sha.is_empty() || plugin.objective.sha256() == *sha {
+        return Ok(());
+    }
+    let outputs = Some(recorded.outputs_sha256.as_str())
+        .filter(|o| !o.is_empty())
+        .or(given);
+    let Some(outputs) = outputs else {
+        bail!(
+            "the plugin {file} changed since the run started (sha256 {} now, {sha} then) and the run records no outputs fingerprint to tell a rebuild from another objective: restore the file, or give the trained build's fingerprint with --recorded-outputs, or start a new run",
+            plugin.objective.sha256()
+        );
+    };
+    let now = crate::objective::behaviour_sha256(&plugin.objective);
+    if now != outputs {
+        bail!(
+            "the plugin {file} changed since the run started (sha256 {} now, {sha} then) and computes other numbers (outputs fingerprint {now} now, {outputs} then): it is another objective; restore the plugin or start a new run",
+            plugin.objective.sha256()
+        );
+    }
+    eprintln!(
+        "note: {file} was rebuilt since the run started (sha256 {} now, {sha} then); its outputs are the recorded build's, bit for bit: resuming",
+        plugin.objective.sha256()
+    );
+    Ok(())
 }
 
 /// A new run: everything is checked (config, then plugin and parameters)

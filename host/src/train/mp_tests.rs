@@ -106,6 +106,7 @@ fn two_updates(sets: &[(&str, &str)], objective: &dyn ClipObjective, dir: &std::
         version: "0".into(),
         path: String::new(),
         sha256: String::new(),
+        outputs_sha256: String::new(),
         params: Vec::new(),
     };
     let result = train(TrainRequest {

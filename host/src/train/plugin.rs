@@ -41,6 +41,7 @@ impl PluginObjective {
             version: self.objective.version().to_string(),
             path: self.objective.path().display().to_string(),
             sha256: self.objective.sha256(),
+            outputs_sha256: crate::objective::behaviour_sha256(&self.objective),
             params: self.named_values(),
         }
     }

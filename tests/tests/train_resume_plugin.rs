@@ -1,0 +1,134 @@
+//! `host train --resume` continues a run only with the plugin it trained
+//! with: the same file, or a rebuild whose outputs on the fingerprint probe
+//! are the recorded build's (another checkout or machine links other bytes
+//! with the same numbers). Another objective behind the same path is
+//! refused, and so is a rebuild of a run that records no fingerprint unless
+//! the caller gives it (`--recorded-outputs`, what `host compare` passes).
+//!
+//! Needs the release build of the workspace: `cargo build --release --workspace` first.
+
+#[path = "train_support.rs"]
+mod support;
+
+use std::path::Path;
+use std::process::Output;
+
+use support::{SMALL, built, host, metrics_without_timing, ok};
+
+fn train_with(plugin: &Path, out: &Path, episodes: u32) -> Output {
+    host()
+        .arg("train")
+        .arg("--objective")
+        .arg(plugin)
+        .args(SMALL)
+        .args(["--set", &format!("episodes={episodes}"), "--quiet"])
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+fn resume(run: &Path, episodes: u32, extra: &[&str]) -> Output {
+    host()
+        .arg("train")
+        .arg("--resume")
+        .arg(run)
+        .args(["--set", &format!("episodes={episodes}"), "--quiet"])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The same plugin, rebuilt: 16 bytes appended (the loader ignores them),
+/// so the file's sha256 changes and nothing it computes does.
+fn rebuild(plugin: &Path) {
+    let mut bytes = std::fs::read(plugin).unwrap();
+    bytes.extend_from_slice(&[0x5a; 16]);
+    std::fs::write(plugin, bytes).unwrap();
+}
+
+fn recorded_outputs(run: &Path) -> String {
+    let text = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    text.lines()
+        .find_map(|l| l.strip_prefix("outputs_sha256 = \""))
+        .and_then(|rest| rest.strip_suffix('"'))
+        .unwrap_or_else(|| panic!("config.toml records no objective.outputs_sha256:\n{text}"))
+        .to_string()
+}
+
+#[test]
+fn a_rebuilt_plugin_resumes_and_another_objective_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = dir.path().join("plugin").join("libobjective.so");
+    std::fs::create_dir_all(plugin.parent().unwrap()).unwrap();
+    std::fs::copy(built("libalr.so"), &plugin).unwrap();
+    let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
+    ok(&train_with(&plugin, &whole, 6));
+    ok(&train_with(&plugin, &cut, 3));
+    let outputs = recorded_outputs(&cut);
+    assert_eq!(outputs.len(), 64, "{outputs}");
+
+    // A rebuild resumes, says so, and continues to the uninterrupted run.
+    rebuild(&plugin);
+    let out = resume(&cut, 6, &[]);
+    ok(&out);
+    assert!(stderr(&out).contains("was rebuilt"), "{}", stderr(&out));
+    assert_eq!(
+        metrics_without_timing(&whole),
+        metrics_without_timing(&cut),
+        "the run resumed with the rebuild differs from the uninterrupted one"
+    );
+
+    // Another objective with the same parameters behind the same path.
+    std::fs::copy(built("librb.so"), &plugin).unwrap();
+    let out = resume(&cut, 8, &[]);
+    assert!(!out.status.success(), "another objective was accepted");
+    assert!(
+        stderr(&out).contains("computes other numbers"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn a_run_without_a_recorded_fingerprint_takes_the_callers() {
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = dir.path().join("plugin").join("libobjective.so");
+    std::fs::create_dir_all(plugin.parent().unwrap()).unwrap();
+    std::fs::copy(built("libalr.so"), &plugin).unwrap();
+    let run = dir.path().join("run");
+    ok(&train_with(&plugin, &run, 3));
+    let outputs = recorded_outputs(&run);
+    // As a run from before the fingerprint was recorded.
+    let config = run.join("config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    let old: String = text
+        .lines()
+        .filter(|l| !l.starts_with("outputs_sha256"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(old, text, "no outputs_sha256 line to drop");
+    std::fs::write(&config, old).unwrap();
+    rebuild(&plugin);
+
+    let out = resume(&run, 5, &[]);
+    assert!(!out.status.success(), "a rebuild was taken on trust");
+    assert!(
+        stderr(&out).contains("--recorded-outputs"),
+        "the fix is not named: {}",
+        stderr(&out)
+    );
+    let wrong = "0".repeat(64);
+    let out = resume(&run, 5, &["--recorded-outputs", &wrong]);
+    assert!(!out.status.success(), "a wrong fingerprint was accepted");
+    assert!(
+        stderr(&out).contains("computes other numbers"),
+        "{}",
+        stderr(&out)
+    );
+    ok(&resume(&run, 5, &["--recorded-outputs", &outputs]));
+}

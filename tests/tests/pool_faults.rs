@@ -1,6 +1,8 @@
 //! Faults: a worker SIGKILLed mid-rollout, a hung (SIGSTOPped) worker, the
 //! host SIGKILLed, workers that cannot start, handshake mismatches.
 
+#[path = "runtime_support.rs"]
+mod runtime;
 #[path = "pool_support.rs"]
 mod support;
 
@@ -260,6 +262,9 @@ fn host_process_helper() {
 
 #[test]
 fn host_killed_workers_exit_and_next_run_starts_cleanly() {
+    if !runtime::in_private_runtime_dir("host_killed_workers_exit_and_next_run_starts_cleanly") {
+        return;
+    }
     let run = run_name("kill-host");
     let mut helper = Command::new(std::env::current_exe().unwrap())
         .args([

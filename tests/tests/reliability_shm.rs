@@ -5,6 +5,8 @@
 
 #[path = "reliability_support.rs"]
 mod rsupport;
+#[path = "runtime_support.rs"]
+mod runtime;
 #[path = "train_support.rs"]
 mod support;
 
@@ -42,6 +44,9 @@ fn start_endless_training(run_dir: &std::path::Path) -> (std::process::Child, St
 /// dead run's `/dev/shm` files, its iceoryx2 root folder and owner file.
 #[test]
 fn a_new_run_removes_what_a_killed_host_left() {
+    if !runtime::in_private_runtime_dir("a_new_run_removes_what_a_killed_host_left") {
+        return;
+    }
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("killed");
@@ -73,6 +78,9 @@ fn a_new_run_removes_what_a_killed_host_left() {
 /// Case 4: `host clean` removes a dead run's files and says which.
 #[test]
 fn host_clean_removes_a_dead_runs_files_and_names_them() {
+    if !runtime::in_private_runtime_dir("host_clean_removes_a_dead_runs_files_and_names_them") {
+        return;
+    }
     let _serial = serial();
     // A dead run made by hand: files with the run's prefix and root folder,
     // and an owner file of a process that has exited.

@@ -51,6 +51,14 @@ fn rebuild(plugin: &Path) {
     std::fs::write(plugin, bytes).unwrap();
 }
 
+/// A copy of the ALR plugin under `dir`, free to be rebuilt or replaced.
+fn alr_copy(dir: &Path) -> std::path::PathBuf {
+    let plugin = dir.join("plugin").join("libobjective.so");
+    std::fs::create_dir_all(plugin.parent().unwrap()).unwrap();
+    std::fs::copy(built("libalr.so"), &plugin).unwrap();
+    plugin
+}
+
 fn recorded_outputs(run: &Path) -> String {
     let text = std::fs::read_to_string(run.join("config.toml")).unwrap();
     text.lines()
@@ -63,9 +71,7 @@ fn recorded_outputs(run: &Path) -> String {
 #[test]
 fn a_rebuilt_plugin_resumes_and_another_objective_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let plugin = dir.path().join("plugin").join("libobjective.so");
-    std::fs::create_dir_all(plugin.parent().unwrap()).unwrap();
-    std::fs::copy(built("libalr.so"), &plugin).unwrap();
+    let plugin = alr_copy(dir.path());
     let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
     ok(&train_with(&plugin, &whole, 6));
     ok(&train_with(&plugin, &cut, 3));
@@ -97,9 +103,7 @@ fn a_rebuilt_plugin_resumes_and_another_objective_is_refused() {
 #[test]
 fn a_run_without_a_recorded_fingerprint_takes_the_callers() {
     let dir = tempfile::tempdir().unwrap();
-    let plugin = dir.path().join("plugin").join("libobjective.so");
-    std::fs::create_dir_all(plugin.parent().unwrap()).unwrap();
-    std::fs::copy(built("libalr.so"), &plugin).unwrap();
+    let plugin = alr_copy(dir.path());
     let run = dir.path().join("run");
     ok(&train_with(&plugin, &run, 3));
     let outputs = recorded_outputs(&run);

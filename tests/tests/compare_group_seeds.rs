@@ -372,6 +372,63 @@ fn a_cell_trained_alone_resumes_its_checkpoint_with_a_rebuilt_plugin() {
 }
 
 #[test]
+fn a_group_whose_study_died_still_saves_every_seed_on_ctrl_c() {
+    // Where the signal lands in the trainer's loop varies, so a few rounds.
+    for round in 0..4 {
+        study_killed_then_group_interrupted(round);
+    }
+}
+
+fn study_killed_then_group_interrupted(round: u32) {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("study");
+    let ids = ["alr-n15-s0", "alr-n15-s1", "alr-n15-s2"];
+    let runs: Vec<_> = ids.iter().map(|id| cell_dir(&study, id)).collect();
+    // Periodic checkpoints every 7 updates: the save at the interrupt is
+    // then seldom one of them, so a seed that missed it shows.
+    let extra = ["--group-seeds", "3", "--set", "checkpoint_every=7"];
+    let mut run = compare_cmd(&study, "0..3", 1000, &extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_new_checkpoints(&mut run, &runs, &[None, None, None]);
+    let trainers = children(run.id());
+    assert_eq!(trainers.len(), 1, "one group process: {trainers:?}");
+    // The study dies first (a Ctrl-C kills it at once), then the group's
+    // trainer gets its SIGINT.
+    kill(run.id());
+    run.wait().unwrap();
+    // SAFETY: a signal to the trainer this test's study started.
+    assert_eq!(unsafe { libc::kill(trainers[0] as i32, libc::SIGINT) }, 0);
+    wait_gone(trainers[0]);
+    for (id, run) in ids.iter().zip(&runs) {
+        let last = last_update(run);
+        assert_eq!(
+            latest_checkpoint(run),
+            Some(format!("update-{last:06}")),
+            "round {round}, {id}: its last update ({last}) was not saved at the interrupt"
+        );
+    }
+    let log = std::fs::read_to_string(study.join("logs").join("alr-n15-s2.stderr")).unwrap();
+    assert!(
+        !log.contains("panicked"),
+        "round {round}: the trainer failed while stopping:\n{log}"
+    );
+}
+
+/// The index of the last update row in a run's metrics.jsonl.
+fn last_update(run: &Path) -> u64 {
+    let text = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|r| r["type"] == "update")
+        .filter_map(|r| r["update"].as_u64())
+        .last()
+        .unwrap_or_else(|| panic!("{}: no update row", run.display()))
+}
+
+#[test]
 fn a_non_finite_seed_fails_its_own_cell_only_and_reruns() {
     let tmp = tempfile::tempdir().unwrap();
     let study = tmp.path().join("study");

@@ -12,7 +12,7 @@
 use std::collections::VecDeque;
 use std::ffi::OsString;
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom, Write};
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Mutex;
@@ -209,50 +209,41 @@ impl CellRunner for TrainerProcess {
     }
 
     fn run_group(&self, job: &GroupJob) -> anyhow::Result<CellExit> {
-        let mut logs = Vec::with_capacity(job.stderr_logs.len());
-        for path in &job.stderr_logs {
-            logs.push(
-                File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
-            );
-        }
-        let mut child = Command::new(&self.exe)
+        let log = group_log(&job.stderr_logs)?;
+        let status = Command::new(&self.exe)
             .args(group_trainer_args(job))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
+            .stderr(log)
+            .status()
             .with_context(|| format!("cannot start the trainer {}", self.exe.display()))?;
-        // Every cell's log gets the group's whole stderr, as it comes.
-        if let Some(mut stderr) = child.stderr.take() {
-            // Ends when the trainer (and every worker it started) closes it.
-            let _ = std::io::copy(&mut stderr, &mut Tee(logs));
-        }
-        let status = child.wait().context("lost the trainer process")?;
         Ok(CellExit {
             description: describe_status(status),
         })
     }
 }
 
-/// Writes everything to each of its files.
-struct Tee(Vec<File>);
-
-impl Write for Tee {
-    // A log that cannot be written must not stop the pipe being drained
-    // (the trainer would block on a full pipe): its errors are dropped.
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        for f in &mut self.0 {
-            let _ = f.write_all(buf);
+/// The file a group's trainer writes its stderr to: every cell's log path
+/// is a hard link to it, so each cell's log holds the group's whole stderr
+/// as it comes. The trainer writes the file itself, not through a pipe of
+/// this process: a study killed mid-group (Ctrl-C reaches both) would
+/// otherwise leave the trainer writing its checkpoint messages into a
+/// closed pipe, and it would fail while saving its seeds.
+fn group_log(paths: &[PathBuf]) -> anyhow::Result<File> {
+    let (first, rest) = paths
+        .split_first()
+        .context("internal: a seed group without cells")?;
+    let file = File::create(first).with_context(|| format!("cannot create {}", first.display()))?;
+    for path in rest {
+        match std::fs::remove_file(path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e).with_context(|| format!("cannot replace {}", path.display())),
         }
-        Ok(buf.len())
+        std::fs::hard_link(first, path)
+            .with_context(|| format!("cannot link {} to {}", path.display(), first.display()))?;
     }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        for f in &mut self.0 {
-            let _ = f.flush();
-        }
-        Ok(())
-    }
+    Ok(file)
 }
 
 fn describe_status(status: std::process::ExitStatus) -> String {

@@ -421,10 +421,10 @@ fn study_killed_then_group_interrupted(round: u32) {
 fn last_update(run: &Path) -> u64 {
     let text = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
     text.lines()
+        .rev()
         .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
         .filter(|r| r["type"] == "update")
-        .filter_map(|r| r["update"].as_u64())
-        .last()
+        .find_map(|r| r["update"].as_u64())
         .unwrap_or_else(|| panic!("{}: no update row", run.display()))
 }
 

@@ -196,8 +196,9 @@ fn prepare_group_resume(args: &TrainArgs, group: &Path) -> anyhow::Result<Option
 }
 
 fn same_objective(a: &PluginObjective, b: &PluginObjective, dir: &Path) -> anyhow::Result<()> {
-    let (a, b) = (a.info(), b.info());
-    if a.sha256 != b.sha256 || a.params != b.params {
+    // The file hashes and values alone: `info()` would also compute each
+    // plugin's outputs fingerprint, which this comparison does not need.
+    if a.objective.sha256() != b.objective.sha256() || a.named_values() != b.named_values() {
         bail!(
             "{} was trained with another plugin or other parameters than the group's first seed: resume it on its own",
             dir.display()

@@ -87,6 +87,23 @@ fn y_range(panels: &[CurvePanel], metric: CurveMetric) -> (f64, f64) {
     (if lo == 0.0 { 0.0 } else { lo - pad }, hi + pad)
 }
 
+/// The right-hand corner the curves leave free: the legend goes to the
+/// bottom when the curves end in the upper half of the panel, else the top.
+fn legend_position(panel: &CurvePanel, (y_lo, y_hi): (f64, f64)) -> SeriesLabelPosition {
+    let ends: Vec<f64> = panel
+        .curves
+        .iter()
+        .filter_map(|c| c.points.last())
+        .map(|(_, v)| v.estimate)
+        .collect();
+    let mid = (y_lo + y_hi) / 2.0;
+    if !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid {
+        SeriesLabelPosition::LowerRight
+    } else {
+        SeriesLabelPosition::UpperRight
+    }
+}
+
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     panels: &[CurvePanel],
@@ -102,6 +119,18 @@ where
     let (y_lo, y_hi) = y_range(panels, metric);
     let areas = root.split_evenly((1, panels.len().max(1)));
     for (panel, area) in panels.iter().zip(&areas) {
+        if panel.curves.iter().all(|c| c.points.is_empty()) {
+            let (w, h) = area.dim_in_pixel();
+            area.titled(&format!("{} pistons", panel.n_pistons), (FONT_FAMILY, 20))
+                .map_err(err)?
+                .draw(&Text::new(
+                    "no finished cells yet",
+                    (w as i32 / 2 - 70, h as i32 / 2),
+                    (FONT_FAMILY, 16),
+                ))
+                .map_err(err)?;
+            continue;
+        }
         let x_hi = panel
             .curves
             .iter()
@@ -150,14 +179,9 @@ where
                     PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                 });
         }
-        let position = match metric {
-            // Success and return rise to the top: the legend goes where the curves are not.
-            CurveMetric::Success | CurveMetric::Return => SeriesLabelPosition::LowerRight,
-            _ => SeriesLabelPosition::UpperRight,
-        };
         chart
             .configure_series_labels()
-            .position(position)
+            .position(legend_position(panel, (y_lo, y_hi)))
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK.mix(0.4))
             .label_font((FONT_FAMILY, 12))
@@ -165,4 +189,66 @@ where
             .map_err(err)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compare::analysis::Curve;
+    use crate::compare::stats::Interval;
+
+    fn panel_ending_at(n_pistons: u32, end: f64) -> CurvePanel {
+        let point = |x: f64, v: f64| {
+            (
+                x,
+                Interval {
+                    estimate: v,
+                    lo: v - 0.01,
+                    hi: v + 0.01,
+                },
+            )
+        };
+        CurvePanel {
+            n_pistons,
+            curves: vec![Curve {
+                label: "MAPPO".into(),
+                points: vec![point(1.0, 0.5), point(100.0, end)],
+            }],
+        }
+    }
+
+    #[test]
+    fn the_legend_goes_to_the_corner_the_curves_leave_free() {
+        let rising = panel_ending_at(15, 0.9);
+        let falling = panel_ending_at(15, 0.1);
+        assert!(matches!(
+            legend_position(&rising, (0.0, 1.0)),
+            SeriesLabelPosition::LowerRight
+        ));
+        assert!(matches!(
+            legend_position(&falling, (0.0, 1.0)),
+            SeriesLabelPosition::UpperRight
+        ));
+    }
+
+    #[test]
+    fn a_panel_without_finished_cells_says_so() {
+        let dir = std::env::temp_dir().join(format!("cliplab-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let empty = CurvePanel {
+            n_pistons: 20,
+            curves: vec![Curve {
+                label: "MAPPO".into(),
+                points: vec![],
+            }],
+        };
+        let panels = [panel_ending_at(15, 0.9), empty];
+        let (svg, png) =
+            write_curve_figure(&panels, CurveMetric::Success, &dir.join("curves")).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert_eq!(text.matches("no finished cells yet").count(), 1, "{text}");
+        assert!(text.contains("20 pistons") && text.contains("15 pistons"));
+        assert!(std::fs::metadata(png).unwrap().len() > 0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -9,6 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::analysis::{CurveMetric, CurvePanel};
+use super::stats::mean;
 use crate::plotting::{FONT_FAMILY, ensure_font};
 
 const PANEL_SIZE: (u32, u32) = (640, 460);
@@ -96,8 +97,7 @@ fn legend_position(panel: &CurvePanel, (y_lo, y_hi): (f64, f64)) -> SeriesLabelP
         .filter_map(|c| c.points.last())
         .map(|(_, v)| v.estimate)
         .collect();
-    let mid = (y_lo + y_hi) / 2.0;
-    if !ends.is_empty() && ends.iter().sum::<f64>() / ends.len() as f64 > mid {
+    if mean(&ends).is_some_and(|end| end > (y_lo + y_hi) / 2.0) {
         SeriesLabelPosition::LowerRight
     } else {
         SeriesLabelPosition::UpperRight

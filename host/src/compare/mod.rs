@@ -41,5 +41,6 @@ pub mod plugin_info;
 pub mod report;
 pub mod run_cell;
 pub mod runner;
+pub mod session_accounts;
 pub mod stats;
 pub mod study;

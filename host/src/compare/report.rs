@@ -17,6 +17,7 @@ use super::metrics::{RunMetrics, finished_summary, read_metrics};
 use super::paper_report;
 use super::plots::write_curve_figure;
 use super::plugin_info::plot_objective_curves;
+use super::session_accounts::{session_accounts, total_wall};
 use super::stats::{
     Bootstrap, CONFIDENCE, CURVE_RESAMPLES, Interval, ROLLING_WINDOW, TABLE_RESAMPLES,
 };
@@ -309,6 +310,9 @@ fn document(
         .filter_map(|a| a.wall_s)
         .sum();
 
+    let accounts = session_accounts(study);
+    let (total_wall_s, stopped_sessions) = total_wall(&accounts);
+
     b.push(Block::Heading(2, "Study".into()));
     if let Some(last) = study.sessions.last() {
         b.push(Block::Paragraph(format!(
@@ -350,21 +354,35 @@ fn document(
             study.cells.len()
         ),
         format!(
-            "wall time: {:.0} s over {} session(s) of `host compare`; {:.0} s of training summed over cell attempts",
-            study.total_wall_s(),
+            "wall time: {}{:.0} s over {} session(s) of `host compare`{}; {:.0} s of training summed over cell attempts",
+            if stopped_sessions > 0 {
+                "at least "
+            } else {
+                ""
+            },
+            total_wall_s,
             study.sessions.len(),
+            if stopped_sessions > 0 {
+                format!(
+                    " ({stopped_sessions} stopped before they recorded their end, each counted to its last ended cell)"
+                )
+            } else {
+                String::new()
+            },
             cell_wall
         ),
     ];
-    for s in &study.sessions {
+    for (s, account) in study.sessions.iter().zip(&accounts) {
         facts.push(format!(
-            "session {}: {} jobs, {} cells run, {}{}",
+            "session {}: {} jobs, {} cells ended, {}{}",
             format_utc(s.started_unix),
             s.jobs,
-            s.cells_run,
-            s.wall_s
-                .map(|w| format!("{w:.0} s"))
-                .unwrap_or_else(|| "interrupted".into()),
+            account.cells_ended,
+            if account.stopped {
+                format!("stopped after at least {:.0} s", account.wall_s)
+            } else {
+                format!("{:.0} s", account.wall_s)
+            },
             s.host_sha256
                 .as_deref()
                 .map(|h| format!(", host binary sha256 {}", short(h)))

@@ -484,11 +484,6 @@ impl Study {
         std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
     }
-
-    /// Total wall time of all sessions that recorded one.
-    pub fn total_wall_s(&self) -> f64 {
-        self.sessions.iter().filter_map(|s| s.wall_s).sum()
-    }
 }
 
 pub use crate::clock::{format_utc, unix_now};

@@ -173,8 +173,8 @@ fn settle(study: &mut Study, dir: &std::path::Path) -> Tally {
 }
 
 /// The plan's session (the latest) gets the cluster's figures: the span from
-/// the first attempt start to the last end, the attempts run, and the most
-/// attempts that ran at once.
+/// the first attempt start to the last end, and the most attempts that ran
+/// at once.
 fn note_session(study: &mut Study, records: &[AttemptRecord]) {
     let Some(session) = study.sessions.last_mut() else {
         return;
@@ -192,7 +192,6 @@ fn note_session(study: &mut Study, records: &[AttemptRecord]) {
         .map(|r| r.ended_unix.unwrap_or(r.started_unix))
         .fold(f64::MIN, f64::max);
     session.wall_s = Some((end - start).max(0.0));
-    session.cells_run = mine.len();
     session.jobs = max_overlap(&mine);
 }
 

@@ -86,14 +86,13 @@ pub fn run_plan(dir: &Path, grid: Grid) -> anyhow::Result<ExitCode> {
         text.push_str(&format!("{row}\t{}\t{}\n", cell.id, args.join(" ")));
     }
     // The session the cluster's cells belong to: `collect` fills in its
-    // wall time and cell count, and run-cell checks its host build.
+    // wall time and peak parallelism, and run-cell checks its host build.
     study.sessions.push(Session {
         command: invocation.command.clone(),
         cwd: invocation.cwd.clone(),
         started_unix: unix_now(),
         wall_s: None,
         jobs: 0,
-        cells_run: 0,
         host_sha256: invocation.host_sha256.clone(),
     });
     study.save(dir)?;

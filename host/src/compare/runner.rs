@@ -387,7 +387,6 @@ pub fn run_study_with(
         started_unix: unix_now(),
         wall_s: None,
         jobs,
-        cells_run: 0,
         host_sha256: invocation.host_sha256.clone(),
     });
     study.save(dir)?;
@@ -414,7 +413,6 @@ pub fn run_study_with(
     let mut shared = state.into_inner().unwrap_or_else(|p| p.into_inner());
     if let Some(session) = shared.study.sessions.last_mut() {
         session.wall_s = Some(session_start.elapsed().as_secs_f64());
-        session.cells_run = shared.done;
     }
     shared.study.save(dir)?;
     if let Some(e) = first_error.into_inner().unwrap_or_else(|p| p.into_inner()) {

@@ -1,13 +1,13 @@
 //! What each session of `host compare` did: how many cells ended in it and
 //! for how long it ran.
 //!
-//! A session that ends normally records both in `study.json`. One that is
-//! stopped (SIGTERM, a closed terminal, the end of a sitting) never gets to,
-//! and a long study is mostly such sessions. Their accounts are rebuilt from
-//! the cells' attempts instead: an attempt belongs to the session during
-//! which it started, and the session ran at least until its last attempt
-//! ended. Time after that last end (cells still training when it stopped) is
-//! not known, so the wall time of a stopped session is a lower bound.
+//! Both come from the cells' attempts: an attempt belongs to the session
+//! during which it started. A session that ends normally also records its
+//! exact wall time in `study.json`; one that is stopped (SIGTERM, a closed
+//! terminal, the end of a sitting) never gets to, and a long study is mostly
+//! such sessions. A stopped session ran at least until its last attempt
+//! ended; time after that (cells still training when it stopped) is not
+//! known, so its wall time is a lower bound.
 
 use super::study::{Attempt, Session, Study};
 
@@ -34,13 +34,6 @@ fn accounts_of(sessions: &[Session], attempts: &[&Attempt]) -> Vec<SessionAccoun
         .iter()
         .enumerate()
         .map(|(i, session)| {
-            if let Some(wall_s) = session.wall_s {
-                return SessionAccount {
-                    cells_ended: session.cells_run,
-                    wall_s,
-                    stopped: false,
-                };
-            }
             let start = session.started_unix;
             let next = sessions
                 .get(i + 1)
@@ -52,8 +45,10 @@ fn accounts_of(sessions: &[Session], attempts: &[&Attempt]) -> Vec<SessionAccoun
                 .collect();
             SessionAccount {
                 cells_ended: ends.len(),
-                wall_s: ends.iter().copied().fold(start, f64::max) - start,
-                stopped: true,
+                wall_s: session
+                    .wall_s
+                    .unwrap_or_else(|| ends.iter().copied().fold(start, f64::max) - start),
+                stopped: session.wall_s.is_none(),
             }
         })
         .collect()
@@ -70,14 +65,13 @@ pub fn total_wall(accounts: &[SessionAccount]) -> (f64, usize) {
 mod tests {
     use super::*;
 
-    fn session(started_unix: f64, wall_s: Option<f64>, cells_run: usize) -> Session {
+    fn session(started_unix: f64, wall_s: Option<f64>) -> Session {
         Session {
             command: vec!["host".into(), "compare".into()],
             cwd: "/w".into(),
             started_unix,
             wall_s,
             jobs: 2,
-            cells_run,
             host_sha256: None,
         }
     }
@@ -98,17 +92,18 @@ mod tests {
     #[test]
     fn a_stopped_session_is_counted_from_the_attempts_that_started_in_it() {
         let sessions = [
-            session(1000.0, None, 0),
-            session(5000.0, Some(300.0), 1),
-            session(6000.0, None, 0),
+            session(1000.0, None),
+            session(5000.0, Some(300.0)),
+            session(6000.0, None),
         ];
         let attempts = [
-            // Session 1: two cells ended (the later at 1000 + 400 + 900),
-            // one was still training when it was stopped.
+            // Session 1: two cells ended (the later at 1400 + 900 = 2300,
+            // 1300 s after the start), one was still training when it was
+            // stopped.
             attempt(1100.0, Some(800.0), "finished"),
             attempt(1400.0, Some(900.0), "crashed"),
             attempt(2400.0, None, "interrupted"),
-            // Session 2 ended normally: its own record is kept.
+            // Session 2 ended normally: its recorded wall time is kept.
             attempt(5000.0, Some(300.0), "finished"),
             // Session 3: stopped before any cell ended.
             attempt(6000.0, None, "running"),

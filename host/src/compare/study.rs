@@ -405,8 +405,6 @@ pub struct Session {
     #[serde(default)]
     pub wall_s: Option<f64>,
     pub jobs: usize,
-    #[serde(default)]
-    pub cells_run: usize,
     /// SHA-256 of the `host` executable that trained this session's cells.
     #[serde(default)]
     pub host_sha256: Option<String>,

@@ -17,6 +17,12 @@ resuming it needs (its top-level files, checkpoints/latest, the checkpoint
 that names and checkpoints/actions.bin), so a study stopped mid-cell
 resumes on another machine from where it stopped rather than from the
 cell's start. Unpack it after the cells-*.tar.gz packs.
+
+Because unfinished.tar.gz is unpacked last, it must never hold a cell that a
+cells pack holds finished, nor a study.json older than theirs: each new
+cells pack therefore also rewrites unfinished.tar.gz without the cells it
+packs and with the current study.json (and removes it once it holds no
+cell).
 """
 import json
 import sys
@@ -84,6 +90,45 @@ def pack_unfinished(study: Path, dest: Path) -> int:
     return 0
 
 
+def new_pack_name(dest: Path) -> Path:
+    """cells-<UTC minute>.tar.gz, waiting for the next minute if this one's exists.
+
+    A name must never be reused (that would overwrite a pack) and must sort
+    after every earlier pack's in any locale's collation (`ls | sort` in
+    the restore recipe), which names of one fixed shape do.
+    """
+    while True:
+        out = dest / time.strftime("cells-%Y-%m-%dT%H%M.tar.gz", time.gmtime())
+        if not out.exists():
+            return out
+        time.sleep(1)
+
+
+def prune_unfinished(study: Path, dest: Path, finished_cells: set) -> None:
+    """Drops `finished_cells` from unfinished.tar.gz and gives it the current study.json."""
+    out = dest / "unfinished.tar.gz"
+    if not out.is_file():
+        return
+    with tarfile.open(out) as old:
+        held = {m.name.split("/")[1] for m in old.getmembers() if m.name.startswith("cells/")}
+    if not held & finished_cells:
+        return
+    kept = held - finished_cells
+    if not kept:
+        out.unlink()
+        print(f"{out}: removed, every cell it held is finished")
+        return
+    tmp = out.with_suffix(".tmp")
+    with tarfile.open(out) as old, tarfile.open(tmp, "w:gz") as new:
+        new.add(study / "study.json", arcname="study.json")
+        for member in old.getmembers():
+            parts = member.name.split("/")
+            if len(parts) >= 3 and parts[0] == "cells" and parts[1] in kept:
+                new.addfile(member, old.extractfile(member) if member.isfile() else None)
+    tmp.replace(out)
+    print(f"{out}: now {len(kept)} unfinished cells ({', '.join(sorted(kept))})")
+
+
 def main() -> int:
     args = sys.argv[1:]
     unfinished = args[:1] == ["--unfinished"]
@@ -104,14 +149,16 @@ def main() -> int:
     )
     if not new:
         print("no newly finished cells")
+        prune_unfinished(study, dest, done)
         return 0
-    out = dest / time.strftime("cells-%Y-%m-%dT%H%M.tar.gz", time.gmtime())
+    out = new_pack_name(dest)
     with tarfile.open(out, "w:gz") as t:
         t.add(study / "study.json", arcname="study.json")
         for name in new:
             for f in FILES:
                 t.add(study / "cells" / name / f, arcname=f"cells/{name}/{f}")
     print(f"{out}: {len(new)} cells ({', '.join(new)})")
+    prune_unfinished(study, dest, done | set(new))
     return 0
 
 

@@ -33,15 +33,18 @@ from pathlib import Path
 FILES = ("config.toml", "metrics.jsonl", "summary.json")
 
 
+def cell_of(member: str):
+    """The cell a pack member belongs to ("cells/<cell>/..."), or None (study.json)."""
+    parts = member.split("/")
+    return parts[1] if len(parts) >= 3 and parts[0] == "cells" else None
+
+
 def packed_cells(dest: Path) -> set:
     cells = set()
     for pack in sorted(dest.glob("cells-*.tar.gz")):
         with tarfile.open(pack) as t:
-            for name in t.getnames():
-                parts = name.split("/")
-                if len(parts) == 3 and parts[0] == "cells":
-                    cells.add(parts[1])
-    return cells
+            cells.update(cell_of(name) for name in t.getnames())
+    return cells - {None}
 
 
 def finished(cell: Path) -> bool:
@@ -109,24 +112,25 @@ def prune_unfinished(study: Path, dest: Path, finished_cells: set) -> None:
     out = dest / "unfinished.tar.gz"
     if not out.is_file():
         return
+    tmp = out.with_suffix(".tmp")
     with tarfile.open(out) as old:
-        held = {m.name.split("/")[1] for m in old.getmembers() if m.name.startswith("cells/")}
-    if not held & finished_cells:
-        return
-    kept = held - finished_cells
-    if not kept:
+        members = old.getmembers()
+        held = {cell_of(m.name) for m in members} - {None}
+        if not held & finished_cells:
+            return
+        kept = held - finished_cells
+        if kept:
+            with tarfile.open(tmp, "w:gz") as new:
+                new.add(study / "study.json", arcname="study.json")
+                for m in members:
+                    if cell_of(m.name) in kept:
+                        new.addfile(m, old.extractfile(m) if m.isfile() else None)
+    if kept:
+        tmp.replace(out)
+        print(f"{out}: now {len(kept)} unfinished cells ({', '.join(sorted(kept))})")
+    else:
         out.unlink()
         print(f"{out}: removed, every cell it held is finished")
-        return
-    tmp = out.with_suffix(".tmp")
-    with tarfile.open(out) as old, tarfile.open(tmp, "w:gz") as new:
-        new.add(study / "study.json", arcname="study.json")
-        for member in old.getmembers():
-            parts = member.name.split("/")
-            if len(parts) >= 3 and parts[0] == "cells" and parts[1] in kept:
-                new.addfile(member, old.extractfile(member) if member.isfile() else None)
-    tmp.replace(out)
-    print(f"{out}: now {len(kept)} unfinished cells ({', '.join(sorted(kept))})")
 
 
 def main() -> int:

@@ -6,8 +6,9 @@
 
 writes DEST/cells-<UTC date and time>.tar.gz with the study's current
 study.json and, for each newly finished cell (summary.json says
-"completed": true), its config.toml, metrics.jsonl and summary.json (no
-checkpoints: a finished cell needs none). Unpack every pack in name order
+"completed": true), its config.toml, metrics.jsonl and summary.json, and
+an MP-MAPPO cell's mp.jsonl (which path collected each batch, and the
+scores that picked it), but no checkpoints: a finished cell needs none. Unpack every pack in name order
 into the study folder to resume it (`tar xzf PACK -C runs/paper`); the last
 pack's study.json is the newest.
 
@@ -31,6 +32,8 @@ import time
 from pathlib import Path
 
 FILES = ("config.toml", "metrics.jsonl", "summary.json")
+# Packed where the cell has it (MP-MAPPO runs only).
+OPTIONAL_FILES = ("mp.jsonl",)
 
 
 def cell_of(member: str):
@@ -159,8 +162,10 @@ def main() -> int:
     with tarfile.open(out, "w:gz") as t:
         t.add(study / "study.json", arcname="study.json")
         for name in new:
-            for f in FILES:
-                t.add(study / "cells" / name / f, arcname=f"cells/{name}/{f}")
+            cell = study / "cells" / name
+            present = [f for f in OPTIONAL_FILES if (cell / f).is_file()]
+            for f in (*FILES, *present):
+                t.add(cell / f, arcname=f"cells/{name}/{f}")
     print(f"{out}: {len(new)} cells ({', '.join(new)})")
     prune_unfinished(study, dest, done | set(new))
     return 0

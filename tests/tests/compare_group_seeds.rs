@@ -483,13 +483,21 @@ fn bad_group_sizes_are_refused_and_ungroupable_cells_train_alone() {
         stderr(&plan)
     );
 
-    // MP-MAPPO cannot be grouped: its cells train one per process, said once.
+    // MP-MAPPO whose collector alone learns cannot be grouped: its cells
+    // train one per process, said once.
     let mp = tmp.path().join("mp");
     let run = compare(
         &mp,
         "0..2",
         4,
-        &["--group-seeds", "2", "--set", "mp.paths=2"],
+        &[
+            "--group-seeds",
+            "2",
+            "--set",
+            "mp.paths=2",
+            "--set",
+            "mp.update=picked",
+        ],
     );
     ok(&run);
     let err = stderr(&run);
@@ -499,7 +507,7 @@ fn bad_group_sizes_are_refused_and_ungroupable_cells_train_alone() {
         "{err}"
     );
     assert!(err.contains("2 cells train one seed per process"), "{err}");
-    assert!(err.contains("plain MAPPO only"), "{err}");
+    assert!(err.contains("mp.update = all only"), "{err}");
     for (id, cell) in cells(&mp) {
         assert_eq!(cell["status"], "finished", "{id}");
         let cmd = attempt_command(&attempts(&cell)[0]);
@@ -507,5 +515,21 @@ fn bad_group_sizes_are_refused_and_ungroupable_cells_train_alone() {
             cmd.contains("--set seed=") && !cmd.contains("--seeds"),
             "{id}: {cmd}"
         );
+    }
+    // MP-MAPPO whose every path learns (the default) trains as seed groups.
+    let mp_all = tmp.path().join("mp-all");
+    let run = compare(
+        &mp_all,
+        "0..2",
+        4,
+        &["--group-seeds", "2", "--set", "mp.paths=2"],
+    );
+    ok(&run);
+    let err = stderr(&run);
+    assert!(!err.contains("train one seed per process"), "{err}");
+    for (id, cell) in cells(&mp_all) {
+        assert_eq!(cell["status"], "finished", "{id}");
+        let cmd = attempt_command(&attempts(&cell)[0]);
+        assert!(cmd.contains("--seeds 0,1"), "{id}: {cmd}");
     }
 }

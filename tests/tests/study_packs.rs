@@ -2,7 +2,8 @@
 //! as they finish (docs/results/paper/README.md): unpacking its packs in the
 //! documented order (every `cells-*.tar.gz` by name, then
 //! `unfinished.tar.gz`) must give each cell's newest state and the newest
-//! `study.json`, also after a cell packed mid-run has finished.
+//! `study.json`, also after a cell packed mid-run has finished, with an
+//! MP-MAPPO cell's `mp.jsonl`.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -138,8 +139,10 @@ fn restoring_the_packs_gives_every_cells_newest_state() {
         "a cell without checkpoint was packed"
     );
 
-    // b finishes too: the unfinished pack has nothing left and goes.
+    // b finishes too (an MP-MAPPO cell: it keeps its path log): the
+    // unfinished pack has nothing left and goes.
     finish_cell(&study, "b");
+    write(&study.join("cells/b/mp.jsonl"), "b-paths\n");
     write(&study.join("study.json"), "v3");
     let said = pack(&study, &dest, false);
     assert!(said.contains("1 cells (b)"), "{said}");
@@ -152,6 +155,8 @@ fn restoring_the_packs_gives_every_cells_newest_state() {
     assert_eq!(read(&r2.join("study.json")), "v3");
     assert_eq!(read(&r2.join("cells/a/metrics.jsonl")), "a@done\n");
     assert_eq!(read(&r2.join("cells/b/metrics.jsonl")), "b@done\n");
+    assert_eq!(read(&r2.join("cells/b/mp.jsonl")), "b-paths\n");
+    assert!(!r2.join("cells/a/mp.jsonl").exists());
 
     // Nothing new: no pack is written.
     let said = pack(&study, &dest, false);

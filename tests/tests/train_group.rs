@@ -1,7 +1,8 @@
 //! Seed groups (`host train --seeds`): S seeds trained in one process with
 //! one batched update give each seed the run it gets alone, in a run
 //! directory of its own; one seed's data or failure touches no other seed;
-//! a group reruns and resumes to the same metrics; bad seed lists are refused.
+//! a group reruns and resumes to the same metrics, MP-MAPPO's paths
+//! included; bad seed lists are refused.
 //!
 //! Needs the release build of the workspace: `cargo build --release --workspace` first.
 
@@ -11,7 +12,7 @@ mod support;
 use std::path::Path;
 use std::process::Output;
 
-use support::{RUN_FILES, host, metrics_without_timing, ok, train, train_cmd};
+use support::{RUN_FILES, host, metrics_without_timing, mp_rows, ok, train, train_cmd};
 
 const EPISODES: &str = "episodes=8";
 
@@ -79,6 +80,94 @@ fn a_group_gives_every_seed_its_single_seed_run() {
         metrics_without_timing(&g.join("seed-0")),
         metrics_without_timing(&g.join("seed-1"))
     );
+}
+
+/// MP-MAPPO with two paths that both learn from each batch (the default
+/// `mp.update = all`) and the surrogate pick.
+const MP: [&str; 2] = ["--set", "mp.paths=2"];
+
+#[test]
+fn an_mp_mappo_group_gives_every_seed_its_single_seed_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("group");
+    ok(&group(&g, "0..2", &MP));
+    for seed in 0..2u64 {
+        let single = dir.path().join(format!("single-{seed}"));
+        ok(&train(
+            &single,
+            &[
+                "--set",
+                EPISODES,
+                "--set",
+                "mp.paths=2",
+                "--set",
+                &format!("seed={seed}"),
+            ],
+        ));
+        let run = g.join(format!("seed-{seed}"));
+        assert!(
+            updates(&metrics_without_timing(&run)).len() >= 3,
+            "seed {seed}: too few updates to compare"
+        );
+        assert_eq!(
+            metrics_without_timing(&run),
+            metrics_without_timing(&single),
+            "seed {seed}: the group's metrics differ from the single run's"
+        );
+        // Which path collected each batch, and every path's score on it
+        // after the update: each path's policy, the one that did not
+        // collect too.
+        let rows = mp_rows(&run);
+        assert_eq!(
+            rows,
+            mp_rows(&single),
+            "seed {seed}: the group's path picks or scores differ"
+        );
+        // Both paths collect, so the metrics rows (the collector's
+        // statistics) cover each path's values and losses; and they score
+        // differently, so a path mixed up in the group shows.
+        for path in [0, 1] {
+            assert!(
+                rows.iter().any(|r| r["collected"] == path),
+                "seed {seed}: path {path} never collected: {rows:?}"
+            );
+        }
+        assert!(
+            rows.iter().any(|r| r["scores"][0] != r["scores"][1]),
+            "seed {seed}: the paths' scores never differ: {rows:?}"
+        );
+    }
+}
+
+#[test]
+fn an_mp_mappo_group_resumes_to_its_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
+    ok(&group(&whole, "0..2", &MP));
+    let mut first = MP.to_vec();
+    first.extend(["--set", "episodes=4"]);
+    ok(&train_cmd(&cut, &["--seeds", "0..2"])
+        .args(&first)
+        .output()
+        .unwrap());
+    ok(&host()
+        .arg("--resume")
+        .arg(&cut)
+        .args(["--set", EPISODES, "--quiet"])
+        .output()
+        .unwrap());
+    for seed in ["seed-0", "seed-1"] {
+        assert_eq!(
+            metrics_without_timing(&whole.join(seed)),
+            metrics_without_timing(&cut.join(seed)),
+            "{seed}: the resumed MP-MAPPO group differs from the uninterrupted one"
+        );
+        assert_eq!(
+            mp_rows(&whole.join(seed)),
+            mp_rows(&cut.join(seed)),
+            "{seed}"
+        );
+    }
 }
 
 #[test]
@@ -186,7 +275,11 @@ fn bad_seed_lists_and_ungroupable_configs_are_refused() {
         ("4..4", &[], "empty seed list"),
         ("0,1,1", &[], "names seed 1 twice"),
         ("0..2", &["--set", "seed=3"], "drop --set seed"),
-        ("0..2", &["--set", "mp.paths=2"], "plain MAPPO only"),
+        (
+            "0..2",
+            &["--set", "mp.paths=2", "--set", "mp.update=picked"],
+            "mp.update = all only",
+        ),
         ("0..2", &["--set", "env.obs_mode=pixels64"], "MLP only"),
     ];
     for (i, (seeds, extra, want)) in cases.iter().enumerate() {

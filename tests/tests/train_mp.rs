@@ -11,24 +11,12 @@ mod support;
 
 use std::path::Path;
 
-use support::{host, metrics_without_timing, ok, train};
+use support::{host, metrics_without_timing, mp_rows, ok, train};
 
 const EIGHT: [&str; 4] = ["--set", "episodes=8", "--set", "seed=3"];
 
 fn with(extra: &[&'static str]) -> Vec<&'static str> {
     EIGHT.iter().chain(extra).copied().collect()
-}
-
-/// mp.jsonl rows without their timing column.
-fn mp_rows(dir: &Path) -> Vec<serde_json::Value> {
-    let text = std::fs::read_to_string(dir.join("mp.jsonl")).unwrap();
-    text.lines()
-        .map(|l| {
-            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
-            v.as_object_mut().unwrap().remove("score_s");
-            v
-        })
-        .collect()
 }
 
 fn summary(dir: &Path) -> serde_json::Value {

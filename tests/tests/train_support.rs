@@ -146,3 +146,16 @@ pub fn metrics_without_timing(dir: &Path) -> Vec<serde_json::Value> {
         })
         .collect()
 }
+
+/// MP-MAPPO's `mp.jsonl` rows, without their wall-clock column (the only
+/// one allowed to differ between identical runs).
+pub fn mp_rows(dir: &Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("mp.jsonl")).unwrap();
+    text.lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("score_s");
+            v
+        })
+        .collect()
+}

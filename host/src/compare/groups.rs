@@ -6,7 +6,7 @@
 //! lock step (one batched update per minibatch for all), so a group only
 //! holds seeds at the same point: all fresh, or all resuming checkpoints of
 //! the same update. Configurations the group trainer refuses (the CNN,
-//! MP-MAPPO: [`crate::train::group::check_config`]) train one seed per
+//! MP-MAPPO with `mp.update = picked`: [`crate::train::group::check_config`]) train one seed per
 //! process, as every cell does with N = 1.
 
 use std::collections::BTreeMap;

@@ -5,7 +5,9 @@
 //! Each seed is a complete run of its own: its [`Session`] (environments,
 //! collector, journal, run directory with today's files), its own RNG
 //! streams, value normaliser and Adam state. Before each update the seeds'
-//! networks and optimisers are stacked into a group, and after it written
+//! networks and optimisers are stacked into a group (MP-MAPPO: every
+//! learning path of every seed, each with its own shuffles and targets,
+//! as a single run updates them one after another), and after it written
 //! back, so checkpoints are single-seed checkpoints (`--resume` and
 //! `host eval` work on any seed's directory). A seed that reaches its
 //! episode budget finishes and leaves the group; a seed that meets a
@@ -28,9 +30,9 @@ use super::group_model::{self, GroupMlp, param_ids};
 use super::group_optim;
 use super::group_update::{SeedBatch, group_update};
 use super::model::ActorCritic;
-use super::paths::{Learner, update_stream};
+use super::paths::{Learner, MpUpdate, update_stream};
 use super::rollout::RolloutBuffer;
-use super::session::Session;
+use super::session::{PathBatch, Session};
 use super::setup::{RNG_UPDATE, fresh_optim, interrupted, rng_for};
 use super::trainer::{Outcome, RunTiming, TrainRequest, TrainResult, advantages};
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming};
@@ -55,19 +57,19 @@ struct Member<'a> {
     result: Option<anyhow::Result<TrainResult>>,
 }
 
-/// A rollout of one member, with its advantages and value targets.
+/// A rollout of one member, with its advantages and what each of its
+/// learning paths learns from it (one in plain MAPPO).
 struct Collected {
     member: usize,
     buf: RolloutBuffer,
     adv: Vec<f32>,
-    targets: Vec<f32>,
+    paths: Vec<PathBatch>,
     started: Instant,
     env_steps_before: u64,
 }
 
 /// What a group may hold: at least one seed, no seed twice, no run
-/// directory twice, and configs equal but for the seed. The MLP only, one
-/// policy path only.
+/// directory twice, and configs equal but for the seed; see [`check_config`].
 pub fn check_group(reqs: &[TrainRequest]) -> anyhow::Result<()> {
     let Some(first) = reqs.first() else {
         bail!("an empty seed list: give at least one seed, e.g. --seeds 0..4 or --seeds 0,3,7");
@@ -100,11 +102,14 @@ pub fn check_group(reqs: &[TrainRequest]) -> anyhow::Result<()> {
     check_config(&first.config)
 }
 
-/// What a group's shared config may be: plain MAPPO with the MLP.
+/// What a group's shared config may be: the MLP, and plain MAPPO or
+/// MP-MAPPO whose every path learns from each batch (`mp.update = all`).
+/// With `mp.update = picked` a seed's paths take different numbers of Adam
+/// steps, and a lock-step update has one step count for all its members.
 pub fn check_config(cfg: &TrainConfig) -> anyhow::Result<()> {
-    if cfg.mp.paths > 1 {
+    if cfg.mp.paths > 1 && cfg.mp.update != MpUpdate::All {
         bail!(
-            "seed groups train plain MAPPO only (mp.paths = {}): run MP-MAPPO seeds one per process (without --seeds)",
+            "seed groups train MP-MAPPO with mp.update = all only (this config has mp.paths = {} and mp.update = picked, whose paths step different numbers of times): run these seeds one per process (without --seeds)",
             cfg.mp.paths
         );
     }
@@ -223,11 +228,19 @@ fn collect_all(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result
                 let t_gae = Instant::now();
                 let (adv, targets) = advantages(&buf, run.collector_norm(), &m.req.config.ppo);
                 timing.gae_s += t_gae.elapsed().as_secs_f64();
+                let paths = match run.learning_paths(&m.req, &buf, &targets) {
+                    Ok(paths) => paths,
+                    Err(e) => {
+                        m.run = None;
+                        m.result = Some(Err(e));
+                        continue;
+                    }
+                };
                 out.push(Collected {
                     member: i,
                     buf,
                     adv,
-                    targets,
+                    paths,
                     started,
                     env_steps_before,
                 });
@@ -271,14 +284,23 @@ fn update_all(
     Ok(Vec::new())
 }
 
-/// One group update of the seeds `set` (indices into `collected`); on
-/// success their new networks and optimisers are written back.
+/// One group update of the seeds `set` (indices into `collected`): every
+/// learning path of every seed is one member of the stacked network. On
+/// success the new networks and optimisers are written back and each
+/// seed's collecting path's statistics returned; a non-finite number is
+/// reported against the seed's place in `set`.
 fn try_update(
     members: &mut [Member],
     collected: &[Collected],
     set: &[usize],
     timing: &mut UpdateTiming,
 ) -> Result<Vec<(usize, UpdateStats)>, GroupError> {
+    // (place in `set`, path) of each member of the stacked network.
+    let owners: Vec<(usize, usize)> = set
+        .iter()
+        .enumerate()
+        .flat_map(|(place, &i)| collected[i].paths.iter().map(move |p| (place, p.path)))
+        .collect();
     let (learners, stats) = {
         let runs = set
             .iter()
@@ -293,7 +315,10 @@ fn try_update(
         let (first, first_run, _) = runs[0];
         let cfg = &first.req.config;
         let dev = first_run.device().clone();
-        let learners: Vec<&Learner> = runs.iter().map(|(_, r, _)| r.learner()).collect();
+        let learners: Vec<&Learner> = owners
+            .iter()
+            .map(|&(place, k)| runs[place].1.path(k))
+            .collect();
         let (group, mut optim, ids) = stack_learners(&learners, cfg)?;
         let obs_fns: Vec<_> = runs
             .iter()
@@ -306,18 +331,20 @@ fn try_update(
         let mut batches: Vec<SeedBatch> = runs
             .iter()
             .zip(&obs_fns)
-            .map(|((m, r, c), obs)| SeedBatch {
-                batch: Batch {
-                    obs,
-                    obs_len: r.obs_len(),
-                    actions: &c.buf.actions,
-                    logp: &c.buf.logp,
-                    adv: &c.adv,
-                    values: &c.buf.values_norm,
-                    targets: &c.targets,
-                },
-                rng: rng_for(m.req.config.seed, RNG_UPDATE, update_stream(0, index)),
-                seed: m.req.config.seed,
+            .flat_map(|((m, r, c), obs)| {
+                c.paths.iter().map(move |p| SeedBatch {
+                    batch: Batch {
+                        obs,
+                        obs_len: r.obs_len(),
+                        actions: &c.buf.actions,
+                        logp: &c.buf.logp,
+                        adv: &c.adv,
+                        values: &p.values,
+                        targets: &p.targets,
+                    },
+                    rng: rng_for(m.req.config.seed, RNG_UPDATE, update_stream(p.path, index)),
+                    seed: m.req.config.seed,
+                })
             })
             .collect();
         let args = UpdateArgs {
@@ -326,15 +353,28 @@ fn try_update(
             dev: &dev,
             index: index + 1,
         };
-        let (group, stats) = group_update(group, &mut optim, &mut batches, &args, timing)?;
+        let (group, stats) =
+            group_update(group, &mut optim, &mut batches, &args, timing).map_err(|e| match e {
+                GroupError::Seed { member, error } => GroupError::Seed {
+                    member: owners[member].0,
+                    error,
+                },
+                failed => failed,
+            })?;
         (split_learners(&group, &optim, &ids, &learners, cfg)?, stats)
     };
-    for (&i, learner) in set.iter().zip(learners) {
+    let mut collector_stats = Vec::with_capacity(set.len());
+    for ((&(place, k), learner), st) in owners.iter().zip(learners).zip(stats) {
+        let i = set[place];
         if let Some(run) = members[collected[i].member].run.as_mut() {
-            run.set_learner(learner);
+            run.set_path(k, learner);
+        }
+        // A seed's first member is the path that collected its batch.
+        if collector_stats.last().is_none_or(|&(j, _)| j != i) {
+            collector_stats.push((i, st));
         }
     }
-    Ok(set.iter().copied().zip(stats).collect())
+    Ok(collector_stats)
 }
 
 /// Parameter ids of the group's network and of each seed's, in one order.
@@ -343,7 +383,7 @@ struct Ids {
     seeds: Vec<Vec<(ParamId, Vec<usize>)>>,
 }
 
-/// The seeds' networks and Adam states stacked into the group's.
+/// The members' networks and Adam states stacked into the group's.
 fn stack_learners(
     learners: &[&Learner],
     cfg: &TrainConfig,
@@ -396,6 +436,7 @@ fn end_update(
     let cfg = &m.req.config;
     run.journal
         .log_update(stats, c.env_steps_before, c.started, update_time_s)?;
+    run.pick_next(&m.req, &c.buf, &c.adv)?;
     run.journal.mark_boundary();
     if cfg.checkpoint_every > 0 && run.journal.state.update % cfg.checkpoint_every == 0 {
         run.save_checkpoint()?;

@@ -46,6 +46,15 @@ pub struct Session {
     pub journal: Journal,
 }
 
+/// What one policy path learns from a batch besides the batch itself.
+pub(crate) struct PathBatch {
+    pub path: usize,
+    /// Its (normalised) values of the batch's states before the update.
+    pub values: Vec<f32>,
+    /// Its (normalised) value targets.
+    pub targets: Vec<f32>,
+}
+
 /// The run's counters and what is written from them as it goes.
 pub struct Journal {
     dir: PathBuf,
@@ -142,14 +151,14 @@ impl Session {
         })
     }
 
-    /// The run's (only) policy path: what a seed group stacks.
-    pub(crate) fn learner(&self) -> &Learner {
-        &self.paths[0]
+    /// Policy path `k` (0 in a plain run): what a seed group stacks.
+    pub(crate) fn path(&self, k: usize) -> &Learner {
+        &self.paths[k]
     }
 
-    /// Replaces the policy path (a seed group's update writes it back).
-    pub(crate) fn set_learner(&mut self, learner: Learner) {
-        self.paths[0] = learner;
+    /// Replaces policy path `k` (a seed group's update writes it back).
+    pub(crate) fn set_path(&mut self, k: usize, learner: Learner) {
+        self.paths[k] = learner;
     }
 
     /// Observation elements per agent.
@@ -231,23 +240,52 @@ impl Session {
         timing: &mut UpdateTiming,
     ) -> Result<UpdateStats, StepError> {
         let (adv, value_targets) = targets;
-        let c = self.current();
-        let (stats, learner) =
-            self.update_path(req, c, buf, (adv, &buf.values_norm, value_targets), timing)?;
-        let mut updated = vec![(c, learner)];
-        if req.config.mp.update == MpUpdate::All {
-            for k in (0..self.paths.len()).filter(|&k| k != c) {
-                let (values, own) = self
-                    .own_targets(req, k, buf, value_targets)
-                    .map_err(StepError::Failed)?;
-                let (_, learner) = self.update_path(req, k, buf, (adv, &values, &own), timing)?;
-                updated.push((k, learner));
-            }
+        let learning = self
+            .learning_paths(req, buf, value_targets)
+            .map_err(StepError::Failed)?;
+        let mut updated = Vec::with_capacity(learning.len());
+        let mut collector_stats = None;
+        for p in &learning {
+            let (stats, learner) =
+                self.update_path(req, p.path, buf, (adv, &p.values, &p.targets), timing)?;
+            collector_stats.get_or_insert(stats);
+            updated.push((p.path, learner));
         }
         for (k, learner) in updated {
             self.paths[k] = learner;
         }
-        Ok(stats)
+        collector_stats
+            .ok_or_else(|| StepError::Failed(anyhow::anyhow!("internal: no path learnt")))
+    }
+
+    /// The paths that learn from a batch, the collector first, each with
+    /// its old values and value targets: the collector's are the batch's;
+    /// with `mp.update = all` every other path's are its own (its values
+    /// on the batch, the collector's returns in its normaliser, which takes
+    /// them in here: call this once per batch).
+    pub(crate) fn learning_paths(
+        &mut self,
+        req: &TrainRequest,
+        buf: &RolloutBuffer,
+        collector_targets: &[f32],
+    ) -> anyhow::Result<Vec<PathBatch>> {
+        let c = self.current();
+        let mut learning = vec![PathBatch {
+            path: c,
+            values: buf.values_norm.clone(),
+            targets: collector_targets.to_vec(),
+        }];
+        if req.config.mp.update == MpUpdate::All {
+            for k in (0..self.paths.len()).filter(|&k| k != c) {
+                let (values, targets) = self.own_targets(req, k, buf, collector_targets)?;
+                learning.push(PathBatch {
+                    path: k,
+                    values,
+                    targets,
+                });
+            }
+        }
+        Ok(learning)
     }
 
     /// Path `k`'s update on the batch with (advantages, its old values, its

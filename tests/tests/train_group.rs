@@ -23,6 +23,16 @@ fn group(out: &Path, seeds: &str, extra: &[&str]) -> Output {
         .unwrap()
 }
 
+/// `host --resume DIR` to EPISODES episodes (DIR: a group's or a seed's folder).
+fn resume_to_eight(dir: &Path) -> Output {
+    host()
+        .arg("--resume")
+        .arg(dir)
+        .args(["--set", EPISODES, "--quiet"])
+        .output()
+        .unwrap()
+}
+
 fn updates(rows: &[serde_json::Value]) -> Vec<&serde_json::Value> {
     rows.iter().filter(|r| r["type"] == "update").collect()
 }
@@ -150,12 +160,7 @@ fn an_mp_mappo_group_resumes_to_its_uninterrupted_run() {
         .args(&first)
         .output()
         .unwrap());
-    ok(&host()
-        .arg("--resume")
-        .arg(&cut)
-        .args(["--set", EPISODES, "--quiet"])
-        .output()
-        .unwrap());
+    ok(&resume_to_eight(&cut));
     for seed in ["seed-0", "seed-1"] {
         assert_eq!(
             metrics_without_timing(&whole.join(seed)),
@@ -210,12 +215,7 @@ fn a_group_reruns_and_resumes_to_the_same_metrics() {
     ok(&train_cmd(&c, &["--seeds", "3..5", "--set", "episodes=4"])
         .output()
         .unwrap());
-    let resumed = host()
-        .arg("--resume")
-        .arg(&c)
-        .args(["--set", EPISODES, "--quiet"])
-        .output()
-        .unwrap();
+    let resumed = resume_to_eight(&c);
     ok(&resumed);
     for seed in ["seed-3", "seed-4"] {
         assert_eq!(
@@ -264,6 +264,48 @@ fn a_non_finite_value_in_one_seed_stops_that_seed_only() {
             metrics_without_timing(&g.join(seed)),
             metrics_without_timing(&clean.join(seed)),
             "{seed} was touched by seed 1's fault"
+        );
+    }
+}
+
+/// The update of a run's latest checkpoint.
+fn checkpoint_update(run: &Path) -> String {
+    let latest = std::fs::read_to_string(run.join("checkpoints/latest")).unwrap();
+    latest.trim().to_string()
+}
+
+#[test]
+fn ctrl_c_during_the_rollouts_stops_every_seed_at_one_update() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
+    ok(&group(&whole, "0..3", &[]));
+    // Ctrl-C as seed 1 starts collecting update 3's batch: seed 0 has
+    // collected its batch by then, seed 2 has not begun.
+    let out = train_cmd(&cut, &["--seeds", "0..3", "--set", EPISODES])
+        .env("CLIPLAB_INJECT_NONFINITE", "interrupt@3#1")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    for seed in ["seed-0", "seed-1", "seed-2"] {
+        assert_eq!(
+            checkpoint_update(&cut.join(seed)),
+            "update-000002",
+            "{seed} did not stop at the boundary before the interrupted rollouts"
+        );
+    }
+    // So the group resumes as one, to the uninterrupted runs.
+    let resumed = resume_to_eight(&cut);
+    ok(&resumed);
+    assert!(
+        !stderr(&resumed).contains("different updates"),
+        "{}",
+        stderr(&resumed)
+    );
+    for seed in ["seed-0", "seed-1", "seed-2"] {
+        assert_eq!(
+            metrics_without_timing(&whole.join(seed)),
+            metrics_without_timing(&cut.join(seed)),
+            "{seed}: the resumed group differs from the uninterrupted one"
         );
     }
 }
@@ -322,12 +364,7 @@ fn seeds_resumed_from_different_updates_each_get_their_own_run() {
     let ckpts = cut.join("seed-4").join("checkpoints");
     let newest = std::fs::read_to_string(ckpts.join("latest")).unwrap();
     std::fs::write(ckpts.join(newest.trim()).join("model.bpk"), b"damaged").unwrap();
-    let resumed = host()
-        .arg("--resume")
-        .arg(&cut)
-        .args(["--set", EPISODES, "--quiet"])
-        .output()
-        .unwrap();
+    let resumed = resume_to_eight(&cut);
     ok(&resumed);
     let err = stderr(&resumed);
     assert!(

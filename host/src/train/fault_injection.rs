@@ -14,6 +14,12 @@
 //!
 //! `<point>@<update>[:<value>]#<seed>` limits it to the run with that seed:
 //! in a seed group (`host train --seeds`) only that seed sees it.
+//!
+//! `interrupt@<update>#<seed>` is no number but a Ctrl-C: it arrives in a
+//! seed group just as that seed starts collecting the batch of `update`,
+//! after the seeds before it in the group have collected theirs (the
+//! moment `tests/tests/train_group.rs` needs, which a real signal hits
+//! only by chance).
 
 use std::cell::Cell;
 use std::sync::OnceLock;
@@ -41,6 +47,9 @@ thread_local! {
     static CURRENT_SEED: Cell<Option<u64>> = const { Cell::new(None) };
 }
 
+/// The point that raises the Ctrl-C flag instead of poisoning a number.
+const INTERRUPT: &str = "interrupt";
+
 fn parse(text: &str) -> Result<Spec, String> {
     let (text, seed) = match text.split_once('#') {
         Some((t, seed)) => (
@@ -54,8 +63,10 @@ fn parse(text: &str) -> Result<Spec, String> {
     };
     let (point, rest) = text.split_once('@').ok_or("no `@<update>`")?;
     let (update, value) = rest.split_once(':').unwrap_or((rest, "nan"));
-    if !POINTS.contains(&point) {
-        return Err(format!("unknown point `{point}` (one of {POINTS:?})"));
+    if !POINTS.contains(&point) && point != INTERRUPT {
+        return Err(format!(
+            "unknown point `{point}` (one of {POINTS:?}, or {INTERRUPT})"
+        ));
     }
     let value = match value {
         "nan" => f32::NAN,
@@ -115,6 +126,18 @@ pub fn poison<T: From<f32>>(point: &str, x: &mut T) {
     }
 }
 
+/// In a seed group, before seed `seed` collects the batch of update
+/// `update` (1-based): raises the Ctrl-C flag if that is the injected moment.
+pub fn interrupt_before_collect(seed: u64, update: u64) {
+    if let Some(s) = spec()
+        && s.point == INTERRUPT
+        && s.update == update
+        && s.seed.is_none_or(|want| want == seed)
+    {
+        super::setup::request_interrupt();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::parse;
@@ -133,5 +156,10 @@ mod tests {
         assert_eq!((s.update, s.seed), (2, Some(7)));
         assert!(parse("ratio@2").unwrap().seed.is_none());
         assert!(parse("ratio@2#x").is_err());
+        let s = parse("interrupt@3#1").unwrap();
+        assert_eq!(
+            (s.point.as_str(), s.update, s.seed),
+            ("interrupt", 3, Some(1))
+        );
     }
 }

@@ -198,6 +198,16 @@ fn lock_step_parts(opened: Vec<Member>) -> Vec<(Vec<usize>, Vec<Member>)> {
 fn train_in_lock_step(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result<()> {
     while members.iter().any(|m| m.run.is_some()) {
         let collected = collect_all(members, timing)?;
+        if interrupted() {
+            // Ctrl-C during the rollouts: the seeds that had collected
+            // their batch stop at the boundary before it too, as the one
+            // cut mid-rollout did, so that every seed resumes from one
+            // update (one lock-step group again, not two).
+            for m in members.iter_mut().filter(|m| m.run.is_some()) {
+                finish(m, true);
+            }
+            break;
+        }
         let t_update = Instant::now();
         let stats = update_all(members, &collected, &mut timing.update)?;
         let update_time_s = t_update.elapsed().as_secs_f64();
@@ -221,6 +231,10 @@ fn collect_all(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result
     let mut out = Vec::new();
     for (i, m) in members.iter_mut().enumerate() {
         let Some(run) = m.run.as_mut() else { continue };
+        super::fault_injection::interrupt_before_collect(
+            m.req.config.seed,
+            run.journal.state.update + 1,
+        );
         let started = Instant::now();
         let env_steps_before = run.journal.state.env_steps;
         match run.collect(&m.req, &mut timing.collect) {

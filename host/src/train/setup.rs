@@ -33,6 +33,11 @@ pub fn install_interrupt_handler() {
     }
 }
 
+/// What a Ctrl-C does, without the signal (the tests' injected interrupt).
+pub fn request_interrupt() {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
 /// True once Ctrl-C (or SIGTERM) arrived.
 pub fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::SeqCst)

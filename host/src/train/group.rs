@@ -203,9 +203,7 @@ fn train_in_lock_step(members: &mut [Member], timing: &mut RunTiming) -> anyhow:
             // their batch stop at the boundary before it too, as the one
             // cut mid-rollout did, so that every seed resumes from one
             // update (one lock-step group again, not two).
-            for m in members.iter_mut().filter(|m| m.run.is_some()) {
-                finish(m, true);
-            }
+            stop_all_interrupted(members);
             break;
         }
         let t_update = Instant::now();
@@ -216,9 +214,7 @@ fn train_in_lock_step(members: &mut [Member], timing: &mut RunTiming) -> anyhow:
             end_update(&mut members[c.member], c, st, update_time_s)?;
         }
         if interrupted() {
-            for m in members.iter_mut().filter(|m| m.run.is_some()) {
-                finish(m, true);
-            }
+            stop_all_interrupted(members);
         }
     }
     Ok(())
@@ -463,6 +459,13 @@ fn end_update(
         finish(m, false);
     }
     Ok(())
+}
+
+/// Ctrl-C: every running seed saves its last update boundary and stops.
+fn stop_all_interrupted(members: &mut [Member]) {
+    for m in members.iter_mut().filter(|m| m.run.is_some()) {
+        finish(m, true);
+    }
 }
 
 /// Ends a seed's run (final checkpoint, and for a completed run its summary).

@@ -144,6 +144,7 @@ fn grid_file_rows_train_with_their_own_sets_report_the_paper_and_resume() {
         "report/paper-clip_fraction.svg",
         "report/paper-total_loss.svg",
         "report/paper-active_clip_fraction.png",
+        "report/paper-entropy.svg",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }

@@ -5,7 +5,7 @@
 
 use serde::Serialize;
 
-use super::metrics::RunMetrics;
+use super::metrics::{RunMetrics, UpdateRow};
 use super::stats::{
     Bootstrap, Interval, ROLLING_WINDOW, bootstrap_mean, bootstrap_poi, episodes_to_reach,
     full_window, permutation_p_value, rolling_mean, success_auc,
@@ -69,6 +69,9 @@ pub struct SeedStats {
     /// Mean clip fraction of the updates in the "last" window (the level
     /// the paper's Fig. 5 says it settles at); `None` without updates there.
     pub late_clip_fraction: Option<f64>,
+    /// Mean policy entropy of the same updates; `None` where the metrics
+    /// lack it (runs older than the entropy column).
+    pub late_entropy: Option<f64>,
 }
 
 /// Episodes to a success threshold over seeds.
@@ -183,19 +186,23 @@ pub fn seed_stats(seed: u64, m: &RunMetrics) -> Option<SeedStats> {
             .map(|&t| episodes_to_reach(&success, ROLLING_WINDOW, t))
             .collect(),
         auc: success_auc(&success, ROLLING_WINDOW)?,
-        late_clip_fraction: late_clip_fraction(m, (episodes - last_window) as u64),
+        late_clip_fraction: late_mean(m, (episodes - last_window) as u64, |u| {
+            Some(u.clip_fraction)
+        }),
+        late_entropy: late_mean(m, (episodes - last_window) as u64, |u| u.entropy),
     })
 }
 
-/// Mean clip fraction of the updates made after episode `after`.
-fn late_clip_fraction(m: &RunMetrics, after: u64) -> Option<f64> {
-    let late: Vec<f64> = m
+/// Mean of an update quantity over the updates made after episode `after`;
+/// `None` without such updates or when any of them lacks the quantity.
+fn late_mean(m: &RunMetrics, after: u64, value: impl Fn(&UpdateRow) -> Option<f64>) -> Option<f64> {
+    let late: Option<Vec<f64>> = m
         .updates
         .iter()
         .filter(|u| u.episodes > after)
-        .map(|u| u.clip_fraction)
+        .map(value)
         .collect();
-    super::stats::mean(&late)
+    super::stats::mean(&late?)
 }
 
 fn averages_ci(
@@ -397,6 +404,9 @@ pub enum CurveMetric {
     ValueLoss,
     /// -L + c1 L_value - c2 entropy (Fig. 7's total loss).
     TotalLoss,
+    /// The policy's mean entropy per update: how far from uniform the
+    /// entropy bonus lets it move (no paper counterpart).
+    Entropy,
 }
 
 impl CurveMetric {
@@ -410,11 +420,12 @@ impl CurveMetric {
 
     /// Per-update curves drawn where the metrics have them (the paper's
     /// Figs. 5 and 7).
-    pub const UPDATES: [CurveMetric; 4] = [
+    pub const UPDATES: [CurveMetric; 5] = [
         CurveMetric::ActiveClipFraction,
         CurveMetric::PolicyObjective,
         CurveMetric::ValueLoss,
         CurveMetric::TotalLoss,
+        CurveMetric::Entropy,
     ];
 
     /// File-name fragment.
@@ -428,6 +439,7 @@ impl CurveMetric {
             CurveMetric::PolicyObjective => "policy_objective",
             CurveMetric::ValueLoss => "value_loss",
             CurveMetric::TotalLoss => "total_loss",
+            CurveMetric::Entropy => "entropy",
         }
     }
 
@@ -442,6 +454,7 @@ impl CurveMetric {
             CurveMetric::PolicyObjective => "policy objective mean L",
             CurveMetric::ValueLoss => "value loss",
             CurveMetric::TotalLoss => "total loss -L + c1 L_V - c2 H",
+            CurveMetric::Entropy => "policy entropy H (nats)",
         }
     }
 
@@ -483,6 +496,7 @@ impl CurveMetric {
             CurveMetric::TotalLoss => {
                 smooth_updates(m.update_value_per_episode(|u| m.total_loss(u)))
             }
+            CurveMetric::Entropy => smooth_updates(m.update_value_per_episode(|u| u.entropy)),
         }
     }
 }
@@ -563,4 +577,49 @@ pub fn learning_curves(
                 .collect(),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compare::metrics::parse_metrics;
+
+    /// 150 episodes, one update after each, whose clip fraction and entropy
+    /// step at episode 50: the last 100-episode window holds only the second
+    /// level, so the late means must be exactly it.
+    fn stepped_run(entropy_from: usize) -> String {
+        let mut text = String::new();
+        for e in 1..=150 {
+            let (clip, entropy) = if e <= 50 { (0.5, 1.1) } else { (0.1, 0.7) };
+            text += &format!(
+                "{{\"type\":\"episode\",\"episode\":{e},\"length\":10,\"return\":1,\"success\":false}}\n"
+            );
+            let entropy = if e >= entropy_from {
+                format!(",\"entropy\":{entropy}")
+            } else {
+                String::new()
+            };
+            text += &format!(
+                "{{\"type\":\"update\",\"episodes\":{e},\"clip_fraction\":{clip}{entropy}}}\n"
+            );
+        }
+        text
+    }
+
+    #[test]
+    fn late_means_cover_the_updates_of_the_last_window_only() {
+        let m = parse_metrics(&stepped_run(1), "t").unwrap();
+        let s = seed_stats(0, &m).unwrap();
+        assert_eq!(s.last_window, 100);
+        assert!((s.late_clip_fraction.unwrap() - 0.1).abs() < 1e-12, "{s:?}");
+        assert!((s.late_entropy.unwrap() - 0.7).abs() < 1e-12, "{s:?}");
+    }
+
+    #[test]
+    fn late_entropy_is_unknown_when_an_update_of_the_window_lacks_it() {
+        let m = parse_metrics(&stepped_run(120), "t").unwrap();
+        let s = seed_stats(0, &m).unwrap();
+        assert_eq!(s.late_entropy, None);
+        assert!(s.late_clip_fraction.is_some());
+    }
 }

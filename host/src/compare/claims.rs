@@ -385,6 +385,7 @@ mod tests {
             reach: vec![],
             auc: success,
             late_clip_fraction: Some(clip),
+            late_entropy: None,
         }
     }
 

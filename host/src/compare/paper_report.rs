@@ -25,6 +25,7 @@ pub fn paper_counterpart(metric: CurveMetric, table: Option<usize>) -> String {
         CurveMetric::ClipFraction => "Paper counterpart: Fig. 5, the proportion of likelihood ratios outside the clipping range per update (one run per system); the paper reads ALR's as settling at a stable non-zero value and MAPPO's and MP-MAPPO's as going to zero.".into(),
         CurveMetric::ActiveClipFraction => "Paper counterpart: Fig. 5 read as the share of samples whose L the clipping branch sets (for PPO the ratio is outside the range on the side that clips); the paper does not say which of the two it plots.".into(),
         CurveMetric::PolicyObjective | CurveMetric::ValueLoss | CurveMetric::TotalLoss => "Paper counterpart: Fig. 7, policy, value and total loss per update of one run per system. Total = -mean(L) + c1 value loss - c2 entropy, the trainer's loss with its policy term's value written as -mean(L) (the trainer injects a term with that gradient).".into(),
+        CurveMetric::Entropy => "No paper counterpart (the paper plots no entropy): how close the entropy bonus c2 H keeps the policy to uniform, which for Pistonball's three discrete actions is ln 3 = 1.099 nats.".into(),
         CurveMetric::Length | CurveMetric::Return | CurveMetric::Success => format!(
             "Paper counterpart: {table_fig}, average episode length, return and success against episodes of one run per system, without bands."
         ),

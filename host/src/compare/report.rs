@@ -588,6 +588,8 @@ fn document(
             "last-window success",
             "whole-run success",
             "success AUC",
+            "last-window clip fraction",
+            "last-window entropy",
         ]
         .map(String::from)
         .to_vec(),
@@ -606,6 +608,8 @@ fn document(
                             format!("{:.1$}", s.last.success, DIGITS.2),
                             format!("{:.1$}", s.whole.success, DIGITS.2),
                             format!("{:.3}", s.auc),
+                            optional(s.late_clip_fraction, 3),
+                            optional(s.late_entropy, 3),
                         ]
                     })
                 })
@@ -665,4 +669,9 @@ fn document(
         b.push(Block::Bullets(crashes));
     }
     b
+}
+
+/// A number that old runs may lack, as "-" then.
+fn optional(value: Option<f64>, digits: usize) -> String {
+    value.map_or_else(|| "-".into(), |v| format!("{v:.digits$}"))
 }

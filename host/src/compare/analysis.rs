@@ -419,7 +419,7 @@ impl CurveMetric {
     ];
 
     /// Per-update curves drawn where the metrics have them (the paper's
-    /// Figs. 5 and 7).
+    /// Figs. 5 and 7, and the entropy, which the paper does not draw).
     pub const UPDATES: [CurveMetric; 5] = [
         CurveMetric::ActiveClipFraction,
         CurveMetric::PolicyObjective,

@@ -158,7 +158,11 @@ fn a_cell_left_running_by_a_killed_study_is_recorded_as_interrupted_and_rerun() 
     let mut study = load(&dir);
     let victim = study.cells[0].id.clone();
     study.cells[0].status = CellStatus::Running;
-    study.cells[0].attempts.last_mut().unwrap().outcome = "running".into();
+    let killed = study.cells[0].attempts.last_mut().unwrap();
+    killed.outcome = "running".into();
+    // A killed study never records the attempt's end.
+    killed.wall_s = None;
+    let started = killed.started_unix;
     study.save(&dir).unwrap();
     std::fs::remove_file(dir.join(study.cells[0].rel_dir()).join("summary.json")).unwrap();
 
@@ -173,6 +177,17 @@ fn a_cell_left_running_by_a_killed_study_is_recorded_as_interrupted_and_rerun() 
         .map(|a| a.outcome.as_str())
         .collect();
     assert_eq!(outcomes, ["interrupted", "finished"]);
+    // Its time is taken from its metrics' last write: after it started,
+    // before the resumed attempt began.
+    let interrupted = &study.cells[0].attempts[0];
+    let wall = interrupted
+        .wall_s
+        .expect("the interrupted attempt gets a wall time");
+    assert!(wall >= 0.0, "{wall}");
+    assert!(
+        started + wall <= study.cells[0].attempts[1].started_unix + 1e-3,
+        "{interrupted:?}"
+    );
 }
 
 #[test]

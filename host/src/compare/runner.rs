@@ -261,6 +261,23 @@ fn describe_status(status: std::process::ExitStatus) -> String {
 }
 
 /// The last `max_lines` lines (at most 4 KiB) of a log file; empty if unreadable.
+/// Seconds from `started_unix` to the last write of the run's metrics, for an
+/// attempt whose end no study process saw; `None` if the run wrote nothing
+/// since it started (its metrics are older than the attempt).
+fn seconds_to_last_write(run_dir: &Path, started_unix: f64) -> Option<f64> {
+    let modified = std::fs::metadata(run_dir.join("metrics.jsonl"))
+        .and_then(|m| m.modified())
+        .ok()?;
+    let unix = modified
+        .duration_since(std::time::UNIX_EPOCH)
+        .ok()?
+        .as_secs_f64();
+    // File times come from the kernel's coarse clock, a few ms behind the
+    // clock that stamped the start: a write just after the start may read
+    // as just before it.
+    (unix + 1.0 >= started_unix).then(|| (unix - started_unix).max(0.0))
+}
+
 pub fn log_tail(path: &Path, max_lines: usize) -> String {
     const MAX_BYTES: u64 = 4096;
     let Ok(mut file) = File::open(path) else {
@@ -363,6 +380,10 @@ pub fn run_study_with(
                 last.outcome = "interrupted".to_string();
                 last.stderr_tail =
                     log_tail(&dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id)), 20);
+                // Nobody saw it end: its time is until its last metrics write.
+                last.wall_s = last
+                    .wall_s
+                    .or_else(|| seconds_to_last_write(&run_dir, last.started_unix));
             }
         }
         cell.status = CellStatus::Pending;

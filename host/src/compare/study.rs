@@ -332,6 +332,9 @@ pub enum CellStatus {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Attempt {
     pub started_unix: f64,
+    /// How long it ran; for an `interrupted` attempt, until the last write
+    /// of its cell's metrics.jsonl (the study process that started it was
+    /// gone before it ended).
     #[serde(default)]
     pub wall_s: Option<f64>,
     /// `finished`, `crashed`, or `interrupted` (the study process itself
@@ -402,6 +405,9 @@ pub struct Session {
     pub command: Vec<String>,
     pub cwd: String,
     pub started_unix: f64,
+    /// How long it ran; for an `interrupted` attempt, until the last write
+    /// of its cell's metrics.jsonl (the study process that started it was
+    /// gone before it ended).
     #[serde(default)]
     pub wall_s: Option<f64>,
     pub jobs: usize,

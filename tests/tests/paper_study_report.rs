@@ -7,56 +7,31 @@
 //!
 //! Needs the release build of the workspace and `tar` on the PATH.
 
+#[path = "study_packs_support.rs"]
+mod packs_support;
 #[path = "train_support.rs"]
 mod support;
 
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
+
+use packs_support::{packs, repo_root, restore};
 
 fn results_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tests/ is inside the repository")
-        .join("docs/results/paper")
-}
-
-fn untar(pack: &Path, into: &Path) {
-    let status = Command::new("tar")
-        .arg("xzf")
-        .arg(pack)
-        .arg("-C")
-        .arg(into)
-        .status()
-        .expect("tar starts");
-    assert!(status.success(), "tar xzf {} failed", pack.display());
+    repo_root().join("docs/results/paper")
 }
 
 #[test]
 fn the_committed_paper_report_is_rebuilt_from_the_committed_cells() {
     let results = results_dir();
-    let mut packs: Vec<PathBuf> = fs::read_dir(&results)
-        .expect("docs/results/paper exists")
-        .map(|e| e.expect("readable entry").path())
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("cells-") && n.ends_with(".tar.gz"))
-        })
-        .collect();
-    packs.sort();
-    assert!(!packs.is_empty(), "no cells packs in {}", results.display());
-
+    assert!(
+        !packs(&results).is_empty(),
+        "no cells packs in {}",
+        results.display()
+    );
     let tmp = tempfile::tempdir().expect("temp dir");
     let study = tmp.path().join("paper");
-    fs::create_dir_all(&study).expect("mkdir");
-    for pack in &packs {
-        untar(pack, &study);
-    }
-    let unfinished = results.join("unfinished.tar.gz");
-    if unfinished.is_file() {
-        untar(&unfinished, &study);
-    }
+    restore(&results, &study);
 
     let out = support::host()
         .arg("report")

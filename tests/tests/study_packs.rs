@@ -5,16 +5,14 @@
 //! `study.json`, also after a cell packed mid-run has finished, with an
 //! MP-MAPPO cell's `mp.jsonl`.
 
+#[path = "study_packs_support.rs"]
+mod packs_support;
+
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tests/ is inside the repository")
-        .to_path_buf()
-}
+use packs_support::{packs, repo_root, restore};
 
 fn write(path: &Path, text: &str) {
     fs::create_dir_all(path.parent().expect("a file path has a parent")).expect("mkdir");
@@ -59,39 +57,6 @@ fn finish_cell(study: &Path, name: &str) {
     let cell = study.join("cells").join(name);
     write(&cell.join("metrics.jsonl"), &format!("{name}@done\n"));
     write(&cell.join("summary.json"), r#"{"completed": true}"#);
-}
-
-fn packs(dest: &Path) -> Vec<PathBuf> {
-    let mut packs: Vec<PathBuf> = fs::read_dir(dest)
-        .expect("dest")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            name.starts_with("cells-") && name.ends_with(".tar.gz")
-        })
-        .collect();
-    packs.sort();
-    packs
-}
-
-/// The restore recipe: every cells pack in name order, then the unfinished one.
-fn restore(dest: &Path, into: &Path) {
-    fs::create_dir_all(into).expect("mkdir");
-    let mut order = packs(dest);
-    let unfinished = dest.join("unfinished.tar.gz");
-    if unfinished.is_file() {
-        order.push(unfinished);
-    }
-    for pack in order {
-        let status = Command::new("tar")
-            .arg("xzf")
-            .arg(&pack)
-            .arg("-C")
-            .arg(into)
-            .status()
-            .expect("tar starts");
-        assert!(status.success(), "tar xzf {}", pack.display());
-    }
 }
 
 #[test]

@@ -260,7 +260,6 @@ fn describe_status(status: std::process::ExitStatus) -> String {
     "ended without an exit code".to_string()
 }
 
-/// The last `max_lines` lines (at most 4 KiB) of a log file; empty if unreadable.
 /// Seconds from `started_unix` to the last write of the run's metrics, for an
 /// attempt whose end no study process saw; `None` if the run wrote nothing
 /// since it started (its metrics are older than the attempt).
@@ -278,6 +277,7 @@ fn seconds_to_last_write(run_dir: &Path, started_unix: f64) -> Option<f64> {
     (unix + 1.0 >= started_unix).then(|| (unix - started_unix).max(0.0))
 }
 
+/// The last `max_lines` lines (at most 4 KiB) of a log file; empty if unreadable.
 pub fn log_tail(path: &Path, max_lines: usize) -> String {
     const MAX_BYTES: u64 = 4096;
     let Ok(mut file) = File::open(path) else {

@@ -405,9 +405,7 @@ pub struct Session {
     pub command: Vec<String>,
     pub cwd: String,
     pub started_unix: f64,
-    /// How long it ran; for an `interrupted` attempt, until the last write
-    /// of its cell's metrics.jsonl (the study process that started it was
-    /// gone before it ended).
+    /// How long the session ran; `None` for one whose process was killed.
     #[serde(default)]
     pub wall_s: Option<f64>,
     pub jobs: usize,

@@ -38,7 +38,7 @@
 //! shape to the first: pistons right to left, then the walls (right, bottom, left,
 //! top). Of four simple orders tried against the reference traces (shape order, its
 //! reverse, oldest arbiter first, newest first) this one follows them best
-//! (`docs/fidelity-2026-12-16.md`); the steps where Chipmunk's tree gives the other
+//! (`docs/measurements/fidelity-2026-12-16.md`); the steps where Chipmunk's tree gives the other
 //! order are what is left of the difference (a slowly rolling ball crossing
 //! notches).
 

@@ -18,23 +18,19 @@
 //! that keep their impulses across steps, bias and slop, gravity, warm start and 10
 //! sequential-impulse sweeps, all in doubles.
 //!
-//! Until 2026-12-16 the ball was a rapier2d body with its solver configured to look
-//! like Chipmunk (`docs/fidelity-2026-12-15.md`: angular-velocity cap off, no relax
-//! pass, push-out velocity removed afterwards, friction scaled by a contact hook, the
-//! pose reported one step behind). That closed most of the gap on a flat piston but
-//! not at the V notch between two pistons, where the ball touches two shapes at once
-//! and the reference's result is not a converged solution: Chipmunk visits the
-//! contacts one after the other, 10 times, starting from last step's impulses, and the
-//! contact it visits first takes almost the whole impact (a ball landing on a flat top
-//! beside a neighbour's rounded end: 196.9 units on the flat top, 0 on the end).
-//! Rapier's solver shares the impact differently, so a landing next to a notch sent
-//! the ball 5-15 px off in its first cycle and a slow ball that the reference traps in
-//! a notch rolled on; replaying 250 reference heuristic episodes at n = 20 gave a
-//! median |x error| of 0.33 / 4.98 / 39 px after 1 / 5 / 10 cycles, and the heuristic
-//! succeeded 5-9 points more often than in the reference. With Chipmunk's own contact
-//! model and sweep order (the order is approximated, `ball_space` docs) the same
-//! replay follows the reference to 0.000 px median (p90 0.00 / 1.27 / 27 px), inside
-//! the reference's own chaos floor (`docs/fidelity-2026-12-16.md`).
+//! Why Chipmunk's own step rather than a general engine: at the V notch between two
+//! pistons the ball touches two shapes at once, and the reference's result there is
+//! not a converged solution. Chipmunk visits the contacts one after the other, 10
+//! times, starting from last step's impulses, and the contact it visits first takes
+//! almost the whole impact (a ball landing on a flat top beside a neighbour's rounded
+//! end: 196.9 units on the flat top, 0 on the end). A solver that converges shares the
+//! impact differently, even one configured to look like Chipmunk: a ball landing next
+//! to a notch then leaves the reference's path within one cycle, and a slow ball that
+//! the reference traps in a notch rolls on. With Chipmunk's contact model and sweep
+//! order (the order is approximated, `ball_space` docs), replayed reference episodes
+//! follow the reference inside its own chaos floor (`tests/replay.rs`). The figures,
+//! and the general-engine (rapier2d) port this replaced, are in `docs/measurements/`
+//! (Pistonball fidelity).
 //!
 //! What `Game` reports is Chipmunk's state after each step: the position was moved by
 //! the previous step's velocity (plus bias) before this step's velocity was solved,

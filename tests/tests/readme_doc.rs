@@ -172,7 +172,10 @@ fn every_relative_link_of_the_readme_and_the_guides_resolves() {
         links > 20,
         "only {links} links found in {pages:?}: is the parser broken?"
     );
-    let broken: Vec<String> = pages.iter().flat_map(|p| broken_links(p)).collect();
+    let mut broken = Vec::new();
+    for page in &pages {
+        broken.extend(broken_links(page));
+    }
     assert!(
         broken.is_empty(),
         "links to files that do not exist:\n{}",
@@ -214,7 +217,10 @@ fn the_link_parser_finds_links_and_skips_code() {
         ["a.md#x", "p/i.png", "https://e.org/x", "b.md", "docs/r.md"],
         "{targets:?}"
     );
-    let local: Vec<&str> = targets.iter().filter_map(|t| local_path(t)).collect();
+    let local: Vec<&str> = targets
+        .iter()
+        .filter_map(|t| local_path(t.as_str()))
+        .collect();
     assert_eq!(local, ["a.md", "p/i.png", "b.md", "docs/r.md"]);
     assert_eq!(local_path("#same-page"), None);
 }

@@ -66,6 +66,26 @@ impl DirLock {
     }
 }
 
+/// `Some(who)` while a live process holds `dir`'s lock (who: as the
+/// refusal of [`DirLock::acquire`] names it); `None` when the folder or its
+/// lock file is absent or nobody holds it. Takes nothing: the probe's shared
+/// lock is released before it returns.
+pub fn holder(dir: &Path) -> Option<String> {
+    let path = dir.join(LOCK_FILE);
+    let mut file = File::open(&path).ok()?;
+    match file.try_lock_shared() {
+        Ok(()) => None,
+        Err(TryLockError::WouldBlock) => {
+            let mut line = String::new();
+            let _ = file.read_to_string(&mut line);
+            Some(describe_holder(line.trim()))
+        }
+        // A lock that cannot even be tried (e.g. a file system without
+        // flock) is not evidence of a writer.
+        Err(TryLockError::Error(_)) => None,
+    }
+}
+
 fn describe_holder(line: &str) -> String {
     let mut words = line.split_whitespace();
     match (words.next(), words.next(), words.next(), words.next()) {
@@ -101,7 +121,9 @@ mod tests {
             err.contains(&format!("pid {}", std::process::id())) && err.contains("wait for it"),
             "{err}"
         );
+        assert!(holder(dir.path()).is_some_and(|h| h.contains(&std::process::id().to_string())));
         drop(first);
+        assert_eq!(holder(dir.path()), None);
         DirLock::acquire(dir.path(), "run directory", "wait for it").unwrap();
     }
 }

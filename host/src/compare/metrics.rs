@@ -156,6 +156,12 @@ pub struct RunSummary {
     pub wall_time_s: Option<f64>,
     #[serde(default)]
     pub episodes: Option<u64>,
+    /// Lines of `metrics.jsonl` the summary covers (absent in older runs).
+    #[serde(default)]
+    pub metrics_lines: Option<u64>,
+    /// SHA-256 of that `metrics.jsonl` (absent in older runs).
+    #[serde(default)]
+    pub metrics_sha256: Option<String>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -168,13 +174,50 @@ pub struct SummaryObjective {
     pub sha256: Option<String>,
 }
 
-/// `Some(summary)` if the run finished: `summary.json` exists, parses, and says
-/// `"completed": true`. The trainer writes it last, so anything else means the
-/// run crashed or was interrupted.
+/// What a cell's run directory holds, as far as finishing goes.
+#[derive(Clone, Debug)]
+pub enum RunState {
+    /// `summary.json` says `completed` and the metrics it records are there.
+    Finished(RunSummary),
+    /// `summary.json` says `completed`, but `metrics.jsonl` is not the file
+    /// it summarises (why, in words): the run was written by two processes
+    /// or damaged afterwards, and must be trained again.
+    Damaged(String),
+    /// No completed summary: the run crashed, was interrupted, or never ran.
+    Unfinished,
+}
+
+/// The state of the run in `run_dir`: finished only when `summary.json`
+/// exists, parses, says `"completed": true`, and `metrics.jsonl` has the
+/// lines and SHA-256 it records (summaries written before that record are
+/// taken at their word). The trainer writes the summary last, so anything
+/// else means the run crashed or was interrupted.
+pub fn run_state(run_dir: &Path) -> RunState {
+    let Ok(text) = std::fs::read_to_string(run_dir.join("summary.json")) else {
+        return RunState::Unfinished;
+    };
+    let Ok(summary) = serde_json::from_str::<RunSummary>(&text) else {
+        return RunState::Unfinished;
+    };
+    if !summary.completed {
+        return RunState::Unfinished;
+    }
+    match crate::rundir::summary::check_metrics(
+        run_dir,
+        summary.metrics_lines,
+        summary.metrics_sha256.as_deref(),
+    ) {
+        Ok(()) => RunState::Finished(summary),
+        Err(why) => RunState::Damaged(why),
+    }
+}
+
+/// `Some(summary)` if the run finished ([`run_state`] says `Finished`).
 pub fn finished_summary(run_dir: &Path) -> Option<RunSummary> {
-    let text = std::fs::read_to_string(run_dir.join("summary.json")).ok()?;
-    let summary: RunSummary = serde_json::from_str(&text).ok()?;
-    summary.completed.then_some(summary)
+    match run_state(run_dir) {
+        RunState::Finished(summary) => Some(summary),
+        _ => None,
+    }
 }
 
 #[cfg(test)]
@@ -206,6 +249,44 @@ mod tests {
         m.loss_weights = Some((0.1, 0.1));
         let total = m.total_loss(&m.updates[0]).unwrap();
         assert!((total - (-0.5 + 0.2 - 0.1)).abs() < 1e-12, "{total}");
+    }
+
+    fn finished_run(dir: &Path) {
+        let metrics =
+            "{\"type\":\"episode\",\"episode\":1,\"length\":1,\"return\":0,\"success\":false}\n";
+        std::fs::write(dir.join("metrics.jsonl"), metrics).unwrap();
+        let digest = crate::rundir::summary::MetricsDigest::of_run(dir).unwrap();
+        assert_eq!((digest.lines, digest.episodes), (1, 1));
+        let summary = serde_json::json!({
+            "completed": true, "episodes": 1,
+            "metrics_lines": digest.lines, "metrics_sha256": digest.sha256,
+        });
+        std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+    }
+
+    #[test]
+    fn a_summary_counts_only_over_the_metrics_it_recorded() {
+        let dir = tempfile::tempdir().unwrap();
+        finished_run(dir.path());
+        assert!(finished_summary(dir.path()).is_some());
+        // A second writer's file: other bytes, same length.
+        let other =
+            "{\"type\":\"episode\",\"episode\":1,\"length\":2,\"return\":0,\"success\":false}\n";
+        std::fs::write(dir.path().join("metrics.jsonl"), other).unwrap();
+        match run_state(dir.path()) {
+            RunState::Damaged(why) => assert!(why.contains("metrics.jsonl"), "{why}"),
+            other => panic!("{other:?}"),
+        }
+        // Cut to nothing.
+        std::fs::write(dir.path().join("metrics.jsonl"), "").unwrap();
+        assert!(finished_summary(dir.path()).is_none());
+    }
+
+    #[test]
+    fn an_older_summary_without_a_record_is_taken_at_its_word() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("summary.json"), r#"{"completed":true}"#).unwrap();
+        assert!(finished_summary(dir.path()).is_some());
     }
 
     #[test]

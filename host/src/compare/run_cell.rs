@@ -101,6 +101,12 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
         println!("{} is already finished; nothing to do", cell.id);
         return Ok(ExitCode::SUCCESS);
     }
+    if let super::metrics::RunState::Damaged(why) = super::metrics::run_state(&run_dir) {
+        // Its metrics are not what its summary says: no part of it can be
+        // trusted (a checkpoint may be the other writer's).
+        eprintln!("{}: {why}; training it again from the start", cell.id);
+        super::runner::clear_run(&run_dir)?;
+    }
     // Shared memory of runs that died on this node (a killed earlier task).
     crate::cleanup::sweep_quietly();
 
@@ -163,9 +169,10 @@ fn cell_argv(
     resume: bool,
 ) -> anyhow::Result<Vec<OsString>> {
     let run_dir = dir.join(cell.rel_dir());
-    if !resume && run_dir.exists() {
-        std::fs::remove_dir_all(&run_dir)
-            .with_context(|| format!("cannot clear the unfinished run {}", run_dir.display()))?;
+    if !resume {
+        // Under the run's own lock: a trainer still writing it is refused,
+        // never deleted under.
+        super::runner::clear_run(&run_dir)?;
     }
     Ok(trainer_args(&CellJob {
         cell,

@@ -21,7 +21,7 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 
 use super::groups::{Job, plan_jobs, run_dir_template};
-use super::metrics::finished_summary;
+use super::metrics::{RunState, finished_summary, run_state};
 use super::study::{
     Attempt, CELLS_DIR, Cell, CellStatus, Grid, LOGS_DIR, Session, Study, unix_now,
 };
@@ -192,8 +192,7 @@ impl CellRunner for TrainerProcess {
     fn run(&self, job: &CellJob) -> anyhow::Result<CellExit> {
         let stderr = File::create(&job.stderr_log)
             .with_context(|| format!("cannot create {}", job.stderr_log.display()))?;
-        let status = Command::new(&self.exe)
-            .args(trainer_args(job))
+        let status = dies_with_this_process(Command::new(&self.exe).args(trainer_args(job)))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(stderr)
@@ -210,8 +209,7 @@ impl CellRunner for TrainerProcess {
 
     fn run_group(&self, job: &GroupJob) -> anyhow::Result<CellExit> {
         let log = group_log(&job.stderr_logs)?;
-        let status = Command::new(&self.exe)
-            .args(group_trainer_args(job))
+        let status = dies_with_this_process(Command::new(&self.exe).args(group_trainer_args(job)))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(log)
@@ -221,6 +219,47 @@ impl CellRunner for TrainerProcess {
             description: describe_status(status),
         })
     }
+}
+
+/// Makes the child get SIGKILL when the thread that started it ends, so a
+/// study killed by any means (SIGKILL included) takes its trainers with it:
+/// a trainer left running would go on writing a cell that the next study
+/// session trains again, two writers on one run. The kernel's parent-death
+/// signal fires when the spawning *thread* ends; every trainer is started by
+/// a worker thread that waits for it, so that thread outlives it unless the
+/// whole study dies. A trainer's own worker processes follow it (the pool
+/// sees its host gone).
+fn dies_with_this_process(command: &mut Command) -> &mut Command {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::process::CommandExt;
+        // SAFETY: getpid is async-signal-safe and called before the fork.
+        let parent = unsafe { libc::getpid() };
+        // SAFETY: the hook runs in the forked child before exec and calls
+        // only async-signal-safe functions (prctl, getppid); it allocates
+        // nothing (io::Error::from_raw_os_error and last_os_error do not).
+        unsafe {
+            command.pre_exec(move || {
+                if libc::prctl(
+                    libc::PR_SET_PDEATHSIG,
+                    libc::SIGKILL as libc::c_ulong,
+                    0,
+                    0,
+                    0,
+                ) != 0
+                {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The study may have died between the fork and the prctl:
+                // the signal would then never come, so do not start at all.
+                if libc::getppid() != parent {
+                    return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+                }
+                Ok(())
+            })
+        };
+    }
+    command
 }
 
 /// The file a group's trainer writes its stderr to: every cell's log path
@@ -365,14 +404,39 @@ pub fn run_study_with(
     let (jobs, log_progress) = (options.jobs, options.log_progress);
     let mut study = open_study(dir, grid, invocation, log_progress)?;
 
+    refuse_live_writers(dir, &study)?;
     let mut outcome = RunOutcome::default();
     let mut pending = Vec::new();
     for (index, cell) in study.cells.iter_mut().enumerate() {
         let run_dir = dir.join(cell.rel_dir());
-        if finished_summary(&run_dir).is_some() {
-            cell.status = CellStatus::Finished;
-            outcome.skipped += 1;
-            continue;
+        match run_state(&run_dir) {
+            RunState::Finished(summary) => {
+                if cell.status == CellStatus::Running
+                    && let Some(last) = cell.attempts.last_mut()
+                    && last.outcome == "running"
+                {
+                    // A trainer the stopped study left running finished
+                    // the cell: its attempt did finish, its end unseen.
+                    last.outcome = "finished".to_string();
+                    last.exit = Some("finished after its study process stopped".to_string());
+                    last.wall_s = last
+                        .wall_s
+                        .or_else(|| seconds_to_last_write(&run_dir, last.started_unix))
+                        .or(summary.wall_time_s);
+                }
+                cell.status = CellStatus::Finished;
+                outcome.skipped += 1;
+                continue;
+            }
+            RunState::Damaged(why) => {
+                // Its metrics are not what its summary says: no part of the
+                // run can be trusted, so it trains again from the start.
+                if log_progress {
+                    eprintln!("{}: {why}; training it again from the start", cell.id);
+                }
+                clear_run(&run_dir)?;
+            }
+            RunState::Unfinished => {}
         }
         if cell.status == CellStatus::Running {
             // The study process stopped while this cell trained.
@@ -440,6 +504,48 @@ pub fn run_study_with(
         return Err(e);
     }
     Ok(shared.outcome)
+}
+
+/// Refuses to start while any live process holds the lock of one of the
+/// study's cell runs: a trainer of an earlier study session (one started by
+/// an older build that did not stop its trainers, or by hand) would go on
+/// writing the cell this session trains, and the two runs would mix.
+fn refuse_live_writers(dir: &Path, study: &Study) -> anyhow::Result<()> {
+    let busy: Vec<String> = study
+        .cells
+        .iter()
+        .filter_map(|c| {
+            let run_dir = dir.join(c.rel_dir());
+            crate::lock::holder(&run_dir).map(|who| format!("{} ({who})", run_dir.display()))
+        })
+        .collect();
+    if busy.is_empty() {
+        return Ok(());
+    }
+    bail!(
+        "{} cell runs of the study {} are being written by another process: {}. \
+         Probably trainers of an earlier `host compare` on this folder that was killed; \
+         wait for them to end or stop them (kill PID), then rerun this command: \
+         it resumes every cell they leave",
+        busy.len(),
+        dir.display(),
+        busy.join("; ")
+    )
+}
+
+/// Deletes an unfinished or damaged cell run under its lock, so that no
+/// writer still holding it loses its files unseen (refused while one does).
+pub(crate) fn clear_run(run_dir: &Path) -> anyhow::Result<()> {
+    if !run_dir.exists() {
+        return Ok(());
+    }
+    let _lock = crate::lock::DirLock::acquire(
+        run_dir,
+        "cell run",
+        "a trainer is still writing this cell: wait for it to end or stop it, then rerun",
+    )?;
+    std::fs::remove_dir_all(run_dir)
+        .with_context(|| format!("cannot clear the unfinished run {}", run_dir.display()))
 }
 
 /// Creates the study in `dir` for `grid`, or loads the one there and grows
@@ -575,10 +681,9 @@ fn claim(
         .map(|c| dir.join(LOGS_DIR).join(format!("{}.stderr", c.id)))
         .collect();
     let resume = job.resumes();
-    for run_dir in run_dirs.iter().filter(|d| !resume && d.exists()) {
+    for run_dir in run_dirs.iter().filter(|_| !resume) {
         // Whatever is there is an unfinished run; the trainer starts afresh.
-        std::fs::remove_dir_all(run_dir)
-            .with_context(|| format!("cannot clear the unfinished run {}", run_dir.display()))?;
+        clear_run(run_dir)?;
     }
     let claimed = Claimed {
         job,

@@ -1,12 +1,19 @@
 //! `RUN/summary.json`: written last (atomically), so its presence with
 //! `completed = true` means the run finished.
+//!
+//! It also records what it summarises: the number of lines of
+//! `metrics.jsonl` and their SHA-256 (`metrics_lines`, `metrics_sha256`). A
+//! reader that finds the file differ knows the summary is not about these
+//! metrics (a second writer replaced or cut them) and must not call the run
+//! finished; see [`check_metrics`].
 
 use std::path::Path;
 
+use anyhow::{Context, bail};
 use serde_json::json;
 
 use super::config_file::ObjectiveInfo;
-use super::metrics::{EpisodeRow, means, number};
+use super::metrics::{EpisodeRow, METRICS_JSONL, means, number};
 use super::write_atomic;
 
 pub const SUMMARY_JSON: &str = "summary.json";
@@ -32,8 +39,25 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
         .map(|(n, v)| (n.clone(), number(*v)))
         .collect();
     let last = &s.episodes[s.episodes.len().saturating_sub(100)..];
+    let metrics = MetricsDigest::of_run(dir)?;
+    // The metrics on disk must be this run's: a file another process
+    // replaced (a second trainer on the same directory) holds other episodes,
+    // and a summary over it would call a short run complete.
+    if metrics.episodes != s.episodes.len() as u64 {
+        bail!(
+            "{} holds {} episodes but this run trained {}: another process wrote the run \
+             directory while it trained; its results cannot be trusted: train it again in a \
+             fresh directory (or delete {} and rerun)",
+            dir.join(METRICS_JSONL).display(),
+            metrics.episodes,
+            s.episodes.len(),
+            dir.display()
+        );
+    }
     let summary = json!({
         "completed": true,
+        "metrics_lines": metrics.lines,
+        "metrics_sha256": metrics.sha256,
         "objective": {
             "name": s.objective.name,
             "version": s.objective.version,
@@ -53,4 +77,63 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
     });
     let text = serde_json::to_string_pretty(&summary)?;
     write_atomic(&dir.join(SUMMARY_JSON), text.as_bytes())
+}
+
+/// What `summary.json` records of `metrics.jsonl`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MetricsDigest {
+    /// Lines (rows of every type).
+    pub lines: u64,
+    /// Episode rows.
+    pub episodes: u64,
+    /// SHA-256 of the file's bytes, lowercase hex.
+    pub sha256: String,
+}
+
+impl MetricsDigest {
+    /// The digest of `dir/metrics.jsonl` (an absent file is an error: a
+    /// summary without metrics summarises nothing).
+    pub fn of_run(dir: &Path) -> anyhow::Result<MetricsDigest> {
+        use sha2::{Digest, Sha256};
+        let path = dir.join(METRICS_JSONL);
+        let bytes =
+            std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        let text = String::from_utf8_lossy(&bytes);
+        let mut episodes = 0;
+        for line in text.lines() {
+            // Cheaper than parsing every row, and exact: a row's only
+            // string value is its type.
+            if line.contains(r#""type":"episode""#) {
+                episodes += 1;
+            }
+        }
+        Ok(MetricsDigest {
+            lines: text.lines().count() as u64,
+            episodes,
+            sha256: crate::objective::hex(&Sha256::digest(&bytes)),
+        })
+    }
+}
+
+/// Whether `dir/metrics.jsonl` is still the file a summary recorded
+/// (`lines`, `sha256`); `Err` says how it differs. A summary that predates
+/// the record (`None`s) is taken at its word.
+pub fn check_metrics(dir: &Path, lines: Option<u64>, sha256: Option<&str>) -> Result<(), String> {
+    if lines.is_none() && sha256.is_none() {
+        return Ok(());
+    }
+    let now = MetricsDigest::of_run(dir).map_err(|e| format!("{e:#}"))?;
+    if lines.is_some_and(|l| l != now.lines) || sha256.is_some_and(|h| h != now.sha256) {
+        return Err(format!(
+            "{} has {} lines (sha256 {}) but {} records {} (sha256 {}): the metrics were cut or \
+             rewritten after the run finished",
+            dir.join(METRICS_JSONL).display(),
+            now.lines,
+            &now.sha256[..16],
+            SUMMARY_JSON,
+            lines.map_or("?".to_string(), |l| l.to_string()),
+            sha256.map_or("?", |h| &h[..h.len().min(16)]),
+        ));
+    }
+    Ok(())
 }

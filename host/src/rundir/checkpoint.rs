@@ -2,8 +2,10 @@
 //! metrics histories, written atomically.
 //!
 //! Layout under `RUN/checkpoints/`:
-//! - `update-NNNNNN/` with `model.bpk`, `optim.bpk` (burnpack) and `state.json`;
-//!   written into a temporary folder and renamed into place;
+//! - `update-NNNNNN/` with `model.bpk`, `optim.bpk` (burnpack), `state.json`
+//!   and `checksums.json` (the SHA-256 of each other file, checked on load
+//!   and before retention counts the checkpoint as good); written into a
+//!   temporary folder and renamed into place;
 //! - `latest`: the name of the newest complete checkpoint (temp file + rename);
 //! - `actions.bin` (see [`super::actions`]): the actions a resume replays. A
 //!   worker crash restarts its environments on new seeds; `state.json`
@@ -26,8 +28,11 @@ use crate::vecenv::Restart;
 
 pub const CHECKPOINTS: &str = "checkpoints";
 const LATEST: &str = "latest";
-/// Complete checkpoints kept (older ones are deleted).
+/// Verified-good checkpoints kept (older ones are deleted; a damaged one
+/// does not count, so it never pushes out the last good one).
 const KEEP: usize = 2;
+/// A checkpoint's record of its files' SHA-256.
+pub const CHECKSUMS: &str = "checksums.json";
 
 /// Everything but the tensors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -87,50 +92,138 @@ fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) ->
     move |e| anyhow!("{msg}: {e:?}")
 }
 
-/// Saves a complete checkpoint and makes it the latest.
+/// Saves a complete checkpoint and makes it the latest. On failure nothing
+/// half-written stays behind (the temporary folder is removed) and the
+/// error names the file that could not be written.
 pub fn save(run_dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Result<PathBuf> {
     let root = run_dir.join(CHECKPOINTS);
     std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
     let name = format!("update-{:06}", state.update);
     let tmp = root.join(format!(".tmp-{name}"));
     if tmp.exists() {
-        std::fs::remove_dir_all(&tmp)?;
+        std::fs::remove_dir_all(&tmp)
+            .with_context(|| format!("cannot remove the leftover {}", tmp.display()))?;
     }
-    std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    for (k, path) in paths.iter().enumerate() {
-        let model_path = tmp.join(tensor_file("model", k));
-        path.model
-            .clone()
-            .save_file(&model_path)
-            .map_err(burn_err("cannot save the model to", &model_path))?;
-        let optim_path = tmp.join(tensor_file("optim", k));
-        path.optim
-            .save(&optim_path)
-            .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
+    if let Err(e) = write_files(&tmp, paths, state) {
+        // A full disk would otherwise keep a partial folder that holds
+        // the space a retry needs.
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
     }
-    let state_path = tmp.join("state.json");
-    std::fs::write(&state_path, serde_json::to_vec(state)?)
-        .with_context(|| format!("cannot write {}", state_path.display()))?;
     let dest = root.join(&name);
     if dest.exists() {
-        std::fs::remove_dir_all(&dest)?;
+        std::fs::remove_dir_all(&dest)
+            .with_context(|| format!("cannot replace {}", dest.display()))?;
     }
-    std::fs::rename(&tmp, &dest)?;
+    std::fs::rename(&tmp, &dest)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), dest.display()))?;
     write_atomic(&root.join(LATEST), name.as_bytes())?;
     prune(&root, &name)?;
     Ok(dest)
 }
 
+/// A checkpoint's files, and last their checksums, into `dir`.
+fn write_files(dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    for (k, path) in paths.iter().enumerate() {
+        let model_path = dir.join(tensor_file("model", k));
+        path.model
+            .clone()
+            .save_file(&model_path)
+            .map_err(burn_err("cannot save the model to", &model_path))?;
+        let optim_path = dir.join(tensor_file("optim", k));
+        path.optim
+            .save(&optim_path)
+            .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
+    }
+    let state_path = dir.join("state.json");
+    std::fs::write(&state_path, serde_json::to_vec(state)?)
+        .with_context(|| format!("cannot write {}", state_path.display()))?;
+    write_checksums(dir)
+}
+
+fn sha256_file(path: &Path) -> anyhow::Result<String> {
+    use sha2::{Digest, Sha256};
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(crate::objective::hex(&Sha256::digest(&bytes)))
+}
+
+/// Records the SHA-256 of every file in `dir` (read back from disk, so the
+/// record is of what was written) in `dir/checksums.json`.
+fn write_checksums(dir: &Path) -> anyhow::Result<()> {
+    let mut sums = std::collections::BTreeMap::new();
+    for entry in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
+        let entry = entry.with_context(|| format!("cannot list {}", dir.display()))?;
+        let Ok(name) = entry.file_name().into_string() else {
+            continue;
+        };
+        if name != CHECKSUMS && entry.path().is_file() {
+            sums.insert(name, sha256_file(&entry.path())?);
+        }
+    }
+    let path = dir.join(CHECKSUMS);
+    std::fs::write(&path, serde_json::to_vec_pretty(&sums)?)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Whether the checkpoint in `dir` is the one that was written: `Ok(true)`
+/// when every file matches `checksums.json`, `Ok(false)` for a checkpoint
+/// older than checksums (nothing to check), `Err` naming the damaged or
+/// missing file.
+pub fn verify(dir: &Path) -> anyhow::Result<bool> {
+    let path = dir.join(CHECKSUMS);
+    let text = match std::fs::read(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            // A checkpoint written before checksums has no record, but one
+            // without its state is no checkpoint at all.
+            if !dir.join("state.json").is_file() {
+                bail!("{} has neither {CHECKSUMS} nor state.json", dir.display());
+            }
+            return Ok(false);
+        }
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+    };
+    let sums: std::collections::BTreeMap<String, String> = serde_json::from_slice(&text)
+        .with_context(|| format!("{} is damaged (not a checksum record)", path.display()))?;
+    if sums.is_empty() {
+        bail!("{} records no files", path.display());
+    }
+    for (name, recorded) in &sums {
+        let file = dir.join(name);
+        let now = sha256_file(&file)?;
+        if now != *recorded {
+            bail!(
+                "{} is damaged: its sha256 is {} but {CHECKSUMS} records {}",
+                file.display(),
+                &now[..16],
+                &recorded[..recorded.len().min(16)]
+            );
+        }
+    }
+    Ok(true)
+}
+
+/// Deletes checkpoints older than the newest `KEEP` good ones (up to and
+/// including `newest`): a damaged checkpoint is not counted, so a damaged
+/// newer one never costs the last one a resume can use. Newer checkpoints
+/// than `newest` (left by a run that resumed an older one) are not touched.
 fn prune(root: &Path, newest: &str) -> anyhow::Result<()> {
-    let mut names: Vec<String> = std::fs::read_dir(root)?
+    let mut names: Vec<String> = std::fs::read_dir(root)
+        .with_context(|| format!("cannot list {}", root.display()))?
         .filter_map(|e| e.ok())
         .filter_map(|e| e.file_name().into_string().ok())
         .filter(|n| n.starts_with("update-") && n.as_str() <= newest)
         .collect();
     names.sort();
-    let excess = names.len().saturating_sub(KEEP);
-    for n in &names[..excess] {
-        let _ = std::fs::remove_dir_all(root.join(n));
+    let mut good = 0;
+    for n in names.iter().rev() {
+        let dir = root.join(n);
+        if good >= KEEP {
+            let _ = std::fs::remove_dir_all(&dir);
+        } else if verify(&dir).is_ok() {
+            good += 1;
+        }
     }
     Ok(())
 }
@@ -170,6 +263,8 @@ fn tensor_file(what: &str, path: usize) -> String {
 /// Loads a checkpoint's tensors into `paths` (freshly built networks of
 /// the same shape, one per path).
 pub fn load(dir: &Path, paths: Vec<Learner>) -> anyhow::Result<(Vec<Learner>, TrainState)> {
+    // A flipped byte inside a tensor still parses: only the record tells.
+    verify(dir)?;
     let mut loaded = Vec::with_capacity(paths.len());
     for (k, path) in paths.into_iter().enumerate() {
         loaded.push(load_path(dir, k, path)?);
@@ -198,10 +293,93 @@ fn load_path(dir: &Path, k: usize, path: Learner) -> anyhow::Result<Learner> {
         .model
         .try_load_file(&model_path)
         .map_err(burn_err("cannot load the model from", &model_path))?;
+    // A checkpoint without a checksum record (or one saved from weights
+    // that had already diverged) can hold NaN or infinite weights: such a
+    // checkpoint cannot continue the run, an earlier one may.
+    let mut finite = FiniteWeights { ok: true };
+    model.visit(&mut finite);
+    if !finite.ok {
+        bail!(
+            "{} holds non-finite weights (NaN or infinity)",
+            model_path.display()
+        );
+    }
     let optim_path = dir.join(tensor_file("optim", k));
     let optim = path
         .optim
         .load(&optim_path)
         .map_err(burn_err("cannot load the optimiser from", &optim_path))?;
     Ok(Learner { model, optim })
+}
+
+/// Visits a network's float parameters; `ok` turns false at the first
+/// non-finite value.
+struct FiniteWeights {
+    ok: bool,
+}
+
+impl burn::module::ModuleVisitor for FiniteWeights {
+    fn visit_float<const D: usize>(
+        &mut self,
+        param: &burn::module::Param<burn::tensor::Tensor<D>>,
+    ) {
+        if !self.ok {
+            return;
+        }
+        let data = param.val().into_data().convert::<f32>();
+        self.ok = match data.as_slice::<f32>() {
+            Ok(values) => values.iter().all(|v| v.is_finite()),
+            // Not readable as f32: nothing to judge, the load succeeded.
+            Err(_) => true,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A checkpoint folder as `save` leaves it, without tensors.
+    fn fake_checkpoint(root: &Path, update: u64) -> PathBuf {
+        let dir = root.join(format!("update-{update:06}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("state.json"), format!("{{\"update\":{update}}}")).unwrap();
+        std::fs::write(dir.join("model.bpk"), [update as u8; 64]).unwrap();
+        write_checksums(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn verify_names_the_damaged_file_and_passes_an_intact_or_older_checkpoint() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = fake_checkpoint(root.path(), 3);
+        assert!(verify(&dir).unwrap());
+        // Four bytes overwritten inside the model: still a plausible file.
+        let mut bytes = std::fs::read(dir.join("model.bpk")).unwrap();
+        bytes[20..24].copy_from_slice(&[1, 2, 3, 4]);
+        std::fs::write(dir.join("model.bpk"), &bytes).unwrap();
+        let err = format!("{:#}", verify(&dir).unwrap_err());
+        assert!(err.contains("model.bpk is damaged"), "{err}");
+        // A checkpoint from before checksums: nothing to check.
+        std::fs::remove_file(dir.join(CHECKSUMS)).unwrap();
+        assert!(!verify(&dir).unwrap());
+    }
+
+    #[test]
+    fn retention_keeps_the_last_good_checkpoint_beside_a_damaged_newer_one() {
+        let root = tempfile::tempdir().unwrap();
+        let old = fake_checkpoint(root.path(), 10);
+        let good = fake_checkpoint(root.path(), 20);
+        let damaged = fake_checkpoint(root.path(), 29);
+        std::fs::write(damaged.join("state.json"), "{\"upd").unwrap();
+        let newest = fake_checkpoint(root.path(), 33);
+        prune(root.path(), "update-000033").unwrap();
+        assert!(newest.is_dir() && good.is_dir(), "two good ones kept");
+        assert!(!old.exists(), "older than the two good ones: deleted");
+        // A newer good one pushes out the damaged one and 20.
+        let next = fake_checkpoint(root.path(), 40);
+        prune(root.path(), "update-000040").unwrap();
+        assert!(next.is_dir() && newest.is_dir());
+        assert!(!damaged.exists() && !good.exists());
+    }
 }

@@ -198,7 +198,7 @@ pub fn full_disk_hint(err: anyhow::Error, run_dir: &Path) -> anyhow::Error {
         cause.downcast_ref::<std::io::Error>().is_some_and(|io| {
             io.kind() == std::io::ErrorKind::StorageFull
                 || io.kind() == std::io::ErrorKind::QuotaExceeded
-        })
+        }) || says_disk_full(&cause.to_string())
     });
     if !full {
         return err;
@@ -211,9 +211,48 @@ pub fn full_disk_hint(err: anyhow::Error, run_dir: &Path) -> anyhow::Error {
     ))
 }
 
+/// Whether an error's text reports a full disk or quota. Libraries that do
+/// not pass the `std::io::Error` on (burn's record errors, plotters' drawing
+/// errors) keep only its text, in `Display` or `Debug` form.
+fn says_disk_full(text: &str) -> bool {
+    const MARKS: [&str; 6] = [
+        "No space left on device",
+        "os error 28",
+        "StorageFull",
+        "Disk quota exceeded",
+        "os error 122",
+        "QuotaExceeded",
+    ];
+    MARKS.iter().any(|m| text.contains(m))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_full_disk_hint_fires_for_errors_that_kept_only_the_text() {
+        // As burn's and plotters' errors arrive: a string, no io::Error.
+        for text in [
+            "cannot save the optimiser to r/checkpoints/.tmp-update-000060/optim.bpk: Io(Os { code: 28, kind: StorageFull, message: \"No space left on device\" })",
+            "cannot draw r/curves.svg: DrawingError(BackendError(Io(StorageFull)))",
+        ] {
+            let hinted = format!(
+                "{:#}",
+                full_disk_hint(anyhow::anyhow!(text), Path::new("r"))
+            );
+            assert!(
+                hinted.contains("continue the run with --resume r"),
+                "{hinted}"
+            );
+            assert!(hinted.contains(text), "{hinted}");
+        }
+        let other = format!(
+            "{:#}",
+            full_disk_hint(anyhow::anyhow!("bad plugin"), Path::new("r"))
+        );
+        assert_eq!(other, "bad plugin");
+    }
 
     #[test]
     fn torn_last_line_is_not_an_episode_but_a_damaged_middle_is_an_error() {

@@ -135,3 +135,110 @@ fn a_full_disk_names_the_file_and_the_run_resumes_after_space_is_freed() {
         serde_json::from_str(&read(&out.join("run").join("summary.json"))).unwrap();
     assert_eq!(summary["episodes"], episodes, "{summary}");
 }
+
+/// Inside the namespace: a 64 KiB tmpfs as the run's `checkpoints/` only
+/// (room for two checkpoints of the tiny network, not for a third beside
+/// them), so the disk fills while the checkpoint writer writes, and the
+/// folder's listing afterwards.
+const CHECKPOINT_SCRIPT: &str = r#"
+set -u
+run=$1; out=$2; shift 2
+mkdir -p "$run/checkpoints"
+mount -t tmpfs -o size=64k,mode=0700 tmpfs "$run/checkpoints" || exit 90
+"$@" --out "$run" > "$out/first.stdout" 2> "$out/first.stderr"
+echo $? > "$out/first.rc"
+ls -a "$run/checkpoints" > "$out/ls"
+"#;
+
+#[test]
+fn a_full_disk_in_the_checkpoint_writer_names_the_file_hints_and_leaves_no_tmp() {
+    let dir = tempfile::tempdir().unwrap();
+    if let Some(why) = mount_refused(dir.path()) {
+        eprintln!("SKIPPED: {why}");
+        return;
+    }
+    let run = dir.path().join("run");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let host = built("host");
+    let plugin = built("libalr.so");
+    let mut args: Vec<&std::ffi::OsStr> = vec![run.as_os_str(), out.as_os_str()];
+    args.extend([host.as_os_str(), "train".as_ref()]);
+    args.extend(support::SMALL.iter().map(std::ffi::OsStr::new));
+    for arg in [
+        "--quiet",
+        "--set",
+        "episodes=100000",
+        "--set",
+        "checkpoint_every=1",
+    ] {
+        args.push(arg.as_ref());
+    }
+    args.extend(["--objective".as_ref(), plugin.as_os_str()]);
+    let ran = in_mount_namespace(CHECKPOINT_SCRIPT, &args).unwrap();
+    assert!(
+        ran.status.success(),
+        "the namespace script failed ({}): {}",
+        ran.status,
+        String::from_utf8_lossy(&ran.stderr)
+    );
+    let first = read(&out.join("first.stderr"));
+    assert_eq!(read(&out.join("first.rc")).trim(), "1", "{first}");
+    assert!(
+        first.contains(&format!("{}/checkpoints/", run.display())),
+        "the checkpoint file is not named: {first}"
+    );
+    assert!(
+        first.contains(&format!("continue the run with --resume {}", run.display())),
+        "no resume hint: {first}"
+    );
+    let listing = read(&out.join("ls"));
+    assert!(
+        !listing.contains(".tmp"),
+        "a half-written checkpoint stayed behind: {listing}"
+    );
+}
+
+/// A fresh run directory with `name` (relative to it) linked to
+/// `/dev/full`, where every write fails with ENOSPC as on a full disk; the
+/// training into it; its stderr.
+fn train_with_full(name: &str) -> (std::path::PathBuf, String, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let link = run.join(name);
+    std::fs::create_dir_all(link.parent().unwrap()).unwrap();
+    std::os::unix::fs::symlink("/dev/full", &link).unwrap();
+    let out = support::train(&run, &["--set", "episodes=8"]);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    (run, stderr, dir)
+}
+
+#[test]
+fn a_full_disk_under_the_plotter_names_the_file_and_hints() {
+    let (run, err, _dir) = train_with_full("curves.svg");
+    assert!(
+        err.contains(&format!("{}", run.join("curves.svg").display())),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("continue the run with --resume {}", run.display())),
+        "no resume hint: {err}"
+    );
+}
+
+#[test]
+fn a_full_disk_under_the_action_journal_names_the_file_and_hints() {
+    let (run, err, _dir) = train_with_full("checkpoints/actions.bin");
+    assert!(
+        err.contains(&format!(
+            "{}",
+            run.join("checkpoints").join("actions.bin").display()
+        )),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("continue the run with --resume {}", run.display())),
+        "no resume hint: {err}"
+    );
+}

@@ -8,7 +8,7 @@
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Read, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 
@@ -20,6 +20,8 @@ pub const ACTIONS: &str = "actions.bin";
 pub struct ActionLog {
     out: BufWriter<File>,
     step_bytes: usize,
+    /// The file, for errors (a full disk must name it).
+    path: PathBuf,
 }
 
 impl ActionLog {
@@ -30,7 +32,8 @@ impl ActionLog {
         keep_steps: Option<u64>,
     ) -> anyhow::Result<ActionLog> {
         let root = run_dir.join(CHECKPOINTS);
-        std::fs::create_dir_all(&root)?;
+        std::fs::create_dir_all(&root)
+            .with_context(|| format!("cannot create {}", root.display()))?;
         let path = root.join(ACTIONS);
         let file = match keep_steps {
             None => {
@@ -41,25 +44,32 @@ impl ActionLog {
                     .write(true)
                     .open(&path)
                     .with_context(|| format!("cannot reopen {}", path.display()))?;
-                f.set_len(steps * step_bytes as u64)?;
-                OpenOptions::new().append(true).open(&path)?
+                f.set_len(steps * step_bytes as u64)
+                    .with_context(|| format!("cannot cut {} to {steps} steps", path.display()))?;
+                OpenOptions::new()
+                    .append(true)
+                    .open(&path)
+                    .with_context(|| format!("cannot reopen {}", path.display()))?
             }
         };
         Ok(ActionLog {
             out: BufWriter::new(file),
             step_bytes,
+            path,
         })
     }
 
     pub fn push(&mut self, actions: &[u8]) -> anyhow::Result<()> {
         debug_assert_eq!(actions.len(), self.step_bytes);
-        self.out.write_all(actions)?;
-        Ok(())
+        self.out
+            .write_all(actions)
+            .with_context(|| format!("cannot write {}", self.path.display()))
     }
 
     pub fn flush(&mut self) -> anyhow::Result<()> {
-        self.out.flush()?;
-        Ok(())
+        self.out
+            .flush()
+            .with_context(|| format!("cannot write {}", self.path.display()))
     }
 
     /// The first `steps` records.

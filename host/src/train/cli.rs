@@ -264,7 +264,13 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
             .as_deref()
             .is_some_and(super::group_cli::is_group_dir)
     {
-        return super::group_cli::run_group(args);
+        // A group's seeds write as a single run does: a full disk gets the
+        // same hint (`--resume <out>` continues the whole group).
+        let dir = args.resume.clone().or_else(|| args.out.clone());
+        return super::group_cli::run_group(args).map_err(|e| match &dir {
+            Some(dir) => crate::run_guard::full_disk_hint(e, dir),
+            None => e,
+        });
     }
     let run = match &args.resume {
         Some(dir) => match prepare_resume(&args, dir)? {

@@ -181,6 +181,8 @@ fn remove_dead_run(owner: &Owner, owner_path: &Path) -> anyhow::Result<Option<Re
     wire::remove_run_files(run).map_err(|e| anyhow::anyhow!("{e}"))?;
     std::fs::remove_file(owner_path)
         .with_context(|| format!("cannot remove {}", owner_path.display()))?;
+    // Every path removed is reported, the owner file too.
+    paths.push(owner_path.to_path_buf());
     Ok(Some(Removed {
         run: run.clone(),
         owner_pid: Some(owner.process.pid),

@@ -106,6 +106,10 @@ fn host_clean_removes_a_dead_runs_files_and_names_them() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains(&format!("removed run {run}")), "{text}");
     assert!(text.contains(&shm.display().to_string()), "{text}");
+    // Every path it removes is printed, the owner file too (issue #34 point 5).
+    for removed in [root.clone(), owner_file(&run)] {
+        assert!(text.contains(&removed.display().to_string()), "{text}");
+    }
     assert!(!shm.exists() && !root.exists() && !owner_file(&run).exists());
 }
 

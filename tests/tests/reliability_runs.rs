@@ -248,3 +248,96 @@ fn worker_crashes_are_counted_in_the_metrics() {
     assert_eq!(summary["worker_crashes"], 1);
     assert_eq!(summary["worker_timeouts"], 0);
 }
+
+/// Issue #34 point 5: a run that died before its first checkpoint (here made
+/// by removing a finished run's checkpoints, summary and curves and cutting
+/// its metrics) is no dead end: `--resume` trains it from the start with its
+/// config.toml and ends with the metrics of the original run.
+#[test]
+fn a_run_without_a_checkpoint_yet_resumes_from_the_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    ok(&train(&run, &["--set", "episodes=6"]));
+    let whole = metrics_without_timing(&run);
+    std::fs::remove_dir_all(run.join("checkpoints")).unwrap();
+    for f in ["summary.json", "curves.png", "curves.svg"] {
+        std::fs::remove_file(run.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    let cut: Vec<&str> = text.lines().take(3).collect();
+    std::fs::write(run.join("metrics.jsonl"), cut.join("\n") + "\n").unwrap();
+
+    let out = host()
+        .args(["train", "--quiet", "--resume"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    ok(&out);
+    assert!(
+        stderr(&out).contains("has no checkpoint yet"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(metrics_without_timing(&run), whole);
+    assert!(run.join("summary.json").is_file());
+}
+
+/// Issue #34 point 5: `--out D` of a directory holding a run says how to
+/// replace it, and `--out D --force` does: the new run is exactly a fresh
+/// one, nothing of the old one left.
+#[test]
+fn force_replaces_the_run_in_a_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let fresh = dir.path().join("fresh");
+    ok(&train(&fresh, &["--set", "episodes=6"]));
+    let run = dir.path().join("run");
+    ok(&train(&run, &["--set", "episodes=3", "--set", "seed=7"]));
+
+    let refused = train(&run, &["--set", "episodes=6"]);
+    assert!(!refused.status.success());
+    assert!(stderr(&refused).contains("--force"), "{}", stderr(&refused));
+
+    ok(&train(&run, &["--set", "episodes=6", "--force"]));
+    assert_eq!(metrics_without_timing(&run), metrics_without_timing(&fresh));
+    let summary = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+    };
+    let (replaced, fresh) = (summary(&run), summary(&fresh));
+    assert_eq!(replaced["episodes"], 6);
+    assert_eq!(replaced["seed"], fresh["seed"], "{replaced}");
+}
+
+/// Issue #34 point 7: a `--config` file's TOML syntax error names its line,
+/// and a run trained from a `--config` file records that file beside the
+/// preset (its settings override the preset's).
+#[test]
+fn a_config_file_is_named_in_errors_and_in_the_run_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "episodes = 3\n\n[ppo\nlr = 1e-3\n").unwrap();
+    let out = train(
+        &dir.path().join("never"),
+        &["--config", bad.to_str().unwrap()],
+    );
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("line 3"), "no line in: {err}");
+
+    let first = dir.path().join("first");
+    ok(&train(&first, &["--set", "episodes=2"]));
+    let config = first.join("config.toml");
+    let second = dir.path().join("second");
+    ok(&host()
+        .args(["train", "--quiet", "--preset", "paper-mlp", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&second)
+        .output()
+        .unwrap());
+    let record = std::fs::read_to_string(second.join("config.toml")).unwrap();
+    assert!(record.contains("preset = \"paper-mlp\""), "{record}");
+    assert!(
+        record.contains(&format!("config_file = \"{}\"", config.display())),
+        "{record}"
+    );
+}

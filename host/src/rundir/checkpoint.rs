@@ -228,6 +228,20 @@ fn prune(root: &Path, newest: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Whether the run has any checkpoint to continue (a `latest` record or a
+/// checkpoint folder); false for a run that died before its first one.
+pub fn exists(run_dir: &Path) -> bool {
+    let root = run_dir.join(CHECKPOINTS);
+    root.join(LATEST).is_file()
+        || std::fs::read_dir(&root).is_ok_and(|entries| {
+            entries.filter_map(Result::ok).any(|e| {
+                e.file_name()
+                    .to_str()
+                    .is_some_and(|n| n.starts_with("update-"))
+            })
+        })
+}
+
 /// The newest complete checkpoint's folder.
 pub fn latest(run_dir: &Path) -> anyhow::Result<PathBuf> {
     let root = run_dir.join(CHECKPOINTS);

@@ -88,10 +88,14 @@ pub fn read(run: &Path) -> anyhow::Result<RunConfig> {
 }
 
 /// The text of a run's `config.toml`.
+/// `config_file` is the `--config` file applied on top of the preset, if
+/// any: recorded as `cliplab.config_file`, since its settings override the
+/// preset's and `preset` alone would misstate where they came from.
 pub fn resolved_toml(
     cfg: &TrainConfig,
     info: &ObjectiveInfo,
     preset: &str,
+    config_file: Option<&Path>,
 ) -> anyhow::Result<String> {
     let mut table = cfg.to_table()?;
     let mut obj = toml::Table::new();
@@ -115,6 +119,9 @@ pub fn resolved_toml(
         meta.insert("git_commit".into(), commit.into());
     }
     meta.insert("preset".into(), preset.into());
+    if let Some(file) = config_file {
+        meta.insert("config_file".into(), file.display().to_string().into());
+    }
     table.insert("cliplab".into(), toml::Value::Table(meta));
     let body = toml::to_string(&table).map_err(|e| anyhow!("serialising config.toml: {e}"))?;
     Ok(format!(

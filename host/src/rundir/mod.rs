@@ -62,6 +62,38 @@ pub fn default_run_dir(objective_name: &str) -> PathBuf {
     Path::new("runs").join(format!("{stamp}-{name}"))
 }
 
+/// What a training writes into its run directory besides `config.toml`
+/// (and the `.lock`): removed by [`clear_outputs`].
+const OUTPUTS: [&str; 7] = [
+    metrics::METRICS_JSONL,
+    metrics::METRICS_CSV,
+    checkpoint::CHECKPOINTS,
+    summary::SUMMARY_JSON,
+    "curves.png",
+    "curves.svg",
+    "mp.jsonl",
+];
+
+/// Removes what a training wrote into `run_dir` (metrics, checkpoints,
+/// curves, summary), keeping its `config.toml`, its lock and any file that
+/// is not the trainer's. The caller holds the run's lock.
+pub fn clear_outputs(run_dir: &Path) -> anyhow::Result<()> {
+    for name in OUTPUTS {
+        let path = run_dir.join(name);
+        let removed = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        match removed {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e).with_context(|| format!("cannot remove {}", path.display())),
+        }
+    }
+    Ok(())
+}
+
 /// Creates a fresh run directory holding `config_toml`; refuses one that
 /// already holds a run.
 pub fn create(run_dir: &Path, config_toml: &str) -> anyhow::Result<()> {
@@ -69,7 +101,8 @@ pub fn create(run_dir: &Path, config_toml: &str) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
     if run_dir.join(metrics::METRICS_JSONL).exists() {
         bail!(
-            "{} already holds a run; choose another --out, or continue it with --resume {}",
+            "{} already holds a run; choose another --out, continue it with --resume {}, \
+             or replace it with --force",
             run_dir.display(),
             run_dir.display()
         );

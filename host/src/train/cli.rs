@@ -40,6 +40,10 @@ pub struct TrainArgs {
     /// The run directory (default runs/<date>-<time>-<objective>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// With --out: replace the run already in DIR (its metrics,
+    /// checkpoints, curves and summary are deleted first).
+    #[arg(long, conflicts_with = "resume")]
+    pub force: bool,
     /// No progress bar; log lines only.
     #[arg(long)]
     pub quiet: bool,
@@ -72,6 +76,11 @@ pub fn resolve_config(args: &TrainArgs) -> anyhow::Result<TrainConfig> {
     if let Some(path) = &args.config {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read --config {}", path.display()))?;
+        // The parser's own message names the line, column and text of a
+        // syntax error; the settings' check keeps only its gist.
+        if let Err(e) = text.parse::<toml::Table>() {
+            bail!("in --config {}: invalid TOML: {e}", path.display());
+        }
         cfg.apply_toml(&text)
             .with_context(|| format!("in --config {}", path.display()))?;
     }
@@ -125,6 +134,27 @@ pub(crate) fn prepare_resume(
         "run directory",
         "wait for that run to end (or stop it) before resuming it",
     )?;
+    if !crate::rundir::checkpoint::exists(run) {
+        // It died before its first checkpoint: nothing to continue, but its
+        // config.toml says exactly what to train, so train that from the
+        // start (the same run as a fresh one with this config).
+        eprintln!(
+            "note: {} has no checkpoint yet (it stopped before its first one): training it from \
+             the start with its config.toml",
+            run.display()
+        );
+        let plugin = PluginObjective::load(&recorded.plugin, &recorded.params)?;
+        check_same_objective(&plugin, &recorded, args.recorded_outputs.as_deref())?;
+        // Nothing to delete: a fresh start truncates the metrics and the
+        // action journal, and a run without a checkpoint has no summary.
+        return Ok(Some(Prepared {
+            cfg,
+            plugin,
+            run_dir: run.to_path_buf(),
+            resume: false,
+            _lock: lock,
+        }));
+    }
     if let crate::run_guard::ResumePlan::AlreadyDone { episodes } =
         crate::run_guard::plan_resume(run, cfg.episodes)?
     {
@@ -241,7 +271,7 @@ pub(crate) fn create_run_dir(
     run_dir: &std::path::Path,
 ) -> anyhow::Result<crate::lock::DirLock> {
     let preset = args.preset.unwrap_or(Preset::Cpu).name();
-    let text = config_file::resolved_toml(cfg, &plugin.info(), preset)?;
+    let text = config_file::resolved_toml(cfg, &plugin.info(), preset, args.config.as_deref())?;
     std::fs::create_dir_all(run_dir)
         .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
     let lock = crate::lock::DirLock::acquire(
@@ -249,6 +279,10 @@ pub(crate) fn create_run_dir(
         "run directory",
         "choose another --out, or wait for that run to end",
     )?;
+    if args.force {
+        // Under the lock: no live run loses its files.
+        rundir::clear_outputs(run_dir)?;
+    }
     rundir::create(run_dir, &text)?;
     if args.verbose {
         eprintln!("{text}");

@@ -89,6 +89,12 @@ pub enum SimulatedWrite {
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<()> {
+    // Before the first node: iceoryx2 logs at `info` by default and warns
+    // on stderr, which the pool forwards into the training log, whenever
+    // it reads its global config (`Config::global_config() | No config file
+    // was loaded`, once per worker when it cleans up a half-made node). Its
+    // errors still come through; IOX2_LOG_LEVEL overrides this.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     init_logging();
     let config = load_config(&args)?;
     if args.n_envs == 0 || args.n_envs > wire::MAX_ENVS_PER_WORKER {

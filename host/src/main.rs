@@ -62,6 +62,8 @@ enum BenchCmd {
     Train(host::bench::train::BenchArgs),
     /// The networks' training step and inference on each compiled-in burn backend.
     Backend(host::bench::backend::BenchArgs),
+    /// The MLP learner's minibatch step per seed: the fused learner beside burn's.
+    Learner(host::bench::learner::BenchArgs),
     /// Rollout collection in lock step versus double buffered (two worker groups).
     DoubleBuffer(host::bench::double_buffer::BenchArgs),
 }
@@ -81,6 +83,7 @@ fn main() -> ExitCode {
         Some(Command::Bench(BenchCmd::Transport(args))) => host::bench::transport::run(args),
         Some(Command::Bench(BenchCmd::Train(args))) => host::bench::train::run(args),
         Some(Command::Bench(BenchCmd::Backend(args))) => host::bench::backend::run(args),
+        Some(Command::Bench(BenchCmd::Learner(args))) => host::bench::learner::run(args),
         Some(Command::Bench(BenchCmd::DoubleBuffer(args))) => host::bench::double_buffer::run(args),
         Some(Command::Clean(args)) => host::cleanup::run_clean(args),
         Some(Command::InstallPlugins(args)) => host::objective::install::run(args),

@@ -37,6 +37,7 @@ fn collect(norm: &ValueNorm) -> RolloutBuffer {
             &mut env,
             CollectArgs {
                 model: &model,
+                fused: cfg.fused_learner(),
                 norm,
                 dev: &dev,
                 steps: STEPS,

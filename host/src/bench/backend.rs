@@ -124,18 +124,18 @@ fn workloads(with_cnn: bool) -> Vec<Workload> {
 
 /// Synthetic samples of a workload: observations in [0, 1], random actions,
 /// advantages and value targets.
-struct Samples {
-    obs: Vec<f32>,
-    obs_len: usize,
-    actions: Vec<i64>,
-    logp: Vec<f32>,
-    adv: Vec<f32>,
-    values: Vec<f32>,
-    targets: Vec<f32>,
+pub(crate) struct Samples {
+    pub obs: Vec<f32>,
+    pub obs_len: usize,
+    pub actions: Vec<i64>,
+    pub logp: Vec<f32>,
+    pub adv: Vec<f32>,
+    pub values: Vec<f32>,
+    pub targets: Vec<f32>,
 }
 
 impl Samples {
-    fn new(obs_len: usize, n: usize, rng: &mut Pcg64) -> Self {
+    pub(crate) fn new(obs_len: usize, n: usize, rng: &mut Pcg64) -> Self {
         let mut uniform = |lo: f32, hi: f32, k: usize| -> Vec<f32> {
             (0..k).map(|_| rng.random_range(lo..hi)).collect()
         };

@@ -60,6 +60,7 @@ fn rollout(
     collector: &mut Collector,
     env: &mut Pool,
     model: &ActorCritic,
+    fused: bool,
     steps: usize,
     double_buffer: bool,
     rng: &mut Pcg64,
@@ -70,6 +71,7 @@ fn rollout(
     let started = Instant::now();
     let args = CollectArgs {
         model,
+        fused,
         norm: &norm,
         dev,
         steps,
@@ -107,7 +109,17 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
     ))?;
     let mut collector = Collector::start(&mut pool)?;
     let mut go = |double: bool, rng: &mut Pcg64| {
-        rollout(&mut collector, &mut pool, &model, steps, double, rng, &idev)
+        let fused = cfg.fused_learner();
+        rollout(
+            &mut collector,
+            &mut pool,
+            &model,
+            fused,
+            steps,
+            double,
+            rng,
+            &idev,
+        )
     };
     // One unmeasured rollout of each, then alternate.
     go(false, &mut rng)?;

@@ -3,5 +3,6 @@
 
 pub mod backend;
 pub mod double_buffer;
+pub mod learner;
 pub mod train;
 pub mod transport;

@@ -142,6 +142,15 @@ pub struct ModelConfig {
     /// this setting existed, which therefore reproduce bit for bit).
     #[serde(default = "TanhImpl::legacy")]
     pub tanh: TanhImpl,
+    /// What computes the update's gradients and Adam steps and the
+    /// rollout's inference: `auto` (the default: `fused` for the MLP, `burn`
+    /// for the CNN), `fused` (the MLP's passes written out over `gemm`,
+    /// `train::fused`, several times faster) or `burn` (autodiff on the
+    /// configured backend, the reference the fused learner is tested
+    /// against; the one of runs made before this setting existed, which
+    /// therefore reproduce bit for bit).
+    #[serde(default = "LearnerKind::legacy")]
+    pub learner: LearnerKind,
     /// CNN torso output width (the paper's Linear 512). Default: 512.
     pub cnn_hidden: usize,
     /// Orthogonal initialisation (gain sqrt 2; actor head 0.01, critic head 1),
@@ -183,6 +192,26 @@ impl TanhImpl {
     /// The value of configs written before the setting existed.
     fn legacy() -> TanhImpl {
         TanhImpl::Libm
+    }
+}
+
+/// What runs the network's training passes (`model.learner`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LearnerKind {
+    /// `fused` for the MLP, `burn` for the CNN.
+    Auto,
+    /// The MLP's forward and backward passes and Adam written out over
+    /// `gemm` (`train::fused`).
+    Fused,
+    /// burn's autodiff and optimiser on the configured device.
+    Burn,
+}
+
+impl LearnerKind {
+    /// The value of configs written before the setting existed.
+    fn legacy() -> LearnerKind {
+        LearnerKind::Burn
     }
 }
 
@@ -258,6 +287,7 @@ fn cpu_preset() -> TrainConfig {
             hidden: 64,
             layers: 2,
             tanh: TanhImpl::Sigmoid,
+            learner: LearnerKind::Auto,
             cnn_hidden: 512,
             orthogonal_init: true,
         },
@@ -337,6 +367,15 @@ impl TrainConfig {
             (ModelKind::Auto, ObsMode::Pixels64) => ModelKind::Cnn,
             (ModelKind::Auto, _) => ModelKind::Mlp,
             (kind, _) => kind,
+        }
+    }
+
+    /// Whether the fused learner trains this config's network.
+    pub fn fused_learner(&self) -> bool {
+        match self.model.learner {
+            LearnerKind::Fused => true,
+            LearnerKind::Burn => false,
+            LearnerKind::Auto => self.model_kind() == ModelKind::Mlp,
         }
     }
 

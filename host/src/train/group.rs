@@ -25,6 +25,8 @@ use burn::module::ParamId;
 use burn::optim::ModuleOptimizer;
 
 use super::config::{ModelKind, TrainConfig};
+use super::error::StepError;
+use super::fused;
 use super::group_loss::GroupError;
 use super::group_model::{self, GroupMlp, param_ids};
 use super::group_optim;
@@ -329,7 +331,6 @@ fn try_update(
             .iter()
             .map(|&(place, k)| runs[place].1.path(k))
             .collect();
-        let (group, mut optim, ids) = stack_learners(&learners, cfg)?;
         let obs_fns: Vec<_> = runs
             .iter()
             .map(|(_, r, c)| {
@@ -363,15 +364,26 @@ fn try_update(
             dev: &dev,
             index: index + 1,
         };
-        let (group, stats) =
-            group_update(group, &mut optim, &mut batches, &args, timing).map_err(|e| match e {
+        if cfg.fused_learner() {
+            fused_updates(&learners, &mut batches, &args, cfg, timing).map_err(|e| match e {
                 GroupError::Seed { member, error } => GroupError::Seed {
                     member: owners[member].0,
                     error,
                 },
                 failed => failed,
-            })?;
-        (split_learners(&group, &optim, &ids, &learners, cfg)?, stats)
+            })?
+        } else {
+            let (group, mut optim, ids) = stack_learners(&learners, cfg)?;
+            let (group, stats) = group_update(group, &mut optim, &mut batches, &args, timing)
+                .map_err(|e| match e {
+                    GroupError::Seed { member, error } => GroupError::Seed {
+                        member: owners[member].0,
+                        error,
+                    },
+                    failed => failed,
+                })?;
+            (split_learners(&group, &optim, &ids, &learners, cfg)?, stats)
+        }
     };
     let mut collector_stats = Vec::with_capacity(set.len());
     for ((&(place, k), learner), st) in owners.iter().zip(learners).zip(stats) {
@@ -385,6 +397,47 @@ fn try_update(
         }
     }
     Ok(collector_stats)
+}
+
+/// The fused learner's group update: each member's own update, one after
+/// another. The fused step has no per-operation overhead to share, so
+/// stacking the seeds would buy nothing; each member's numbers are those
+/// of its single run, bit for bit. A member's non-finite number is
+/// [`GroupError::Seed`] with its place in `learners`.
+fn fused_updates(
+    learners: &[&Learner],
+    batches: &mut [SeedBatch],
+    args: &UpdateArgs,
+    cfg: &TrainConfig,
+    timing: &mut UpdateTiming,
+) -> Result<(Vec<Learner>, Vec<UpdateStats>), GroupError> {
+    let mut updated = Vec::with_capacity(learners.len());
+    let mut stats = Vec::with_capacity(learners.len());
+    for (member, (learner, sb)) in learners.iter().zip(batches.iter_mut()).enumerate() {
+        super::fault_injection::enter_seed(sb.seed);
+        let mut optim = learner.optim.clone();
+        let model = learner.model.clone();
+        let fresh = fresh_optim(cfg);
+        match fused::update::update(
+            model,
+            &mut optim,
+            fresh,
+            &sb.batch,
+            args,
+            &mut sb.rng,
+            timing,
+        ) {
+            Ok((model, st)) => {
+                updated.push(Learner { model, optim });
+                stats.push(st);
+            }
+            Err(error @ StepError::NonFinite { .. }) => {
+                return Err(GroupError::Seed { member, error });
+            }
+            Err(StepError::Failed(e)) => return Err(GroupError::Failed(e)),
+        }
+    }
+    Ok((updated, stats))
 }
 
 /// Parameter ids of the group's network and of each seed's, in one order.

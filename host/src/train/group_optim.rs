@@ -120,6 +120,102 @@ fn write(
         .map_err(|e| anyhow!("loading an optimiser record: {e:?}"))
 }
 
+/// Adam's moments of a network's parameters, each flattened and all
+/// concatenated in the parameters' visiting order, and the step count
+/// (the fused learner's view of burn's record).
+pub struct Moments {
+    pub time: usize,
+    pub moment_1: Vec<f32>,
+    pub moment_2: Vec<f32>,
+    /// Each parameter's module path, as burn records it (kept so that a
+    /// record written back is burn's own; None for a fresh optimiser).
+    pub paths: Vec<Option<String>>,
+}
+
+/// burn's Adam fields in its record (`AdamState { momentum: AdaptiveMomentumState }`).
+const MOMENT_1: &str = "momentum.moment_1";
+const MOMENT_2: &str = "momentum.moment_2";
+const TIME: &str = "momentum.time";
+
+/// The moments `optim` holds for the parameters `ids` (in that order);
+/// None if it has not stepped.
+pub fn read_moments(optim: &ModuleOptimizer, ids: &Ids) -> anyhow::Result<Option<Moments>> {
+    let mut all = read(optim)?;
+    if all.is_empty() {
+        return Ok(None);
+    }
+    let mut out = Moments {
+        time: 0,
+        moment_1: Vec::new(),
+        moment_2: Vec::new(),
+        paths: Vec::with_capacity(ids.len()),
+    };
+    for (j, (id, _)) in ids.iter().enumerate() {
+        let st = all
+            .remove(&id.val())
+            .with_context(|| format!("the optimiser has no state for parameter {j}"))?;
+        for (field, into) in [(MOMENT_1, &mut out.moment_1), (MOMENT_2, &mut out.moment_2)] {
+            let (dtype, bytes) = st
+                .tensors
+                .get(field)
+                .with_context(|| format!("the optimiser's state lacks `{field}` (not Adam?)"))?;
+            if *dtype != DType::F32 {
+                bail!("the optimiser's `{field}` is {dtype:?}, not f32");
+            }
+            into.extend(
+                bytes
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+            );
+        }
+        let time = st
+            .scalars
+            .get(TIME)
+            .and_then(|s| usize::try_from(*s).ok())
+            .with_context(|| format!("the optimiser's state lacks `{TIME}`"))?;
+        if j > 0 && time != out.time {
+            bail!("internal: the optimiser's parameters disagree on the step count");
+        }
+        out.time = time;
+        out.paths.push(st.path);
+    }
+    Ok(Some(out))
+}
+
+/// `fresh` holding `moments` for the parameters `ids` (with their shapes).
+pub fn write_moments(
+    ids: &Ids,
+    moments: Moments,
+    fresh: ModuleOptimizer,
+) -> anyhow::Result<ModuleOptimizer> {
+    let mut states = Vec::with_capacity(ids.len());
+    let mut at = 0;
+    for (j, (id, shape)) in ids.iter().enumerate() {
+        let len: usize = shape.iter().product();
+        let bytes = |m: &[f32]| -> anyhow::Result<Vec<u8>> {
+            let part = m
+                .get(at..at + len)
+                .ok_or_else(|| anyhow!("internal: fewer moments than parameters"))?;
+            Ok(part.iter().flat_map(|x| x.to_le_bytes()).collect())
+        };
+        let mut st = ParamState::default();
+        st.tensors
+            .insert(MOMENT_1.into(), (DType::F32, bytes(&moments.moment_1)?));
+        st.tensors
+            .insert(MOMENT_2.into(), (DType::F32, bytes(&moments.moment_2)?));
+        st.scalars.insert(TIME.into(), Scalar::from(moments.time));
+        st.scalars
+            .insert(RANK_KEY.into(), Scalar::from(shape.len()));
+        st.path = moments.paths.get(j).cloned().flatten();
+        states.push((*id, shape.clone(), st));
+        at += len;
+    }
+    if at != moments.moment_1.len() {
+        bail!("internal: more moments than parameters");
+    }
+    write(states, fresh)
+}
+
 /// The group optimiser whose state is the seeds' states stacked: `seeds`
 /// (seed order) with their models' ids, `group` the group model's ids in
 /// the same parameter order. Seeds that have not stepped yet give a fresh one.

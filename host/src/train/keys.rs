@@ -259,6 +259,11 @@ pub const KEYS: &[Key] = &[
         Choice(&["sigmoid", "libm"]),
         "MLP tanh: 2 sigmoid(2x) - 1 (faster) or burn's exact tanh (runs made before the setting)",
     ),
+    key(
+        "model.learner",
+        Choice(&["auto", "fused", "burn"]),
+        "what trains the network: fused (the MLP written out over gemm, fast), burn (autodiff, the reference), auto (fused for the MLP)",
+    ),
     key("model.cnn_hidden", IntAtLeast(1), "CNN torso output width"),
     key(
         "model.orthogonal_init",

@@ -11,6 +11,7 @@ pub mod device;
 pub mod error;
 pub mod eval;
 pub mod fault_injection;
+pub mod fused;
 pub mod group;
 pub mod group_cli;
 pub mod group_loss;

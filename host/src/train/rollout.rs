@@ -6,11 +6,11 @@
 use std::ops::Range;
 
 use anyhow::{Context, anyhow, bail};
-use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_pcg::Pcg64;
 
+use super::fused::policy::Policy;
 use super::model::{ActorCritic, N_ACTIONS};
 use super::returns::ValueNorm;
 use crate::vecenv::{EpisodeEnd, ObsDtype, Restart, StepView, VecEnv};
@@ -358,6 +358,7 @@ impl Collector {
     ) -> anyhow::Result<(RolloutBuffer, bool)> {
         let CollectArgs {
             model,
+            fused,
             norm,
             dev,
             steps,
@@ -367,7 +368,7 @@ impl Collector {
         } = args;
         let s = self.streams();
         let mut buf = RolloutBuffer::with_capacity(s, self.obs_len, self.current.dtype(), steps);
-        let infer_model = model.valid();
+        let infer_model = Policy::new(model, fused)?;
         let groups = step_groups(env, double_buffer, self.n_envs);
         let mut ctx = StepCtx {
             model: &infer_model,
@@ -420,7 +421,8 @@ impl Collector {
             }
         }
         let t0 = std::time::Instant::now();
-        let (_, last) = infer(&infer_model, &self.current, self.obs_len, dev)?;
+        let all = 0..self.current.rows(self.obs_len);
+        let (_, last) = infer_model.infer(&self.current, all, self.obs_len, dev)?;
         buf.last_values = last.iter().map(|&v| norm.denormalize(v)).collect();
         ctx.timing.inference_s += t0.elapsed().as_secs_f64();
         Ok((buf, stopped))
@@ -437,13 +439,9 @@ impl Collector {
     ) -> anyhow::Result<Vec<f32>> {
         let started = std::time::Instant::now();
         let rows = envs.start * self.n_agents..envs.end * self.n_agents;
-        let (logits, values) = infer_rows(
-            ctx.model,
-            &self.current,
-            rows.clone(),
-            self.obs_len,
-            ctx.dev,
-        )?;
+        let (logits, values) =
+            ctx.model
+                .infer(&self.current, rows.clone(), self.obs_len, ctx.dev)?;
         if let Some(i) = logits.iter().chain(&values).position(|x| !x.is_finite()) {
             // Index i runs over the logits (3 per row), then the values.
             let row = if i < logits.len() {
@@ -517,7 +515,8 @@ impl Collector {
                     finals.push_bytes(&chunk.final_obs[e * per_env..(e + 1) * per_env]);
                 }
             }
-            let (_, v) = infer(ctx.model, &finals, self.obs_len, ctx.dev)?;
+            let all = 0..finals.rows(self.obs_len);
+            let (_, v) = ctx.model.infer(&finals, all, self.obs_len, ctx.dev)?;
             for (k, &(env_index, _, _)) in ended_truncated.iter().enumerate() {
                 for a in 0..self.n_agents {
                     trunc_values[env_index * self.n_agents + a] =
@@ -540,8 +539,10 @@ impl Collector {
 
 /// What one collection works with.
 pub struct CollectArgs<'a> {
-    /// The policy (inference runs on its `valid()` copy).
+    /// The policy (inference runs on its `valid()` copy, or its flat copy).
     pub model: &'a ActorCritic,
+    /// Infer with the fused learner's forward pass (`TrainConfig::fused_learner`).
+    pub fused: bool,
     pub norm: &'a ValueNorm,
     /// The inference device.
     pub dev: &'a Device,
@@ -566,7 +567,7 @@ fn step_groups(env: &dyn VecEnv, double_buffer: bool, n_envs: usize) -> Vec<Rang
 
 /// What choosing and absorbing need besides the collector.
 struct StepCtx<'a> {
-    model: &'a ActorCritic,
+    model: &'a Policy,
     norm: &'a ValueNorm,
     dev: &'a Device,
     rng: &'a mut Pcg64,
@@ -630,6 +631,7 @@ pub struct CollectTiming {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use burn::module::Module;
     use rand::SeedableRng;
 
     use env_pistonball::batch::OwnedBuffers;
@@ -765,6 +767,7 @@ mod tests {
         let mut timing = CollectTiming::default();
         let args = CollectArgs {
             model: &model,
+            fused: false,
             norm: &norm,
             dev: &dev,
             steps: 1,

@@ -13,6 +13,7 @@ use burn::tensor::Device;
 use indicatif::ProgressBar;
 
 use super::error::StepError;
+use super::fused;
 use super::mp_record::{MpLog, MpRow, add_to_summary};
 use super::objective::ClipObjective;
 use super::paths::{
@@ -21,7 +22,9 @@ use super::paths::{
 use super::progress;
 use super::returns::ValueNorm;
 use super::rollout::{CollectArgs, CollectTiming, Collector, RolloutBuffer, StepOutcome};
-use super::setup::{RNG_ROLLOUT, RNG_UPDATE, env_seeds, interrupted, make_env, obs_len, rng_for};
+use super::setup::{
+    RNG_ROLLOUT, RNG_UPDATE, env_seeds, fresh_optim, interrupted, make_env, obs_len, rng_for,
+};
 use super::trainer::TrainRequest;
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming, update};
 use crate::rundir::actions::ActionLog;
@@ -190,6 +193,7 @@ impl Session {
             self.env.as_mut(),
             CollectArgs {
                 model: &self.paths[k].model,
+                fused: cfg.fused_learner(),
                 norm: &norm,
                 dev: &self.idev,
                 steps: cfg.rollout.steps,
@@ -319,7 +323,12 @@ impl Session {
         };
         let mut optim = self.paths[k].optim.clone();
         let model = self.paths[k].model.clone();
-        let (model, stats) = update(model, &mut optim, &batch, &args, &mut rng, timing)?;
+        let (model, stats) = if req.config.fused_learner() {
+            let fresh = fresh_optim(&req.config);
+            fused::update::update(model, &mut optim, fresh, &batch, &args, &mut rng, timing)?
+        } else {
+            update(model, &mut optim, &batch, &args, &mut rng, timing)?
+        };
         Ok((stats, Learner { model, optim }))
     }
 

@@ -429,14 +429,16 @@ pub fn gather(batch: &Batch, idx: &[usize], normalize_advantages: bool) -> Minib
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::super::config::{ModelKind, TrainConfig};
     use super::super::objective::InlinePpoClip;
     use super::super::returns::clipped_value_loss;
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    fn setup(n: usize, seed: u64) -> (ActorCritic, Minibatch, Device) {
+    /// A fresh MLP on an autodiff device and a minibatch of `n` random
+    /// samples for it whose ratios spread over both sides of the clip range.
+    pub(crate) fn setup(n: usize, seed: u64) -> (ActorCritic, Minibatch, Device) {
         let dev = Device::flex().autodiff();
         let cfg = TrainConfig::default();
         let mut rng = Pcg64::seed_from_u64(seed);
@@ -633,7 +635,7 @@ mod tests {
         }
     }
 
-    struct NanObjective;
+    pub(crate) struct NanObjective;
     impl ClipObjective for NanObjective {
         fn name(&self) -> String {
             "nan".into()

@@ -152,3 +152,42 @@ fn an_attempt_a_stopped_study_left_running_gets_its_real_outcome() {
     let wall = attempt.wall_s.expect("its time, to the last metrics write");
     assert!((4.0..60.0).contains(&wall), "{wall}");
 }
+
+#[test]
+fn a_narrower_rerun_keeps_the_records_of_the_cells_it_leaves_out() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("study");
+    let two_seeds = || synthetic_grid(&[15], &[0, 1], 20);
+    run_study(
+        &dir,
+        two_seeds(),
+        &invocation(),
+        &Finisher::default(),
+        1,
+        false,
+    )
+    .unwrap();
+    let all = Study::load_existing(&dir).unwrap().cells;
+
+    // Seed 0 alone: nothing to train, seed 1's cells set aside, not lost.
+    let narrow = Finisher::default();
+    let out = run_study(&dir, grid(), &invocation(), &narrow, 1, false).unwrap();
+    assert_eq!((out.skipped, out.finished), (all.len() / 2, 0));
+    let study = Study::load_existing(&dir).unwrap();
+    assert_eq!(study.cells.len(), all.len() / 2);
+    assert_eq!(study.set_aside.len(), all.len() / 2);
+
+    // The full command again: every cell back with its attempts.
+    let full = Finisher::default();
+    let out = run_study(&dir, two_seeds(), &invocation(), &full, 1, false).unwrap();
+    assert!(full.calls.lock().unwrap().is_empty(), "nothing to retrain");
+    assert_eq!(out.skipped, all.len());
+    let study = Study::load_existing(&dir).unwrap();
+    assert!(study.set_aside.is_empty());
+    for before in &all {
+        let now = study.cells.iter().find(|c| c.id == before.id).unwrap();
+        assert_eq!(now.status, CellStatus::Finished, "{}", now.id);
+        assert_eq!(now.attempts.len(), 1, "{}: its record was lost", now.id);
+        assert_eq!(now.attempts[0].outcome, "finished");
+    }
+}

@@ -563,13 +563,16 @@ pub fn open_study(
     Ok(match Study::load(dir)? {
         Some(mut existing) => {
             check_compatible(&existing.grid, &grid, dir)?;
+            check_set_aside(&existing, &grid, dir)?;
             let grid = with_build_history(&existing.grid, grid);
             if existing.grid != grid {
                 let dropped = adopt_grid(&mut existing, grid);
                 if log_progress && dropped > 0 {
                     eprintln!(
                         "{dropped} cells of the study's earlier grid are not in this one: \
-                         left out of the report, their runs kept in {CELLS_DIR}/"
+                         left out of this report; their runs stay in {CELLS_DIR}/ and their \
+                         records in study.json, and a command that names them again brings \
+                         them back"
                     );
                 }
             }
@@ -837,6 +840,27 @@ fn check_compatible(existing: &Grid, requested: &Grid, dir: &Path) -> anyhow::Re
     )
 }
 
+/// A cell an earlier grid set aside comes back only with the settings it
+/// was trained with (as [`check_compatible`] requires of current cells).
+fn check_set_aside(study: &Study, requested: &Grid, dir: &Path) -> anyhow::Result<()> {
+    for new in requested.cells() {
+        if let Some(old) = study.set_aside.iter().find(|c| c.id == new.id)
+            && old.settings() != new.settings()
+        {
+            bail!(
+                "{} holds a cell {} trained as {:?}, and this command names it as {:?} \
+                 (objective, parameters, row --sets): its run would not be comparable. \
+                 Give the cell its original settings (see study.json) or choose a new --out",
+                dir.display(),
+                new.id,
+                old.settings(),
+                new.settings()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// The study continued as `grid`: cells both grids share keep their status
 /// and attempts, new cells start pending. Returns how many earlier cells are
 /// no longer in the grid (their runs stay in cells/ and count again if a
@@ -854,7 +878,10 @@ fn with_build_history(existing: &Grid, mut requested: Grid) -> Grid {
 }
 
 fn adopt_grid(study: &mut Study, grid: Grid) -> usize {
+    // Cells set aside by an earlier, narrower grid come back with their
+    // records, as do the current ones.
     let mut old: Vec<Cell> = std::mem::take(&mut study.cells);
+    old.append(&mut study.set_aside);
     study.cells = grid
         .cells()
         .into_iter()
@@ -868,5 +895,8 @@ fn adopt_grid(study: &mut Study, grid: Grid) -> usize {
         })
         .collect();
     study.grid = grid;
-    old.len()
+    let left_out = old.len();
+    old.sort_by(|a, b| a.id.cmp(&b.id));
+    study.set_aside = old;
+    left_out
 }

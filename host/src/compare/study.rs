@@ -425,6 +425,11 @@ pub struct Study {
     pub grid: Grid,
     pub cells: Vec<Cell>,
     pub sessions: Vec<Session>,
+    /// Cells of an earlier grid that the current one leaves out, with
+    /// their status and attempts: a later command that names them again
+    /// gets them back as they were (a narrower rerun never forgets).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set_aside: Vec<Cell>,
 }
 
 impl Study {
@@ -438,6 +443,7 @@ impl Study {
             grid,
             cells,
             sessions: Vec::new(),
+            set_aside: Vec::new(),
         }
     }
 

@@ -59,8 +59,8 @@ pub struct BenchArgs {
 fn rollout(
     collector: &mut Collector,
     env: &mut Pool,
-    model: &ActorCritic,
-    fused: bool,
+    // The network and whether the fused learner's forward pass infers.
+    (model, fused): (&ActorCritic, bool),
     steps: usize,
     double_buffer: bool,
     rng: &mut Pcg64,
@@ -113,8 +113,7 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
         rollout(
             &mut collector,
             &mut pool,
-            &model,
-            fused,
+            (&model, fused),
             steps,
             double,
             rng,

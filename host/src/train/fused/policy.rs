@@ -11,7 +11,8 @@ use crate::train::model::ActorCritic;
 use crate::train::rollout::{ObsRows, infer_rows};
 
 pub enum Policy {
-    Burn(ActorCritic),
+    // Boxed: burn's module is far larger than the flat copy.
+    Burn(Box<ActorCritic>),
     Fused(FlatMlp),
 }
 
@@ -21,7 +22,7 @@ impl Policy {
         Ok(if fused {
             Policy::Fused(FlatMlp::from_model(model)?)
         } else {
-            Policy::Burn(model.valid())
+            Policy::Burn(Box::new(model.valid()))
         })
     }
 

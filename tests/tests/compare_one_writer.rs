@@ -97,7 +97,7 @@ fn a_rerun_refuses_to_touch_a_cell_that_a_live_process_writes() {
     let third = Finisher::default();
     let out = run_study(&dir, grid(), &invocation(), &third, 1, false).unwrap();
     assert_eq!(out.finished, 1);
-    assert_eq!(*third.calls.lock().unwrap(), [cell.id.clone()]);
+    assert_eq!(*third.calls.lock().unwrap(), vec![cell.id.clone()]);
 }
 
 #[test]
@@ -115,7 +115,7 @@ fn a_summary_over_other_metrics_is_not_finished_and_the_cell_is_trained_again() 
 
     let rerun = Finisher::default();
     let out = run_study(&dir, grid(), &invocation(), &rerun, 1, false).unwrap();
-    assert_eq!(*rerun.calls.lock().unwrap(), [damaged.id.clone()]);
+    assert_eq!(*rerun.calls.lock().unwrap(), vec![damaged.id.clone()]);
     assert_eq!((out.finished, out.skipped), (1, study.cells.len() - 1));
     let lines = std::fs::read_to_string(run_dir.join("metrics.jsonl"))
         .unwrap()

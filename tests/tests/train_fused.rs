@@ -51,10 +51,7 @@ fn assert_same_run(a: &Path, b: &Path) {
         }
         updates += 1;
         let (xo, yo) = (x.as_object().unwrap(), y.as_object().unwrap());
-        assert_eq!(
-            xo.keys().collect::<Vec<_>>(),
-            yo.keys().collect::<Vec<_>>()
-        );
+        assert_eq!(xo.keys().collect::<Vec<_>>(), yo.keys().collect::<Vec<_>>());
         for (k, xv) in xo {
             let yv = &yo[k];
             match (xv.as_f64(), yv.as_f64()) {
@@ -67,7 +64,10 @@ fn assert_same_run(a: &Path, b: &Path) {
             }
         }
     }
-    assert!(updates >= 3, "the runs must update at least 3 times: {updates}");
+    assert!(
+        updates >= 3,
+        "the runs must update at least 3 times: {updates}"
+    );
 }
 
 #[test]
@@ -86,8 +86,14 @@ fn the_cpu_preset_trains_the_same_run_on_both_learners() {
     let dir = tempfile::tempdir().unwrap();
     let (fused, burn) = (dir.path().join("fused"), dir.path().join("burn"));
     let episodes = ["--set", "episodes=8"];
-    ok(&train(&fused, &[&episodes[..], &["--set", "model.learner=fused"]].concat()));
-    ok(&train(&burn, &[&episodes[..], &["--set", "model.learner=burn"]].concat()));
+    ok(&train(
+        &fused,
+        &[&episodes[..], &["--set", "model.learner=fused"]].concat(),
+    ));
+    ok(&train(
+        &burn,
+        &[&episodes[..], &["--set", "model.learner=burn"]].concat(),
+    ));
     assert_same_run(&fused, &burn);
 }
 

@@ -12,7 +12,11 @@ use super::{Objective, table_text};
 pub struct CheckOutcome {
     pub name: &'static str,
     pub passed: bool,
+    /// What was checked when it passed; the problem count and the first
+    /// problem when it failed.
     pub detail: String,
+    /// Every problem found, in the order found (empty when it passed).
+    pub problems: Vec<String>,
 }
 
 impl CheckOutcome {
@@ -22,11 +26,13 @@ impl CheckOutcome {
                 name,
                 passed: true,
                 detail: ok_detail,
+                problems,
             },
             Some(first) => CheckOutcome {
                 name,
                 passed: false,
                 detail: format!("{} problem(s); first: {first}", problems.len()),
+                problems,
             },
         }
     }
@@ -66,6 +72,21 @@ pub fn describe(objective: &Objective) -> String {
         objective.description(),
         table_text(objective.params())
     )
+}
+
+/// The parameter sets every check probes, one per line, with how they were
+/// chosen (for the report).
+pub fn probed_sets_text(objective: &Objective) -> String {
+    let sets = parameter_sets(objective);
+    let mut text = format!(
+        "probed parameter sets ({}): the defaults, each parameter at each end of its declared range (an exclusive end moved inside by 1e-6 of the range), all at their low ends, all at their high ends",
+        sets.len()
+    );
+    for set in &sets {
+        text.push_str("\n  ");
+        text.push_str(&show(objective, set));
+    }
+    text
 }
 
 /// The defaults, each parameter at each of its extremes, and all at once.
@@ -290,30 +311,190 @@ fn check_zero_advantage(objective: &Objective, probes: &[Probe]) -> CheckOutcome
     )
 }
 
+/// The signs and sizes of A the derivative check probes.
+const DERIVATIVE_ADVANTAGES: [f32; 4] = [-2.0, -0.5, 0.5, 2.0];
+/// The largest step of a sweep, relative to the ratio: h <= r / 16.
+const MAX_RELATIVE_STEP: f64 = 1.0 / 16.0;
+/// The fewest steps a sweep needs: two central differences give one
+/// extrapolation and its error estimate; three give a second opinion.
+const MIN_STEPS: usize = 3;
+/// How many times its own error estimate (truncation and rounding) the
+/// extrapolated difference may differ from the plugin's dL/dr.
+const SAFETY: f64 = 2.0;
+/// A tolerance above this share of |dL/dr| + 1e-3 means f32 could not
+/// resolve the derivative there: the point still counts, but as `loose`.
+const LOOSE: f64 = 0.1;
+
+/// The steps of one point's sweep: powers of two from the largest at most
+/// `h_max` (and r / 16) down to the f32 spacing at `c`, largest first. Both
+/// ends c - h and c + h of a power-of-two step at least that spacing are
+/// f32s themselves, so each difference is exactly central (a step whose end
+/// rounds, across a power of two, is dropped with all larger ones).
+fn sweep_steps(c: f32, h_max: f64) -> Vec<f64> {
+    let spacing = f64::from(c.next_up() - c);
+    let top = h_max.min(MAX_RELATIVE_STEP * f64::from(c));
+    if !(top >= spacing) {
+        return Vec::new();
+    }
+    let mut h = 2f64.powi(top.log2().floor() as i32);
+    let mut steps = Vec::new();
+    while h >= spacing {
+        steps.push(h);
+        h /= 2.0;
+    }
+    steps
+}
+
+/// The gap between `x` and the next f32 away from zero: twice the rounding
+/// bound of an f32 result of that size, the noise allowed in each L.
+fn f32_spacing(x: f64) -> f64 {
+    let x = (x.abs() as f32).max(f32::MIN_POSITIVE);
+    f64::from(x.next_up() - x)
+}
+
+/// One point's extrapolated derivative.
+#[derive(Debug, Clone, Copy)]
+struct Extrapolated {
+    /// The Richardson estimate of dL/dr.
+    value: f64,
+    /// Its truncation error estimate: how far it moved from the two
+    /// lower-order entries it was built from (Ridders' estimate).
+    truncation: f64,
+    /// A bound on what the rounding of every L it uses (one f32 spacing
+    /// each) can move it by, carried through the extrapolation.
+    rounding: f64,
+    /// The smallest step it uses.
+    step: f64,
+}
+
+impl Extrapolated {
+    fn tolerance(&self, d: f64) -> f64 {
+        SAFETY * (self.truncation + self.rounding) + 8.0 * f64::from(f32::EPSILON) * d.abs()
+    }
+}
+
+/// Ridders' method on central differences at halving steps: `diffs[i]` is
+/// the difference quotient at step h_0 / 2^i with its rounding bound. The
+/// tableau's entry (i, j) removes the h^2 .. h^(2j) terms:
+/// T(i, j) = T(i, j-1) + (T(i, j-1) - T(i-1, j-1)) / (4^j - 1), and its error
+/// estimate is the larger of its distances to T(i, j-1) and T(i-1, j-1).
+///
+/// An entry is kept only when every smaller step agrees with it: once the
+/// steps are small enough for the h^2 expansion to hold (the function's own
+/// scale, e.g. e for tanh((r - 1) / e)), halving the step shrinks a
+/// difference's error about 4-fold, up to its rounding. Steps far larger
+/// than that scale give differences that agree with each other (all near 0
+/// across a steep step, say, or doubling at each halving) but not with the
+/// small steps, and the entries built on them are thrown out. Of the entries kept, the one with the smallest error
+/// estimate plus rounding bound wins: large steps carry truncation, small
+/// ones rounding, and the best lies between. None kept: f32 cannot resolve
+/// the derivative at this point.
+fn richardson(diffs: &[(f64, f64)], steps: &[f64]) -> Option<Extrapolated> {
+    let n = diffs.len();
+    let mut value = vec![vec![0.0f64; n]; n];
+    let mut rounding = vec![vec![0.0f64; n]; n];
+    let mut best: Option<Extrapolated> = None;
+    let total = |e: &Extrapolated| e.truncation + e.rounding;
+    for i in 0..n {
+        (value[i][0], rounding[i][0]) = diffs[i];
+        let mut fac = 1.0;
+        for j in 1..=i {
+            fac *= 4.0;
+            value[i][j] = value[i][j - 1] + (value[i][j - 1] - value[i - 1][j - 1]) / (fac - 1.0);
+            rounding[i][j] = (fac * rounding[i][j - 1] + rounding[i - 1][j - 1]) / (fac - 1.0);
+            let truncation = (value[i][j] - value[i][j - 1])
+                .abs()
+                .max((value[i][j] - value[i - 1][j - 1]).abs());
+            let candidate = Extrapolated {
+                value: value[i][j],
+                truncation,
+                rounding: rounding[i][j],
+                step: steps[i],
+            };
+            if best.is_some_and(|b| total(&candidate) >= total(&b)) {
+                continue;
+            }
+            // The largest step it uses is h_(i-j). If the h^2 expansion
+            // holds there, each halving of the step shrinks the difference's
+            // error |D_k - f'| at least 4-fold (2-fold allowed here), and
+            // |f' - T| is within the error estimate: so every smaller step's
+            // D_k must lie within that shrinking distance of T, give or take
+            // the estimate and the roundings.
+            let base = i - j;
+            let far = (diffs[base].0 - candidate.value).abs() + truncation + diffs[base].1;
+            let agrees = diffs[base + 1..].iter().enumerate().all(|(m, &(d, rho))| {
+                (d - candidate.value).abs()
+                    <= 2.0 * far * 0.25f64.powi(m as i32 + 1)
+                        + truncation
+                        + candidate.rounding
+                        + rho
+            });
+            if agrees {
+                best = Some(candidate);
+            }
+        }
+    }
+    best
+}
+
+/// One point of the derivative check: its ratio and its sweep's steps.
+struct SweepPoint {
+    r: f32,
+    steps: Vec<f64>,
+}
+
+/// The derivative check's points for one probe: a log grid over [0.01, 100]
+/// and a linear one over [0.5, 2], each with steps up to r / 16, and the
+/// probe's dense ratios, whose steps start at half the distance to the
+/// nearest branch point (but at least 1e-5) and sweep down from there.
+fn derivative_points(probe: &Probe) -> Vec<SweepPoint> {
+    let mut coarse: Vec<f32> = log_grid(1e-2, 100.0, 400)
+        .into_iter()
+        .map(|r| r as f32)
+        .collect();
+    coarse.extend((0..=600).map(|i| (0.5 + 1.5 * i as f64 / 600.0) as f32));
+    sort_dedup(&mut coarse);
+    let mut points: Vec<SweepPoint> = coarse
+        .into_iter()
+        .map(|r| SweepPoint {
+            r,
+            steps: sweep_steps(r, f64::INFINITY),
+        })
+        .collect();
+    points.extend(probe.dense.iter().map(|&r| SweepPoint {
+        r,
+        steps: sweep_steps(r, (probe.distance(f64::from(r)) / 2.0).max(1e-5)),
+    }));
+    points.retain(|p| p.steps.len() >= MIN_STEPS);
+    points
+}
+
+/// The derivative check's counts, for its report.
+#[derive(Default)]
+struct DerivativeStats {
+    compared: usize,
+    loose: usize,
+    skipped: usize,
+    unresolved: usize,
+    relative_tolerances: Vec<f64>,
+}
+
 fn check_derivative(objective: &Objective, probes: &[Probe]) -> CheckOutcome {
-    let mut coarse = log_grid(1e-2, 100.0, 400);
-    coarse.extend((0..=600).map(|i| 0.5 + 1.5 * i as f64 / 600.0));
-    let signs = [-2.0f32, -0.5, 0.5, 2.0];
     let mut problems = Vec::new();
-    let mut compared = 0usize;
+    let mut stats = DerivativeStats::default();
     for probe in probes {
-        // (centre, step) pairs: the coarse grid with a relative step of 1e-3;
-        // the dense ratios with a step that reaches at most halfway to the
-        // nearest branch point (but at least 1e-5, below which f32 rounding
-        // swamps the difference; a step across a flagged kink is skipped).
-        let mut centres: Vec<(f64, f64)> = coarse.iter().map(|&c| (c, 1e-3 * c)).collect();
-        centres.extend(probe.dense.iter().map(|&c| {
-            let c = f64::from(c);
-            let h = (probe.distance(c) / 2.0).min(1e-3 * c).max(1e-5);
-            (c, h)
-        }));
-        centres.retain(|&(c, h)| c - h > 0.0);
-        let mut r = Vec::new();
-        let mut a = Vec::new();
-        for &adv in &signs {
-            for &(c, h) in &centres {
-                r.extend([(c - h) as f32, c as f32, (c + h) as f32]);
-                a.extend([adv; 3]);
+        let points = derivative_points(probe);
+        // Per point and advantage: r, then c - h and c + h for each step.
+        let (mut r, mut a, mut offsets) = (Vec::new(), Vec::new(), Vec::new());
+        for &adv in &DERIVATIVE_ADVANTAGES {
+            for point in &points {
+                offsets.push(r.len());
+                r.push(point.r);
+                for &h in &point.steps {
+                    let c = f64::from(point.r);
+                    r.extend([(c - h) as f32, (c + h) as f32]);
+                }
+                a.resize(r.len(), adv);
             }
         }
         let batch = match eval(objective, &r, &a, &probe.set) {
@@ -323,33 +504,76 @@ fn check_derivative(objective: &Objective, probes: &[Probe]) -> CheckOutcome {
                 continue;
             }
         };
-        for i in (0..r.len()).step_by(3) {
-            // A kink lies where the branch changes: stay away from those.
-            if batch.active[i] != batch.active[i + 1] || batch.active[i + 1] != batch.active[i + 2]
-            {
+        for (k, &at) in offsets.iter().enumerate() {
+            let point = &points[k % points.len()];
+            let c = f64::from(r[at]);
+            // The steps usable here: from the smallest up, as long as both
+            // ends keep the centre's active flag (a kink lies where the
+            // branch changes: stay away from those) and are exactly central.
+            let flag = batch.active[at];
+            let mut usable = 0;
+            for (j, &h) in point.steps.iter().enumerate().rev() {
+                let (m, p) = (at + 1 + 2 * j, at + 2 + 2 * j);
+                let central = f64::from(r[p]) - c == h && c - f64::from(r[m]) == h;
+                if !central || batch.active[m] != flag || batch.active[p] != flag {
+                    break;
+                }
+                usable += 1;
+            }
+            if usable < MIN_STEPS {
+                stats.skipped += 1;
                 continue;
             }
-            let (lm, lp) = (f64::from(batch.loss[i]), f64::from(batch.loss[i + 2]));
-            let width = f64::from(r[i + 2]) - f64::from(r[i]);
-            let fd = (lp - lm) / width;
-            let d = f64::from(batch.dloss[i + 1]);
-            let rounding = 4.0 * f64::from(f32::EPSILON) * lm.abs().max(lp.abs()) / width;
-            compared += 1;
-            if (fd - d).abs() > 2e-3 * (1.0 + d.abs()) + rounding {
+            let first = point.steps.len() - usable;
+            let diffs: Vec<(f64, f64)> = (first..point.steps.len())
+                .map(|j| {
+                    let (lm, lp) = (
+                        f64::from(batch.loss[at + 1 + 2 * j]),
+                        f64::from(batch.loss[at + 2 + 2 * j]),
+                    );
+                    let h = point.steps[j];
+                    let noise = f32_spacing(lm.abs().max(lp.abs()));
+                    ((lp - lm) / (2.0 * h), noise / h)
+                })
+                .collect();
+            let Some(estimate) = richardson(&diffs, &point.steps[first..]) else {
+                stats.unresolved += 1;
+                continue;
+            };
+            let d = f64::from(batch.dloss[at]);
+            let tolerance = estimate.tolerance(d);
+            stats.compared += 1;
+            if tolerance > LOOSE * (d.abs() + 1e-3) {
+                stats.loose += 1;
+            } else {
+                stats.relative_tolerances.push(tolerance / (d.abs() + 1e-3));
+            }
+            if (estimate.value - d).abs() > tolerance {
                 problems.push(format!(
-                    "with {}: at r = {}, A = {}: dL/dr = {d} but central difference gives {fd}",
+                    "with {}: at r = {}, A = {}: dL/dr = {d} but the extrapolated central difference gives {} +- {:.3e} (truncation {:.1e}, rounding {:.1e}, steps down to {:.2e})",
                     show(objective, &probe.set),
-                    r[i + 1],
-                    a[i + 1]
+                    r[at],
+                    a[at],
+                    estimate.value,
+                    tolerance,
+                    estimate.truncation,
+                    estimate.rounding,
+                    estimate.step,
                 ));
             }
         }
     }
+    let median = {
+        let t = &mut stats.relative_tolerances;
+        t.sort_by(f64::total_cmp);
+        t.get(t.len() / 2).copied().unwrap_or(f64::NAN)
+    };
     CheckOutcome::new(
         "derivative",
         problems,
         format!(
-            "dL/dr matches central differences at {compared} points (packed around r = 1 and each clip border) away from branch changes"
+            "dL/dr matches Richardson-extrapolated central differences (steps halving from r/16 down to the f32 spacing; tolerance {SAFETY} x the estimate's own truncation and rounding error) at {} points (r in [0.01, 100], packed around r = 1 and each clip border; A in {DERIVATIVE_ADVANTAGES:?}); median tolerance {median:.1e} x (|dL/dr| + 1e-3); {} points where f32 resolves dL/dr only to over {LOOSE} x that; {} points skipped next to a branch change and {} where no step sweep converged in f32",
+            stats.compared, stats.loose, stats.skipped, stats.unresolved
         ),
     )
 }

@@ -16,6 +16,10 @@ pub enum ObjectiveCmd {
     Check {
         /// The plugin library, e.g. plugins/libalr.so.
         path: PathBuf,
+        /// List every problem of a failed check (by default the first
+        /// few, with the count).
+        #[arg(long, short)]
+        verbose: bool,
     },
     /// Reads CSV rows `r,A` on stdin, writes `r,A,L,dLdr,active` on stdout.
     Eval {
@@ -42,22 +46,36 @@ pub enum ObjectiveCmd {
 
 pub fn run(cmd: ObjectiveCmd) -> anyhow::Result<ExitCode> {
     match cmd {
-        ObjectiveCmd::Check { path } => run_check(&Objective::load(&path)?),
+        ObjectiveCmd::Check { path, verbose } => run_check(&Objective::load(&path)?, verbose),
         ObjectiveCmd::Eval { path, params } => run_eval(&Objective::load(&path)?, &params),
         ObjectiveCmd::Plot { paths, params, out } => run_plot(&paths, &params, out),
     }
 }
 
-fn run_check(objective: &Objective) -> anyhow::Result<ExitCode> {
+/// How many problems of a failed check are listed without `--verbose`.
+pub const SHOWN_PROBLEMS: usize = 5;
+
+fn run_check(objective: &Objective, verbose: bool) -> anyhow::Result<ExitCode> {
     println!("{}\n", check::describe(objective));
+    println!("{}\n", check::probed_sets_text(objective));
     let outcomes = check::run_checks(objective);
     for outcome in &outcomes {
-        println!(
-            "{} {:<15} {}",
-            if outcome.passed { "PASS" } else { "FAIL" },
-            outcome.name,
-            outcome.detail
-        );
+        if outcome.passed {
+            println!("PASS {:<15} {}", outcome.name, outcome.detail);
+            continue;
+        }
+        let n = outcome.problems.len();
+        let shown = if verbose { n } else { n.min(SHOWN_PROBLEMS) };
+        println!("FAIL {:<15} {n} problem(s):", outcome.name);
+        for problem in &outcome.problems[..shown] {
+            println!("       {problem}");
+        }
+        if shown < n {
+            println!(
+                "       ... and {} more (--verbose lists all {n})",
+                n - shown
+            );
+        }
     }
     let failed = outcomes.iter().filter(|o| !o.passed).count();
     if failed == 0 {

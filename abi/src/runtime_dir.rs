@@ -3,8 +3,11 @@
 //! One folder per user, mode 0700, so users never share (or block) each
 //! other's files: the first of
 //! 1. `$XDG_RUNTIME_DIR/cliplab`, when that folder is set, ours, and short enough;
-//! 2. `$TMPDIR/cliplab-<uid>` (`/tmp` without TMPDIR), when short enough;
-//! 3. `/tmp/cliplab-<uid>-<hash of TMPDIR>`, the hash cut to fit.
+//! 2. `$TMPDIR/cliplab-<uid>` (`/tmp` without TMPDIR), when short enough
+//!    and not taken (a folder of another user, a file or a link: anybody
+//!    can create that name in a shared temporary folder);
+//! 3. `/tmp/cliplab-<uid>-<hash of TMPDIR>`, the hash cut to fit, or, while
+//!    that name is taken, the same with `.1`, `.2`, ... after the uid.
 //!
 //! "Short enough": iceoryx2 puts each event's Unix socket at
 //! `<folder>/<run tag>/<prefix><u128 id>.event`, and a socket path has at
@@ -52,18 +55,34 @@ pub fn choose(xdg_runtime_dir: Option<&Path>, temp_dir: &Path, uid: u32) -> Path
             return dir;
         }
     }
+    // Absent (ensure() creates it), or already this user's folder.
+    let usable = |dir: &Path| match std::fs::symlink_metadata(dir) {
+        Err(_) => true,
+        Ok(m) => m.is_dir() && m.uid() == uid,
+    };
     let dir = temp_dir.join(format!("cliplab-{uid}"));
-    if fits(&dir) {
+    if fits(&dir) && usable(&dir) {
         return dir;
     }
-    let stem = format!("/tmp/cliplab-{uid}");
     let hash = format!("{:016x}", fnv(temp_dir.as_os_str().as_encoded_bytes()));
-    let room = MAX_DIR_LEN.saturating_sub(stem.len() + 1).min(hash.len());
-    if room == 0 {
-        PathBuf::from(stem)
-    } else {
-        PathBuf::from(format!("{stem}-{}", &hash[..room]))
+    let mut last = PathBuf::new();
+    for attempt in 0..64 {
+        let stem = match attempt {
+            0 => format!("/tmp/cliplab-{uid}"),
+            n => format!("/tmp/cliplab-{uid}.{n}"),
+        };
+        let room = MAX_DIR_LEN.saturating_sub(stem.len() + 1).min(hash.len());
+        last = if room == 0 {
+            PathBuf::from(stem)
+        } else {
+            PathBuf::from(format!("{stem}-{}", &hash[..room]))
+        };
+        if usable(&last) {
+            break;
+        }
     }
+    // 64 names all taken: ensure() says whose the last one is.
+    last
 }
 
 /// This user's runtime folder (not created; see [`ensure`]).
@@ -144,6 +163,35 @@ mod tests {
         // A runtime folder that is not ours is not used.
         let c = choose(Some(Path::new("/")), Path::new("/tmp"), u32::MAX);
         assert_eq!(c, PathBuf::from(format!("/tmp/cliplab-{}", u32::MAX)));
+    }
+
+    /// Somebody else's `cliplab-<uid>` in a shared temporary folder (here a
+    /// file, and as root a folder given to another uid) is stepped around,
+    /// to a private folder that is ours.
+    #[test]
+    fn a_taken_folder_is_stepped_around() {
+        // Short enough that `<tmp>/cliplab-<uid>` fits MAX_DIR_LEN.
+        let tmp = PathBuf::from(format!("/tmp/c{:03}", std::process::id() % 1000));
+        std::fs::create_dir_all(&tmp).unwrap();
+        let uid = 60_000 + std::process::id() % 1000;
+        let taken = tmp.join(format!("cliplab-{uid}"));
+        assert_eq!(choose(None, &tmp, uid), taken, "free: the plain name");
+        std::fs::write(&taken, b"not a folder").unwrap();
+        let first = choose(None, &tmp, uid);
+        assert!(first.starts_with("/tmp") && first != taken, "{first:?}");
+        assert!(fits(&first));
+        if self::uid() == 0 {
+            // The fallback taken too, by a folder of another user.
+            std::fs::create_dir_all(&first).unwrap();
+            std::os::unix::fs::chown(&first, Some(uid + 1), None).unwrap();
+            let second = choose(None, &tmp, uid);
+            assert!(
+                second != first && second != taken && fits(&second),
+                "{second:?}"
+            );
+            std::fs::remove_dir(&first).unwrap();
+        }
+        std::fs::remove_dir_all(&tmp).unwrap();
     }
 
     #[test]

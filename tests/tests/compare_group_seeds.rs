@@ -396,11 +396,14 @@ fn study_killed_then_group_interrupted(round: u32) {
     let trainers = children(run.id());
     assert_eq!(trainers.len(), 1, "one group process: {trainers:?}");
     // The study dies first (a Ctrl-C kills it at once), then the group's
-    // trainer gets its SIGINT.
+    // trainer gets its SIGINT, unless the study's death (whose parent-death
+    // signal is SIGTERM, a trainer's Ctrl-C) has already stopped it: either
+    // way every seed must have saved its last update.
     kill(run.id());
     run.wait().unwrap();
-    // SAFETY: a signal to the trainer this test's study started.
-    assert_eq!(unsafe { libc::kill(trainers[0] as i32, libc::SIGINT) }, 0);
+    // SAFETY: a signal to the trainer this test's study started; it may have
+    // exited already (ESRCH), which is fine.
+    unsafe { libc::kill(trainers[0] as i32, libc::SIGINT) };
     wait_gone(trainers[0]);
     for (id, run) in ids.iter().zip(&runs) {
         let last = last_update(run);

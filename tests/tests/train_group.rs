@@ -379,3 +379,24 @@ fn seeds_resumed_from_different_updates_each_get_their_own_run() {
         );
     }
 }
+
+/// A seed of a group that stopped before its first checkpoint trains from
+/// the start when the group is resumed, to the run a fresh start gives it.
+#[test]
+fn a_seed_without_a_checkpoint_resumes_from_the_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("group");
+    ok(&group(&g, "0..2", &[]));
+    let seed1 = g.join("seed-1");
+    let want = metrics_without_timing(&seed1);
+    std::fs::remove_dir_all(seed1.join("checkpoints")).unwrap();
+    std::fs::remove_file(seed1.join("summary.json")).unwrap();
+    let out = resume_to_eight(&g);
+    ok(&out);
+    assert!(
+        stderr(&out).contains("no checkpoint yet"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(metrics_without_timing(&seed1), want);
+}

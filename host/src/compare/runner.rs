@@ -228,7 +228,11 @@ impl CellRunner for TrainerProcess {
 /// signal fires when the spawning *thread* ends; every trainer is started by
 /// a worker thread that waits for it, so that thread outlives it unless the
 /// whole study dies. A trainer's own worker processes follow it (the pool
-/// sees its host gone).
+/// sees its host gone). The signal is SIGTERM, which a trainer takes as it
+/// takes Ctrl-C: it saves a checkpoint of the updates it has done and exits
+/// (130), so a study killed (or Ctrl-C'd at a terminal, where the study
+/// dies first) loses nothing its trainers had learnt; SIGKILL would cost
+/// every update since their last periodic checkpoint.
 fn dies_with_this_process(command: &mut Command) -> &mut Command {
     #[cfg(target_os = "linux")]
     {
@@ -242,7 +246,7 @@ fn dies_with_this_process(command: &mut Command) -> &mut Command {
             command.pre_exec(move || {
                 if libc::prctl(
                     libc::PR_SET_PDEATHSIG,
-                    libc::SIGKILL as libc::c_ulong,
+                    libc::SIGTERM as libc::c_ulong,
                     0,
                     0,
                     0,

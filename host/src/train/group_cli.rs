@@ -188,7 +188,9 @@ fn prepare_group_resume(args: &TrainArgs, group: &Path) -> anyhow::Result<Option
         runs.push(SeedRun {
             cfg: p.cfg,
             run_dir: p.run_dir,
-            resume: true,
+            // False for a seed that stopped before its first checkpoint:
+            // it trains from the start with its config.toml.
+            resume: p.resume,
             _lock: p._lock,
         });
     }

@@ -508,26 +508,64 @@ impl TrainConfig {
             doc.remove(section);
         }
         collect_leaves(&doc, "", &mut leaves);
-        let mut table = self.to_table()?;
+        let original = self.to_table()?;
+        let mut table = original.clone();
         for key in &leaves {
-            let value = leaf(&doc, key)
-                .cloned()
-                .ok_or_else(|| anyhow!("internal: lost key {key}"))?;
-            let slot = leaf_mut(&mut table, key).ok_or_else(|| self.unknown_key(key))?;
-            // Integers are accepted where a float is expected (`lr = 1` means 1.0).
-            *slot = match (&*slot, value) {
-                (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
-                (_, v) => v,
-            };
+            self.put_leaf(&mut table, &doc, key)?;
         }
-        *self = Self::from_table(table)?;
+        match Self::from_table(table) {
+            Ok(cfg) => {
+                *self = cfg;
+                Ok(())
+            }
+            Err(e) => {
+                // serde's message names neither the key nor the file's line:
+                // the first key that fails on its own is the one to name (a
+                // clash between keys, checked on the whole, stays as it is).
+                for key in &leaves {
+                    let mut alone = original.clone();
+                    self.put_leaf(&mut alone, &doc, key)?;
+                    if let Err(e) = Self::from_table(alone) {
+                        bail!("config key `{key}`: {e:#}");
+                    }
+                }
+                Err(e)
+            }
+        }
+    }
+
+    /// Puts `doc`'s value of `key` into `table`.
+    fn put_leaf(
+        &self,
+        table: &mut toml::Table,
+        doc: &toml::Table,
+        key: &str,
+    ) -> anyhow::Result<()> {
+        let value = leaf(doc, key)
+            .cloned()
+            .ok_or_else(|| anyhow!("internal: lost key {key}"))?;
+        let slot = leaf_mut(table, key).ok_or_else(|| self.unknown_key(key))?;
+        // Integers are accepted where a float is expected (`lr = 1` means 1.0).
+        *slot = match (&*slot, value) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+            (_, v) => v,
+        };
         Ok(())
     }
 
     fn unknown_key(&self, key: &str) -> anyhow::Error {
+        let keys = self.keys();
+        // The closest valid key, if the given one looks like a typo of it.
+        let suggestion = keys
+            .iter()
+            .map(|k| (edit_distance(k, key), k))
+            .min()
+            .filter(|(d, k)| *d <= 3.max(k.len() / 5))
+            .map(|(_, k)| format!(" (did you mean `{k}`?)"))
+            .unwrap_or_default();
         anyhow!(
-            "unknown config key `{key}`; valid keys: {}",
-            self.keys().join(", ")
+            "unknown config key `{key}`{suggestion}; valid keys: {}",
+            keys.join(", ")
         )
     }
 
@@ -535,6 +573,22 @@ impl TrainConfig {
     pub fn to_toml_string(&self) -> anyhow::Result<String> {
         toml::to_string(&self.to_table()?).context("serialising the training config")
     }
+}
+
+/// Levenshtein distance between two keys (ASCII), for "did you mean".
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b = b.as_bytes();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, &ca) in a.as_bytes().iter().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let substitution = diagonal + usize::from(ca != cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitution.min(row[j] + 1).min(row[j + 1] + 1);
+        }
+    }
+    row[b.len()]
 }
 
 fn model_kind_name(kind: ModelKind) -> &'static str {
@@ -647,6 +701,34 @@ pub fn split_assignment(text: &str) -> anyhow::Result<(String, String)> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_bad_value_names_its_key() {
+        let mut cfg = super::TrainConfig::default();
+        let err = cfg
+            .apply_toml("episodes = \"sixty\"")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("config key `episodes`"), "{err}");
+        let err = cfg
+            .apply_toml("[model]\nlearner = \"fast\"")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("config key `model.learner`"), "{err}");
+        assert!(err.contains("fused"), "the valid choices: {err}");
+        cfg.apply_toml("[model]\nlearner = \"burn\"").unwrap();
+        assert_eq!(cfg.model.learner, super::LearnerKind::Burn);
+    }
+
+    #[test]
+    fn a_typo_gets_the_key_it_meant() {
+        let mut cfg = super::TrainConfig::default();
+        let err = cfg.set("env.npistons", "20").unwrap_err().to_string();
+        assert!(err.contains("did you mean `env.n_pistons`?"), "{err}");
+        let err = cfg.set("zzzz.qqqq", "1").unwrap_err().to_string();
+        assert!(!err.contains("did you mean"), "{err}");
+        assert_eq!(super::edit_distance("kitten", "sitting"), 3);
+    }
+
     use super::*;
 
     #[test]

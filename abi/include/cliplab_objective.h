@@ -38,7 +38,17 @@
  *     }
  *
  * Build it with `cc -O2 -shared -fPIC -I abi/include my.c -o libmy.so -lm` and
- * check it with `host objective check ./libmy.so` before training with it.
+ * check it with `host objective check ./libmy.so` before training with it
+ * (`--verbose` lists every problem, not only the first few). The check calls
+ * eval with these parameter sets, which it prints: the defaults; each
+ * parameter at each end of its declared range (an inclusive end as declared,
+ * an exclusive end moved inside by 1e-6 of the range: eps in (0, 1) is
+ * probed at 0.000001 and 0.999999), the others at their defaults; all at
+ * their low ends; all at their high ends. A plugin must be finite and right
+ * over that whole range. dL/dr is compared with Richardson-extrapolated
+ * central differences of L, to within their own error estimate (truncation
+ * plus the f32 rounding of L), so a steep smooth objective passes wherever
+ * its dL/dr is right; points next to a change of active_clip are skipped.
  * plugins/dualclip_c/dualclip.c is a complete plugin written against this
  * header alone.
  *

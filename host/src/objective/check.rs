@@ -1,5 +1,33 @@
 //! `host objective check`: the conformance checks a plugin author runs before
-//! training. Each check reports pass or fail with the first problem found.
+//! training. Each check reports pass or fail with every problem found (the
+//! CLI lists the first few and the count, all of them with `--verbose`).
+//!
+//! Probed parameter sets (printed by the CLI before the checks): the
+//! defaults; each parameter at each end of its declared range with the
+//! others at their defaults; all parameters at their low ends; all at their
+//! high ends (duplicates dropped). An inclusive end is probed as declared; an
+//! exclusive end is moved inside by 1e-6 of the range (`ParamSpec::extremes`),
+//! so `eps` in (0, 1) is probed at 1e-6, its default and 0.999999.
+//!
+//! The derivative check, per probed set, advantage A in {-2, -0.5, 0.5, 2}
+//! and point r (a log grid over [0.01, 100], a linear one over [0.5, 2], and
+//! ratios packed around r = 1, each clip border and each change of the
+//! active flag): central differences D(h) = (L(r + h) - L(r - h)) / 2h at
+//! power-of-two steps h halving from r / 16 (near a branch point, from half
+//! the distance to it, at least 1e-5) down to the f32 spacing at r, so both
+//! ends are exact f32s. Ridders' tableau of Richardson extrapolations of
+//! those differences gives an estimate of dL/dr with its own error estimate;
+//! the rounding of each f32 L (one f32 spacing) is carried through it as a
+//! bound. Entries built on steps too large for the h^2 expansion (the
+//! function's own scale, e.g. e for a soft clip tanh((r - 1) / e)) disagree
+//! with the smaller steps and are dropped; of the rest, the one with the
+//! smallest error plus rounding is kept, and the plugin's dL/dr must lie
+//! within 2 x (error + rounding) + 8 f32 epsilons of |dL/dr| of it. So a
+//! steep objective is judged as precisely as f32 lets its L be resolved and
+//! no more: where that is loose the point is counted as such in the report.
+//! Steps whose ends do not share the centre's active flag (a kink lies where
+//! the branch changes) are not used; a point with fewer than 3 usable steps
+//! is skipped, as are kinks and declared non-smooth points.
 
 use std::sync::Barrier;
 
@@ -333,7 +361,7 @@ const LOOSE: f64 = 0.1;
 fn sweep_steps(c: f32, h_max: f64) -> Vec<f64> {
     let spacing = f64::from(c.next_up() - c);
     let top = h_max.min(MAX_RELATIVE_STEP * f64::from(c));
-    if !(top >= spacing) {
+    if top.is_nan() || top < spacing {
         return Vec::new();
     }
     let mut h = 2f64.powi(top.log2().floor() as i32);

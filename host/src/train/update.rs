@@ -119,26 +119,7 @@ pub fn minibatch_loss(
 
     // The objective runs on the host, outside the graph: one call per minibatch.
     let mut r_host = host_vec(ratio.clone().detach(), "ratios")?;
-    fault_injection::poison("ratio", &mut r_host[0]);
-    if let Some(i) = r_host.iter().position(|r| !r.is_finite()) {
-        return Err(StepError::non_finite(format!(
-            "ratio (sample {i} of the minibatch: {})",
-            r_host[i]
-        )));
-    }
-    let mut out = ObjectiveOut::new(n);
-    let t_objective = std::time::Instant::now();
-    objective
-        .eval(&r_host, &mb.adv, &mut out.l, &mut out.g, &mut out.active)
-        .map_err(|e| e.context(|| format!("objective `{}`", objective.name())))?;
-    let objective_s = t_objective.elapsed().as_secs_f64();
-    fault_injection::poison("objective", &mut out.l[0]);
-    if let Some(i) = out.l.iter().chain(&out.g).position(|x| !x.is_finite()) {
-        return Err(StepError::non_finite(format!(
-            "objective output (sample {})",
-            i % n
-        )));
-    }
+    let (out, objective_s) = checked_objective(objective, &mut r_host, &mb.adv)?;
     let g = Tensor::<1>::from_data(TensorData::new(out.g.clone(), [n]), dev).detach();
     let policy_term = (g * ratio).mean().neg();
     let value_loss = value_loss(values, mb, cfg.value_clip, dev);
@@ -156,6 +137,39 @@ pub fn minibatch_loss(
         }
     }
     Ok((loss, stats))
+}
+
+/// The objective's call on a minibatch's ratios and advantages, between the
+/// non-finite checks of its input ("ratio") and of its output ("objective
+/// output"), each naming the first bad sample; both learners call it.
+/// Returns the outputs and the seconds the call took.
+pub(crate) fn checked_objective(
+    objective: &dyn ClipObjective,
+    ratio: &mut [f32],
+    adv: &[f32],
+) -> Result<(ObjectiveOut, f64), StepError> {
+    let n = ratio.len();
+    fault_injection::poison("ratio", &mut ratio[0]);
+    if let Some(i) = ratio.iter().position(|r| !r.is_finite()) {
+        return Err(StepError::non_finite(format!(
+            "ratio (sample {i} of the minibatch: {})",
+            ratio[i]
+        )));
+    }
+    let mut out = ObjectiveOut::new(n);
+    let t_objective = std::time::Instant::now();
+    objective
+        .eval(ratio, adv, &mut out.l, &mut out.g, &mut out.active)
+        .map_err(|e| e.context(|| format!("objective `{}`", objective.name())))?;
+    let objective_s = t_objective.elapsed().as_secs_f64();
+    fault_injection::poison("objective", &mut out.l[0]);
+    if let Some(i) = out.l.iter().chain(&out.g).position(|x| !x.is_finite()) {
+        return Err(StepError::non_finite(format!(
+            "objective output (sample {})",
+            i % n
+        )));
+    }
+    Ok((out, objective_s))
 }
 
 /// What the objective wrote for a minibatch.

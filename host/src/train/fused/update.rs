@@ -28,8 +28,8 @@ use crate::train::fault_injection;
 use crate::train::model::ActorCritic;
 use crate::train::objective::ClipObjective;
 use crate::train::update::{
-    Batch, Minibatch, MinibatchStats, ObjectiveOut, UpdateArgs, UpdateStats, UpdateTiming,
-    accumulate, gather, minibatch_stats,
+    Batch, Minibatch, MinibatchStats, UpdateArgs, UpdateStats, UpdateTiming, accumulate,
+    checked_objective, gather, minibatch_stats,
 };
 
 /// A network and its optimiser state, flat, for a whole update.
@@ -117,26 +117,7 @@ impl FusedLearner {
         }
 
         // The objective, on the host, once per minibatch.
-        fault_injection::poison("ratio", &mut ratio[0]);
-        if let Some(i) = ratio.iter().position(|r| !r.is_finite()) {
-            return Err(StepError::non_finite(format!(
-                "ratio (sample {i} of the minibatch: {})",
-                ratio[i]
-            )));
-        }
-        let mut out = ObjectiveOut::new(n);
-        let t_objective = std::time::Instant::now();
-        objective
-            .eval(&ratio, &mb.adv, &mut out.l, &mut out.g, &mut out.active)
-            .map_err(|e| e.context(|| format!("objective `{}`", objective.name())))?;
-        let objective_s = t_objective.elapsed().as_secs_f64();
-        fault_injection::poison("objective", &mut out.l[0]);
-        if let Some(i) = out.l.iter().chain(&out.g).position(|x| !x.is_finite()) {
-            return Err(StepError::non_finite(format!(
-                "objective output (sample {})",
-                i % n
-            )));
-        }
+        let (out, objective_s) = checked_objective(objective, &mut ratio, &mb.adv)?;
 
         // Loss terms and their gradients w.r.t. logits and values.
         let nf = n as f32;

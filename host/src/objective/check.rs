@@ -872,3 +872,60 @@ fn check_invalid_params(objective: &Objective) -> CheckOutcome {
         ),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Central differences of `f` at `c` over `steps`, with L rounded to f32
+    /// as a plugin returns it, and their rounding bounds.
+    fn diffs(f: impl Fn(f64) -> f64, c: f32, steps: &[f64]) -> Vec<(f64, f64)> {
+        let c = f64::from(c);
+        steps
+            .iter()
+            .map(|&h| {
+                let (lm, lp) = (f(c - h) as f32, f(c + h) as f32);
+                let (lm, lp) = (f64::from(lm), f64::from(lp));
+                let noise = f32_spacing(lm.abs().max(lp.abs()));
+                ((lp - lm) / (2.0 * h), noise / h)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_smooth_function_is_extrapolated_to_within_its_error_estimate() {
+        let steps = sweep_steps(1.5, f64::INFINITY);
+        let e = richardson(&diffs(f64::sin, 1.5, &steps), &steps).unwrap();
+        let truth = 1.5f64.cos();
+        assert!((e.value - truth).abs() <= e.tolerance(truth), "{e:?}");
+        assert!(e.tolerance(truth) < 1e-4, "{e:?}");
+    }
+
+    /// The soft clip at eps = 1e-6: steps far above eps see L as a
+    /// step of height 2 eps, whose differences agree on a slope near 0; the
+    /// extrapolation must not keep them (dL/dr = 1 at r = 1).
+    #[test]
+    fn steps_far_above_the_functions_scale_are_not_trusted() {
+        let eps = 1e-6;
+        let f = |r: f64| 1.0 + eps * ((r - 1.0) / eps).tanh();
+        let steps = sweep_steps(1.0, f64::INFINITY);
+        let e = richardson(&diffs(f, 1.0, &steps), &steps).unwrap();
+        assert!((e.value - 1.0).abs() <= e.tolerance(1.0), "{e:?}");
+        // And a derivative of the wrong sign is still told apart.
+        assert!((e.value + 1.0).abs() > e.tolerance(-1.0), "{e:?}");
+    }
+
+    #[test]
+    fn every_step_is_a_power_of_two_with_exact_f32_ends() {
+        for c in [0.01f32, 0.7, 1.0, 1.9999, 37.0] {
+            let steps = sweep_steps(c, f64::INFINITY);
+            assert!(steps.len() >= MIN_STEPS, "{c}");
+            for h in steps {
+                assert_eq!(h.log2().fract(), 0.0);
+                let c = f64::from(c);
+                assert!(h <= c / 16.0);
+                assert_eq!(f64::from((c - h) as f32), c - h, "{c} - {h}");
+            }
+        }
+    }
+}

@@ -87,6 +87,12 @@ impl TraceFile {
                 .start_state()
                 .check(file.n_pistons)
                 .map_err(|err| invalid(format!("episode {e}: init: {err}")))?;
+            if episode.actions.is_empty() {
+                // Zero steps replay nothing, and every error would read 0.
+                return Err(invalid(format!(
+                    "episode {e}: `actions` is empty: an episode needs at least one step to replay"
+                )));
+            }
             for (t, joint) in episode.actions.iter().enumerate() {
                 if joint.len() != file.n_pistons {
                     return Err(invalid(format!(

@@ -88,6 +88,14 @@ fn json_output_has_one_entry_per_episode() {
 }
 
 #[test]
+fn an_episode_without_actions_is_refused() {
+    let path = write_case("empty-actions.json", |v| {
+        v["episodes"][1]["actions"] = serde_json::json!([]);
+    });
+    assert_refused(&path, &["episode 1", "`actions` is empty"]);
+}
+
+#[test]
 fn small_valid_file_replays() {
     let path = write_case("ok.json", |_| {});
     let (ok, stdout, stderr) = run(&path, true);

@@ -135,6 +135,24 @@ pub(crate) struct Samples {
 }
 
 impl Samples {
+    /// Row i of the observations appended to `out` (a [`Batch`]'s source).
+    pub(crate) fn obs_rows(&self) -> impl Fn(usize, &mut Vec<f32>) + '_ {
+        move |i, out| out.extend_from_slice(&self.obs[i * self.obs_len..(i + 1) * self.obs_len])
+    }
+
+    /// The samples as one update's batch, `obs` from [`Samples::obs_rows`].
+    pub(crate) fn as_batch<'a>(&'a self, obs: &'a dyn Fn(usize, &mut Vec<f32>)) -> Batch<'a> {
+        Batch {
+            obs,
+            obs_len: self.obs_len,
+            actions: &self.actions,
+            logp: &self.logp,
+            adv: &self.adv,
+            values: &self.values,
+            targets: &self.targets,
+        }
+    }
+
     pub(crate) fn new(obs_len: usize, n: usize, rng: &mut Pcg64) -> Self {
         let mut uniform = |lo: f32, hi: f32, k: usize| -> Vec<f32> {
             (0..k).map(|_| rng.random_range(lo..hi)).collect()
@@ -208,18 +226,8 @@ impl Subject {
     /// One `update` pass of one epoch over exactly one minibatch: one
     /// gradient step, as the trainer takes it.
     fn train_step(&mut self, w: &Workload, s: &Samples, rng: &mut Pcg64) -> anyhow::Result<f64> {
-        let obs = |i: usize, out: &mut Vec<f32>| {
-            out.extend_from_slice(&s.obs[i * s.obs_len..(i + 1) * s.obs_len])
-        };
-        let batch = Batch {
-            obs: &obs,
-            obs_len: s.obs_len,
-            actions: &s.actions,
-            logp: &s.logp,
-            adv: &s.adv,
-            values: &s.values,
-            targets: &s.targets,
-        };
+        let obs = s.obs_rows();
+        let batch = s.as_batch(&obs);
         let mut ppo = w.config.ppo.clone();
         ppo.epochs = 1;
         ppo.minibatch_size = w.batch;

@@ -124,28 +124,12 @@ impl Variant {
             dev: &dev,
             index: 1,
         };
-        let obs_fns: Vec<_> = self
-            .samples
-            .iter()
-            .map(|s| {
-                move |i: usize, out: &mut Vec<f32>| {
-                    out.extend_from_slice(&s.obs[i * s.obs_len..(i + 1) * s.obs_len])
-                }
-            })
-            .collect();
+        let obs_fns: Vec<_> = self.samples.iter().map(Samples::obs_rows).collect();
         let batches: Vec<Batch> = self
             .samples
             .iter()
             .zip(&obs_fns)
-            .map(|(s, obs)| Batch {
-                obs,
-                obs_len: s.obs_len,
-                actions: &s.actions,
-                logp: &s.logp,
-                adv: &s.adv,
-                values: &s.values,
-                targets: &s.targets,
-            })
+            .map(|(s, obs)| s.as_batch(obs))
             .collect();
         let mut timing = UpdateTiming::default();
         let step_error = |e| anyhow::anyhow!("{e}");

@@ -41,6 +41,27 @@ pub struct Minibatch {
 }
 
 impl Minibatch {
+    /// Row i of the observations appended to `out`: the minibatch as the
+    /// observation source of a [`Batch`] (tests).
+    #[cfg(test)]
+    pub(crate) fn obs_rows(&self) -> impl Fn(usize, &mut Vec<f32>) + '_ {
+        move |i, out| out.extend_from_slice(&self.obs[i * self.obs_len..(i + 1) * self.obs_len])
+    }
+
+    /// The minibatch as a whole update's batch, `obs` from [`Minibatch::obs_rows`] (tests).
+    #[cfg(test)]
+    pub(crate) fn as_batch<'a>(&'a self, obs: &'a dyn Fn(usize, &mut Vec<f32>)) -> Batch<'a> {
+        Batch {
+            obs,
+            obs_len: self.obs_len,
+            actions: &self.actions,
+            logp: &self.old_logp,
+            adv: &self.adv,
+            values: &self.old_values,
+            targets: &self.targets,
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.actions.len()
     }
@@ -678,17 +699,8 @@ pub(crate) mod tests {
         let cfg = TrainConfig::default().ppo;
         let mut optim = burn::optim::AdamConfig::new().init();
         let n = mb.len();
-        let obs_fn =
-            |i: usize, out: &mut Vec<f32>| out.extend_from_slice(&mb.obs[i * 15..(i + 1) * 15]);
-        let batch = Batch {
-            obs: &obs_fn,
-            obs_len: 15,
-            actions: &mb.actions,
-            logp: &mb.old_logp,
-            adv: &mb.adv,
-            values: &mb.old_values,
-            targets: &mb.targets,
-        };
+        let obs = mb.obs_rows();
+        let batch = mb.as_batch(&obs);
         let cfg = PpoConfig {
             minibatch_size: n,
             ..cfg

@@ -20,7 +20,7 @@ use crate::train::objective::InlinePpoClip;
 use crate::train::rollout::{ObsRows, infer};
 use crate::train::setup::fresh_optim;
 use crate::train::update::tests::{NanObjective, setup};
-use crate::train::update::{Batch, Minibatch, UpdateArgs, collect_grads, minibatch_loss, update};
+use crate::train::update::{Minibatch, UpdateArgs, collect_grads, minibatch_loss, update};
 
 /// Every parameter of `model`, flat, in visiting order.
 fn flat(model: &ActorCritic) -> Vec<f32> {
@@ -108,12 +108,6 @@ fn loss_and_every_gradient_match_burn() {
     }
 }
 
-fn batch_of(mb: &Minibatch) -> impl Fn(usize, &mut Vec<f32>) + '_ {
-    move |i: usize, out: &mut Vec<f32>| {
-        out.extend_from_slice(&mb.obs[i * mb.obs_len..(i + 1) * mb.obs_len])
-    }
-}
-
 /// An update of 3 epochs of minibatches of 32 on both learners, from the
 /// same network, optimiser state and shuffling stream.
 fn both_updates(
@@ -128,16 +122,8 @@ fn both_updates(
         epochs: 3,
         ..full_cfg()
     };
-    let obs = batch_of(mb);
-    let batch = Batch {
-        obs: &obs,
-        obs_len: mb.obs_len,
-        actions: &mb.actions,
-        logp: &mb.old_logp,
-        adv: &mb.adv,
-        values: &mb.old_values,
-        targets: &mb.targets,
-    };
+    let obs = mb.obs_rows();
+    let batch = mb.as_batch(&obs);
     let objective = InlinePpoClip { eps: 0.2 };
     let args = UpdateArgs {
         objective: &objective,
@@ -259,16 +245,8 @@ fn non_finite_objective_output_names_where_and_the_update() {
         minibatch_size: 32,
         ..TrainConfig::default().ppo
     };
-    let obs = batch_of(&mb);
-    let batch = Batch {
-        obs: &obs,
-        obs_len: mb.obs_len,
-        actions: &mb.actions,
-        logp: &mb.old_logp,
-        adv: &mb.adv,
-        values: &mb.old_values,
-        targets: &mb.targets,
-    };
+    let obs = mb.obs_rows();
+    let batch = mb.as_batch(&obs);
     let args = UpdateArgs {
         objective: &NanObjective,
         cfg: &cfg,

@@ -366,17 +366,31 @@ pub struct UpdateArgs<'a> {
     pub index: u64,
 }
 
-/// Runs `cfg.epochs` passes of shuffled minibatches. Returns the new model and
-/// the statistics; on a non-finite number returns [`StepError::NonFinite`]
-/// (the caller still holds the pre-update model and optimiser to save).
-pub fn update(
-    mut model: ActorCritic,
-    optim: &mut ModuleOptimizer,
+/// One learner's gradient step on a minibatch, in the order an update
+/// takes it; [`run_epochs`] drives either learner (burn's below, the fused
+/// one in `super::fused`) through the same epochs, checks and statistics.
+pub(crate) trait GradientStep {
+    /// The minibatch's loss and statistics (the forward pass and the
+    /// objective's call).
+    fn loss(&mut self, mb: &Minibatch) -> Result<(f64, MinibatchStats), StepError>;
+    /// The global L2 norm of the loss's gradient (burn takes its backward
+    /// pass here).
+    fn grad_norm(&mut self) -> Result<f64, StepError>;
+    /// Scales the gradient by `factor` (global-norm clipping).
+    fn scale_grads(&mut self, factor: f64);
+    /// The optimiser's step along the gradient.
+    fn apply(&mut self, lr: f64) -> Result<(), StepError>;
+}
+
+/// `cfg.epochs` passes of shuffled minibatches, each one gradient step of
+/// `learner` between the non-finite checks of its loss and its gradient.
+pub(crate) fn run_epochs(
+    learner: &mut dyn GradientStep,
     batch: &Batch,
     args: &UpdateArgs,
     rng: &mut Pcg64,
     timing: &mut UpdateTiming,
-) -> Result<(ActorCritic, UpdateStats), StepError> {
+) -> Result<UpdateStats, StepError> {
     fault_injection::enter_update(args.index);
     let cfg = args.cfg;
     let n = batch.actions.len();
@@ -388,30 +402,28 @@ pub fn update(
     };
     let mut grad_norm_sum = 0.0;
     let mut minibatches = 0usize;
+    let in_update = |e: StepError| e.in_update(args.index);
     for _epoch in 0..cfg.epochs {
         order.shuffle(rng);
         for idx in order.chunks(cfg.minibatch_size) {
             let t0 = std::time::Instant::now();
             let mb = gather(batch, idx, cfg.normalize_advantages);
-            let (loss, stats) = minibatch_loss(&model, &mb, args.objective, cfg, args.dev)
-                .map_err(|e| e.in_update(args.index))?;
+            let (mut loss, stats) = learner.loss(&mb).map_err(in_update)?;
             let t1 = std::time::Instant::now();
-            let mut loss_value = f64::from(loss.clone().detach().into_scalar::<f32>());
-            fault_injection::poison("loss", &mut loss_value);
-            if !loss_value.is_finite() {
-                return Err(StepError::non_finite("loss").in_update(args.index));
+            fault_injection::poison("loss", &mut loss);
+            if !loss.is_finite() {
+                return Err(in_update(StepError::non_finite("loss")));
             }
-            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
-            let mut norm = global_grad_norm(&model, &grads);
+            let mut norm = learner.grad_norm().map_err(in_update)?;
             fault_injection::poison("gradient", &mut norm);
             if !norm.is_finite() {
-                return Err(StepError::non_finite("gradient").in_update(args.index));
+                return Err(in_update(StepError::non_finite("gradient")));
             }
             if cfg.max_grad_norm > 0.0 && norm > cfg.max_grad_norm {
-                scale_grads(&model, &mut grads, cfg.max_grad_norm / (norm + 1e-6));
+                learner.scale_grads(cfg.max_grad_norm / (norm + 1e-6));
             }
             let t2 = std::time::Instant::now();
-            model = optim.step(cfg.lr, model, grads);
+            learner.apply(cfg.lr).map_err(in_update)?;
             let t3 = std::time::Instant::now();
             timing.forward_s += (t1 - t0).as_secs_f64() - stats.objective_s;
             timing.objective_s += stats.objective_s;
@@ -422,10 +434,86 @@ pub fn update(
             minibatches += 1;
         }
     }
-    Ok((
-        model,
-        UpdateStats::from_sums(&acc, grad_norm_sum, minibatches),
-    ))
+    Ok(UpdateStats::from_sums(&acc, grad_norm_sum, minibatches))
+}
+
+/// burn's learner: autodiff on the training device, burn's Adam.
+struct BurnStep<'a> {
+    model: Option<ActorCritic>,
+    optim: &'a mut ModuleOptimizer,
+    args: &'a UpdateArgs<'a>,
+    loss: Option<Tensor<1>>,
+    grads: Option<GradientsParams>,
+}
+
+impl BurnStep<'_> {
+    fn model(&self) -> Result<&ActorCritic, StepError> {
+        self.model
+            .as_ref()
+            .ok_or_else(|| StepError::Failed(anyhow!("internal: the model was lost")))
+    }
+}
+
+impl GradientStep for BurnStep<'_> {
+    fn loss(&mut self, mb: &Minibatch) -> Result<(f64, MinibatchStats), StepError> {
+        let a = self.args;
+        let (loss, stats) = minibatch_loss(self.model()?, mb, a.objective, a.cfg, a.dev)?;
+        let value = f64::from(loss.clone().detach().into_scalar::<f32>());
+        self.loss = Some(loss);
+        Ok((value, stats))
+    }
+
+    fn grad_norm(&mut self) -> Result<f64, StepError> {
+        let loss = self
+            .loss
+            .take()
+            .ok_or_else(|| StepError::Failed(anyhow!("internal: no loss to differentiate")))?;
+        let model = self.model()?;
+        let grads = GradientsParams::from_grads(loss.backward(), model);
+        let norm = global_grad_norm(model, &grads);
+        self.grads = Some(grads);
+        Ok(norm)
+    }
+
+    fn scale_grads(&mut self, factor: f64) {
+        if let (Some(model), Some(grads)) = (&self.model, &mut self.grads) {
+            scale_grads(model, grads, factor);
+        }
+    }
+
+    fn apply(&mut self, lr: f64) -> Result<(), StepError> {
+        let lost = || StepError::Failed(anyhow!("internal: the model or its gradient was lost"));
+        let model = self.model.take().ok_or_else(lost)?;
+        let grads = self.grads.take().ok_or_else(lost)?;
+        self.model = Some(self.optim.step(lr, model, grads));
+        Ok(())
+    }
+}
+
+/// Runs `cfg.epochs` passes of shuffled minibatches. Returns the new model and
+/// the statistics; on a non-finite number returns [`StepError::NonFinite`]
+/// (the caller still holds the pre-update model and optimiser to save).
+pub fn update(
+    model: ActorCritic,
+    optim: &mut ModuleOptimizer,
+    batch: &Batch,
+    args: &UpdateArgs,
+    rng: &mut Pcg64,
+    timing: &mut UpdateTiming,
+) -> Result<(ActorCritic, UpdateStats), StepError> {
+    let mut learner = BurnStep {
+        model: Some(model),
+        optim,
+        args,
+        loss: None,
+        grads: None,
+    };
+    let stats = run_epochs(&mut learner, batch, args, rng, timing)?;
+    let model = learner
+        .model
+        .take()
+        .ok_or_else(|| StepError::Failed(anyhow!("internal: the model was lost in the update")))?;
+    Ok((model, stats))
 }
 
 pub(crate) fn accumulate(acc: &mut MinibatchStats, s: &MinibatchStats) {

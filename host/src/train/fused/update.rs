@@ -16,7 +16,6 @@
 //! ```
 
 use burn::optim::ModuleOptimizer;
-use rand::seq::SliceRandom;
 use rand_pcg::Pcg64;
 
 use super::adam::FlatAdam;
@@ -28,8 +27,8 @@ use crate::train::fault_injection;
 use crate::train::model::ActorCritic;
 use crate::train::objective::ClipObjective;
 use crate::train::update::{
-    Batch, Minibatch, MinibatchStats, UpdateArgs, UpdateStats, UpdateTiming, accumulate,
-    checked_objective, gather, minibatch_stats,
+    Batch, GradientStep, Minibatch, MinibatchStats, UpdateArgs, UpdateStats, UpdateTiming,
+    checked_objective, minibatch_stats, run_epochs,
 };
 
 /// A network and its optimiser state, flat, for a whole update.
@@ -208,54 +207,40 @@ impl FusedLearner {
         rng: &mut Pcg64,
         timing: &mut UpdateTiming,
     ) -> Result<UpdateStats, StepError> {
-        fault_injection::enter_update(args.index);
-        let cfg = args.cfg;
-        let n = batch.actions.len();
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut acc = MinibatchStats {
-            ratio_min: f64::INFINITY,
-            ratio_max: f64::NEG_INFINITY,
-            ..Default::default()
+        let mut step = FusedStep {
+            learner: self,
+            args,
         };
-        let mut grad_norm_sum = 0.0;
-        let mut minibatches = 0usize;
-        for _epoch in 0..cfg.epochs {
-            order.shuffle(rng);
-            for idx in order.chunks(cfg.minibatch_size) {
-                let t0 = std::time::Instant::now();
-                let mb = gather(batch, idx, cfg.normalize_advantages);
-                let (mut loss, stats) = self
-                    .loss_and_grads(&mb, args.objective, cfg)
-                    .map_err(|e| e.in_update(args.index))?;
-                let t1 = std::time::Instant::now();
-                fault_injection::poison("loss", &mut loss);
-                if !loss.is_finite() {
-                    return Err(StepError::non_finite("loss").in_update(args.index));
-                }
-                let mut norm = self.grad_norm();
-                fault_injection::poison("gradient", &mut norm);
-                if !norm.is_finite() {
-                    return Err(StepError::non_finite("gradient").in_update(args.index));
-                }
-                if cfg.max_grad_norm > 0.0 && norm > cfg.max_grad_norm {
-                    let factor = (cfg.max_grad_norm / (norm + 1e-6)) as f32;
-                    scale(&mut self.grads, factor);
-                }
-                let t2 = std::time::Instant::now();
-                self.adam.step(&mut self.net.params, &self.grads, cfg.lr);
-                let t3 = std::time::Instant::now();
-                // The forward pass and the backward pass run in one call
-                // here; the split is the burn learner's (forward, backward).
-                timing.forward_s += (t1 - t0).as_secs_f64() - stats.objective_s;
-                timing.objective_s += stats.objective_s;
-                timing.backward_s += (t2 - t1).as_secs_f64();
-                timing.optimizer_s += (t3 - t2).as_secs_f64();
-                accumulate(&mut acc, &stats);
-                grad_norm_sum += norm;
-                minibatches += 1;
-            }
-        }
-        Ok(UpdateStats::from_sums(&acc, grad_norm_sum, minibatches))
+        run_epochs(&mut step, batch, args, rng, timing)
+    }
+}
+
+/// The fused learner as [`run_epochs`] drives it. Its forward and backward
+/// passes run in one call ([`GradientStep::loss`]), so the update's
+/// "backward" time is the norm and clipping only.
+struct FusedStep<'a> {
+    learner: &'a mut FusedLearner,
+    args: &'a UpdateArgs<'a>,
+}
+
+impl GradientStep for FusedStep<'_> {
+    fn loss(&mut self, mb: &Minibatch) -> Result<(f64, MinibatchStats), StepError> {
+        self.learner
+            .loss_and_grads(mb, self.args.objective, self.args.cfg)
+    }
+
+    fn grad_norm(&mut self) -> Result<f64, StepError> {
+        Ok(self.learner.grad_norm())
+    }
+
+    fn scale_grads(&mut self, factor: f64) {
+        scale(&mut self.learner.grads, factor as f32);
+    }
+
+    fn apply(&mut self, lr: f64) -> Result<(), StepError> {
+        let l = &mut *self.learner;
+        l.adam.step(&mut l.net.params, &l.grads, lr);
+        Ok(())
     }
 }
 

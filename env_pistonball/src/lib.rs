@@ -11,6 +11,8 @@ pub mod policy;
 pub mod render;
 pub mod replay;
 pub mod rollout;
+// Only with the `worker` feature (iceoryx2); the Python package goes without.
+#[cfg(feature = "worker")]
 pub mod serve;
 pub mod stats;
 pub mod vector_obs;

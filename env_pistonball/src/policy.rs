@@ -14,7 +14,8 @@ use rand_pcg::Pcg64;
 
 use crate::game::{Game, piston_centre_x};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum PolicyKind {
     Random,
     Hold,

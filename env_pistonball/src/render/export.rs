@@ -22,24 +22,34 @@ fn with_path(err: io::Error, what: &str, path: &Path) -> io::Error {
     )
 }
 
-/// Encodes an RGB frame as an 8-bit PNG into `out`.
-pub fn write_png<W: Write>(frame: &Frame, out: W) -> io::Result<()> {
-    let mut encoder = png::Encoder::new(out, frame.width as u32, frame.height as u32);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header()?;
-    writer.write_image_data(&frame.rgb)?;
-    writer.finish()?;
-    Ok(())
-}
+impl Frame {
+    /// Encodes the frame as an 8-bit RGB PNG into `out`.
+    pub fn write_png<W: Write>(&self, out: W) -> io::Result<()> {
+        let mut encoder = png::Encoder::new(out, self.width as u32, self.height as u32);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(&self.rgb)?;
+        writer.finish()?;
+        Ok(())
+    }
 
-/// Writes a frame to a PNG file.
-pub fn save_png(frame: &Frame, path: &Path) -> io::Result<()> {
-    let file = File::create(path).map_err(|e| with_path(e, "create PNG file", path))?;
-    let mut out = BufWriter::new(file);
-    write_png(frame, &mut out).map_err(|e| with_path(e, "write PNG file", path))?;
-    out.flush()
-        .map_err(|e| with_path(e, "write PNG file", path))
+    /// The frame as PNG bytes.
+    pub fn encode_png(&self) -> io::Result<Vec<u8>> {
+        let mut bytes = Vec::new();
+        self.write_png(&mut bytes)?;
+        Ok(bytes)
+    }
+
+    /// Writes the frame to a PNG file.
+    pub fn save_png(&self, path: &Path) -> io::Result<()> {
+        let file = File::create(path).map_err(|e| with_path(e, "create PNG file", path))?;
+        let mut out = BufWriter::new(file);
+        self.write_png(&mut out)
+            .map_err(|e| with_path(e, "write PNG file", path))?;
+        out.flush()
+            .map_err(|e| with_path(e, "write PNG file", path))
+    }
 }
 
 /// Maps frame colours to indices of a fixed global palette (the reference

@@ -17,9 +17,10 @@
 //!
 //! Submodules: [`raster`] (pygame-exact primitives), [`palette`] (colours and
 //! sprite stand-ins), [`scene`] (the paint order), [`gray64`] (the paper's
-//! preprocessing), [`export`] (PNG and GIF), [`timing`] (a per-stage timing
+//! preprocessing), `export` (PNG and GIF, with the `media` feature), [`timing`] (a per-stage timing
 //! hook for bench subcommands).
 
+#[cfg(feature = "media")]
 pub mod export;
 pub mod gray64;
 pub mod palette;
@@ -27,9 +28,7 @@ pub mod raster;
 pub mod scene;
 pub mod timing;
 
-use std::io;
-use std::path::Path;
-
+#[cfg(feature = "media")]
 pub use export::{GifRecorder, RENDER_FPS};
 pub use gray64::GrayStack64;
 use raster::{Canvas, Rect};
@@ -222,22 +221,5 @@ impl Frame {
     pub fn pixel(&self, x: usize, y: usize) -> [u8; 3] {
         let at = (y * self.width + x) * 3;
         [self.rgb[at], self.rgb[at + 1], self.rgb[at + 2]]
-    }
-
-    /// Encodes the frame as PNG into `out`.
-    pub fn write_png<W: io::Write>(&self, out: W) -> io::Result<()> {
-        export::write_png(self, out)
-    }
-
-    /// The frame as PNG bytes.
-    pub fn encode_png(&self) -> io::Result<Vec<u8>> {
-        let mut bytes = Vec::new();
-        export::write_png(self, &mut bytes)?;
-        Ok(bytes)
-    }
-
-    /// Writes the frame to a PNG file.
-    pub fn save_png(&self, path: &Path) -> io::Result<()> {
-        export::save_png(self, path)
     }
 }

@@ -11,14 +11,16 @@ environments into numpy arrays in place.
 """
 
 from ._config import OBS_MODES, InvalidAction
-from ._parallel import Ball, PistonballParallelEnv, env, parallel_env, raw_env
+from ._parallel import Ball, Piston, PistonballParallelEnv, Vec2d, env, parallel_env, raw_env
 from ._vector import VectorPistonball
 
 __all__ = [
     "OBS_MODES",
     "Ball",
     "InvalidAction",
+    "Piston",
     "PistonballParallelEnv",
+    "Vec2d",
     "VectorPistonball",
     "env",
     "parallel_env",

@@ -27,13 +27,61 @@ from ._config import (
 FPS = 20
 
 
+# pistonball_v6's geometry, in px, under the reference's attribute names
+# (scripted policies read them from env.unwrapped). env_pistonball's game.rs
+# uses the same values; test_reference_interface checks each against the
+# real pistonball_v6.
+REFERENCE_GEOMETRY = dict(
+    wall_width=40,
+    piston_width=40,
+    piston_height=40,
+    piston_head_height=11,
+    piston_body_height=23,
+    piston_radius=5,
+    ball_radius=40,
+    pixels_per_position=4,
+    n_piston_positions=16,
+)
+
+
+class Vec2d(NamedTuple):
+    """A point or vector as pymunk's Vec2d: ``v.x``, ``v.y``, ``v[0]``, ``v[1]``."""
+
+    x: float
+    y: float
+
+
 class Ball(NamedTuple):
     """The ball's state, named as pymunk's Body (screen pixels, y down)."""
 
-    position: tuple[float, float]
-    velocity: tuple[float, float]
+    position: Vec2d
+    velocity: Vec2d
     angle: float
     angular_velocity: float
+
+
+class Piston:
+    """One entry of ``env.unwrapped.pistonList``, read as the reference's pymunk
+    Body: ``position`` is the body point (x = 45 + 40 i, the capsule's left
+    end; y, with the top surface 5 px above). A live view: it reads the
+    current episode's state on every access. ``velocity`` is zero, as the
+    reference's, whose kinematic pistons are moved by setting their position.
+    """
+
+    __slots__ = ("_core", "_index")
+    velocity = Vec2d(0.0, 0.0)
+
+    def __init__(self, core, index):
+        self._core = core
+        self._index = index
+
+    @property
+    def position(self):
+        x, y = self._core.piston_positions()[self._index]
+        return Vec2d(x, y)
+
+    def __repr__(self):
+        return f"Piston({self._index}, position={tuple(self.position)})"
 
 
 class PistonballParallelEnv(ParallelEnv, EzPickle):
@@ -114,8 +162,9 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
         self.screen_height, self.screen_width = height, width
         self.state_space = spaces.Box(low=0, high=255, shape=(height, width, 3), dtype=np.uint8)
         # The reference's geometry, for scripted policies written against it.
-        self.wall_width = 40
-        self.piston_width = 40
+        for name, value in REFERENCE_GEOMETRY.items():
+            setattr(self, name, value)
+        self._pistons = [Piston(self._core, i) for i in range(self.n_pistons)]
 
         self._seeded = False
         self._screen = None
@@ -236,7 +285,13 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
     def ball(self):
         """The ball now: ``env.unwrapped.ball.position[0]`` as in the reference."""
         x, y, vx, vy, angle, angvel = self._core.ball()
-        return Ball((x, y), (vx, vy), angle, angvel)
+        return Ball(Vec2d(x, y), Vec2d(vx, vy), angle, angvel)
+
+    @property
+    def pistonList(self):  # noqa: N802 (the reference's name)
+        """The pistons (``Piston``), left to right; empty before the first
+        reset, as the reference's."""
+        return list(self._pistons) if self._seeded else []
 
     @property
     def piston_y(self):
@@ -245,7 +300,7 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
 
     @property
     def frames(self):
-        """Cycles done in this episode."""
+        """Cycles done in this episode (0 before the first reset, as the reference)."""
         return self._core.frames
 
     def __str__(self):

@@ -6,6 +6,7 @@ import numbers
 
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import EzPickle
 
 from . import _core
 from ._config import (
@@ -19,7 +20,7 @@ from ._config import (
 )
 
 
-class VectorPistonball:
+class VectorPistonball(EzPickle):
     """``num_envs`` Pistonball environments stepped together, on one thread.
 
     Arrays (all owned by this object and written in place by every
@@ -42,6 +43,11 @@ class VectorPistonball:
 
     ``reset(seed=s)`` restarts environment e on the stream of seed ``s + e``;
     ``reset()`` moves every environment on to the next episode of its stream.
+
+    ``pickle`` (and ``copy.deepcopy``) give a new environment built from the
+    same constructor arguments, as pistonball_v6's EzPickle does: not its
+    episodes or seed, so copies sent to worker processes do not replay one
+    another; seed each with ``reset(seed=...)``.
     """
 
     metadata = {"name": "pistonball_v6", "render_fps": 20, "autoreset_mode": "same-step"}
@@ -61,9 +67,14 @@ class VectorPistonball:
         max_cycles=DEFAULTS["max_cycles"],
         obs_mode=DEFAULTS["obs_mode"],
     ):
+        kwargs = constructor_args(locals())
+        # Pickling keeps these arguments only and builds the copy afresh
+        # (gymnasium's EzPickle, as parallel_env and pistonball_v6 do): its
+        # own arrays, a new seed, reset() needed before step().
+        EzPickle.__init__(self, num_envs, **kwargs)
         if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, numbers.Integral):
             raise TypeError(f"num_envs must be an integer, got {num_envs!r}")
-        args = core_args(**constructor_args(locals()))
+        args = core_args(**kwargs)
         self._core = _core.VecCore(int(num_envs), check_seed(None), args)
         self._seeded = False
         self.num_envs = self._core.num_envs

@@ -20,7 +20,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use env_pistonball::batch::{BatchEnv, EpisodeStats, StepBuffers};
 use env_pistonball::config::{Config, ObsDtype};
-use env_pistonball::game::Game;
+use env_pistonball::game::{Game, piston_body_x};
 use env_pistonball::observe::Observer;
 use env_pistonball::render::Frame;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
@@ -332,10 +332,19 @@ impl Core {
         Ok(self.game()?.piston_y().to_vec())
     }
 
-    /// Cycles done in this episode.
+    /// Each piston's body point (x, y) in px, as the reference's
+    /// `pistonList[i].position`: x is the capsule's left end, 45 + 40 i.
+    fn piston_positions(&self) -> PyResult<Vec<(f32, f32)>> {
+        let game = self.game()?;
+        let positions = game.piston_y().iter().enumerate();
+        Ok(positions.map(|(i, &y)| (piston_body_x(i), y)).collect())
+    }
+
+    /// Cycles done in this episode; 0 before the first reset, as the
+    /// reference's `frames` (set in its constructor).
     #[getter]
-    fn frames(&self) -> PyResult<u32> {
-        Ok(self.game()?.frames())
+    fn frames(&self) -> u32 {
+        self.game.as_ref().map_or(0, Game::frames)
     }
 
     #[getter]

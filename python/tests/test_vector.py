@@ -75,3 +75,35 @@ def test_episode_return_is_the_mean_over_pistons():
     assert trunc.all() and not term.any() and info["_episode"].all()
     np.testing.assert_allclose(info["episode"]["r"], total.mean(axis=1), rtol=1e-6)
     np.testing.assert_array_equal(info["episode"]["l"], [5, 5])
+
+
+@pytest.mark.parametrize("copier", ["pickle", "deepcopy"])
+def test_a_copy_is_a_fresh_env_with_the_same_arguments(copier):
+    """Pickling (and deepcopy) keep the constructor arguments and build the copy
+    afresh, as pistonball_v6's EzPickle: its own arrays, no episode until
+    reset(), and the same games for the same seed."""
+    import copy
+    import pickle
+
+    vec = cp.VectorPistonball(3, n_pistons=6, continuous=False, obs_mode="vector", max_cycles=40)
+    vec.reset(seed=2)
+    vec.step(np.ones((3, 6), dtype=np.int64))
+    twin = pickle.loads(pickle.dumps(vec)) if copier == "pickle" else copy.deepcopy(vec)
+    for attr in ("num_envs", "n_pistons", "continuous", "obs_mode", "max_cycles"):
+        assert getattr(twin, attr) == getattr(vec, attr), attr
+    assert twin.observation_space == vec.observation_space
+    assert twin.action_space == vec.action_space
+    with pytest.raises(RuntimeError, match=r"reset\(\) before step"):
+        twin.step(np.ones((3, 6), dtype=np.int64))
+    assert not np.shares_memory(twin.observations, vec.observations)
+    a, _ = vec.reset(seed=9)
+    b, _ = twin.reset(seed=9)
+    np.testing.assert_array_equal(a, b)
+    rng = np.random.default_rng(1)
+    for _ in range(45):  # past the end of the first episodes (max_cycles 40)
+        actions = rng.integers(0, 3, size=(3, 6))
+        vec.step(actions)
+        twin.step(actions)
+        np.testing.assert_array_equal(vec.observations, twin.observations)
+        np.testing.assert_array_equal(vec.rewards, twin.rewards)
+        np.testing.assert_array_equal(vec.truncations, twin.truncations)

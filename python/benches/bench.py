@@ -4,6 +4,7 @@ PettingZoo pistonball_v6, side by side in one run, on one core.
     PY=$(scripts/python-venv.sh)
     $PY python/benches/bench.py                 # n = 20, 5 alternating rounds of 2 s each
     $PY python/benches/bench.py --json out.json
+    $PY python/benches/bench.py --only "cliplab parallel_env pixels"   # pixels, pixels64, SuperSuit
 
 Every variant runs the same loop as the reference's own measurements: a
 parallel_env, uniformly random discrete actions drawn with numpy, a reset
@@ -11,7 +12,10 @@ when the episode ends (counted in the time). The reference runs with
 render_mode="rgb_array" so that its observations are real (with None it
 never paints the ball). The batched VectorPistonball is measured beside
 `env-pistonball bench` (the same game in Rust, no Python) on the same
-configuration: vector observations, `--envs` environments per batch.
+configuration: vector observations, `--envs` environments per batch. The
+PettingZoo CleanRL tutorial's SuperSuit chain (grey, 64 x 64, a stack of 4)
+on the pixels is measured beside obs_mode="pixels64", which computes the same
+stacks in Rust.
 
 The variants are measured in turns, round after round, and each figure is the
 median over rounds, so a load that comes and goes hits them alike. The
@@ -88,6 +92,15 @@ def vector_rate(n, num_envs, seconds, obs_mode="vector", seed=0):
     return calls * num_envs / (time.perf_counter() - start)
 
 
+def tutorial_chain(env):
+    """The CleanRL tutorial's preprocessing: the paper's 64 x 64 x 4 grey stacks."""
+    import supersuit as ss
+
+    env = ss.color_reduction_v0(env)
+    env = ss.resize_v1(env, 64, 64)
+    return ss.frame_stack_v1(env, 4)
+
+
 def rust_rate(binary, n, num_envs, seconds, mode="vector"):
     """`env-pistonball bench`'s figure for one mode (one measurement)."""
     out = subprocess.run(
@@ -107,6 +120,7 @@ def main():
     p.add_argument("--binary", default=ROOT / "target/release/env-pistonball")
     p.add_argument("--cpu", type=int, default=None, help="CPU to pin to (default: the first allowed)")
     p.add_argument("--no-reference", action="store_true", help="skip the PettingZoo reference")
+    p.add_argument("--only", help="measure only the variants whose name contains this text")
     p.add_argument("--json", help="also write the figures here")
     args = p.parse_args()
 
@@ -124,6 +138,9 @@ def main():
         variants[f"cliplab parallel_env {mode}"] = lambda s, mode=mode: parallel_rate(
             lambda: cp.parallel_env(obs_mode=mode, **game_kwargs(n)), s
         )
+    variants["cliplab parallel_env pixels + SuperSuit chain"] = lambda s: parallel_rate(
+        lambda: tutorial_chain(cp.parallel_env(**game_kwargs(n))), s
+    )
     variants[f"cliplab VectorPistonball vector x{args.envs}"] = lambda s: vector_rate(n, args.envs, s)
     variants[f"env-pistonball bench vector x{args.envs} (Rust)"] = lambda s: rust_rate(
         args.binary, n, args.envs, s
@@ -134,6 +151,10 @@ def main():
     variants[f"env-pistonball bench pixels x{args.envs} (Rust)"] = lambda s: rust_rate(
         args.binary, n, args.envs, s, mode="pixels"
     )
+    if args.only:
+        variants = {name: m for name, m in variants.items() if args.only in name}
+        if not variants:
+            p.error(f"no variant's name contains {args.only!r}")
 
     samples = {name: [] for name in variants}
     for r in range(args.rounds):
@@ -146,19 +167,17 @@ def main():
           "(median env steps/s; samples in round order)")
     for name, v in samples.items():
         print(f"  {name:48s} {medians[name]:10.1f}   {[round(x, 1) for x in v]}")
-    ratios = {}
-    ref = "reference parallel_env pixels (rgb_array)"
-    if ref in medians:
-        for mode in cp.OBS_MODES:
-            name = f"cliplab parallel_env {mode}"
-            # Per round, then the median: the two were measured seconds apart.
-            ratios[f"{name} / reference"] = statistics.median(
-                a / b for a, b in zip(samples[name], samples[ref])
-            )
-    for mode in ("vector", "pixels"):
-        ours = f"cliplab VectorPistonball {mode} x{args.envs}"
-        rust = f"env-pistonball bench {mode} x{args.envs} (Rust)"
-        ratios[f"{ours} / {rust}"] = statistics.median(a / b for a, b in zip(samples[ours], samples[rust]))
+
+    def ratio(a, b):
+        # Per round, then the median: the two were measured seconds apart.
+        return statistics.median(x / y for x, y in zip(samples[a], samples[b]))
+
+    pairs = [(f"cliplab parallel_env {mode}", "reference parallel_env pixels (rgb_array)")
+             for mode in cp.OBS_MODES]
+    pairs += [(f"cliplab VectorPistonball {mode} x{args.envs}", f"env-pistonball bench {mode} x{args.envs} (Rust)")
+              for mode in ("vector", "pixels")]
+    pairs.append(("cliplab parallel_env pixels64", "cliplab parallel_env pixels + SuperSuit chain"))
+    ratios = {f"{a} / {b}": ratio(a, b) for a, b in pairs if a in samples and b in samples}
     for name, value in ratios.items():
         print(f"  {name:80s} {value:7.3f}")
     if args.json:

@@ -167,10 +167,13 @@ def test_piston_list_moves_as_the_references(continuous):
     ref.close()
 
 
-@pytest.mark.parametrize("make", ["parallel_env", "env"])
-def test_an_unpickled_env_is_fresh_as_the_references(make):
-    """After a round trip through pickle, both packages give a new environment:
-    no cycles done, no pistons until reset, and one that plays."""
+@pytest.mark.parametrize("copier", ["pickle", "deepcopy"])
+@pytest.mark.parametrize("make", ["parallel_env", "env", "raw_env"])
+def test_a_copied_env_is_fresh_as_the_references(make, copier):
+    """After a round trip through pickle (or deepcopy), both packages give a new
+    environment: no cycles done, no pistons until reset, and one that plays."""
+    import copy as copying
+
     seen = {}
     for name, module in (("reference", pistonball_v6), ("ours", cp)):
         env = getattr(module, make)(n_pistons=5, continuous=False)
@@ -179,7 +182,7 @@ def test_an_unpickled_env_is_fresh_as_the_references(make):
             env.step({a: 2 for a in env.agents})
         else:
             env.step(2)
-        copy = pickle.loads(pickle.dumps(env))
+        copy = pickle.loads(pickle.dumps(env)) if copier == "pickle" else copying.deepcopy(env)
         u = copy.unwrapped
         seen[name] = (u.frames, u.pistonList, u.n_pistons, u.continuous)
         copy.reset(seed=2)

@@ -21,6 +21,24 @@ pub fn built(name: &str) -> PathBuf {
     path
 }
 
+/// The repository's root (above tests/).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is inside the repository")
+        .to_path_buf()
+}
+
+/// The project venv's python (made or reused by scripts/python-venv.sh).
+pub fn venv_python() -> String {
+    let out = Command::new("bash")
+        .arg(repo_root().join("scripts/python-venv.sh"))
+        .output()
+        .expect("scripts/python-venv.sh starts");
+    ok(&out);
+    String::from_utf8_lossy(&out.stdout).trim().to_string()
+}
+
 pub fn host() -> Command {
     Command::new(built("host"))
 }
@@ -78,10 +96,11 @@ pub fn attempt_command(attempt: &serde_json::Value) -> String {
 }
 
 /// The files of a finished run directory (besides `checkpoints/`).
-pub const RUN_FILES: [&str; 6] = [
+pub const RUN_FILES: [&str; 7] = [
     "config.toml",
     "metrics.jsonl",
     "metrics.csv",
+    "events.out.tfevents.cliplab",
     "summary.json",
     "curves.png",
     "curves.svg",

@@ -13,6 +13,7 @@ use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
+use super::tensorboard::{EventFile, scalars_of_row};
 use crate::train::update::UpdateStats;
 
 pub const METRICS_JSONL: &str = "metrics.jsonl";
@@ -77,6 +78,8 @@ pub struct RunLog {
     dir: PathBuf,
     jsonl: File,
     csv: File,
+    /// The same rows as TensorBoard scalars (derived, see `tensorboard`).
+    events: EventFile,
     offsets: LogOffsets,
     /// Every logged episode (summary and curves).
     pub episodes: Vec<EpisodeRow>,
@@ -110,6 +113,7 @@ impl RunLog {
             dir: dir.to_path_buf(),
             jsonl,
             csv,
+            events: EventFile::create(dir)?,
             offsets: LogOffsets {
                 jsonl: 0,
                 csv: header.len() as u64,
@@ -145,10 +149,13 @@ impl RunLog {
             f.flush()?;
             Ok(f)
         };
+        let jsonl = open(METRICS_JSONL, offsets.jsonl)?;
+        let csv = open(METRICS_CSV, offsets.csv)?;
         Ok(RunLog {
             dir: dir.to_path_buf(),
-            jsonl: open(METRICS_JSONL, offsets.jsonl)?,
-            csv: open(METRICS_CSV, offsets.csv)?,
+            jsonl,
+            csv,
+            events: rebuilt_events(dir)?,
             offsets,
             episodes,
             clip_curve,
@@ -182,6 +189,9 @@ impl RunLog {
             .write_all(line.as_bytes())
             .with_context(|| named(METRICS_CSV))?;
         self.offsets.csv += line.len() as u64;
+        if let Some((step, scalars)) = scalars_of_row(&json_row) {
+            self.events.scalars(step, &scalars)?;
+        }
         Ok(())
     }
 
@@ -257,12 +267,28 @@ impl RunLog {
         let named = |name: &str| format!("cannot write {}", dir.join(name).display());
         self.jsonl.flush().with_context(|| named(METRICS_JSONL))?;
         self.csv.flush().with_context(|| named(METRICS_CSV))?;
-        Ok(())
+        self.events.flush()
     }
 
     pub fn dir(&self) -> &Path {
         &self.dir
     }
+}
+
+/// A fresh events file holding the rows `dir`'s metrics.jsonl keeps (read
+/// after a resume cut it back to its checkpoint).
+fn rebuilt_events(dir: &Path) -> anyhow::Result<EventFile> {
+    let path = dir.join(METRICS_JSONL);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let mut events = EventFile::create(dir)?;
+    for line in text.lines() {
+        let row = serde_json::from_str::<serde_json::Value>(line).ok();
+        if let Some((step, scalars)) = row.as_ref().and_then(scalars_of_row) {
+            events.scalars(step, &scalars)?;
+        }
+    }
+    Ok(events)
 }
 
 /// Means of length, return and success over some episodes.

@@ -4,6 +4,7 @@
 //! ```text
 //! RUN/config.toml                 the resolved settings and the plugin (config_file)
 //! RUN/metrics.jsonl, metrics.csv  a row per episode and per update (metrics)
+//! RUN/events.out.tfevents.cliplab the same rows for TensorBoard (tensorboard)
 //! RUN/checkpoints/update-NNNNNN/  model, optimiser and counters (checkpoint)
 //! RUN/checkpoints/actions.bin     every action taken, for a resume's replay (actions)
 //! RUN/curves.png, curves.svg      the learning curves (curves)
@@ -18,6 +19,7 @@ pub mod config_file;
 pub mod curves;
 pub mod metrics;
 pub mod summary;
+pub mod tensorboard;
 
 use std::fs::File;
 use std::io::Write;

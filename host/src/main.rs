@@ -43,6 +43,8 @@ enum Command {
     Compare(host::compare::cluster_cli::CompareCmd),
     /// Rebuild a study's report from its stored metrics.
     Report(host::compare::cli::ReportArgs),
+    /// Pack a study's finished cells into one compact file for committing.
+    Pack(host::compare::pack_cli::PackArgs),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -79,6 +81,7 @@ fn main() -> ExitCode {
         Some(Command::Objective(cmd)) => host::objective::cli::run(cmd),
         Some(Command::Compare(cmd)) => host::compare::cluster_cli::run(cmd),
         Some(Command::Report(args)) => host::compare::cli::run_report(args),
+        Some(Command::Pack(args)) => host::compare::pack_cli::run_pack(args),
         Some(Command::Bench(BenchCmd::Objective(args))) => host::objective::bench::run(args),
         Some(Command::Bench(BenchCmd::Transport(args))) => host::bench::transport::run(args),
         Some(Command::Bench(BenchCmd::Train(args))) => host::bench::train::run(args),

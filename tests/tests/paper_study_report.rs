@@ -1,37 +1,28 @@
-//! The paper study's committed numbers are what its committed metrics give:
-//! unpacking docs/results/paper/ as its README says (every `cells-*.tar.gz`
-//! in name order, then `unfinished.tar.gz` where there is one) and running
-//! `host report` on the result must rebuild docs/results/paper/report.json
-//! byte for byte (the report's bootstrap uses a fixed RNG seed), so no
-//! figure in docs/study-paper.md or the README can drift from the data.
+//! The committed studies' numbers are what their committed cells give:
+//! `host report` on a folder holding only a study's committed `study.json`
+//! and `cells.csv.gz` (docs/results/paper/README.md) must rebuild its
+//! committed report.json byte for byte (the report's bootstrap uses a fixed
+//! RNG seed), so no figure in docs/study-paper.md or the README can drift
+//! from the data.
 //!
-//! Needs the release build of the workspace and `tar` on the PATH.
+//! Needs the release build of the workspace.
 
-#[path = "study_packs_support.rs"]
-mod packs_support;
 #[path = "train_support.rs"]
 mod support;
 
 use std::fs;
-use std::path::PathBuf;
 
-use packs_support::{packs, repo_root, restore};
-
-fn results_dir() -> PathBuf {
-    repo_root().join("docs/results/paper")
-}
-
-#[test]
-fn the_committed_paper_report_is_rebuilt_from_the_committed_cells() {
-    let results = results_dir();
-    assert!(
-        !packs(&results).is_empty(),
-        "no cells packs in {}",
-        results.display()
-    );
+/// Restores `docs/results/<name>` into a scratch folder of the same name
+/// (the report's title is the folder's), reports it, and compares.
+fn rebuilds_its_committed_report(name: &str) {
+    let committed = support::repo_root().join("docs/results").join(name);
     let tmp = tempfile::tempdir().expect("temp dir");
-    let study = tmp.path().join("paper");
-    restore(&results, &study);
+    let study = tmp.path().join(name);
+    fs::create_dir_all(&study).expect("mkdir");
+    for file in ["study.json", "cells.csv.gz"] {
+        fs::copy(committed.join(file), study.join(file))
+            .unwrap_or_else(|e| panic!("docs/results/{name}/{file}: {e}"));
+    }
 
     let out = support::host()
         .arg("report")
@@ -44,13 +35,23 @@ fn the_committed_paper_report_is_rebuilt_from_the_committed_cells() {
         String::from_utf8_lossy(&out.stderr)
     );
     let rebuilt = fs::read_to_string(study.join("report.json")).expect("report.json written");
-    let committed =
-        fs::read_to_string(results.join("report.json")).expect("docs/results/paper/report.json");
+    let expected =
+        fs::read_to_string(committed.join("report.json")).expect("committed report.json");
     assert!(
-        rebuilt == committed,
-        "docs/results/paper/report.json differs from the report rebuilt from the packs \
-         ({} vs {} bytes): rebuild it with `host report` on the unpacked study and commit it",
-        committed.len(),
+        rebuilt == expected,
+        "docs/results/{name}/report.json differs from the report rebuilt from its cells.csv.gz \
+         ({} vs {} bytes): rebuild it with `host report` on the restored study and commit it",
+        expected.len(),
         rebuilt.len()
     );
+}
+
+#[test]
+fn the_committed_paper_report_is_rebuilt_from_the_committed_cells() {
+    rebuilds_its_committed_report("paper");
+}
+
+#[test]
+fn the_committed_learners_report_is_rebuilt_from_the_committed_cells() {
+    rebuilds_its_committed_report("learners");
 }

@@ -41,7 +41,8 @@ pub fn run_collect(args: CollectArgs) -> anyhow::Result<ExitCode> {
     )?;
     let records = read_records(dir)?;
     let folded = fold(&mut study, &records, |r| is_live(dir, r));
-    let tally = settle(&mut study, dir);
+    let packed = super::pack::packed_ids(dir)?;
+    let tally = settle(&mut study, dir, &packed);
     note_session(&mut study, &records);
     study.save(dir)?;
 
@@ -141,12 +142,13 @@ fn fold(
     added
 }
 
-/// Sets every cell's status from its run directory and attempts.
-fn settle(study: &mut Study, dir: &std::path::Path) -> Tally {
+/// Sets every cell's status from its run directory (or the study's pack,
+/// `packed`) and attempts.
+fn settle(study: &mut Study, dir: &std::path::Path, packed: &BTreeSet<String>) -> Tally {
     let mut tally = Tally::default();
     for cell in &mut study.cells {
         let id = cell.id.clone();
-        if finished_summary(&dir.join(cell.rel_dir())).is_some() {
+        if finished_summary(&dir.join(cell.rel_dir())).is_some() || packed.contains(&id) {
             cell.status = CellStatus::Finished;
             tally.finished += 1;
         } else if claim_holder(dir, &id).is_some() {

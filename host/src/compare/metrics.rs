@@ -108,6 +108,15 @@ impl RunMetrics {
     }
 }
 
+/// c1 and c2 of a run from its `config.toml` text (`ppo.value_coef`,
+/// `ppo.entropy_coef`); `None` when either is missing or the text does not parse.
+pub fn loss_weights(config_toml: &str) -> Option<(f64, f64)> {
+    let table: toml::Table = config_toml.parse().ok()?;
+    let ppo = table.get("ppo")?;
+    let number = |key: &str| ppo.get(key)?.as_float();
+    Some((number("value_coef")?, number("entropy_coef")?))
+}
+
 /// Parses `metrics.jsonl` text. Episode rows must be numbered 1, 2, 3, ...
 pub fn parse_metrics(text: &str, origin: &str) -> anyhow::Result<RunMetrics> {
     let mut metrics = RunMetrics::default();

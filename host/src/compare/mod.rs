@@ -34,6 +34,8 @@ pub mod doc;
 pub mod grid_file;
 pub mod groups;
 pub mod metrics;
+pub mod pack;
+pub mod pack_cli;
 pub mod paper_report;
 pub mod plan;
 pub mod plots;

@@ -55,8 +55,9 @@ pub fn run_plan(dir: &Path, grid: Grid) -> anyhow::Result<ExitCode> {
         );
     }
     let mut pending = Vec::new();
+    let packed = super::pack::packed_ids(dir)?;
     for (i, cell) in study.cells.iter_mut().enumerate() {
-        if finished_summary(&dir.join(cell.rel_dir())).is_some() {
+        if finished_summary(&dir.join(cell.rel_dir())).is_some() || packed.contains(&cell.id) {
             cell.status = CellStatus::Finished;
         } else {
             if cell.status == CellStatus::Finished {

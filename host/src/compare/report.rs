@@ -2,6 +2,7 @@
 //! the stored metrics of the finished cells (never from the trainer's own
 //! summary arithmetic).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -13,7 +14,8 @@ use super::analysis::{
 };
 use super::claims::{ClaimResult, evaluate, paper_claims};
 use super::doc::{Block, to_html, to_markdown};
-use super::metrics::{RunMetrics, finished_summary, read_metrics};
+use super::metrics::{RunMetrics, RunSummary, finished_summary, loss_weights, read_metrics};
+use super::pack::{PackedCell, read_study_pack};
 use super::paper_report;
 use super::plots::write_curve_figure;
 use super::plugin_info::plot_objective_curves;
@@ -21,7 +23,7 @@ use super::session_accounts::{session_accounts, total_wall};
 use super::stats::{
     Bootstrap, CONFIDENCE, CURVE_RESAMPLES, Interval, ROLLING_WINDOW, TABLE_RESAMPLES,
 };
-use super::study::{CellStatus, Study, format_utc};
+use super::study::{Cell, CellStatus, Study, format_utc};
 
 /// Folder of the report's figures inside the study folder.
 pub const FIGURES_DIR: &str = "report";
@@ -55,7 +57,7 @@ struct ReportJson<'a> {
 pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
     let study = Study::load_existing(dir)?;
     let mut warnings = Vec::new();
-    let runs = collect_runs(dir, &study, &mut warnings);
+    let runs = collect_runs(dir, &study, &mut warnings)?;
     let stats = analyse(&runs, &Bootstrap::tables());
 
     let fig_dir = dir.join(FIGURES_DIR);
@@ -161,55 +163,93 @@ fn relative(base: &Path, path: &Path) -> PathBuf {
         .unwrap_or_else(|_| path.to_path_buf())
 }
 
-/// The finished cells' metrics grouped by piston count and table row.
-fn collect_runs(dir: &Path, study: &Study, warnings: &mut Vec<String>) -> Vec<PistonRuns> {
+/// The finished cells' metrics grouped by piston count and table row: a
+/// cell's run directory where it holds the finished run, else the cell's
+/// record in the study's pack (`cells.csv.gz`, [`super::pack`]), which
+/// gives the same rows.
+fn collect_runs(
+    dir: &Path,
+    study: &Study,
+    warnings: &mut Vec<String>,
+) -> anyhow::Result<Vec<PistonRuns>> {
+    let packed: HashMap<String, PackedCell> = read_study_pack(dir)?
+        .into_iter()
+        .map(|c| (c.id.clone(), c))
+        .collect();
     let variants = study.grid.variants();
-    study
-        .grid
-        .n_pistons
-        .iter()
-        .map(|&n_pistons| PistonRuns {
-            n_pistons,
-            variants: variants
+    let mut pistons = Vec::new();
+    for &n_pistons in &study.grid.n_pistons {
+        let mut rows = Vec::new();
+        for (variant, plugin) in &variants {
+            let mut runs = Vec::new();
+            let cells = study
+                .cells
                 .iter()
-                .map(|(variant, plugin)| {
-                    let mut runs = Vec::new();
-                    for cell in study.cells.iter().filter(|c| c.n_pistons == n_pistons && &c.variant() == variant) {
-                        let run_dir = dir.join(cell.rel_dir());
-                        let Some(summary) = finished_summary(&run_dir) else { continue };
-                        let trained_with = summary.objective.as_ref().and_then(|o| o.sha256.as_deref());
-                        if let Some(sha) = trained_with
-                            && !plugin.is_build(sha)
-                        {
-                            warnings.push(format!(
-                                "cell {} was trained with a plugin build (sha256 {}) other than the study's ({})",
-                                cell.id,
-                                short(sha),
-                                short(&plugin.sha256)
-                            ));
-                        }
-                        match read_metrics(&run_dir).map(|m| RunMetrics { loss_weights: loss_weights(&run_dir), ..m }) {
-                            Ok(metrics) if metrics.episodes.is_empty() => {
-                                warnings.push(format!("cell {}: metrics.jsonl has no episodes; left out", cell.id));
-                            }
-                            Ok(metrics) => runs.push(SeedRun { seed: cell.seed, metrics }),
-                            Err(e) => warnings.push(format!("cell {}: {e:#}; left out", cell.id)),
-                        }
+                .filter(|c| c.n_pistons == n_pistons && &c.variant() == variant);
+            for cell in cells {
+                let Some((summary, metrics)) = finished_cell(dir, cell, &packed)? else {
+                    continue;
+                };
+                let trained_with = summary.objective.as_ref().and_then(|o| o.sha256.as_deref());
+                if let Some(sha) = trained_with
+                    && !plugin.is_build(sha)
+                {
+                    warnings.push(format!(
+                        "cell {} was trained with a plugin build (sha256 {}) other than the study's ({})",
+                        cell.id,
+                        short(sha),
+                        short(&plugin.sha256)
+                    ));
+                }
+                match metrics {
+                    Ok(metrics) if metrics.episodes.is_empty() => {
+                        warnings.push(format!(
+                            "cell {}: metrics.jsonl has no episodes; left out",
+                            cell.id
+                        ));
                     }
-                    VariantRuns { variant: variant.clone(), runs }
-                })
-                .collect(),
-        })
-        .collect()
+                    Ok(metrics) => runs.push(SeedRun {
+                        seed: cell.seed,
+                        metrics,
+                    }),
+                    Err(e) => warnings.push(format!("cell {}: {e:#}; left out", cell.id)),
+                }
+            }
+            rows.push(VariantRuns {
+                variant: variant.clone(),
+                runs,
+            });
+        }
+        pistons.push(PistonRuns {
+            n_pistons,
+            variants: rows,
+        });
+    }
+    Ok(pistons)
 }
 
-/// c1 and c2 from a run's config.toml (`ppo.value_coef`, `ppo.entropy_coef`).
-fn loss_weights(run_dir: &Path) -> Option<(f64, f64)> {
-    let text = std::fs::read_to_string(run_dir.join("config.toml")).ok()?;
-    let table: toml::Table = text.parse().ok()?;
-    let ppo = table.get("ppo")?;
-    let number = |key: &str| ppo.get(key)?.as_float();
-    Some((number("value_coef")?, number("entropy_coef")?))
+/// A finished cell's summary and metrics (or why they do not read), from
+/// its run directory or else the pack; `None` for a cell not finished.
+fn finished_cell(
+    dir: &Path,
+    cell: &Cell,
+    packed: &HashMap<String, PackedCell>,
+) -> anyhow::Result<Option<(RunSummary, anyhow::Result<RunMetrics>)>> {
+    let run_dir = dir.join(cell.rel_dir());
+    if let Some(summary) = finished_summary(&run_dir) {
+        let weights = std::fs::read_to_string(run_dir.join("config.toml"))
+            .ok()
+            .and_then(|text| loss_weights(&text));
+        let metrics = read_metrics(&run_dir).map(|m| RunMetrics {
+            loss_weights: weights,
+            ..m
+        });
+        return Ok(Some((summary, metrics)));
+    }
+    match packed.get(&cell.id) {
+        Some(p) => Ok(Some((p.summary()?, Ok(p.metrics())))),
+        None => Ok(None),
+    }
 }
 
 fn objective_curves(

@@ -91,7 +91,7 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
     let cell = planned_cell(&study, dir, args.index)?;
     check_builds(&study, cell)?;
     let run_dir = dir.join(cell.rel_dir());
-    if finished_summary(&run_dir).is_some() {
+    if finished_summary(&run_dir).is_some() || super::pack::packed_ids(dir)?.contains(&cell.id) {
         println!("{} is already finished; nothing to do", cell.id);
         return Ok(ExitCode::SUCCESS);
     }

@@ -22,6 +22,7 @@ use anyhow::{Context, bail};
 
 use super::groups::{Job, plan_jobs, run_dir_template};
 use super::metrics::{RunState, finished_summary, run_state};
+use super::pack::packed_ids;
 use super::study::{
     Attempt, CELLS_DIR, Cell, CellStatus, Grid, LOGS_DIR, Session, Study, unix_now,
 };
@@ -411,6 +412,7 @@ pub fn run_study_with(
     refuse_live_writers(dir, &study)?;
     let mut outcome = RunOutcome::default();
     let mut pending = Vec::new();
+    let packed = packed_ids(dir)?;
     for (index, cell) in study.cells.iter_mut().enumerate() {
         let run_dir = dir.join(cell.rel_dir());
         match run_state(&run_dir) {
@@ -428,6 +430,13 @@ pub fn run_study_with(
                         .or_else(|| seconds_to_last_write(&run_dir, last.started_unix))
                         .or(summary.wall_time_s);
                 }
+                cell.status = CellStatus::Finished;
+                outcome.skipped += 1;
+                continue;
+            }
+            // Committed in the study's pack (a study resumed from the
+            // repository): finished, though no run directory holds it.
+            _ if packed.contains(&cell.id) => {
                 cell.status = CellStatus::Finished;
                 outcome.skipped += 1;
                 continue;

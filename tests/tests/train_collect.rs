@@ -41,6 +41,7 @@ fn collect(norm: &ValueNorm) -> RolloutBuffer {
                 norm,
                 dev: &dev,
                 steps: STEPS,
+                until_episode_end: false,
                 double_buffer: false,
                 rng: &mut rng,
                 timing: &mut CollectTiming::default(),

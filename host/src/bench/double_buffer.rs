@@ -75,6 +75,7 @@ fn rollout(
         norm: &norm,
         dev,
         steps,
+        until_episode_end: false,
         double_buffer,
         rng,
         timing: &mut timing,
@@ -91,8 +92,8 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
     sets.push(("rollout.n_workers".into(), args.n_workers.to_string()));
     cfg.set_many(&sets).context("benchmark settings")?;
     let steps = args.steps.unwrap_or(match preset {
-        Preset::Cpu | Preset::PaperMlp => 200,
-        Preset::Paper => 20,
+        Preset::Cpu | Preset::PaperMlp | Preset::PaperFaithfulMlp => 200,
+        Preset::Paper | Preset::PaperFaithful => 20,
     });
     let dev = cfg.device.train_device()?;
     let idev = dev.clone().inner();

@@ -181,10 +181,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let mut report = Vec::new();
     for preset in presets {
         let (updates, repeats) = match preset {
-            Preset::Cpu | Preset::PaperMlp => {
+            Preset::Cpu | Preset::PaperMlp | Preset::PaperFaithfulMlp => {
                 (args.updates.unwrap_or(10), args.repeats.unwrap_or(3))
             }
-            Preset::Paper => (args.updates.unwrap_or(1), args.repeats.unwrap_or(1)),
+            Preset::Paper | Preset::PaperFaithful => {
+                (args.updates.unwrap_or(1), args.repeats.unwrap_or(1))
+            }
         };
         // Repeats interleave the sizes, so drift in the machine's load
         // touches every size alike.

@@ -34,6 +34,16 @@ pub enum Preset {
     /// one thread (bit-reproducible); fast enough on a CPU for many seeds.
     #[serde(rename = "paper-mlp")]
     PaperMlp,
+    /// `paper` as the paper's Algorithm 1 and eqs. 20 and 24 have it: one
+    /// update per episode, the value clipped with the objective's `eps`;
+    /// the CNN's torso is shared already.
+    #[serde(rename = "paper-faithful")]
+    PaperFaithful,
+    /// `paper-mlp` as the paper's Algorithm 1 and eqs. 20 and 24 have it:
+    /// one update per episode, one MLP torso with two heads, the value
+    /// clipped with the objective's `eps`.
+    #[serde(rename = "paper-faithful-mlp")]
+    PaperFaithfulMlp,
 }
 
 /// Which implementation of `VecEnv` steps the environments.
@@ -79,6 +89,31 @@ pub struct RolloutConfig {
     /// crash). Default: 10.
     #[serde(default = "default_step_timeout_s")]
     pub step_timeout_s: f64,
+    /// What one update learns from: `steps` (`rollout.steps` steps of every
+    /// environment, across episode ends; the default, and the reading of
+    /// configs written before the setting existed) or `episode` (one whole
+    /// episode of the single environment, played until it ends: the
+    /// paper's Algorithm 1; `rollout.steps` is then unused).
+    #[serde(default = "RolloutUnit::legacy")]
+    pub unit: RolloutUnit,
+}
+
+/// What one update learns from (`rollout.unit`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RolloutUnit {
+    /// `rollout.steps` steps of every environment.
+    Steps,
+    /// One episode of the single environment, until it terminates or is
+    /// truncated (`env.max_cycles` steps at most).
+    Episode,
+}
+
+impl RolloutUnit {
+    /// The value of configs written before the setting existed.
+    fn legacy() -> RolloutUnit {
+        RolloutUnit::Steps
+    }
 }
 
 fn default_step_timeout_s() -> f64 {
@@ -108,12 +143,54 @@ pub struct PpoConfig {
     /// Global L2 gradient-norm clip (torch's `clip_grad_norm_`); 0 = off. Default: 0.5.
     pub max_grad_norm: f64,
     /// e of the clipped value loss (eq. 20), in normalised-value units when
-    /// `value_norm` is on; 0 = plain squared error. Default: 0.2.
+    /// `value_norm` is on; 0 = plain squared error. Default: 0.2. Unused
+    /// when `value_clip_from = eps`.
     pub value_clip: f64,
+    /// Where the value clip's e comes from: `fixed` (`value_clip`; the
+    /// default, and the reading of configs written before the setting
+    /// existed) or `eps` (the objective's own `eps` parameter, as the
+    /// paper's eq. 20 clips the value with the row's e).
+    #[serde(default = "ValueClipFrom::legacy")]
+    pub value_clip_from: ValueClipFrom,
     /// Running mean/variance normalisation of value targets (MAPPO's ValueNorm). Default: true.
     pub value_norm: bool,
     /// Normalise advantages to mean 0, std 1 per minibatch. Default: true.
     pub normalize_advantages: bool,
+}
+
+/// Where the value clip's e comes from (`ppo.value_clip_from`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ValueClipFrom {
+    /// `ppo.value_clip`.
+    Fixed,
+    /// The objective's `eps` parameter (`--param eps=...`).
+    Eps,
+}
+
+impl ValueClipFrom {
+    /// The value of configs written before the setting existed.
+    fn legacy() -> ValueClipFrom {
+        ValueClipFrom::Fixed
+    }
+}
+
+/// The MLP's torso (`model.torso`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Torso {
+    /// The actor and the critic each have their own torso.
+    Separate,
+    /// One torso feeds both heads (the paper's network, eq. 24): its
+    /// gradient is the sum of both heads' gradients.
+    Shared,
+}
+
+impl Torso {
+    /// The value of configs written before the setting existed.
+    fn legacy() -> Torso {
+        Torso::Separate
+    }
 }
 
 /// How the MLP computes tanh.
@@ -133,10 +210,16 @@ pub enum TanhImpl {
 pub struct ModelConfig {
     /// `auto` (mlp for vector, cnn for pixels64), `mlp` or `cnn`.
     pub kind: ModelKind,
-    /// MLP hidden width (actor and critic each have their own torso). Default: 64.
+    /// MLP hidden width. Default: 64.
     pub hidden: usize,
-    /// MLP hidden layers. Default: 2.
+    /// MLP hidden layers (of each torso). Default: 2.
     pub layers: usize,
+    /// MLP torso: `separate` (actor and critic each have their own; the
+    /// default, and the reading of configs written before the setting
+    /// existed) or `shared` (one torso, two heads). The MLP's only: the
+    /// CNN's torso is always shared (the paper's network).
+    #[serde(default = "Torso::legacy")]
+    pub torso: Torso,
     /// How the MLP computes tanh: `sigmoid` (2 sigmoid(2x) - 1, the default)
     /// or `libm` (burn's exact tanh, slower; the one of runs made before
     /// this setting existed, which therefore reproduce bit for bit).
@@ -221,11 +304,19 @@ impl Preset {
             Preset::Cpu => "cpu",
             Preset::Paper => "paper",
             Preset::PaperMlp => "paper-mlp",
+            Preset::PaperFaithful => "paper-faithful",
+            Preset::PaperFaithfulMlp => "paper-faithful-mlp",
         }
     }
 
     /// Every preset, in the order `host config keys` lists them.
-    pub const ALL: [Preset; 3] = [Preset::Cpu, Preset::Paper, Preset::PaperMlp];
+    pub const ALL: [Preset; 5] = [
+        Preset::Cpu,
+        Preset::Paper,
+        Preset::PaperMlp,
+        Preset::PaperFaithful,
+        Preset::PaperFaithfulMlp,
+    ];
 
     /// The preset called `name` (as `--preset` spells it).
     pub fn from_name(name: &str) -> anyhow::Result<Preset> {
@@ -243,6 +334,8 @@ impl Preset {
             Preset::Cpu => cpu_preset(),
             Preset::Paper => paper_preset(),
             Preset::PaperMlp => paper_mlp_preset(),
+            Preset::PaperFaithful => faithful(paper_preset()),
+            Preset::PaperFaithfulMlp => faithful(paper_mlp_preset()),
         }
     }
 }
@@ -267,6 +360,7 @@ fn cpu_preset() -> TrainConfig {
             backend: EnvBackend::Pool,
             double_buffer: true,
             step_timeout_s: default_step_timeout_s(),
+            unit: RolloutUnit::Steps,
         },
         ppo: PpoConfig {
             lr: 1e-3,
@@ -279,6 +373,7 @@ fn cpu_preset() -> TrainConfig {
             entropy_coef: 0.01,
             max_grad_norm: 0.5,
             value_clip: 0.2,
+            value_clip_from: ValueClipFrom::Fixed,
             value_norm: true,
             normalize_advantages: true,
         },
@@ -286,6 +381,7 @@ fn cpu_preset() -> TrainConfig {
             kind: ModelKind::Auto,
             hidden: 64,
             layers: 2,
+            torso: Torso::Separate,
             tanh: TanhImpl::Sigmoid,
             learner: LearnerKind::Auto,
             cnn_hidden: 512,
@@ -345,6 +441,32 @@ fn paper_mlp_preset() -> TrainConfig {
     }
 }
 
+/// `base` (`paper` or `paper-mlp`) with the three settings in which the
+/// paper's Algorithm 1 and eqs. 20 and 24 differ from it: one update per
+/// episode (played until it ends, then shuffled into minibatches of 32),
+/// one torso with two heads, the value clipped with the row's e. What the
+/// paper leaves open keeps `base`'s value, each a key of its own (the
+/// table of departures in docs/guide/train.md): 3 passes per episode
+/// (`ppo.epochs`), advantage normalisation, the gradient-norm clip at 0.5,
+/// orthogonal initialisation; value normalisation (its Section 2.2.2) on.
+fn faithful(base: TrainConfig) -> TrainConfig {
+    TrainConfig {
+        rollout: RolloutConfig {
+            unit: RolloutUnit::Episode,
+            ..base.rollout
+        },
+        ppo: PpoConfig {
+            value_clip_from: ValueClipFrom::Eps,
+            ..base.ppo
+        },
+        model: ModelConfig {
+            torso: Torso::Shared,
+            ..base.model
+        },
+        ..base
+    }
+}
+
 impl Default for TrainConfig {
     fn default() -> Self {
         Preset::Cpu.config()
@@ -379,9 +501,20 @@ impl TrainConfig {
         }
     }
 
-    /// Samples per update: steps x environments x pistons.
+    /// Steps per environment of one update: `rollout.steps`, or with
+    /// `rollout.unit = episode` the most an episode can take
+    /// (`env.max_cycles`; a terminated episode is shorter).
+    pub fn steps_per_update(&self) -> usize {
+        match self.rollout.unit {
+            RolloutUnit::Steps => self.rollout.steps,
+            RolloutUnit::Episode => self.env.max_cycles as usize,
+        }
+    }
+
+    /// Samples per update (at most, with `rollout.unit = episode`): steps x
+    /// environments x pistons.
     pub fn batch_size(&self) -> usize {
-        self.rollout.steps * self.rollout.n_envs * self.env.n_pistons
+        self.steps_per_update() * self.rollout.n_envs * self.env.n_pistons
     }
 
     /// Checks every field; the error names the key and its allowed range.
@@ -430,13 +563,25 @@ impl TrainConfig {
                 &format!("an integer in 1..=rollout.n_envs ({})", self.rollout.n_envs),
             ));
         }
+        if self.rollout.unit == RolloutUnit::Episode && self.rollout.n_envs != 1 {
+            bail!(
+                "`rollout.unit = episode` updates on one episode of one environment, but \
+                 rollout.n_envs = {}: set rollout.n_envs=1 (and rollout.n_workers=1), or \
+                 rollout.unit=steps",
+                self.rollout.n_envs
+            );
+        }
         let batch = self.batch_size();
         if self.ppo.minibatch_size > batch {
+            let steps = match self.rollout.unit {
+                RolloutUnit::Steps => "rollout.steps",
+                RolloutUnit::Episode => "env.max_cycles",
+            };
             return Err(range_error(
                 "ppo.minibatch_size",
                 self.ppo.minibatch_size,
                 &format!(
-                    "at most the samples per update, rollout.steps x rollout.n_envs x env.n_pistons = {batch}"
+                    "at most the samples per update, {steps} x rollout.n_envs x env.n_pistons = {batch}"
                 ),
             ));
         }
@@ -768,6 +913,74 @@ mod tests {
         assert_eq!(back, paper);
         assert_eq!((mlp.rollout.n_envs, mlp.rollout.steps), (1, 125));
         assert_eq!((mlp.ppo.epochs, mlp.ppo.minibatch_size), (3, 32));
+    }
+
+    #[test]
+    fn the_faithful_presets_are_the_paper_presets_with_algorithm_1_and_eqs_20_and_24() {
+        for (faithful, base) in [
+            (Preset::PaperFaithfulMlp, Preset::PaperMlp),
+            (Preset::PaperFaithful, Preset::Paper),
+        ] {
+            let f = faithful.config();
+            f.validate().unwrap();
+            assert_eq!(f.rollout.unit, RolloutUnit::Episode);
+            assert_eq!(f.ppo.value_clip_from, ValueClipFrom::Eps);
+            assert_eq!(f.model.torso, Torso::Shared);
+            assert!(f.ppo.value_norm, "the paper's Section 2.2.2");
+            // Undo the three and it is the base preset.
+            let mut back = f.clone();
+            let b = base.config();
+            back.rollout.unit = b.rollout.unit;
+            back.ppo.value_clip_from = b.ppo.value_clip_from;
+            back.model.torso = b.model.torso;
+            assert_eq!(back, b, "{}", faithful.name());
+            // One episode of at most max_cycles steps per update.
+            assert_eq!(f.batch_size(), 125 * 15);
+        }
+    }
+
+    #[test]
+    fn configs_without_the_new_keys_read_as_before() {
+        // A config.toml written before rollout.unit, ppo.value_clip_from and
+        // model.torso existed: the keys' lines dropped.
+        for preset in [Preset::PaperMlp, Preset::Cpu, Preset::Paper] {
+            let text = preset.config().to_toml_string().unwrap();
+            let old: String = text
+                .lines()
+                .filter(|l| {
+                    !["unit =", "value_clip_from =", "torso ="]
+                        .iter()
+                        .any(|k| l.starts_with(k))
+                })
+                .map(|l| format!("{l}\n"))
+                .collect();
+            assert_ne!(old, text, "the keys were written");
+            let read: TrainConfig = toml::from_str(&old).unwrap();
+            assert_eq!(read, preset.config(), "{}", preset.name());
+        }
+    }
+
+    #[test]
+    fn the_new_keys_refuse_bad_values_naming_the_fix() {
+        let mut c = Preset::PaperFaithfulMlp.config();
+        let err = format!("{:#}", c.set("rollout.n_envs", "2").unwrap_err());
+        assert!(
+            err.contains("rollout.unit = episode") && err.contains("rollout.n_envs=1"),
+            "{err}"
+        );
+        for (key, bad, choices) in [
+            ("rollout.unit", "episodes", "`steps` or `episode`"),
+            ("ppo.value_clip_from", "e", "`fixed` or `eps`"),
+            ("model.torso", "one", "`separate` or `shared`"),
+        ] {
+            let err = format!("{:#}", c.set(key, bad).unwrap_err());
+            assert!(err.contains(key), "{err}");
+            assert!(err.contains(choices), "{key}: {err}");
+        }
+        assert_eq!(c, Preset::PaperFaithfulMlp.config());
+        // The minibatch is checked against an episode's most samples.
+        let err = format!("{:#}", c.set("ppo.minibatch_size", "2000").unwrap_err());
+        assert!(err.contains("env.max_cycles x"), "{err}");
     }
 
     #[test]

@@ -24,7 +24,7 @@ use anyhow::{anyhow, bail};
 use burn::module::ParamId;
 use burn::optim::ModuleOptimizer;
 
-use super::config::{ModelKind, TrainConfig};
+use super::config::{ModelKind, RolloutUnit, TrainConfig};
 use super::error::StepError;
 use super::fused;
 use super::group_loss::GroupError;
@@ -169,18 +169,34 @@ pub fn train_group(reqs: Vec<TrainRequest>) -> anyhow::Result<GroupResult> {
 /// run directories were left at different points) must not share one: each
 /// part trains as its own group, one after another, which gives every seed
 /// the run it has alone.
+///
+/// Seeds whose updates have different sample counts cannot share burn's
+/// batched update either: with `rollout.unit = episode` each seed's episode
+/// ends at its own step, so on the burn learner every seed trains alone,
+/// one after another (the fused learner updates each seed on its own
+/// batch, whatever its length, so its seeds keep stepping together).
 fn lock_step_parts(opened: Vec<Member>) -> Vec<(Vec<usize>, Vec<Member>)> {
-    let mut by_update: BTreeMap<u64, (Vec<usize>, Vec<Member>)> = BTreeMap::new();
+    let alone = opened
+        .first()
+        .is_some_and(|m| unequal_batches(&m.req.config));
+    if alone && opened.len() > 1 {
+        let msg = "rollout.unit = episode on the burn learner: each seed's episode ends at its own step and burn's batched update needs equal batches, so the seeds train one after another (model.learner = fused keeps them together)";
+        eprintln!("warning: {msg}");
+        tracing::warn!("{msg}");
+    }
+    let mut by_update: BTreeMap<(u64, usize), (Vec<usize>, Vec<Member>)> = BTreeMap::new();
     for (order, m) in opened.into_iter().enumerate() {
         let update = m.run.as_ref().map_or(0, |r| r.journal.state.update);
-        let part = by_update.entry(update).or_default();
+        let part = by_update
+            .entry((update, if alone { order } else { 0 }))
+            .or_default();
         part.0.push(order);
         part.1.push(m);
     }
-    if by_update.len() > 1 {
+    if !alone && by_update.len() > 1 {
         let starts: Vec<String> = by_update
             .iter()
-            .map(|(update, (_, ms))| {
+            .map(|((update, _), (_, ms))| {
                 let seeds: Vec<String> = ms.iter().map(|m| m.req.config.seed.to_string()).collect();
                 format!("seed {} from update {update}", seeds.join(", "))
             })
@@ -193,6 +209,12 @@ fn lock_step_parts(opened: Vec<Member>) -> Vec<(Vec<usize>, Vec<Member>)> {
         tracing::warn!("{msg}");
     }
     by_update.into_values().collect()
+}
+
+/// Whether a config's seeds learn from batches of different sizes, which
+/// burn's batched group update cannot take (`rollout.unit = episode`).
+fn unequal_batches(cfg: &TrainConfig) -> bool {
+    cfg.rollout.unit == RolloutUnit::Episode && !cfg.fused_learner()
 }
 
 /// Trains seeds that start from the same update to their ends, one batched
@@ -360,7 +382,7 @@ fn try_update(
             .collect();
         let args = UpdateArgs {
             objective: first.req.objective,
-            cfg: &cfg.ppo,
+            cfg: first_run.ppo(),
             dev: &dev,
             index: index + 1,
         };

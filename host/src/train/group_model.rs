@@ -15,7 +15,7 @@ use burn::module::{Module, Param, ParamId};
 use burn::nn::Linear;
 use burn::tensor::Tensor;
 
-use super::config::TanhImpl;
+use super::config::{TanhImpl, Torso};
 use super::model::{ActorCritic, Mlp, Towers, split_towers};
 
 /// A linear layer per seed: `weight` `[S, d_in, d_out]`, `bias` `[S, 1, d_out]`.
@@ -89,6 +89,8 @@ pub struct GroupMlp {
     critic_head: GroupLinear,
     #[module(skip)]
     tanh: TanhImpl,
+    #[module(skip)]
+    torso: Torso,
 }
 
 impl GroupMlp {
@@ -105,6 +107,7 @@ impl GroupMlp {
             actor_head: &self.actor_head,
             critic: &self.critic,
             critic_head: &self.critic_head,
+            torso: self.torso,
         }
     }
 
@@ -144,13 +147,15 @@ pub fn stack(models: &[&ActorCritic]) -> anyhow::Result<GroupMlp> {
         let layers: Vec<&Linear> = mlps.iter().map(|m| m.layers()[i]).collect();
         group.push(GroupLinear::stack(&layers)?);
     }
-    let (actor, actor_head, critic, critic_head) = split_towers(group, first.depth());
+    let (actor, actor_head, critic, critic_head) =
+        split_towers(group, first.depth(), first.torso());
     Ok(GroupMlp {
         actor,
         actor_head,
         critic,
         critic_head,
         tanh: first.tanh_impl(),
+        torso: first.torso(),
     })
 }
 

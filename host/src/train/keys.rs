@@ -199,6 +199,11 @@ pub const KEYS: &[Key] = &[
         Positive,
         "seconds a worker may take for one step before it is killed and replaced (a timeout)",
     ),
+    key(
+        "rollout.unit",
+        Choice(&["steps", "episode"]),
+        "what an update learns from: rollout.steps steps of every environment (across episode ends), or one whole episode of the single environment (the paper's Algorithm 1; needs rollout.n_envs = 1)",
+    ),
     key("ppo.lr", Positive, "Adam learning rate"),
     key("ppo.adam_eps", Positive, "Adam epsilon"),
     key("ppo.gamma", Unit, "discount"),
@@ -231,7 +236,12 @@ pub const KEYS: &[Key] = &[
     key(
         "ppo.value_clip",
         NonNegative,
-        "e of the clipped value loss (0 = plain squared error)",
+        "e of the clipped value loss (0 = plain squared error; unused with value_clip_from = eps)",
+    ),
+    key(
+        "ppo.value_clip_from",
+        Choice(&["fixed", "eps"]),
+        "the value clip's e: ppo.value_clip, or the objective's eps parameter (eq. 20 with the row's e)",
     ),
     key(
         "ppo.value_norm",
@@ -248,12 +258,17 @@ pub const KEYS: &[Key] = &[
         Choice(&["auto", "mlp", "cnn"]),
         "network: auto is mlp for vector, cnn for pixels64",
     ),
+    key("model.hidden", IntAtLeast(1), "MLP hidden width"),
     key(
-        "model.hidden",
+        "model.layers",
         IntAtLeast(1),
-        "MLP hidden width (actor and critic each have their own torso)",
+        "MLP hidden layers (of each torso)",
     ),
-    key("model.layers", IntAtLeast(1), "MLP hidden layers"),
+    key(
+        "model.torso",
+        Choice(&["separate", "shared"]),
+        "MLP torso: the actor and critic each have their own, or one torso feeds both heads (eq. 24; the CNN's is always shared)",
+    ),
     key(
         "model.tanh",
         Choice(&["sigmoid", "libm"]),

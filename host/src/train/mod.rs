@@ -32,6 +32,7 @@ pub mod session;
 pub mod setup;
 pub mod trainer;
 pub mod update;
+pub mod value_clip;
 
 #[cfg(test)]
 mod mp_tests;

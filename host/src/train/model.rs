@@ -17,12 +17,14 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_pcg::Pcg64;
 
-use super::config::{ModelConfig, ModelKind, TanhImpl};
+use super::config::{ModelConfig, ModelKind, TanhImpl, Torso};
 
 /// Actions of discrete Pistonball: down, hold, up.
 pub const N_ACTIONS: usize = 3;
 
-/// Separate actor and critic torsos of `layers` tanh layers each.
+/// An actor head and a critic head over `layers` tanh layers: separate
+/// actor and critic torsos, or (`Torso::Shared`) one torso that feeds both
+/// heads, whose layers are then the actor's and `critic` is empty.
 #[derive(Module, Debug)]
 pub struct Mlp {
     actor: Vec<Linear>,
@@ -31,6 +33,8 @@ pub struct Mlp {
     critic_head: Linear,
     #[module(skip)]
     tanh: TanhImpl,
+    #[module(skip)]
+    torso: Torso,
 }
 
 /// tanh, computed as `how` says. burn-flex evaluates `tanh` with libm's
@@ -133,7 +137,10 @@ impl Mlp {
         };
         let actor = torso(init);
         let actor_head = init.linear(hidden, N_ACTIONS, ACTOR_HEAD_GAIN);
-        let critic = torso(init);
+        let critic = match cfg.torso {
+            Torso::Separate => torso(init),
+            Torso::Shared => Vec::new(),
+        };
         let critic_head = init.linear(hidden, 1, CRITIC_HEAD_GAIN);
         Mlp {
             actor,
@@ -141,6 +148,7 @@ impl Mlp {
             critic,
             critic_head,
             tanh: cfg.tanh,
+            torso: cfg.torso,
         }
     }
 
@@ -151,15 +159,17 @@ impl Mlp {
     }
 }
 
-/// The layers of an MLP's separate actor and critic torsos and their heads,
-/// for any layer type: a seed's [`Linear`] on `[n, d]` or a seed group's
-/// batched layer on `[S, n, d]` (`super::group_model`), so both networks
-/// are one function.
+/// The layers of an MLP's actor and critic torsos and their heads, for any
+/// layer type: a seed's [`Linear`] on `[n, d]` or a seed group's batched
+/// layer on `[S, n, d]` (`super::group_model`), so both networks are one
+/// function. With a shared torso `critic` is empty and the critic head
+/// reads the actor torso's output.
 pub(crate) struct Towers<'a, L> {
     pub actor: &'a [L],
     pub actor_head: &'a L,
     pub critic: &'a [L],
     pub critic_head: &'a L,
+    pub torso: Torso,
 }
 
 impl<'a, L> Towers<'a, L> {
@@ -177,8 +187,13 @@ impl<'a, L> Towers<'a, L> {
             }
             x
         };
-        let a = torso(self.actor, obs.clone());
-        let c = torso(self.critic, obs);
+        let (a, c) = match self.torso {
+            Torso::Separate => (torso(self.actor, obs.clone()), torso(self.critic, obs)),
+            Torso::Shared => {
+                let h = torso(self.actor, obs);
+                (h.clone(), h)
+            }
+        };
         (apply(self.actor_head, a), apply(self.critic_head, c))
     }
 
@@ -194,9 +209,22 @@ impl<'a, L> Towers<'a, L> {
 }
 
 /// Layers in [`Towers::layers`]'s order back into (actor torso, actor head,
-/// critic torso, critic head), for torsos of `depth` layers each.
-pub(crate) fn split_towers<L>(mut layers: Vec<L>, depth: usize) -> (Vec<L>, L, Vec<L>, L) {
-    assert_eq!(layers.len(), 2 * depth + 2, "internal: layer count");
+/// critic torso, critic head), for torsos of `depth` layers each (a shared
+/// torso's are all the actor's).
+pub(crate) fn split_towers<L>(
+    mut layers: Vec<L>,
+    depth: usize,
+    torso: Torso,
+) -> (Vec<L>, L, Vec<L>, L) {
+    let critic_depth = match torso {
+        Torso::Separate => depth,
+        Torso::Shared => 0,
+    };
+    assert_eq!(
+        layers.len(),
+        depth + critic_depth + 2,
+        "internal: layer count"
+    );
     let mut critic = layers.split_off(depth + 1);
     let critic_head = critic.pop().expect("counted above");
     let actor_head = layers.pop().expect("counted above");
@@ -216,19 +244,22 @@ impl Mlp {
             actor_head: &self.actor_head,
             critic: &self.critic,
             critic_head: &self.critic_head,
+            torso: self.torso,
         }
     }
 
     /// The same network with `layers` (in [`Mlp::layers`]'s order, as many
     /// as it has) in place of its own.
     pub(crate) fn with_layers(&self, layers: Vec<Linear>) -> Mlp {
-        let (actor, actor_head, critic, critic_head) = split_towers(layers, self.depth());
+        let (actor, actor_head, critic, critic_head) =
+            split_towers(layers, self.depth(), self.torso);
         Mlp {
             actor,
             actor_head,
             critic,
             critic_head,
             tanh: self.tanh,
+            torso: self.torso,
         }
     }
 
@@ -239,6 +270,11 @@ impl Mlp {
 
     pub(crate) fn tanh_impl(&self) -> TanhImpl {
         self.tanh
+    }
+
+    /// Separate or shared torso.
+    pub(crate) fn torso(&self) -> Torso {
+        self.torso
     }
 }
 
@@ -579,6 +615,40 @@ mod tests {
         // Saturation is exact, not NaN.
         assert_eq!(y_fast[0], -1.0);
         assert_eq!(y_fast[n - 1], 1.0);
+    }
+
+    #[test]
+    fn a_shared_torso_is_one_set_of_torso_parameters_feeding_both_heads() {
+        let dev = Device::flex().autodiff();
+        let (obs_len, h) = (15, 64);
+        let torso_params = obs_len * h + h + h * h + h;
+        let heads = h * N_ACTIONS + N_ACTIONS + h + 1;
+        for (torso, torsos) in [(Torso::Separate, 2), (Torso::Shared, 1)] {
+            let cfg = ModelConfig {
+                torso,
+                ..super::super::config::TrainConfig::default().model
+            };
+            let net = ActorCritic::new(
+                ModelKind::Mlp,
+                &cfg,
+                obs_len,
+                &mut Pcg64::seed_from_u64(2),
+                &dev,
+            );
+            assert_eq!(net.num_params(), torsos * torso_params + heads, "{torso:?}");
+            // The value alone reaches the torso's first layer only when shared.
+            let obs = Tensor::<2>::from_data(
+                TensorData::new(vec![0.3f32; 2 * obs_len], [2, obs_len]),
+                &dev,
+            );
+            let (_, v) = net.forward(obs);
+            let grads = burn::optim::GradientsParams::from_grads(v.sum().backward(), &net);
+            let ActorCritic::Mlp(mlp) = &net else {
+                panic!("asked for the MLP");
+            };
+            let first = grads.get::<2>(mlp.layers()[0].weight.id);
+            assert_eq!(first.is_some(), torso == Torso::Shared, "{torso:?}");
+        }
     }
 
     #[test]

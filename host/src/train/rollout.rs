@@ -343,6 +343,8 @@ impl Collector {
     /// Collects up to `steps` steps. `on_step` gets each step's outcome and
     /// the actions taken, and returns false to stop early (the training
     /// target was reached, or Ctrl-C); the buffer then holds fewer steps.
+    /// With `until_episode_end` the rollout ends with its episode, and an
+    /// episode that ended is a whole rollout even where `on_step` stops.
     ///
     /// With `double_buffer` and an environment batch of two or more groups
     /// (the pool's two halves of its workers), each group steps while the
@@ -362,6 +364,7 @@ impl Collector {
             norm,
             dev,
             steps,
+            until_episode_end,
             double_buffer,
             rng,
             timing,
@@ -393,6 +396,9 @@ impl Collector {
         let mut taken = Vec::with_capacity(s);
         let mut stopped = false;
         for t in 0..steps {
+            // With `until_episode_end` (one environment, one group): the
+            // step that ends its episode is the rollout's last.
+            let mut episode_over = false;
             for (g, envs) in groups.iter().enumerate() {
                 let waited = std::time::Instant::now();
                 let view = group_steps
@@ -403,7 +409,9 @@ impl Collector {
                 self.absorb(&view, &mut buf, &mut trunc_values, &mut outcome, &mut ctx)?;
                 drop(view);
                 ctx.timing.inference_s += absorbed.elapsed().as_secs_f64();
-                if t + 1 < steps {
+                episode_over =
+                    until_episode_end && (!outcome.episodes.is_empty() || outcome.interrupted > 0);
+                if t + 1 < steps && !episode_over {
                     let actions = self.choose(envs.clone(), &mut buf, &mut ctx)?;
                     group_steps.begin(env, g, actions)?;
                 }
@@ -413,7 +421,14 @@ impl Collector {
             trunc_values.fill(0.0);
             taken.clear();
             taken.extend(buf.actions[t * s..(t + 1) * s].iter().map(|&a| a as u8));
-            if !on_step(&std::mem::take(&mut outcome), &taken)? {
+            let go_on = on_step(&std::mem::take(&mut outcome), &taken)?;
+            if episode_over {
+                // The episode is whole: it is learnt from even when the
+                // run stops here (its last episode, or Ctrl-C), as the
+                // paper's Algorithm 1 updates after every episode.
+                break;
+            }
+            if !go_on {
                 stopped = true;
                 group_steps.drain(env, t + 1 < steps)?;
                 buf.keep_steps(t + 1);
@@ -546,8 +561,11 @@ pub struct CollectArgs<'a> {
     pub norm: &'a ValueNorm,
     /// The inference device.
     pub dev: &'a Device,
-    /// Steps per environment.
+    /// Steps per environment (at most, with `until_episode_end`).
     pub steps: usize,
+    /// Stop after the step that ends an episode (`rollout.unit =
+    /// episode`: one environment, whose episode is the whole rollout).
+    pub until_episode_end: bool,
     /// Step the environments' groups in turn (see [`Collector::collect`]).
     pub double_buffer: bool,
     /// Action sampling.
@@ -771,6 +789,7 @@ mod tests {
             norm: &norm,
             dev: &dev,
             steps: 1,
+            until_episode_end: false,
             double_buffer: false,
             rng: &mut rng,
             timing: &mut timing,

@@ -12,6 +12,7 @@ use burn::module::Module;
 use burn::tensor::Device;
 use indicatif::ProgressBar;
 
+use super::config::{PpoConfig, RolloutUnit};
 use super::error::StepError;
 use super::fused;
 use super::mp_record::{MpLog, MpRow, add_to_summary};
@@ -27,6 +28,7 @@ use super::setup::{
 };
 use super::trainer::TrainRequest;
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming, update};
+use super::value_clip;
 use crate::rundir::actions::ActionLog;
 use crate::rundir::checkpoint::{self, TrainState};
 use crate::rundir::metrics::{self, EpisodeRow, RunLog, UpdateRow};
@@ -46,6 +48,9 @@ pub struct Session {
     dev: Device,
     idev: Device,
     obs_len: usize,
+    /// The run's PPO settings with the value clip its updates use
+    /// (`super::value_clip`).
+    ppo: PpoConfig,
     pub journal: Journal,
 }
 
@@ -81,6 +86,7 @@ impl Session {
     pub fn open(req: &TrainRequest) -> anyhow::Result<Session> {
         let cfg = &req.config;
         let started = Instant::now();
+        let ppo = value_clip::resolve(&cfg.ppo, &req.info.name, &req.info.params)?;
         let dev = cfg.device.train_device()?;
         let idev = dev.clone().inner();
         let obs_len = obs_len(cfg);
@@ -150,6 +156,7 @@ impl Session {
             dev,
             idev,
             obs_len,
+            ppo,
             journal,
         })
     }
@@ -174,6 +181,12 @@ impl Session {
         &self.dev
     }
 
+    /// The PPO settings the updates use: the config's, with the value clip
+    /// resolved (`super::value_clip`).
+    pub(crate) fn ppo(&self) -> &PpoConfig {
+        &self.ppo
+    }
+
     /// Collects the next rollout; `None` when it stopped early (the target
     /// was reached, or Ctrl-C).
     pub fn collect(
@@ -196,7 +209,8 @@ impl Session {
                 fused: cfg.fused_learner(),
                 norm: &norm,
                 dev: &self.idev,
-                steps: cfg.rollout.steps,
+                steps: cfg.steps_per_update(),
+                until_episode_end: cfg.rollout.unit == RolloutUnit::Episode,
                 double_buffer: cfg.rollout.double_buffer,
                 rng: &mut rng,
                 timing,
@@ -317,7 +331,7 @@ impl Session {
         super::fault_injection::enter_seed(req.config.seed);
         let args = UpdateArgs {
             objective: req.objective as &dyn ClipObjective,
-            cfg: &req.config.ppo,
+            cfg: &self.ppo,
             dev: &self.dev,
             index: index + 1,
         };

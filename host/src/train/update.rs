@@ -553,7 +553,7 @@ pub fn gather(batch: &Batch, idx: &[usize], normalize_advantages: bool) -> Minib
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use super::super::config::{ModelKind, TrainConfig};
+    use super::super::config::{ModelKind, Torso, TrainConfig};
     use super::super::objective::InlinePpoClip;
     use super::super::returns::clipped_value_loss;
     use super::*;
@@ -562,8 +562,18 @@ pub(crate) mod tests {
     /// A fresh MLP on an autodiff device and a minibatch of `n` random
     /// samples for it whose ratios spread over both sides of the clip range.
     pub(crate) fn setup(n: usize, seed: u64) -> (ActorCritic, Minibatch, Device) {
+        setup_with(n, seed, Torso::Separate)
+    }
+
+    /// [`setup`] for an MLP with the torso `torso`.
+    pub(crate) fn setup_with(
+        n: usize,
+        seed: u64,
+        torso: Torso,
+    ) -> (ActorCritic, Minibatch, Device) {
         let dev = Device::flex().autodiff();
-        let cfg = TrainConfig::default();
+        let mut cfg = TrainConfig::default();
+        cfg.model.torso = torso;
         let mut rng = Pcg64::seed_from_u64(seed);
         let obs_len = 15;
         let model = ActorCritic::new(ModelKind::Mlp, &cfg.model, obs_len, &mut rng, &dev);

@@ -8,6 +8,7 @@ use burn::nn::Linear;
 use burn::tensor::{Tensor, TensorData};
 
 use super::kernels::{Mat, add_column_sums, fill_rows, matmul, tanh_in_place, through_tanh};
+use crate::train::config::Torso;
 use crate::train::model::{ActorCritic, Mlp};
 
 /// Where one linear layer's parameters sit in the flat arrays.
@@ -30,7 +31,8 @@ impl LayerAt {
     }
 }
 
-/// One tower: its tanh torso layers, then its linear head.
+/// One tower: its tanh torso layers, then its linear head (a shared
+/// torso's critic tower is its head alone).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Tower {
     pub layers: Vec<LayerAt>,
@@ -51,6 +53,8 @@ pub struct FlatMlp {
     pub params: Vec<f32>,
     pub actor: Tower,
     pub critic: Tower,
+    /// `Shared`: the critic head reads the actor torso's output.
+    pub torso: Torso,
 }
 
 /// Activations kept from a forward pass for the backward one, and the
@@ -64,6 +68,8 @@ pub struct Workspace {
     /// Gradients w.r.t. a layer's output and input.
     d_out: Vec<f32>,
     d_in: Vec<f32>,
+    /// A shared torso: the critic head's gradient w.r.t. the torso's output.
+    d_shared: Vec<f32>,
 }
 
 impl FlatMlp {
@@ -99,6 +105,7 @@ impl FlatMlp {
             params,
             actor: Tower { layers: at },
             critic: Tower { layers: critic },
+            torso: mlp.torso(),
         })
     }
 
@@ -146,24 +153,42 @@ impl FlatMlp {
     /// (`[n, A]`), values in `ws.out[1]` (`[n]`); keeps the activations
     /// for [`FlatMlp::backward`].
     pub fn forward(&self, obs: &[f32], n: usize, ws: &mut Workspace) {
-        for (t, tower) in [&self.actor, &self.critic].into_iter().enumerate() {
-            let hidden = &mut ws.hidden[t];
-            hidden.resize_with(tower.torso().len(), Vec::new);
-            for (l, layer) in tower.torso().iter().enumerate() {
-                let (before, rest) = hidden.split_at_mut(l);
-                let input = if l == 0 { obs } else { &before[l - 1] };
-                let out = &mut rest[0];
-                linear(&self.params, layer, input, n, out);
-                tanh_in_place(out);
+        self.tower_forward(0, obs, n, ws);
+        match self.torso {
+            Torso::Separate => self.tower_forward(1, obs, n, ws),
+            Torso::Shared => {
+                let Workspace { hidden, out, .. } = ws;
+                let h = hidden[0].last().map_or(obs, Vec::as_slice);
+                linear(&self.params, self.critic.head(), h, n, &mut out[1]);
             }
-            let input = hidden.last().map_or(obs, Vec::as_slice);
-            linear(&self.params, tower.head(), input, n, &mut ws.out[t]);
         }
+    }
+
+    fn tower(&self, t: usize) -> &Tower {
+        if t == 0 { &self.actor } else { &self.critic }
+    }
+
+    /// Tower `t`'s (0 actor, 1 critic) torso and head on `obs`.
+    fn tower_forward(&self, t: usize, obs: &[f32], n: usize, ws: &mut Workspace) {
+        let tower = self.tower(t);
+        let hidden = &mut ws.hidden[t];
+        hidden.resize_with(tower.torso().len(), Vec::new);
+        for (l, layer) in tower.torso().iter().enumerate() {
+            let (before, rest) = hidden.split_at_mut(l);
+            let input = if l == 0 { obs } else { &before[l - 1] };
+            let out = &mut rest[0];
+            linear(&self.params, layer, input, n, out);
+            tanh_in_place(out);
+        }
+        let input = hidden.last().map_or(obs, Vec::as_slice);
+        linear(&self.params, tower.head(), input, n, &mut ws.out[t]);
     }
 
     /// Adds to `grads` (laid out as `params`) the gradient of a loss whose
     /// gradients w.r.t. the logits and the values are `d_logits` (`[n, A]`)
-    /// and `d_values` (`[n]`), for the forward pass last run on `obs`.
+    /// and `d_values` (`[n]`), for the forward pass last run on `obs`. A
+    /// shared torso takes the sum of both heads' gradients w.r.t. its
+    /// output.
     pub fn backward(
         &self,
         obs: &[f32],
@@ -172,38 +197,86 @@ impl FlatMlp {
         ws: &mut Workspace,
         grads: &mut [f32],
     ) {
-        for (t, tower) in [&self.actor, &self.critic].into_iter().enumerate() {
-            let hidden = &ws.hidden[t];
-            ws.d_out.clear();
-            ws.d_out
-                .extend_from_slice(&d_heads[t][..n * tower.head().d_out]);
-            for (l, layer) in tower.layers.iter().enumerate().rev() {
-                let is_head = l + 1 == tower.layers.len();
-                if !is_head {
-                    // Through tanh: d z = d h (1 - h^2), h the layer's output.
-                    through_tanh(&mut ws.d_out, &hidden[l]);
-                }
-                let input = if l == 0 { obs } else { &hidden[l - 1] };
-                let (d_in, d_out) = (layer.d_in, layer.d_out);
-                // dW += x^T dz, db += column sums of dz.
-                let dz = Mat::new(&ws.d_out, n, d_out);
-                matmul(
-                    &mut grads[layer.weight..layer.weight + d_in * d_out],
-                    Mat::new(input, n, d_in).t(),
-                    dz,
-                    true,
-                );
-                add_column_sums(&mut grads[layer.bias..layer.bias + d_out], &ws.d_out);
-                if l > 0 {
-                    // dx = dz W^T, the gradient w.r.t. the layer below's output.
-                    ws.d_in.resize(n * d_in, 0.0);
-                    let w = Mat::new(layer.w(&self.params), d_in, d_out);
-                    matmul(&mut ws.d_in, dz, w.t(), false);
-                    std::mem::swap(&mut ws.d_out, &mut ws.d_in);
+        match self.torso {
+            Torso::Separate => {
+                self.tower_backward(0, obs, n, d_heads[0], false, ws, grads);
+                self.tower_backward(1, obs, n, d_heads[1], false, ws, grads);
+            }
+            Torso::Shared => {
+                // The critic head first; its input is the torso's output.
+                let head = self.critic.head();
+                let Workspace {
+                    hidden, d_shared, ..
+                } = ws;
+                let h = hidden[0].last().map_or(obs, Vec::as_slice);
+                let dv = &d_heads[1][..n * head.d_out];
+                layer_weight_grads(head, h, n, dv, grads);
+                d_shared.resize(n * head.d_in, 0.0);
+                layer_input_grad(&self.params, head, n, dv, d_shared);
+                self.tower_backward(0, obs, n, d_heads[0], true, ws, grads);
+            }
+        }
+    }
+
+    /// Tower `t`'s backward pass from its head's output gradient `d_head`;
+    /// with `add_shared` the torso's output also gets `ws.d_shared` (the
+    /// other head's gradient w.r.t. it).
+    #[allow(clippy::too_many_arguments)]
+    fn tower_backward(
+        &self,
+        t: usize,
+        obs: &[f32],
+        n: usize,
+        d_head: &[f32],
+        add_shared: bool,
+        ws: &mut Workspace,
+        grads: &mut [f32],
+    ) {
+        let tower = self.tower(t);
+        let hidden = &ws.hidden[t];
+        ws.d_out.clear();
+        ws.d_out
+            .extend_from_slice(&d_head[..n * tower.head().d_out]);
+        for (l, layer) in tower.layers.iter().enumerate().rev() {
+            let is_head = l + 1 == tower.layers.len();
+            if !is_head {
+                // Through tanh: d z = d h (1 - h^2), h the layer's output.
+                through_tanh(&mut ws.d_out, &hidden[l]);
+            }
+            let input = if l == 0 { obs } else { &hidden[l - 1] };
+            layer_weight_grads(layer, input, n, &ws.d_out, grads);
+            if l > 0 {
+                ws.d_in.resize(n * layer.d_in, 0.0);
+                layer_input_grad(&self.params, layer, n, &ws.d_out, &mut ws.d_in);
+                std::mem::swap(&mut ws.d_out, &mut ws.d_in);
+                if is_head && add_shared {
+                    for (d, s) in ws.d_out.iter_mut().zip(&ws.d_shared) {
+                        *d += s;
+                    }
                 }
             }
         }
     }
+}
+
+/// dW += x^T dz and db += the column sums of dz, for `n` rows of the
+/// layer's input `x` and of its output gradient `dz`.
+fn layer_weight_grads(layer: &LayerAt, x: &[f32], n: usize, dz: &[f32], grads: &mut [f32]) {
+    let (d_in, d_out) = (layer.d_in, layer.d_out);
+    matmul(
+        &mut grads[layer.weight..layer.weight + d_in * d_out],
+        Mat::new(x, n, d_in).t(),
+        Mat::new(dz, n, d_out),
+        true,
+    );
+    add_column_sums(&mut grads[layer.bias..layer.bias + d_out], dz);
+}
+
+/// dx = dz W^T, the gradient w.r.t. the layer's input, into `dx`
+/// (`[n, d_in]`, overwritten).
+fn layer_input_grad(params: &[f32], layer: &LayerAt, n: usize, dz: &[f32], dx: &mut [f32]) {
+    let w = Mat::new(layer.w(params), layer.d_in, layer.d_out);
+    matmul(dx, Mat::new(dz, n, layer.d_out), w.t(), false);
 }
 
 /// `out = x W + b` for `n` rows of `x`.

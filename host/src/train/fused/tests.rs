@@ -11,6 +11,7 @@ use rand_pcg::Pcg64;
 use super::net::FlatMlp;
 use super::policy::Policy;
 use super::update::{self as fused_update, FusedLearner};
+use crate::train::config::Torso;
 use crate::train::config::{PpoConfig, TrainConfig};
 use crate::train::error::StepError;
 use crate::train::group_model::param_ids;
@@ -19,7 +20,7 @@ use crate::train::model::ActorCritic;
 use crate::train::objective::InlinePpoClip;
 use crate::train::rollout::{ObsRows, infer};
 use crate::train::setup::fresh_optim;
-use crate::train::update::tests::{NanObjective, setup};
+use crate::train::update::tests::{NanObjective, setup, setup_with};
 use crate::train::update::{Minibatch, UpdateArgs, collect_grads, minibatch_loss, update};
 
 /// Every parameter of `model`, flat, in visiting order.
@@ -54,10 +55,13 @@ fn full_cfg() -> PpoConfig {
     }
 }
 
+const TORSOS: [Torso; 2] = [Torso::Separate, Torso::Shared];
+
 #[test]
 fn loss_and_every_gradient_match_burn() {
-    for (seed, value_clip) in [(11, 0.2), (12, 0.0), (13, 0.05)] {
-        let (model, mb, dev) = setup(256, seed);
+    let cases = [(11, 0.2), (12, 0.0), (13, 0.05)];
+    for ((seed, value_clip), torso) in cases.into_iter().flat_map(|c| TORSOS.map(|t| (c, t))) {
+        let (model, mb, dev) = setup_with(256, seed, torso);
         let cfg = PpoConfig {
             value_clip,
             ..full_cfg()
@@ -100,7 +104,7 @@ fn loss_and_every_gradient_match_burn() {
             "gradients must be non-trivial"
         );
         assert_close(
-            &format!("gradient (value clip {value_clip})"),
+            &format!("gradient ({torso:?} torso, value clip {value_clip})"),
             fused.gradients(),
             &want,
             1e-5,
@@ -169,7 +173,13 @@ fn both_updates(
 /// and Adam's moments agree.
 #[test]
 fn updates_match_burn_and_leave_state_burn_can_continue() {
-    let (model, mb, dev) = setup(256, 21);
+    for torso in TORSOS {
+        updates_match_burn(torso);
+    }
+}
+
+fn updates_match_burn(torso: Torso) {
+    let (model, mb, dev) = setup_with(256, 21, torso);
     let optim = fresh_optim(&TrainConfig::default());
     let [(burn_m, burn_o, burn_v), (fused_m, fused_o, fused_v)] =
         both_updates(&model, &optim, &mb, &dev, 1);
@@ -209,7 +219,13 @@ fn the_same_update_is_bit_identical_run_to_run() {
 
 #[test]
 fn inference_matches_burn() {
-    let (model, mb, _) = setup(40, 8);
+    for torso in TORSOS {
+        inference_matches_burn_with(torso);
+    }
+}
+
+fn inference_matches_burn_with(torso: Torso) {
+    let (model, mb, _) = setup_with(40, 8, torso);
     let idev = burn::tensor::Device::flex();
     let valid = model.valid();
     let obs = ObsRows::F32(mb.obs.clone());

@@ -27,6 +27,12 @@
 //! is also why the size is what it is: the loss and entropy columns are
 //! full-precision means whose digits are noise to a compressor.
 //!
+//! The packed numbers are the `f64`s the report reads from `metrics.jsonl`
+//! ([`super::metrics::parse_metrics`]), not a re-parse of its text:
+//! serde_json's default float parsing can land one unit in the last place
+//! off the decimal written (`95.19999694824219` reads as
+//! `95.1999969482422`), and the pack keeps what the report computed with.
+//!
 //! What the report does not read stays in the run directories: episode
 //! and update numbers (the rows' order gives them), `env_steps`,
 //! `approx_kl`, gradient norms, timings.

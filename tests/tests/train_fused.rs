@@ -23,11 +23,16 @@ use support::{built, host, metrics_without_timing, ok, train};
 const TOLERANCE: f64 = 1e-5;
 
 fn paper_mlp(out: &Path, learner: &str) {
+    five_episodes(out, "paper-mlp", learner);
+}
+
+/// ALR for five episodes of `preset` on `learner` into `out`.
+fn five_episodes(out: &Path, preset: &str, learner: &str) {
     let status = host()
         .arg("train")
         .arg("--objective")
         .arg(built("libalr.so"))
-        .args(["--preset", "paper-mlp", "--set", "episodes=5"])
+        .args(["--preset", preset, "--set", "episodes=5"])
         .args(["--set", &format!("model.learner={learner}")])
         .arg("--out")
         .arg(out)
@@ -78,6 +83,19 @@ fn paper_mlp_trains_the_same_run_on_both_learners() {
     paper_mlp(&burn, "burn");
     let config = std::fs::read_to_string(fused.join("config.toml")).unwrap();
     assert!(config.contains("learner = \"fused\""), "{config}");
+    assert_same_run(&fused, &burn);
+}
+
+/// The shared torso (both heads' gradients summed into it), one update
+/// per episode and the value clip at eps, on both learners.
+#[test]
+fn paper_faithful_mlp_trains_the_same_run_on_both_learners() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fused, burn) = (dir.path().join("fused"), dir.path().join("burn"));
+    five_episodes(&fused, "paper-faithful-mlp", "fused");
+    five_episodes(&burn, "paper-faithful-mlp", "burn");
+    let config = std::fs::read_to_string(fused.join("config.toml")).unwrap();
+    assert!(config.contains("torso = \"shared\""), "{config}");
     assert_same_run(&fused, &burn);
 }
 

@@ -14,7 +14,8 @@ pub enum ObjectiveCmd {
     /// finite-difference, continuity, thread-safety and parameter checks.
     /// Exits non-zero when any check fails.
     Check {
-        /// The plugin library, e.g. plugins/libalr.so.
+        /// The plugin: a name looked up on the plugin search path (`alr`
+        /// for libalr.so) or the library's path (e.g. ./libsoftclip.so).
         path: PathBuf,
         /// List every problem of a failed check (by default the first
         /// few, with the count).
@@ -23,7 +24,7 @@ pub enum ObjectiveCmd {
     },
     /// Reads CSV rows `r,A` on stdin, writes `r,A,L,dLdr,active` on stdout.
     Eval {
-        /// The plugin library.
+        /// The plugin: a name (`alr`) or the library's path.
         path: PathBuf,
         /// A parameter override, `name=value` (repeatable).
         #[arg(long = "param", value_name = "NAME=VALUE")]
@@ -32,7 +33,7 @@ pub enum ObjectiveCmd {
     /// Plots L(r) for A = +1 and A = -1, r in [0, 2.5], for one or several
     /// plugins overlaid; writes FILE's stem as .svg, .png and .csv.
     Plot {
-        /// The plugin libraries.
+        /// The plugins: names (`alr`) or the libraries' paths.
         #[arg(required = true)]
         paths: Vec<PathBuf>,
         /// `name=value`, applied to every plugin that has that parameter.
@@ -46,8 +47,8 @@ pub enum ObjectiveCmd {
 
 pub fn run(cmd: ObjectiveCmd) -> anyhow::Result<ExitCode> {
     match cmd {
-        ObjectiveCmd::Check { path, verbose } => run_check(&Objective::load(&path)?, verbose),
-        ObjectiveCmd::Eval { path, params } => run_eval(&Objective::load(&path)?, &params),
+        ObjectiveCmd::Check { path, verbose } => run_check(&Objective::find(&path)?, verbose),
+        ObjectiveCmd::Eval { path, params } => run_eval(&Objective::find(&path)?, &params),
         ObjectiveCmd::Plot { paths, params, out } => run_plot(&paths, &params, out),
     }
 }
@@ -141,8 +142,8 @@ fn run_plot(paths: &[PathBuf], overrides: &[String], out: PathBuf) -> anyhow::Re
     let overrides = parse_overrides(overrides)?;
     let objectives = paths
         .iter()
-        .map(|p| Objective::load(p))
-        .collect::<Result<Vec<_>, _>>()?;
+        .map(|p| Objective::find(p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     for (name, _) in &overrides {
         if !objectives
             .iter()

@@ -26,6 +26,7 @@ pub mod paths;
 pub mod picker;
 pub mod plugin;
 pub mod progress;
+pub mod resume_plugin;
 pub mod returns;
 pub mod rollout;
 pub mod session;

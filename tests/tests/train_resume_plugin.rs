@@ -4,6 +4,8 @@
 //! with the same numbers). Another objective behind the same path is
 //! refused, and so is a rebuild of a run that records no fingerprint unless
 //! the caller gives it (`--recorded-outputs`, what `host compare` passes).
+//! A plugin moved elsewhere is given with `--resume RUN --objective PATH`
+//! and checked the same way; a run resumes from any directory.
 //!
 //! Needs the release build of the workspace: `cargo build --release --workspace` first.
 
@@ -29,14 +31,7 @@ fn train_with(plugin: &Path, out: &Path, episodes: u32) -> Output {
 }
 
 fn resume(run: &Path, episodes: u32, extra: &[&str]) -> Output {
-    host()
-        .arg("train")
-        .arg("--resume")
-        .arg(run)
-        .args(["--set", &format!("episodes={episodes}"), "--quiet"])
-        .args(extra)
-        .output()
-        .unwrap()
+    resume_in(Path::new("."), run, episodes, extra)
 }
 
 fn stderr(out: &Output) -> String {
@@ -68,14 +63,38 @@ fn recorded_outputs(run: &Path) -> String {
         .to_string()
 }
 
-#[test]
-fn a_rebuilt_plugin_resumes_and_another_objective_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let plugin = alr_copy(dir.path());
-    let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
+/// An ALR copy under `dir` and two runs with it: `whole` of 6 episodes and
+/// `cut` stopped at 3, with `cut`'s recorded outputs fingerprint.
+struct CutRun {
+    plugin: std::path::PathBuf,
+    whole: std::path::PathBuf,
+    cut: std::path::PathBuf,
+    outputs: String,
+}
+
+fn cut_run(dir: &Path) -> CutRun {
+    let plugin = alr_copy(dir);
+    let (whole, cut) = (dir.join("whole"), dir.join("cut"));
     ok(&train_with(&plugin, &whole, 6));
     ok(&train_with(&plugin, &cut, 3));
     let outputs = recorded_outputs(&cut);
+    CutRun {
+        plugin,
+        whole,
+        cut,
+        outputs,
+    }
+}
+
+#[test]
+fn a_rebuilt_plugin_resumes_and_another_objective_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let CutRun {
+        plugin,
+        whole,
+        cut,
+        outputs,
+    } = cut_run(dir.path());
     assert_eq!(outputs.len(), 64, "{outputs}");
 
     // A rebuild resumes, says so, and continues to the uninterrupted run.
@@ -135,4 +154,139 @@ fn a_run_without_a_recorded_fingerprint_takes_the_callers() {
         stderr(&out)
     );
     ok(&resume(&run, 5, &["--recorded-outputs", &outputs]));
+}
+
+/// `host` in `cwd`, as a user in another directory would run it.
+fn resume_in(cwd: &Path, run: &Path, episodes: u32, extra: &[&str]) -> Output {
+    host()
+        .current_dir(cwd)
+        .arg("train")
+        .arg("--resume")
+        .arg(run)
+        .args(["--set", &format!("episodes={episodes}"), "--quiet"])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// The outputs fingerprint `host objective check` prints for `plugin`.
+fn fingerprint_of(plugin: &Path) -> String {
+    let out = host()
+        .args(["objective", "check"])
+        .arg(plugin)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines()
+        .find_map(|l| l.strip_prefix("outputs"))
+        .and_then(|rest| rest.split_whitespace().next())
+        .unwrap_or_else(|| panic!("no outputs line in:\n{text}"))
+        .to_string()
+}
+
+#[test]
+fn a_moved_plugin_resumes_with_objective_and_another_is_refused_naming_both_fingerprints() {
+    let dir = tempfile::tempdir().unwrap();
+    let CutRun {
+        plugin,
+        whole,
+        cut,
+        outputs,
+    } = cut_run(dir.path());
+
+    // Moved (and rebuilt): the recorded file is gone.
+    let moved = dir.path().join("elsewhere").join("libmoved.so");
+    std::fs::create_dir_all(moved.parent().unwrap()).unwrap();
+    std::fs::rename(&plugin, &moved).unwrap();
+    rebuild(&moved);
+    let elsewhere = tempfile::tempdir().unwrap();
+    let out = resume_in(elsewhere.path(), &cut, 6, &[]);
+    assert!(!out.status.success(), "resumed without its plugin");
+    let text = stderr(&out);
+    assert!(
+        text.contains("not there any more") && text.contains("--objective"),
+        "the fix is not named: {text}"
+    );
+
+    let out = resume_in(
+        elsewhere.path(),
+        &cut,
+        6,
+        &["--objective", moved.to_str().unwrap()],
+    );
+    ok(&out);
+    assert!(
+        stderr(&out).contains("rebuilt or moved"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(
+        metrics_without_timing(&whole),
+        metrics_without_timing(&cut),
+        "the run resumed with the moved plugin differs from the uninterrupted one"
+    );
+
+    // Another objective given as the moved plugin: refused, both named.
+    let rb = built("librb.so");
+    let out = resume_in(
+        elsewhere.path(),
+        &cut,
+        8,
+        &["--objective", rb.to_str().unwrap()],
+    );
+    assert!(!out.status.success(), "another objective was accepted");
+    let text = stderr(&out);
+    let rb_outputs = fingerprint_of(&rb);
+    assert_ne!(rb_outputs, outputs);
+    for fingerprint in [&outputs, &rb_outputs] {
+        assert!(
+            text.contains(fingerprint.as_str()),
+            "{fingerprint} not named: {text}"
+        );
+    }
+}
+
+#[test]
+fn a_run_resumes_from_another_directory_and_old_relative_records_still_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = alr_copy(dir.path());
+    let run = dir.path().join("run");
+    ok(&train_with(&plugin, &run, 3));
+    let config = run.join("config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    let recorded_path = format!("path = \"{}\"", plugin.display());
+    assert!(text.contains(&recorded_path), "{text}");
+    let elsewhere = tempfile::tempdir().unwrap();
+    ok(&resume_in(elsewhere.path(), &run, 4, &[]));
+
+    // As written before the absolute path and `given` were recorded: the
+    // path relative to the directory the run started in.
+    let old: String = text
+        .lines()
+        .filter(|l| !l.starts_with("given = "))
+        .map(|l| {
+            if l == recorded_path {
+                "path = \"plugin/libobjective.so\"".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(old, text);
+    std::fs::write(&config, old).unwrap();
+    ok(&resume_in(dir.path(), &run, 5, &[]));
+    let out = resume_in(elsewhere.path(), &run, 6, &[]);
+    assert!(!out.status.success(), "a relative path resolved elsewhere");
+    assert!(
+        stderr(&out).contains("relative to the directory the run was started in"),
+        "{}",
+        stderr(&out)
+    );
+    ok(&resume_in(
+        elsewhere.path(),
+        &run,
+        6,
+        &["--objective", plugin.to_str().unwrap()],
+    ));
 }

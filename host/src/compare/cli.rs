@@ -17,12 +17,14 @@ use crate::train::config::Preset;
 /// in one process); then the report is built.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:\n  \
-    host compare --objectives plugins/libppo.so,plugins/libalr.so --seeds 0..3 --n-pistons 15 --out study\n  \
+    host compare --objectives ppo,alr --seeds 0..3 --n-pistons 15 --out study\n  \
     host compare --objectives plugins/libppo.so --param eps=0.1,0.2 --set ppo.minibatch_size=32 --episodes 500 --out eps-study\n  \
     host compare --grid docs/studies/paper.toml --seeds 0..5 --jobs 2 --out runs/paper\n  \
     host compare --objectives plugins/libppo.so --seeds 0..5 --group-seeds 1 --out one-per-process")]
 pub struct CompareArgs {
-    /// Objective plugins, comma-separated (e.g. plugins/libppo.so,plugins/libalr.so).
+    /// Objective plugins, comma-separated: names looked up on the plugin
+    /// search path as `host train --objective` does (`ppo,alr`), or paths
+    /// (`plugins/libppo.so,./mine/libx.so`).
     #[arg(long, value_delimiter = ',', required_unless_present = "grid")]
     pub objectives: Vec<PathBuf>,
     /// A grid file listing the study's rows one by one, each with its own
@@ -315,16 +317,14 @@ fn grid_from_file(args: &CompareArgs, path: &Path) -> anyhow::Result<Grid> {
 /// Identifies the plugin at `given` and adds it unless the same file is
 /// there already; returns its key. Two files of one name are refused.
 fn add_plugin(objectives: &mut Vec<PluginRecord>, given: &Path) -> anyhow::Result<String> {
-    let path = std::fs::canonicalize(given).with_context(|| {
-        format!(
-            "objective plugin {} not found (build the plugins with `cargo build --release` and copy them with `host install-plugins`)",
-            given.display()
-        )
-    })?;
+    let located = crate::objective::locate(given)?;
+    // Links resolved: two spellings of one file are one plugin.
+    let path = std::fs::canonicalize(&located.path)
+        .with_context(|| format!("cannot resolve {}", located.path.display()))?;
     if let Some(known) = objectives.iter().find(|o| o.path == path) {
         return Ok(known.key.clone());
     }
-    let record = plugin_info::describe(&path, &given.display().to_string())?;
+    let record = plugin_info::describe(&path, &located.given)?;
     if let Some(other) = objectives.iter().find(|o| o.key == record.key) {
         bail!(
             "{} and {} both call themselves {}: give each objective once",

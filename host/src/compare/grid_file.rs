@@ -4,8 +4,9 @@
 //! (MP-MAPPO is ppo with `mp.paths=2`), plus the shared settings and the
 //! tables the report draws. docs/studies/paper.toml is the paper's grid.
 //!
-//! The format (plugin paths are relative to the directory `host compare`
-//! runs in, as `--objectives` paths are):
+//! The format (a row's `plugin` is a name looked up on the plugin search
+//! path, `"alr"`, or a path relative to the directory `host compare` runs
+//! in, as `--objectives` entries are):
 //!
 //! ```toml
 //! preset = "paper-mlp"          # optional; --preset overrides

@@ -114,6 +114,13 @@ impl std::fmt::Debug for Objective {
 }
 
 impl Objective {
+    /// Finds the plugin `given` names (a name on the plugin search path or
+    /// a path, see [`super::search`]) and loads it from its absolute path.
+    pub fn find(given: &Path) -> anyhow::Result<Objective> {
+        let located = super::search::locate(given)?;
+        Ok(Objective::load(&located.path)?)
+    }
+
     /// Loads and validates the plugin at `path`.
     pub fn load(path: &Path) -> Result<Objective, LoadError> {
         let shown = path.to_path_buf();

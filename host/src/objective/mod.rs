@@ -15,9 +15,11 @@ mod loader;
 pub mod locate;
 mod params;
 mod plot;
+pub mod search;
 
 pub use eval::{EvalError, EvalOutput, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
 pub use fingerprint::behaviour_sha256;
 pub use loader::{LoadError, Objective, hex};
 pub use params::{ParamError, ParamSpec, parse_override, table_text};
 pub use plot::plot_objectives;
+pub use search::{Located, PluginNotFound, locate};

@@ -1,6 +1,6 @@
 //! `RUN/config.toml`: the resolved training settings, then `[objective]`
-//! (the plugin: path, name, version, sha256, outputs fingerprint and
-//! parameter values) and
+//! (the plugin: absolute path, the name or path as given, name, version,
+//! sha256, outputs fingerprint and parameter values) and
 //! `[cliplab]` (version, git commit, preset). Written once when a run
 //! starts; a resume and `host eval` read it back.
 
@@ -17,7 +17,10 @@ pub const CONFIG_TOML: &str = "config.toml";
 pub struct ObjectiveInfo {
     pub name: String,
     pub version: String,
+    /// The file trained with, absolute.
     pub path: String,
+    /// The plugin as the user named it (`alr`, `plugins/libalr.so`).
+    pub given: String,
     pub sha256: String,
     /// The plugin's outputs fingerprint (`objective::behaviour_sha256`):
     /// what lets a resume tell a rebuild of the same objective from another.
@@ -29,8 +32,11 @@ pub struct ObjectiveInfo {
 #[derive(Clone, Debug)]
 pub struct RunConfig {
     pub config: TrainConfig,
-    /// `objective.path`.
+    /// `objective.path` (absolute since `objective.given` was recorded).
     pub plugin: PathBuf,
+    /// `objective.given`, the plugin as the user named it; empty in runs
+    /// started before it was recorded.
+    pub given: String,
     /// The plugin's parameter values as `name=value` overrides.
     pub params: Vec<String>,
     /// `objective.sha256`; empty when the file has none.
@@ -78,6 +84,7 @@ pub fn read(run: &Path) -> anyhow::Result<RunConfig> {
     Ok(RunConfig {
         config,
         plugin: PathBuf::from(plugin),
+        given: text_of(obj.get("given")).unwrap_or_default(),
         params,
         sha256: text_of(obj.get("sha256")).unwrap_or_default(),
         outputs_sha256: text_of(obj.get("outputs_sha256")).unwrap_or_default(),
@@ -100,6 +107,7 @@ pub fn resolved_toml(
     let mut table = cfg.to_table()?;
     let mut obj = toml::Table::new();
     obj.insert("path".into(), info.path.clone().into());
+    obj.insert("given".into(), info.given.clone().into());
     obj.insert("name".into(), info.name.clone().into());
     obj.insert("version".into(), info.version.clone().into());
     obj.insert("sha256".into(), info.sha256.clone().into());

@@ -8,20 +8,26 @@ use anyhow::{Context, bail};
 
 use super::config::{Preset, TrainConfig, split_assignment, split_assignments};
 use super::plugin::PluginObjective;
+use super::resume_plugin::resume_plugin;
 use super::setup::install_interrupt_handler;
 use super::trainer::{self, Outcome, TrainRequest, TrainResult};
 use crate::rundir::{self, config_file, metrics};
 
 #[derive(clap::Args, Debug, Clone, Default)]
 #[command(after_help = "Examples:\n  \
-    host --objective plugins/libalr.so\n  \
+    host --objective alr\n  \
     host --objective plugins/libppo.so --param eps=0.1 --set episodes=500 --set env.n_pistons=20\n  \
     host --resume runs/20261214-101500-alr --set episodes=4000\n  \
+    host --resume runs/20261214-101500-alr --objective /new/place/libalr.so\n  \
     host --objective plugins/libalr.so --seeds 0..8 --out runs/alr-group\n\
     Every --set key, with its default, range and meaning: host config keys")]
 pub struct TrainArgs {
-    /// The objective plugin, e.g. plugins/libalr.so (required unless --resume).
-    #[arg(long, value_name = "PATH")]
+    /// The objective plugin: a name looked up on the plugin search path
+    /// (`alr` for libalr.so: CLIPLAB_PLUGIN_PATH, ./plugins, the checkout's
+    /// plugins/, the build folder) or a path (anything with a `/` or ending
+    /// in .so). Required unless --resume; with --resume, the run's plugin
+    /// moved elsewhere (accepted if it computes the same numbers).
+    #[arg(long, value_name = "NAME|PATH")]
     pub objective: Option<PathBuf>,
     /// Starting point for every setting.
     #[arg(long, value_enum)]
@@ -105,14 +111,13 @@ pub(crate) fn prepare_resume(
     args: &TrainArgs,
     run: &std::path::Path,
 ) -> anyhow::Result<Option<Prepared>> {
-    if args.objective.is_some()
-        || args.config.is_some()
+    if args.config.is_some()
         || !args.param.is_empty()
         || args.preset.is_some()
         || args.out.is_some()
     {
         bail!(
-            "--resume continues a run with its own config.toml in its own directory: drop --objective, --config, --param, --preset and --out"
+            "--resume continues a run with its own config.toml in its own directory: drop --config, --param, --preset and --out (--objective may point at the run's plugin moved elsewhere)"
         );
     }
     let recorded = config_file::read(run)?;
@@ -134,6 +139,14 @@ pub(crate) fn prepare_resume(
         "run directory",
         "wait for that run to end (or stop it) before resuming it",
     )?;
+    let load_plugin = || {
+        resume_plugin(
+            run,
+            &recorded,
+            args.objective.as_deref(),
+            args.recorded_outputs.as_deref(),
+        )
+    };
     if !crate::rundir::checkpoint::exists(run) {
         // It died before its first checkpoint: nothing to continue, but its
         // config.toml says exactly what to train, so train that from the
@@ -143,8 +156,7 @@ pub(crate) fn prepare_resume(
              the start with its config.toml",
             run.display()
         );
-        let plugin = PluginObjective::load(&recorded.plugin, &recorded.params)?;
-        check_same_objective(&plugin, &recorded, args.recorded_outputs.as_deref())?;
+        let plugin = load_plugin()?;
         // Nothing to delete: a fresh start truncates the metrics and the
         // action journal, and a run without a checkpoint has no summary.
         return Ok(Some(Prepared {
@@ -164,8 +176,7 @@ pub(crate) fn prepare_resume(
         );
         return Ok(None);
     }
-    let plugin = PluginObjective::load(&recorded.plugin, &recorded.params)?;
-    check_same_objective(&plugin, &recorded, args.recorded_outputs.as_deref())?;
+    let plugin = load_plugin()?;
     Ok(Some(Prepared {
         cfg,
         plugin,
@@ -173,43 +184,6 @@ pub(crate) fn prepare_resume(
         resume: true,
         _lock: lock,
     }))
-}
-
-/// The plugin a resume loads must be the one the run trained with: the same
-/// file, or a rebuild whose outputs on the fingerprint probe are the
-/// recorded build's (a library's bytes change with the checkout path and
-/// the build, its numbers do not). `given` stands in for a fingerprint the
-/// run's config.toml lacks.
-fn check_same_objective(
-    plugin: &PluginObjective,
-    recorded: &config_file::RunConfig,
-    given: Option<&str>,
-) -> anyhow::Result<()> {
-    let (sha, file) = (&recorded.sha256, recorded.plugin.display());
-    if sha.is_empty() || plugin.objective.sha256() == *sha {
-        return Ok(());
-    }
-    let outputs = Some(recorded.outputs_sha256.as_str())
-        .filter(|o| !o.is_empty())
-        .or(given);
-    let Some(outputs) = outputs else {
-        bail!(
-            "the plugin {file} changed since the run started (sha256 {} now, {sha} then) and the run records no outputs fingerprint to tell a rebuild from another objective: restore the file, or give the trained build's fingerprint with --recorded-outputs, or start a new run",
-            plugin.objective.sha256()
-        );
-    };
-    let now = crate::objective::behaviour_sha256(&plugin.objective);
-    if now != outputs {
-        bail!(
-            "the plugin {file} changed since the run started (sha256 {} now, {sha} then) and computes other numbers (outputs fingerprint {now} now, {outputs} then): it is another objective; restore the plugin or start a new run",
-            plugin.objective.sha256()
-        );
-    }
-    eprintln!(
-        "note: {file} was rebuilt since the run started (sha256 {} now, {sha} then); its outputs are the recorded build's, bit for bit: resuming",
-        plugin.objective.sha256()
-    );
-    Ok(())
 }
 
 /// A new run: everything is checked (config, then plugin and parameters)
@@ -242,13 +216,23 @@ pub(crate) fn resolve_fresh(args: &TrainArgs) -> anyhow::Result<(TrainConfig, Pl
         }
         None => None,
     };
+    // A name is looked up first: the config's recorded plugin is compared
+    // with the file it names.
+    let located = args
+        .objective
+        .as_deref()
+        .map(crate::objective::locate)
+        .transpose()?;
     let (path, params) = crate::run_guard::objective_for_fresh_run(
         args.config.as_deref(),
         recorded.as_ref(),
-        args.objective.as_deref(),
+        located.as_ref().map(|l| l.path.as_path()),
         &args.param,
     )?;
-    let plugin = PluginObjective::load(&path, &params)?;
+    let mut plugin = PluginObjective::find(&path, &params)?;
+    if let Some(located) = located {
+        plugin.given = located.given;
+    }
     if let Some(rec) = &recorded
         && !rec.sha256.is_empty()
         && rec.sha256 != plugin.objective.sha256()

@@ -105,6 +105,7 @@ fn two_updates(sets: &[(&str, &str)], objective: &dyn ClipObjective, dir: &std::
         name: "counting".into(),
         version: "0".into(),
         path: String::new(),
+        given: String::new(),
         sha256: String::new(),
         outputs_sha256: String::new(),
         params: Vec::new(),

@@ -16,13 +16,32 @@ pub struct PluginObjective {
     pub objective: Objective,
     /// In the plugin's table order.
     pub values: Vec<f64>,
+    /// The plugin as the user named it (`alr`, `plugins/libalr.so`).
+    pub given: String,
 }
 
 impl PluginObjective {
+    /// Finds the plugin `given` names (a name on the plugin search path, or
+    /// a path) and loads it from its absolute path, as [`Self::load`].
+    pub fn find(given: &Path, overrides: &[String]) -> anyhow::Result<PluginObjective> {
+        let located = crate::objective::locate(given)?;
+        let mut plugin = PluginObjective::load(&located.path, overrides)?;
+        plugin.given = located.given;
+        Ok(plugin)
+    }
+
     /// Loads the plugin and resolves `--param name=value` overrides; unknown
     /// names and out-of-range values are refused with the plugin's table.
     pub fn load(path: &Path, overrides: &[String]) -> anyhow::Result<PluginObjective> {
         let objective = Objective::load(path).map_err(anyhow::Error::new)?;
+        PluginObjective::with_params(objective, overrides)
+    }
+
+    /// A loaded plugin with `--param name=value` overrides resolved.
+    pub fn with_params(
+        objective: Objective,
+        overrides: &[String],
+    ) -> anyhow::Result<PluginObjective> {
         let parsed = overrides
             .iter()
             .map(|text| parse_override(text))
@@ -31,7 +50,11 @@ impl PluginObjective {
         let values = objective
             .resolve_params(&parsed)
             .map_err(anyhow::Error::new)?;
-        Ok(PluginObjective { objective, values })
+        Ok(PluginObjective {
+            given: objective.path().display().to_string(),
+            objective,
+            values,
+        })
     }
 
     /// The plugin as a run records it.
@@ -40,6 +63,7 @@ impl PluginObjective {
             name: self.objective.name().to_string(),
             version: self.objective.version().to_string(),
             path: self.objective.path().display().to_string(),
+            given: self.given.clone(),
             sha256: self.objective.sha256(),
             outputs_sha256: crate::objective::behaviour_sha256(&self.objective),
             params: self.named_values(),

@@ -2,8 +2,9 @@
 //! the real binary: a tiny trained study packed and reported from the pack
 //! alone gives the same report files byte for byte; `host compare` on a
 //! folder restored from the pack trains only the cells the pack lacks, and
-//! packing again keeps the packed ones; packing never drops committed
-//! cells; a damaged pack is refused naming the fix.
+//! packing again keeps the packed ones, and `host compare collect` counts
+//! them finished; packing never drops committed cells; a damaged pack is
+//! refused naming the fix.
 //!
 //! Needs the release build of the workspace (the `host` binary and plugins).
 
@@ -131,6 +132,13 @@ fn a_packed_tiny_study_reports_byte_for_byte_and_resumes_only_its_unfinished_cel
         "{said}"
     );
     fs::remove_dir_all(clone.join("cells")).expect("rm cells");
+    // Packing the packed cells again gives the same bytes (no change for git).
+    let packed = fs::read(clone.join("cells.csv.gz")).expect("read");
+    ok(pack(&clone, None), "host pack of the pack alone");
+    assert!(
+        packed == fs::read(clone.join("cells.csv.gz")).expect("read"),
+        "repacking changed the file"
+    );
     ok(report(&clone), "host report on the grown pack");
     let json: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(clone.join("report.json")).expect("read"))
@@ -149,7 +157,9 @@ fn synthetic_study(dir: &Path) -> Study {
     let mut study = Study::new(synthetic_grid(&[15], &[0, 1], 30), None);
     for cell in &mut study.cells {
         let eps = synthetic_episodes(cell.seed, 30, 0.5);
-        write_run(&dir.join(cell.rel_dir()), &eps, &"0".repeat(64), true);
+        // The plugin record's sha256 (compare_support::plugin).
+        let sha = format!("{:0>64}", cell.objective);
+        write_run(&dir.join(cell.rel_dir()), &eps, &sha, true);
         cell.status = CellStatus::Finished;
     }
     study.save(dir).expect("save");
@@ -162,6 +172,19 @@ fn packing_never_drops_a_committed_cell_and_a_damaged_pack_is_refused() {
     let (study_dir, committed) = (tmp.path().join("s"), tmp.path().join("committed"));
     let study = synthetic_study(&study_dir);
     ok(pack(&study_dir, Some(&committed)), "host pack");
+
+    // The cluster's collector counts packed cells as finished too.
+    let collect = host()
+        .args(["compare", "collect"])
+        .arg(&committed)
+        .output()
+        .expect("host starts");
+    let said = ok(collect, "host compare collect on the pack");
+    let n = study.cells.len();
+    assert!(
+        said.contains(&format!("{n} of {n} cells finished")),
+        "{said}"
+    );
 
     // The same study with one cell gone (say, a folder not restored from
     // the committed pack): packing into the committed folder is refused.

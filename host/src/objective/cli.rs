@@ -1,4 +1,4 @@
-//! `host objective check|eval|plot`: the plugin author's tools.
+//! `host objective check|eval|plot|new`: the plugin author's tools.
 
 use std::io::{BufRead, BufWriter, Write};
 use std::path::PathBuf;
@@ -43,6 +43,21 @@ pub enum ObjectiveCmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Writes a plugin project that builds outside this repository (a
+    /// smooth soft clip to edit): Rust (a crate on the `abi` SDK, with the
+    /// workspace's Cargo.lock) or C (the header and a Makefile).
+    New {
+        /// The plugin's name: lower-case letters, digits, `_` (libNAME.so).
+        name: String,
+        #[arg(long, value_enum, default_value = "rust")]
+        lang: super::new::Lang,
+        /// The project folder (default ./NAME); must not exist or be empty.
+        #[arg(long)]
+        dir: Option<PathBuf>,
+        /// The `abi` crate to depend on (Rust; default: this host's checkout).
+        #[arg(long)]
+        abi: Option<PathBuf>,
+    },
 }
 
 pub fn run(cmd: ObjectiveCmd) -> anyhow::Result<ExitCode> {
@@ -50,6 +65,16 @@ pub fn run(cmd: ObjectiveCmd) -> anyhow::Result<ExitCode> {
         ObjectiveCmd::Check { path, verbose } => run_check(&Objective::find(&path)?, verbose),
         ObjectiveCmd::Eval { path, params } => run_eval(&Objective::find(&path)?, &params),
         ObjectiveCmd::Plot { paths, params, out } => run_plot(&paths, &params, out),
+        ObjectiveCmd::New {
+            name,
+            lang,
+            dir,
+            abi,
+        } => {
+            let dir = super::new::create(&name, lang, dir.as_deref(), abi.as_deref())?;
+            println!("{}", super::new::next_steps(&name, lang, &dir));
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

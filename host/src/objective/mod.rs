@@ -13,6 +13,7 @@ mod fingerprint;
 pub mod install;
 mod loader;
 pub mod locate;
+pub mod new;
 mod params;
 mod plot;
 pub mod search;

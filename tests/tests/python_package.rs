@@ -8,7 +8,8 @@
 //! `PYO3_BUILD_EXTENSION_MODULE` set), installs it into the venv and runs
 //! pytest. Any failing step fails the test with its output; nothing is skipped.
 //! It needs the release build first (`cargo build --workspace --release`),
-//! for `env-pistonball`.
+//! for `env-pistonball`. A second test checks with `cargo tree` that the
+//! package's crate leaves out what only the worker binary and the CLIs need.
 
 #[path = "train_support.rs"]
 mod support;
@@ -110,5 +111,48 @@ fn python_package_passes_its_tests() {
     assert!(
         status.success(),
         "pytest on python/tests failed ({status}); its output is above"
+    );
+}
+
+/// What only the `env-pistonball` binary and the host need; the package's
+/// crate must build without it (env_pistonball without default features), so
+/// a cold `pip install ./python` compiles neither.
+const WORKER_AND_CLI_ONLY: [&str; 6] = [
+    "iceoryx2",
+    "bindgen",
+    "clap",
+    "tracing-subscriber",
+    "png",
+    "gif",
+];
+
+#[test]
+fn the_package_crate_builds_without_what_only_the_worker_and_the_clis_need() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+    let tree = run(
+        "cargo tree of the package's crate",
+        Command::new(cargo)
+            .args(["tree", "-p", "cliplab_pistonball", "-e", "normal,build"])
+            .args(["--prefix", "none", "--offline"])
+            .current_dir(repo_root()),
+    );
+    let crates: std::collections::BTreeSet<&str> = tree
+        .lines()
+        .filter_map(|line| line.split_whitespace().next())
+        .collect();
+    for name in ["pyo3", "numpy", "env_pistonball"] {
+        assert!(
+            crates.contains(name),
+            "{name} missing from the tree:\n{tree}"
+        );
+    }
+    let unwanted: Vec<&str> = WORKER_AND_CLI_ONLY
+        .into_iter()
+        .filter(|name| crates.contains(name))
+        .collect();
+    assert!(
+        unwanted.is_empty(),
+        "the Python package's crate pulls {unwanted:?}: depend on env_pistonball with \
+         default-features = false and keep these behind its worker/cli/media features"
     );
 }

@@ -4,8 +4,10 @@
 //!
 //! This test makes or reuses the project venv (`scripts/python-venv.sh`),
 //! builds the wheel with maturin in the workspace's target directory (only
-//! pyo3, numpy and the package's crate compile again: maturin builds them with
-//! `PYO3_BUILD_EXTENSION_MODULE` set), installs it into the venv and runs
+//! the crates whose features differ when the package's crate is built alone
+//! compile again: pyo3 and numpy, which maturin builds with
+//! `PYO3_BUILD_EXTENSION_MODULE` set, env_pistonball without its default
+//! features, abi and a few small ones), installs it into the venv and runs
 //! pytest. Any failing step fails the test with its output; nothing is skipped.
 //! It needs the release build first (`cargo build --workspace --release`),
 //! for `env-pistonball`. A second test checks with `cargo tree` that the

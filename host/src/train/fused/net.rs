@@ -199,8 +199,10 @@ impl FlatMlp {
     ) {
         match self.torso {
             Torso::Separate => {
-                self.tower_backward(0, obs, n, d_heads[0], false, ws, grads);
-                self.tower_backward(1, obs, n, d_heads[1], false, ws, grads);
+                for (t, d_head) in d_heads.into_iter().enumerate() {
+                    self.seed_head_grad(t, n, d_head, ws);
+                    self.tower_backward(t, obs, n, false, ws, grads);
+                }
             }
             Torso::Shared => {
                 // The critic head first; its input is the torso's output.
@@ -213,30 +215,35 @@ impl FlatMlp {
                 layer_weight_grads(head, h, n, dv, grads);
                 d_shared.resize(n * head.d_in, 0.0);
                 layer_input_grad(&self.params, head, n, dv, d_shared);
-                self.tower_backward(0, obs, n, d_heads[0], true, ws, grads);
+                self.seed_head_grad(0, n, d_heads[0], ws);
+                self.tower_backward(0, obs, n, true, ws, grads);
             }
         }
     }
 
-    /// Tower `t`'s backward pass from its head's output gradient `d_head`;
-    /// with `add_shared` the torso's output also gets `ws.d_shared` (the
-    /// other head's gradient w.r.t. it).
-    #[allow(clippy::too_many_arguments)]
+    /// Tower `t`'s head output gradient (`n` rows of `d_head`) into
+    /// `ws.d_out`, where [`FlatMlp::tower_backward`] starts.
+    fn seed_head_grad(&self, t: usize, n: usize, d_head: &[f32], ws: &mut Workspace) {
+        ws.d_out.clear();
+        ws.d_out
+            .extend_from_slice(&d_head[..n * self.tower(t).head().d_out]);
+    }
+
+    /// Tower `t`'s backward pass from its head's output gradient in
+    /// `ws.d_out` ([`FlatMlp::seed_head_grad`]); with `add_shared` the
+    /// torso's output also gets `ws.d_shared` (the other head's gradient
+    /// w.r.t. it).
     fn tower_backward(
         &self,
         t: usize,
         obs: &[f32],
         n: usize,
-        d_head: &[f32],
         add_shared: bool,
         ws: &mut Workspace,
         grads: &mut [f32],
     ) {
         let tower = self.tower(t);
         let hidden = &ws.hidden[t];
-        ws.d_out.clear();
-        ws.d_out
-            .extend_from_slice(&d_head[..n * tower.head().d_out]);
         for (l, layer) in tower.layers.iter().enumerate().rev() {
             let is_head = l + 1 == tower.layers.len();
             if !is_head {

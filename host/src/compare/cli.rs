@@ -46,8 +46,9 @@ pub struct CompareArgs {
     /// Episodes per run (default: the trainer's, or the preset's).
     #[arg(long)]
     pub episodes: Option<u64>,
-    /// Trainer preset passed to every cell (cpu, paper or paper-mlp).
-    #[arg(long, value_parser = ["cpu", "paper", "paper-mlp"])]
+    /// Trainer preset passed to every cell (cpu, paper, paper-mlp,
+    /// paper-faithful or paper-faithful-mlp).
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(Preset::ALL.map(Preset::name)))]
     pub preset: Option<String>,
     /// Extra trainer override `key=value` for every cell; repeatable (e.g.
     /// `--set ppo.minibatch_size=32`; `host config keys` lists them). seed,

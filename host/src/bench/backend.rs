@@ -240,6 +240,7 @@ impl Subject {
             cfg: &ppo,
             dev: &self.dev,
             index: 0,
+            lr: ppo.lr,
         };
         let (model, _) = update(model, &mut self.optim, &batch, &args, rng, &mut timing)
             .map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -123,6 +123,7 @@ impl Variant {
             cfg: &ppo,
             dev: &dev,
             index: 1,
+            lr: ppo.lr,
         };
         let obs_fns: Vec<_> = self.samples.iter().map(Samples::obs_rows).collect();
         let batches: Vec<Batch> = self

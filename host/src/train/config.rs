@@ -156,6 +156,31 @@ pub struct PpoConfig {
     pub value_norm: bool,
     /// Normalise advantages to mean 0, std 1 per minibatch. Default: true.
     pub normalize_advantages: bool,
+    /// Anneal the learning rate linearly to 0 over the run (CleanRL's
+    /// `--anneal-lr`): an update that starts after e of the run's
+    /// `episodes` uses lr (1 - e / episodes). CleanRL anneals over its
+    /// updates; a run here is a number of episodes, whose updates are not
+    /// known in advance. Default: false (every preset).
+    #[serde(default)]
+    pub anneal_lr: bool,
+    /// Stop an update's passes early once a pass's mean approximate KL
+    /// exceeds this (CleanRL's `--target-kl`, checked after each pass as
+    /// CleanRL does, on the pass's sample-weighted mean rather than its
+    /// last minibatch's value); 0 = off. Default: 0 (every preset).
+    #[serde(default)]
+    pub target_kl: f64,
+}
+
+impl PpoConfig {
+    /// The learning rate of an update that starts after `episodes_done` of
+    /// a run's `episodes` (see `anneal_lr`).
+    pub fn lr_after(&self, episodes_done: u64, episodes: u64) -> f64 {
+        if !self.anneal_lr || episodes == 0 {
+            return self.lr;
+        }
+        let left = 1.0 - episodes_done.min(episodes) as f64 / episodes as f64;
+        self.lr * left
+    }
 }
 
 /// Where the value clip's e comes from (`ppo.value_clip_from`).
@@ -376,6 +401,8 @@ fn cpu_preset() -> TrainConfig {
             value_clip_from: ValueClipFrom::Fixed,
             value_norm: true,
             normalize_advantages: true,
+            anneal_lr: false,
+            target_kl: 0.0,
         },
         model: ModelConfig {
             kind: ModelKind::Auto,

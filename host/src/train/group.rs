@@ -115,6 +115,11 @@ pub fn check_config(cfg: &TrainConfig) -> anyhow::Result<()> {
             cfg.mp.paths
         );
     }
+    if cfg.ppo.anneal_lr || cfg.ppo.target_kl > 0.0 {
+        bail!(
+            "seed groups do not train with ppo.anneal_lr or ppo.target_kl (a seed's learning rate follows its own episodes and its passes stop on its own KL, and a group updates its seeds in lock step): run these seeds one per process (without --seeds; in host compare, --group-seeds 1)"
+        );
+    }
     if cfg.model_kind() == ModelKind::Cnn {
         bail!(
             "seed groups train the MLP only (this config uses the CNN): use env.obs_mode=vector, or train CNN seeds one per process (without --seeds)"
@@ -385,6 +390,7 @@ fn try_update(
             cfg: first_run.ppo(),
             dev: &dev,
             index: index + 1,
+            lr: first_run.ppo().lr,
         };
         if cfg.fused_learner() {
             fused_updates(&learners, &mut batches, &args, cfg, timing).map_err(|e| match e {

@@ -301,4 +301,15 @@ mod tests {
                 .contains("is not a seed")
         );
     }
+
+    #[test]
+    fn a_group_refuses_the_per_seed_schedules() {
+        for (key, value) in [("ppo.anneal_lr", "true"), ("ppo.target_kl", "0.02")] {
+            let mut cfg = crate::train::config::TrainConfig::default();
+            cfg.set(key, value).unwrap();
+            let err = super::check_config(&cfg).unwrap_err().to_string();
+            assert!(err.contains("one per process"), "{key}: {err}");
+        }
+        super::check_config(&crate::train::config::TrainConfig::default()).unwrap();
+    }
 }

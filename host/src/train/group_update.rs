@@ -89,7 +89,7 @@ pub fn group_update(
             let norms = check_norms(norms, &seed_ids).map_err(in_update)?;
             clip_per_seed(&model, &mut grads, &norms, cfg.max_grad_norm);
             let t2 = std::time::Instant::now();
-            model = optim.step(cfg.lr, model, grads);
+            model = optim.step(args.lr, model, grads);
             let t3 = std::time::Instant::now();
             let objective_s: f64 = stats.iter().map(|s| s.objective_s).sum();
             timing.forward_s += (t1 - t0).as_secs_f64() - objective_s;
@@ -332,6 +332,7 @@ mod tests {
                     cfg: &cfg.ppo,
                     dev: &dev,
                     index: u + 1,
+                    lr: cfg.ppo.lr,
                 };
                 let mut rng = rng_for(seed, RNG_UPDATE, u);
                 let (m, stats) = with_batch(d, |b| {
@@ -388,6 +389,7 @@ mod tests {
                 cfg: &cfg.ppo,
                 dev: &dev,
                 index: u + 1,
+                lr: cfg.ppo.lr,
             };
             let (group, stats) = group_update(
                 group,

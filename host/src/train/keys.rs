@@ -239,6 +239,16 @@ pub const KEYS: &[Key] = &[
         "e of the clipped value loss (0 = plain squared error; unused with value_clip_from = eps)",
     ),
     key(
+        "ppo.anneal_lr",
+        Bool,
+        "anneal the learning rate linearly to 0 over the run's episodes (CleanRL's --anneal-lr)",
+    ),
+    key(
+        "ppo.target_kl",
+        NonNegative,
+        "stop an update's passes once a pass's mean approximate KL exceeds this (CleanRL's --target-kl; 0 = off)",
+    ),
+    key(
         "ppo.value_clip_from",
         Choice(&["fixed", "eps"]),
         "the value clip's e: ppo.value_clip, or the objective's eps parameter (eq. 20 with the row's e)",

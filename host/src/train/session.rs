@@ -334,6 +334,9 @@ impl Session {
             cfg: &self.ppo,
             dev: &self.dev,
             index: index + 1,
+            lr: self
+                .ppo
+                .lr_after(self.journal.state.episodes, req.config.episodes),
         };
         let mut optim = self.paths[k].optim.clone();
         let model = self.paths[k].model.clone();

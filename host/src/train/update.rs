@@ -364,6 +364,9 @@ pub struct UpdateArgs<'a> {
     pub dev: &'a Device,
     /// The update's number (1 for the first), for messages.
     pub index: u64,
+    /// The update's learning rate (`PpoConfig::lr_after`: `cfg.lr` unless
+    /// it anneals).
+    pub lr: f64,
 }
 
 /// One learner's gradient step on a minibatch, in the order an update
@@ -405,6 +408,7 @@ pub(crate) fn run_epochs(
     let in_update = |e: StepError| e.in_update(args.index);
     for _epoch in 0..cfg.epochs {
         order.shuffle(rng);
+        let mut pass = MinibatchStats::default();
         for idx in order.chunks(cfg.minibatch_size) {
             let t0 = std::time::Instant::now();
             let mb = gather(batch, idx, cfg.normalize_advantages);
@@ -423,15 +427,20 @@ pub(crate) fn run_epochs(
                 learner.scale_grads(cfg.max_grad_norm / (norm + 1e-6));
             }
             let t2 = std::time::Instant::now();
-            learner.apply(cfg.lr).map_err(in_update)?;
+            learner.apply(args.lr).map_err(in_update)?;
             let t3 = std::time::Instant::now();
             timing.forward_s += (t1 - t0).as_secs_f64() - stats.objective_s;
             timing.objective_s += stats.objective_s;
             timing.backward_s += (t2 - t1).as_secs_f64();
             timing.optimizer_s += (t3 - t2).as_secs_f64();
             accumulate(&mut acc, &stats);
+            accumulate(&mut pass, &stats);
             grad_norm_sum += norm;
             minibatches += 1;
+        }
+        let pass_kl = pass.approx_kl / pass.n.max(1) as f64;
+        if cfg.target_kl > 0.0 && pass_kl > cfg.target_kl {
+            break;
         }
     }
     Ok(UpdateStats::from_sums(&acc, grad_norm_sum, minibatches))
@@ -809,6 +818,7 @@ pub(crate) mod tests {
             cfg: &cfg,
             dev: &dev,
             index: 7,
+            lr: cfg.lr,
         };
         let err = update(
             model,
@@ -825,5 +835,89 @@ pub(crate) mod tests {
         };
         assert_eq!(update, Some(7));
         assert!(what.contains("objective output"), "{what}");
+    }
+
+    fn flat_params(model: &ActorCritic) -> Vec<f32> {
+        crate::train::fused::net::FlatMlp::from_model(model)
+            .unwrap()
+            .params
+    }
+
+    /// One update of `cfg` at `lr` on the `setup` batch: (stats, parameters after).
+    fn one_update(cfg: &PpoConfig, lr: f64) -> (UpdateStats, Vec<f32>) {
+        let (model, mb, dev) = setup(64, 3);
+        let mut optim = burn::optim::AdamConfig::new().init();
+        let obs = mb.obs_rows();
+        let batch = mb.as_batch(&obs);
+        let args = UpdateArgs {
+            objective: &InlinePpoClip { eps: 0.2 },
+            cfg,
+            dev: &dev,
+            index: 1,
+            lr,
+        };
+        let mut rng = Pcg64::seed_from_u64(5);
+        let (model, stats) = update(
+            model,
+            &mut optim,
+            &batch,
+            &args,
+            &mut rng,
+            &mut Default::default(),
+        )
+        .unwrap();
+        (stats, flat_params(&model))
+    }
+
+    #[test]
+    fn target_kl_stops_the_passes_after_the_first_that_exceeds_it() {
+        let base = PpoConfig {
+            minibatch_size: 16,
+            epochs: 4,
+            lr: 1e-2,
+            ..TrainConfig::default().ppo
+        };
+        let (all, _) = one_update(&base, base.lr);
+        assert_eq!(all.minibatches, 4 * 4, "4 passes of 4 minibatches");
+        let tiny = PpoConfig {
+            target_kl: 1e-12,
+            ..base.clone()
+        };
+        let (stopped, _) = one_update(&tiny, tiny.lr);
+        assert_eq!(
+            stopped.minibatches, 4,
+            "one pass, then its KL is above 1e-12"
+        );
+        let huge = PpoConfig {
+            target_kl: 1e6,
+            ..base.clone()
+        };
+        assert_eq!(one_update(&huge, huge.lr).0.minibatches, 16);
+    }
+
+    #[test]
+    fn an_update_steps_with_the_learning_rate_it_is_given() {
+        let cfg = PpoConfig {
+            minibatch_size: 64,
+            epochs: 1,
+            ..TrainConfig::default().ppo
+        };
+        let before = flat_params(&setup(64, 3).0);
+        let (_, at_zero) = one_update(&cfg, 0.0);
+        let (_, stepped) = one_update(&cfg, cfg.lr);
+        assert_eq!(at_zero, before, "lr 0 moves nothing");
+        assert_ne!(stepped, before);
+    }
+
+    #[test]
+    fn the_annealed_rate_falls_linearly_to_zero_over_the_episodes() {
+        let mut cfg = TrainConfig::default().ppo;
+        cfg.lr = 1e-3;
+        assert_eq!(cfg.lr_after(50, 100), 1e-3, "off: constant");
+        cfg.anneal_lr = true;
+        assert_eq!(cfg.lr_after(0, 100), 1e-3);
+        assert!((cfg.lr_after(25, 100) - 0.75e-3).abs() < 1e-18);
+        assert_eq!(cfg.lr_after(100, 100), 0.0);
+        assert_eq!(cfg.lr_after(150, 100), 0.0, "a resume past the target");
     }
 }

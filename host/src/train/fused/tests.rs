@@ -134,6 +134,7 @@ fn both_updates(
         cfg: &cfg,
         dev,
         index,
+        lr: cfg.lr,
     };
     let mut runs = Vec::new();
     for fused in [false, true] {
@@ -268,6 +269,7 @@ fn non_finite_objective_output_names_where_and_the_update() {
         cfg: &cfg,
         dev: &dev,
         index: 7,
+        lr: cfg.lr,
     };
     let mut optim = fresh_optim(&TrainConfig::default());
     let before = flat(&model);

@@ -714,16 +714,63 @@ mod tests {
         (0..4).flat_map(|row| features(t, row)).collect()
     }
 
+    /// `n_envs` environments of two agents with 3 features.
+    fn two_agent_spec(n_envs: usize) -> EnvSpec {
+        EnvSpec {
+            n_envs,
+            n_agents: 2,
+            obs_shape: vec![3],
+            obs_dtype: ObsDtype::F32,
+            n_actions: N_ACTIONS,
+            continuous: false,
+        }
+    }
+
+    /// The cpu preset's MLP for 3 features, and its device.
+    fn test_model() -> (ActorCritic, Device) {
+        let dev = Device::flex();
+        let cfg = super::super::config::Preset::Cpu.config().model;
+        let model = ActorCritic::new(
+            super::super::config::ModelKind::Mlp,
+            &cfg,
+            3,
+            &mut Pcg64::seed_from_u64(3),
+            &dev,
+        );
+        (model, dev)
+    }
+
+    /// One collection of at most `steps` steps from `env` with `model`;
+    /// `go_on` answers each step (false: the run stops there).
+    fn collect_with(
+        (model, dev): (&ActorCritic, &Device),
+        env: &mut dyn VecEnv,
+        (steps, until_episode_end): (usize, bool),
+        go_on: &dyn Fn(&StepOutcome) -> bool,
+    ) -> (RolloutBuffer, bool) {
+        let norm = ValueNorm::identity();
+        let mut collector = Collector::start(env).unwrap();
+        let mut rng = Pcg64::seed_from_u64(4);
+        let mut timing = CollectTiming::default();
+        let args = CollectArgs {
+            model,
+            fused: false,
+            norm: &norm,
+            dev,
+            steps,
+            until_episode_end,
+            double_buffer: false,
+            rng: &mut rng,
+            timing: &mut timing,
+        };
+        collector
+            .collect(env, args, &mut |outcome, _| Ok(go_on(outcome)))
+            .unwrap()
+    }
+
     impl CrashOnFirstStep {
         fn new() -> Self {
-            let spec = EnvSpec {
-                n_envs: 2,
-                n_agents: 2,
-                obs_shape: vec![3],
-                obs_dtype: ObsDtype::F32,
-                n_actions: N_ACTIONS,
-                continuous: false,
-            };
+            let spec = two_agent_spec(2);
             let bufs = OwnedBuffers {
                 obs: f32_bytes(&rows_at(0)),
                 final_obs: vec![0; 4 * 12],
@@ -768,35 +815,9 @@ mod tests {
 
     #[test]
     fn a_crash_interrupted_episode_bootstraps_from_the_observation_it_acted_on() {
-        let dev = Device::flex();
-        let cfg = super::super::config::Preset::Cpu.config().model;
-        let mut init_rng = Pcg64::seed_from_u64(3);
-        let model = ActorCritic::new(
-            super::super::config::ModelKind::Mlp,
-            &cfg,
-            3,
-            &mut init_rng,
-            &dev,
-        );
-        let norm = ValueNorm::identity();
+        let (model, dev) = test_model();
         let mut env = CrashOnFirstStep::new();
-        let mut collector = Collector::start(&mut env).unwrap();
-        let mut rng = Pcg64::seed_from_u64(4);
-        let mut timing = CollectTiming::default();
-        let args = CollectArgs {
-            model: &model,
-            fused: false,
-            norm: &norm,
-            dev: &dev,
-            steps: 1,
-            until_episode_end: false,
-            double_buffer: false,
-            rng: &mut rng,
-            timing: &mut timing,
-        };
-        let (buf, _) = collector
-            .collect(&mut env, args, &mut |_, _| Ok(true))
-            .unwrap();
+        let (buf, _) = collect_with((&model, &dev), &mut env, (1, false), &|_| true);
         let value_of = |rows: Vec<f32>| {
             let mut obs = ObsRows::new(ObsDtype::F32);
             obs.push_bytes(&f32_bytes(&rows));
@@ -809,5 +830,102 @@ mod tests {
         assert_eq!(buf.truncated_values[..2], acted_on[..]);
         assert_eq!(buf.truncated_values[2..], real_final[..]);
         assert_ne!(buf.truncated_values[..2], zeros[..]);
+    }
+
+    /// One environment of two agents whose episodes terminate every `len`
+    /// steps; counts the steps it is asked for.
+    struct EpisodesOf {
+        spec: EnvSpec,
+        bufs: OwnedBuffers,
+        len: usize,
+        t: usize,
+        stepped: usize,
+    }
+
+    impl EpisodesOf {
+        fn new(len: usize) -> Self {
+            let spec = two_agent_spec(1);
+            let bufs = OwnedBuffers {
+                obs: f32_bytes(&rows_at(0)[..6]),
+                final_obs: vec![0; 24],
+                rewards: vec![0.0; 2],
+                terminated: vec![0],
+                truncated: vec![0],
+            };
+            EpisodesOf {
+                spec,
+                bufs,
+                len,
+                t: 0,
+                stepped: 0,
+            }
+        }
+    }
+
+    impl VecEnv for EpisodesOf {
+        fn spec(&self) -> &EnvSpec {
+            &self.spec
+        }
+        fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
+            Ok(whole_batch_view(&self.bufs, 1, Vec::new()))
+        }
+        fn step(&mut self, _actions: &[f32]) -> anyhow::Result<StepView<'_>> {
+            self.stepped += 1;
+            self.t += 1;
+            let ends = self.t == self.len;
+            self.bufs.terminated = vec![u8::from(ends)];
+            self.bufs.obs = f32_bytes(&rows_at(self.stepped)[..6]);
+            let episodes = if ends {
+                self.t = 0;
+                vec![EpisodeEnd {
+                    env: 0,
+                    length: self.len as u32,
+                    ret: 1.0,
+                    success: true,
+                    interrupted: false,
+                }]
+            } else {
+                Vec::new()
+            };
+            Ok(whole_batch_view(&self.bufs, 1, episodes))
+        }
+        fn restart(&mut self, _: &[Restart]) -> anyhow::Result<StepView<'_>> {
+            bail!("not used")
+        }
+    }
+
+    /// Collects from a fresh [`EpisodesOf`] `len` with at most `steps`
+    /// steps; `go_on` answers each step (false: the run stops there).
+    /// Returns (steps in the buffer, stopped, steps the environment took).
+    fn collect_episodes(
+        len: usize,
+        steps: usize,
+        until_episode_end: bool,
+        go_on: &dyn Fn(&StepOutcome) -> bool,
+    ) -> (usize, bool, usize) {
+        let (model, dev) = test_model();
+        let mut env = EpisodesOf::new(len);
+        let (buf, stopped) =
+            collect_with((&model, &dev), &mut env, (steps, until_episode_end), go_on);
+        (buf.steps(), stopped, env.stepped)
+    }
+
+    #[test]
+    fn an_episode_rollout_is_the_episode_whole_even_where_the_run_stops() {
+        let always = |_: &StepOutcome| true;
+        let until_an_episode_ends = |o: &StepOutcome| o.episodes.is_empty();
+        let never = |_: &StepOutcome| false;
+        // Steps: 10 across the episode that ends at step 3.
+        assert_eq!(collect_episodes(3, 10, false, &always), (10, false, 10));
+        // One episode: 3 steps, and the environment stepped no further.
+        assert_eq!(collect_episodes(3, 10, true, &always), (3, false, 3));
+        // The run stops at the episode's last step (its target): the
+        // episode is still a whole rollout to learn from; by steps the
+        // same stop leaves a partial rollout.
+        let target = until_an_episode_ends;
+        assert_eq!(collect_episodes(3, 10, true, &target), (3, false, 3));
+        assert_eq!(collect_episodes(3, 10, false, &target), (3, true, 3));
+        // Stopped mid-episode (Ctrl-C): a partial rollout, as before.
+        assert_eq!(collect_episodes(30, 10, true, &never), (1, true, 1));
     }
 }

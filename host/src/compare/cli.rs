@@ -5,8 +5,10 @@ use std::process::{Command, ExitCode, Stdio};
 
 use anyhow::{Context, bail};
 
+use super::analysis::ALPHA;
 use super::grid_file::read_grid_file;
 use super::plugin_info;
+use super::power::seed_count_warning;
 use super::report::{ReportFiles, build_report};
 use super::runner::{Invocation, RESERVED_SETS, RunOptions, TrainerProcess, run_study_with};
 use super::study::{Grid, ParamSweep, PluginRecord, trainer_config};
@@ -97,6 +99,10 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
         None => DEFAULT_GROUP_SEEDS,
     };
     let grid = grid_from_args(&args)?;
+    // Said before hours of training, not only in the report after them.
+    if let Some(w) = seed_count_warning(grid.variants().len(), grid.seeds.len(), ALPHA) {
+        eprintln!("warning: {w}");
+    }
     if args.plan {
         if args.group_seeds.is_some_and(|n| n > 1) {
             bail!(

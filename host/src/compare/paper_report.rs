@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use super::analysis::{AveragesCi, CurveMetric, PistonRuns, PistonStats, learning_curves};
 use super::claims::{ClaimResult, Verdict};
 use super::doc::Block;
-use super::plots::write_curve_figure;
+use super::plots::{window_note, write_curve_figure};
 use super::report::{CURVE_POINTS, DIGITS, fmt_interval};
 use super::stats::{Bootstrap, CONFIDENCE, ROLLING_WINDOW};
 use super::study::{Grid, TableSpec};
@@ -79,8 +79,9 @@ pub fn figures(
         Ok(())
     };
     let band = format!(
-        "Trailing mean over {ROLLING_WINDOW} episodes per seed, then the mean over seeds with its {:.0}% bootstrap band.",
-        CONFIDENCE * 100.0
+        "Trailing mean over {ROLLING_WINDOW} episodes per seed, then the mean over seeds with its {:.0}% bootstrap band. {}",
+        CONFIDENCE * 100.0,
+        window_note()
     );
     for (i, table) in grid.tables.iter().enumerate() {
         let subset = table_runs(runs, table);

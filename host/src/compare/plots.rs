@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::analysis::{CurveMetric, CurvePanel};
-use super::stats::mean;
+use super::stats::{ROLLING_WINDOW, mean};
 use crate::plotting::{FONT_FAMILY, ensure_font};
 
 const PANEL_SIZE: (u32, u32) = (640, 460);
@@ -104,6 +104,27 @@ fn legend_position(panel: &CurvePanel, (y_lo, y_hi): (f64, f64)) -> SeriesLabelP
     }
 }
 
+/// The x axis's text: what each point averages, and that the window is
+/// shorter at the start (the curves' kink at the window's end is expected).
+pub fn x_axis_description() -> String {
+    format!(
+        "episode (each point: mean of the last {ROLLING_WINDOW} episodes, of all so far before episode {ROLLING_WINDOW})"
+    )
+}
+
+/// The captions' sentence on the same: why the curves bend at the window's end.
+pub fn window_note() -> String {
+    format!(
+        "Before episode {ROLLING_WINDOW} a point is the mean of all episodes so far (a window still filling), \
+         so the curves may bend at episode {ROLLING_WINDOW}, marked by a grey line."
+    )
+}
+
+/// The legend entry of the vertical line where the window becomes full.
+pub fn window_full_label() -> String {
+    format!("episode {ROLLING_WINDOW}: window full from here")
+}
+
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     panels: &[CurvePanel],
@@ -146,7 +167,7 @@ where
             .map_err(err)?;
         chart
             .configure_mesh()
-            .x_desc("episode")
+            .x_desc(x_axis_description())
             .x_label_formatter(&|x| format!("{x:.0}"))
             .y_desc(metric.axis())
             .label_style((FONT_FAMILY, 13))
@@ -178,6 +199,19 @@ where
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                 });
+        }
+        // Where the trailing window stops growing: the curves may kink there.
+        let full = ROLLING_WINDOW as f64;
+        if x_hi > full {
+            let grey = BLACK.mix(0.45);
+            chart
+                .draw_series(LineSeries::new(
+                    [(full, y_lo), (full, y_hi)],
+                    grey.stroke_width(1),
+                ))
+                .map_err(err)?
+                .label(window_full_label())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
         }
         chart
             .configure_series_labels()
@@ -232,6 +266,30 @@ mod tests {
     }
 
     #[test]
+    fn a_curve_past_the_window_marks_where_the_window_is_full() {
+        let dir = std::env::temp_dir().join(format!("cliplab-plots-w-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut long = panel_ending_at(15, 0.9);
+        long.curves[0].points.push((
+            250.0,
+            Interval {
+                estimate: 0.95,
+                lo: 0.9,
+                hi: 1.0,
+            },
+        ));
+        let (svg, _) =
+            write_curve_figure(&[long], CurveMetric::Success, &dir.join("curves")).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(
+            text.contains("episode 100: window full from here"),
+            "{text}"
+        );
+        assert!(text.contains("mean of the last 100 episodes"), "{text}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn a_panel_without_finished_cells_says_so() {
         let dir = std::env::temp_dir().join(format!("cliplab-plots-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -248,6 +306,10 @@ mod tests {
         let text = std::fs::read_to_string(&svg).unwrap();
         assert_eq!(text.matches("no finished cells yet").count(), 1, "{text}");
         assert!(text.contains("20 pistons") && text.contains("15 pistons"));
+        // The panel ends at episode 100, so no line marks the full window;
+        // the axis still says what a point averages.
+        assert!(text.contains("of all so far before episode 100"), "{text}");
+        assert!(!text.contains(&window_full_label()), "{text}");
         assert!(std::fs::metadata(png).unwrap().len() > 0);
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -73,6 +73,39 @@ pub fn u_p_values(n_a: usize, n_b: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The smallest p-value the report's permutation test can give for `n_a`
+/// seeds against `n_b` (the most extreme split); 1 when a side is empty.
+pub fn smallest_p(n_a: usize, n_b: usize) -> f64 {
+    if n_a == 0 || n_b == 0 {
+        return 1.0;
+    }
+    u_p_values(n_a, n_b).into_iter().fold(1.0, f64::min)
+}
+
+/// The fewest seeds per row (the same on both sides) with which the test
+/// can reach p < `alpha`.
+pub fn seeds_needed(alpha: f64) -> usize {
+    (1..)
+        .find(|&n| smallest_p(n, n) < alpha)
+        .unwrap_or(usize::MAX)
+}
+
+/// What to tell a user before a study of `rows` rows with `seeds` seeds
+/// each trains: `None` when its comparisons can reach p < `alpha`, or when
+/// it has nothing to compare (one row).
+pub fn seed_count_warning(rows: usize, seeds: usize, alpha: f64) -> Option<String> {
+    let floor = smallest_p(seeds, seeds);
+    if rows < 2 || floor < alpha {
+        return None;
+    }
+    let needed = seeds_needed(alpha);
+    Some(format!(
+        "with {seeds} seed(s) per row the report's two-sided permutation test can give no p below \
+         {floor:.3}, so no difference between rows can be called distinguishable (p < {alpha}); \
+         give at least {needed} seeds (--seeds 0..{needed}) for a study that can tell rows apart"
+    ))
+}
+
 /// One standard normal draw (Box-Muller).
 fn normal(rng: &mut Pcg64) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]: ln is finite
@@ -123,6 +156,31 @@ pub fn detectable_shift(n_a: usize, n_b: usize, alpha: f64, target: f64) -> Opti
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_smallest_reachable_p_is_the_most_extreme_split() {
+        // 3 against 3: U = 0 or 9 are 2 of C(6, 3) = 20 splits.
+        assert!((smallest_p(3, 3) - 0.1).abs() < 1e-12);
+        // 4 against 4: 2 of C(8, 4) = 70.
+        assert!((smallest_p(4, 4) - 2.0 / 70.0).abs() < 1e-12);
+        assert_eq!(smallest_p(0, 4), 1.0);
+        assert_eq!(seeds_needed(0.05), 4);
+        assert_eq!(seeds_needed(0.01), 5, "2 / 252 = 0.0079");
+    }
+
+    #[test]
+    fn a_study_that_cannot_reach_significance_is_told_so_before_it_trains() {
+        let three = seed_count_warning(2, 3, 0.05).expect("3 seeds cannot reach 0.05");
+        assert!(three.contains("0.100"), "{three}");
+        assert!(three.contains("--seeds 0..4"), "{three}");
+        assert!(seed_count_warning(2, 1, 0.05).is_some());
+        assert_eq!(seed_count_warning(2, 4, 0.05), None);
+        assert_eq!(
+            seed_count_warning(1, 3, 0.05),
+            None,
+            "one row: nothing compared"
+        );
+    }
 
     #[test]
     fn holm_matches_a_hand_computed_family() {

@@ -17,13 +17,14 @@ use super::doc::{Block, to_html, to_markdown};
 use super::metrics::{RunMetrics, RunSummary, finished_summary, loss_weights, read_metrics};
 use super::pack::{PackedCell, read_study_pack};
 use super::paper_report;
-use super::plots::write_curve_figure;
+use super::plots::{window_note, write_curve_figure};
 use super::plugin_info::plot_objective_curves;
 use super::session_accounts::{session_accounts, total_wall};
 use super::stats::{
     Bootstrap, CONFIDENCE, CURVE_RESAMPLES, Interval, ROLLING_WINDOW, TABLE_RESAMPLES,
 };
 use super::study::{Cell, CellStatus, Study, format_utc};
+use crate::train::config::Preset;
 
 /// Folder of the report's figures inside the study folder.
 pub const FIGURES_DIR: &str = "report";
@@ -79,9 +80,10 @@ pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
                 png: Some(relative(dir, &png)),
                 caption: format!(
                     "{} against episodes: trailing mean over the last {ROLLING_WINDOW} episodes of each seed, \
-                     then the mean over seeds (line) with its {:.0}% bootstrap interval (band).",
+                     then the mean over seeds (line) with its {:.0}% bootstrap interval (band). {}",
                     metric.axis(),
-                    CONFIDENCE * 100.0
+                    CONFIDENCE * 100.0,
+                    window_note()
                 ),
             });
         }
@@ -147,6 +149,15 @@ pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
         figures,
         warnings,
     })
+}
+
+/// The preset the cells ran: the grid's, or the one the trainer falls
+/// back to when the study names none (as [`super::study::trainer_config`] does).
+pub fn preset_ran(preset: Option<&str>) -> String {
+    match preset {
+        Some(name) => name.to_string(),
+        None => format!("{} (the trainer's default)", Preset::Cpu.name()),
+    }
 }
 
 fn title(dir: &Path) -> String {
@@ -381,7 +392,7 @@ fn document(
             grid.episodes
                 .map(|e| e.to_string())
                 .unwrap_or_else(|| "trainer default".into()),
-            grid.preset.as_deref().unwrap_or("none"),
+            preset_ran(grid.preset.as_deref()),
             if grid.sets.is_empty() {
                 String::new()
             } else {

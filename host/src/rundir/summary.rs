@@ -30,6 +30,27 @@ pub struct Summary<'a> {
     pub workers_lost: (u64, u64),
 }
 
+/// Episodes the summary's last-window means average at most.
+pub const LAST_WINDOW: usize = 100;
+
+/// The episodes of the last window: the last [`LAST_WINDOW`], or the whole
+/// run when it is shorter.
+pub fn last_window<T>(episodes: &[T]) -> &[T] {
+    &episodes[episodes.len().saturating_sub(LAST_WINDOW)..]
+}
+
+/// How a printed summary names its last window: `last 100 episodes`, or
+/// for a shorter run `last 20 episodes (the whole run)`, so a 20-episode
+/// run is not said to average 100.
+pub fn last_window_phrase(episodes: usize) -> String {
+    let n = episodes.min(LAST_WINDOW);
+    if episodes < LAST_WINDOW {
+        format!("last {n} episodes (the whole run)")
+    } else {
+        format!("last {n} episodes")
+    }
+}
+
 /// Writes `dir/summary.json`.
 pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
     let params: serde_json::Map<String, serde_json::Value> = s
@@ -38,7 +59,7 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
         .iter()
         .map(|(n, v)| (n.clone(), number(*v)))
         .collect();
-    let last = &s.episodes[s.episodes.len().saturating_sub(100)..];
+    let last = last_window(s.episodes);
     let metrics = MetricsDigest::of_run(dir)?;
     // The metrics on disk must be this run's: a file another process
     // replaced (a second trainer on the same directory) holds other episodes,
@@ -73,7 +94,10 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
         "worker_crashes": s.workers_lost.0,
         "worker_timeouts": s.workers_lost.1,
         "whole_run": means(s.episodes),
+        // Named for its longest window, as readers know it; how many
+        // episodes it averages is beside it (fewer in a short run).
         "last_100": means(last),
+        "last_window_episodes": last.len(),
     });
     let text = serde_json::to_string_pretty(&summary)?;
     write_atomic(&dir.join(SUMMARY_JSON), text.as_bytes())
@@ -136,4 +160,19 @@ pub fn check_metrics(dir: &Path, lines: Option<u64>, sha256: Option<&str>) -> Re
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_short_run_names_the_window_it_averaged() {
+        assert_eq!(last_window_phrase(20), "last 20 episodes (the whole run)");
+        assert_eq!(last_window_phrase(100), "last 100 episodes");
+        assert_eq!(last_window_phrase(150), "last 100 episodes");
+        assert_eq!(last_window(&[1, 2, 3]), &[1, 2, 3]);
+        assert_eq!(last_window(&(0..150).collect::<Vec<_>>()).len(), 100);
+        assert_eq!(last_window(&(0..150).collect::<Vec<_>>())[0], 50);
+    }
 }

@@ -11,7 +11,7 @@ use super::plugin::PluginObjective;
 use super::resume_plugin::resume_plugin;
 use super::setup::install_interrupt_handler;
 use super::trainer::{self, Outcome, TrainRequest, TrainResult};
-use crate::rundir::{self, config_file, metrics};
+use crate::rundir::{self, config_file, metrics, summary};
 
 #[derive(clap::Args, Debug, Clone, Default)]
 #[command(after_help = "Examples:\n  \
@@ -324,12 +324,13 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
 pub(crate) fn done_line(result: &TrainResult, run_dir: &std::path::Path) -> String {
     let e = &result.state.episode_rows;
     let all = metrics::means(e);
-    let last = metrics::means(&e[e.len().saturating_sub(100)..]);
+    let last = metrics::means(summary::last_window(e));
     format!(
-        "done: {} episodes, {} env steps in {:.0} s; last 100 episodes: success {:.2}, return {:.1}, length {:.1}; whole run: success {:.2}, return {:.1}; {}",
+        "done: {} episodes, {} env steps in {:.0} s; {}: success {:.2}, return {:.1}, length {:.1}; whole run: success {:.2}, return {:.1}; {}",
         e.len(),
         result.state.env_steps,
         result.state.wall_time_s,
+        summary::last_window_phrase(e.len()),
         last.success_rate,
         last.return_mean,
         last.length_mean,

@@ -14,6 +14,7 @@ use super::paths::fresh_paths;
 use super::rollout::{ObsRows, choose, infer, log_probs};
 use super::setup::{RNG_ROLLOUT, env_seeds, obs_len, rng_for};
 use crate::pool::local::LocalVecEnv;
+use crate::rundir::summary::MetricsDigest;
 use crate::rundir::{checkpoint, config_file};
 use crate::vecenv::VecEnv;
 
@@ -116,20 +117,52 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    // The run's own episode count, to say why the checkpoint may be behind it.
+    let run_episodes = MetricsDigest::of_run(&args.run).ok().map(|m| m.episodes);
     println!(
-        "{} after {} training episodes (update {}), {} evaluation episodes, {} policy, seed {}:",
+        "{} after {} training episodes (update {}, checkpoint {}), {} evaluation episodes, {} policy, seed {}:",
         args.run.display(),
         state.episodes,
         state.update,
+        dir.strip_prefix(&args.run).unwrap_or(&dir).display(),
         results[0].1.lengths.len(),
         if args.greedy { "greedy" } else { "sampled" },
         args.seed
     );
+    if let Some(note) = behind_the_run(
+        state.episodes,
+        state.update,
+        run_episodes,
+        cfg.checkpoint_every,
+    ) {
+        println!("{note}");
+    }
     match results.as_slice() {
         [(_, one)] if args.path != Some(PathChoice::All) => print_figures(one),
         all => print_path_table(all, current),
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Why the evaluated checkpoint holds fewer episodes than the run logged
+/// (`None` when it holds them all, or the run's count is unknown): a
+/// checkpoint is the policy at an update boundary, and no update learned
+/// from the episodes after the last saved one.
+pub fn behind_the_run(
+    checkpoint_episodes: u64,
+    update: u64,
+    run_episodes: Option<u64>,
+    checkpoint_every: u64,
+) -> Option<String> {
+    let run = run_episodes.filter(|&n| n > checkpoint_episodes)?;
+    Some(format!(
+        "(the latest checkpoint: the run logged {run} episodes, {} more than the \
+         {checkpoint_episodes} that had ended by update {update}; a checkpoint is saved every \
+         {checkpoint_every} updates (checkpoint_every) and after the last update, and no update \
+         learned from the later episodes: the run is still training, or they ended in a final \
+         rollout cut short at the episode target)",
+        run - checkpoint_episodes
+    ))
 }
 
 /// Runs `model` for `args.episodes` episodes on environments seeded from
@@ -268,4 +301,26 @@ fn record_episode(
     gif.finish(path)
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(frames)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::behind_the_run;
+
+    #[test]
+    fn a_checkpoint_behind_the_run_says_why_and_by_how_much() {
+        let note = behind_the_run(139, 15, Some(150), 20).expect("11 episodes behind");
+        assert!(
+            note.contains("logged 150 episodes, 11 more than the 139"),
+            "{note}"
+        );
+        assert!(note.contains("by update 15"), "{note}");
+        assert!(note.contains("every 20 updates"), "{note}");
+    }
+
+    #[test]
+    fn a_checkpoint_at_the_run_end_or_of_an_unknown_run_needs_no_note() {
+        assert_eq!(behind_the_run(150, 16, Some(150), 20), None);
+        assert_eq!(behind_the_run(139, 15, None, 20), None);
+    }
 }

@@ -111,7 +111,8 @@ fn plot_writes_svg_png_and_csv() {
     let header = csv.lines().next().unwrap();
     assert_eq!(
         header,
-        "r,ppo (eps=0.3) A=+1,ppo (eps=0.3) A=-1,alr (eps=0.3 alpha=0.3) A=+1,alr (eps=0.3 alpha=0.3) A=-1"
+        "r,ppo (eps=0.3) A=+1,ppo (eps=0.3) A=-1,alr (eps=0.3 alpha=0.3) A=+1,alr (eps=0.3 alpha=0.3) A=-1,\
+         ppo (eps=0.3) dL/dr A=+1,ppo (eps=0.3) dL/dr A=-1,alr (eps=0.3 alpha=0.3) dL/dr A=+1,alr (eps=0.3 alpha=0.3) dL/dr A=-1"
     );
     // r = 2.5 is the last row: PPO clips at 1 + e for A = +1.
     let last: Vec<f64> = csv
@@ -124,6 +125,11 @@ fn plot_writes_svg_png_and_csv() {
     assert_eq!(last[0], 2.5);
     assert!(
         (last[1] - 1.3).abs() < 1e-6 && (last[2] + 2.5).abs() < 1e-6,
+        "{last:?}"
+    );
+    // Its slopes there: 0 where clipped (A = +1 above 1 + e), -1 for A = -1.
+    assert!(
+        last[5].abs() < 1e-6 && (last[6] + 1.0).abs() < 1e-6,
         "{last:?}"
     );
 }

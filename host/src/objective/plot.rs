@@ -1,11 +1,15 @@
 //! `L(r)` for A = +1 and A = -1, several plugins overlaid (the PPO-ALR
-//! paper's Fig. 1 and 2), as SVG, PNG and CSV.
+//! paper's Fig. 1 and 2), with dL/dr below each (the gradient the update
+//! follows, where clipping shows as a flat zero), as SVG, PNG and CSV.
+
+mod style;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use super::Objective;
@@ -16,10 +20,12 @@ const R_MAX: f64 = 2.5;
 const POINTS: usize = 501;
 const SIGNS: [f32; 2] = [1.0, -1.0];
 
-/// One plugin's curves: `values[s][i]` is L(r_i, SIGNS[s]).
+/// One plugin's curves: `values[s][i]` is L(r_i, SIGNS[s]) and
+/// `slopes[s][i]` its dL/dr there.
 pub(crate) struct Curve {
     pub label: String,
     pub values: [Vec<f64>; 2],
+    pub slopes: [Vec<f64>; 2],
 }
 
 /// Draws L(r) for A = +1 and A = -1, r in [0, 2.5], for several plugins
@@ -31,16 +37,19 @@ pub fn plot_objectives(curves: &[(&Objective, Vec<f64>)], out_stem: &Path) -> an
     let mut drawn = Vec::with_capacity(curves.len());
     for (objective, params) in curves {
         let mut values: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
-        for (slot, sign) in values.iter_mut().zip(SIGNS) {
+        let mut slopes: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        for (s, sign) in SIGNS.into_iter().enumerate() {
             let adv = vec![sign; ratios.len()];
             let mut loss = vec![0.0f32; ratios.len()];
             let mut dloss = vec![0.0f32; ratios.len()];
             objective.eval(&ratios_f32, &adv, params, &mut loss, &mut dloss, None)?;
-            *slot = loss.iter().map(|&l| f64::from(l)).collect();
+            values[s] = loss.iter().map(|&l| f64::from(l)).collect();
+            slopes[s] = dloss.iter().map(|&d| f64::from(d)).collect();
         }
         drawn.push(Curve {
             label: objective.params_label(params),
             values,
+            slopes,
         });
     }
     draw_curves(&ratios, &drawn, out_stem)
@@ -59,13 +68,16 @@ fn with_extension(stem: &Path, ext: &str) -> PathBuf {
     PathBuf::from(name)
 }
 
+/// Two columns (A = +1, A = -1), two rows (L, dL/dr).
+const FIGURE_SIZE: (u32, u32) = (1200, 960);
+
 /// Writes the three files for already computed curves.
 pub(crate) fn draw_curves(ratios: &[f64], curves: &[Curve], out_stem: &Path) -> anyhow::Result<()> {
     if let Some(dir) = out_stem.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     ensure_font();
-    let size = (1200, 520);
+    let size = FIGURE_SIZE;
     let svg = with_extension(out_stem, "svg");
     draw(
         SVGBackend::new(&svg, size).into_drawing_area(),
@@ -88,24 +100,35 @@ pub(crate) fn draw_curves(ratios: &[f64], curves: &[Curve], out_stem: &Path) -> 
 
 fn csv_text(ratios: &[f64], curves: &[Curve]) -> String {
     let mut out = String::from("r");
-    for curve in curves {
-        for sign in SIGNS {
-            // Labels hold ", " between parameters: keep the CSV unquoted.
-            let _ = write!(out, ",{} A={sign:+}", curve.label.replace(", ", " "));
+    // L columns first (as before the slopes were added), then dL/dr.
+    for (what, _) in QUANTITIES {
+        for curve in curves {
+            for sign in SIGNS {
+                // Labels hold ", " between parameters: keep the CSV unquoted.
+                let _ = write!(out, ",{} {what}A={sign:+}", curve.label.replace(", ", " "));
+            }
         }
     }
     out.push('\n');
     for (i, r) in ratios.iter().enumerate() {
         let _ = write!(out, "{r}");
-        for curve in curves {
-            for values in &curve.values {
-                let _ = write!(out, ",{}", values[i]);
+        for (_, pick) in QUANTITIES {
+            for curve in curves {
+                for series in pick(curve) {
+                    let _ = write!(out, ",{}", series[i]);
+                }
             }
         }
         out.push('\n');
     }
     out
 }
+
+/// A plotted quantity: its CSV column prefix and its series per sign.
+type Quantity = (&'static str, fn(&Curve) -> &[Vec<f64>; 2]);
+
+/// L(r) (no prefix, as the CSV always named it) and dL/dr.
+const QUANTITIES: [Quantity; 2] = [("", |c| &c.values), ("dL/dr ", |c| &c.slopes)];
 
 fn draw<DB>(root: DrawingArea<DB, Shift>, ratios: &[f64], curves: &[Curve]) -> anyhow::Result<()>
 where
@@ -114,58 +137,81 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("{e:?}");
     root.fill(&WHITE).map_err(err)?;
-    let panels = root.split_evenly((1, 2));
-    for (s, (panel, sign)) in panels.iter().zip(SIGNS).enumerate() {
-        let (lo, hi) = curves
-            .iter()
-            .flat_map(|c| c.values[s].iter().copied())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                (lo.min(v), hi.max(v))
-            });
-        let (lo, hi) = if lo.is_finite() {
-            (lo, hi)
-        } else {
-            (-1.0, 1.0)
-        };
-        let pad = ((hi - lo) * 0.08).max(0.05);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(format!("L(r, A) for A = {sign:+}"), (FONT_FAMILY, 24))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..R_MAX, (lo - pad)..(hi + pad))
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("r = pi_new / pi_old")
-            .y_desc("L")
-            .label_style((FONT_FAMILY, 15))
-            .axis_desc_style((FONT_FAMILY, 16))
-            .draw()
-            .map_err(err)?;
-        for (i, curve) in curves.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            let points = ratios.iter().copied().zip(curve.values[s].iter().copied());
-            chart
-                .draw_series(LineSeries::new(points, color.stroke_width(2)))
-                .map_err(err)?
-                .label(curve.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
+    let panels = root.split_evenly((2, 2));
+    for (q, (_, pick)) in QUANTITIES.into_iter().enumerate() {
+        for (s, sign) in SIGNS.into_iter().enumerate() {
+            let panel = &panels[q * 2 + s];
+            let series: Vec<&[f64]> = curves.iter().map(|c| pick(c)[s].as_slice()).collect();
+            let (lo, hi) = series
+                .iter()
+                .flat_map(|v| v.iter().copied())
+                .filter(|v| v.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
                 });
-        }
-        chart
-            .configure_series_labels()
-            .label_font((FONT_FAMILY, 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(if sign > 0.0 {
-                SeriesLabelPosition::LowerRight
+            let (lo, hi) = if lo.is_finite() {
+                (lo, hi)
             } else {
-                SeriesLabelPosition::UpperRight
-            })
-            .draw()
-            .map_err(err)?;
+                (-1.0, 1.0)
+            };
+            let pad = ((hi - lo) * 0.08).max(0.05);
+            let (caption, y_desc) = if q == 0 {
+                (format!("L(r, A) for A = {sign:+}"), "L")
+            } else {
+                (format!("dL/dr for A = {sign:+}"), "dL/dr")
+            };
+            let mut chart = ChartBuilder::on(panel)
+                .caption(caption, (FONT_FAMILY, 24))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(56)
+                .build_cartesian_2d(0.0..R_MAX, (lo - pad)..(hi + pad))
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("r = pi_new / pi_old")
+                .y_desc(y_desc)
+                .label_style((FONT_FAMILY, 15))
+                .axis_desc_style((FONT_FAMILY, 16))
+                .draw()
+                .map_err(err)?;
+            for (i, (curve, values)) in curves.iter().zip(&series).enumerate() {
+                let look = style::line_style(i);
+                let stroke = look.colour.stroke_width(look.width);
+                let points: Vec<(f64, f64)> =
+                    ratios.iter().copied().zip(values.iter().copied()).collect();
+                let drawn = match look.dash {
+                    None => chart.draw_series(LineSeries::new(points, stroke)),
+                    Some((dash, gap)) => {
+                        chart.draw_series(DashedLineSeries::new(points, dash, gap, stroke))
+                    }
+                }
+                .map_err(err)?;
+                drawn.label(curve.label.clone()).legend(move |(x, y)| {
+                    let sample = vec![(x, y), (x + 26, y)];
+                    match look.dash {
+                        None => PathElement::new(sample, stroke).into_dyn(),
+                        Some((dash, gap)) => {
+                            DashedPathElement::new(sample, dash, gap, stroke).into_dyn()
+                        }
+                    }
+                });
+            }
+            chart
+                .configure_series_labels()
+                .label_font((FONT_FAMILY, 14))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                // Where clipped objectives leave room: below L's rise for
+                // A = +1, above the slopes (which fall past the clip range).
+                .position(if sign > 0.0 && q == 0 {
+                    SeriesLabelPosition::LowerRight
+                } else {
+                    SeriesLabelPosition::UpperRight
+                })
+                .draw()
+                .map_err(err)?;
+        }
     }
     root.present().map_err(err)?;
     Ok(())
@@ -186,6 +232,7 @@ mod tests {
         let curve = Curve {
             label: "identity (eps=0.2)".into(),
             values: [ratios.clone(), ratios.iter().map(|r| -r).collect()],
+            slopes: [vec![1.0; ratios.len()], vec![-1.0; ratios.len()]],
         };
         draw_curves(&ratios, &[curve], &stem).unwrap();
         let svg = std::fs::read_to_string(with_extension(&stem, "svg")).unwrap();
@@ -195,9 +242,16 @@ mod tests {
         );
         let csv = std::fs::read_to_string(with_extension(&stem, "csv")).unwrap();
         assert!(
-            csv.starts_with("r,identity (eps=0.2) A=+1,identity (eps=0.2) A=-1\n0,0,-0\n"),
+            csv.starts_with(
+                "r,identity (eps=0.2) A=+1,identity (eps=0.2) A=-1,\
+                 identity (eps=0.2) dL/dr A=+1,identity (eps=0.2) dL/dr A=-1\n0,0,-0,1,-1\n"
+            ),
             "{}",
-            &csv[..80]
+            &csv[..120]
+        );
+        assert!(
+            svg.contains("dL/dr for A = -1"),
+            "no slope panel in the SVG"
         );
         assert_eq!(csv.lines().count(), POINTS + 1);
 
@@ -209,11 +263,12 @@ mod tests {
         );
 
         // The same drawing into memory, to look at the pixels.
-        let (width, height) = (1200usize, 520usize);
+        let (width, height) = (FIGURE_SIZE.0 as usize, FIGURE_SIZE.1 as usize);
         let mut pixels = vec![0u8; width * height * 3];
         let curve = Curve {
             label: "identity".into(),
             values: [ratios.clone(), ratios.clone()],
+            slopes: [vec![1.0; ratios.len()], vec![1.0; ratios.len()]],
         };
         let area = BitMapBackend::with_buffer(&mut pixels, (width as u32, height as u32))
             .into_drawing_area();

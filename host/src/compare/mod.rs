@@ -48,3 +48,4 @@ pub mod runner;
 pub mod session_accounts;
 pub mod stats;
 pub mod study;
+pub mod study_paths;

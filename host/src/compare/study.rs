@@ -39,7 +39,8 @@ pub struct PluginRecord {
     pub version: String,
     /// The path as given on the command line.
     pub given_path: String,
-    /// Absolute path, passed to the trainer.
+    /// Absolute path, passed to the trainer (study.json stores it relative
+    /// to the study folder where it can, see [`super::study_paths`]).
     pub path: PathBuf,
     /// SHA-256 of the library file.
     pub sha256: String,
@@ -455,7 +456,7 @@ impl Study {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
         };
-        let study: Study = serde_json::from_str(&text).with_context(|| {
+        let mut study: Study = serde_json::from_str(&text).with_context(|| {
             format!(
                 "{} is not a cliplab study manifest (damaged, or from another tool)",
                 path.display()
@@ -468,6 +469,7 @@ impl Study {
                 study.format
             );
         }
+        super::study_paths::resolve(&mut study, dir);
         Ok(Some(study))
     }
 
@@ -483,11 +485,12 @@ impl Study {
     }
 
     /// Writes `<dir>/study.json` atomically (temporary file, then rename), so
-    /// an interruption never leaves half a manifest.
+    /// an interruption never leaves half a manifest. Paths are stored
+    /// relative to `dir` where they can be ([`super::study_paths`]).
     pub fn save(&self, dir: &Path) -> anyhow::Result<()> {
         let path = dir.join(STUDY_FILE);
         let tmp = dir.join(format!("{STUDY_FILE}.tmp"));
-        let text = serde_json::to_string_pretty(self)?;
+        let text = serde_json::to_string_pretty(&super::study_paths::stored(self, dir))?;
         std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())

@@ -65,6 +65,11 @@ __attribute__((unused)) static cliplab_status eval(const cliplab_eval_args *a) {
         a->loss[i] = (float)(adv * v);
         a->dloss_dratio[i] = (float)(MODE == 3 ? -adv * s : adv * s); /* MODE 3: wrong sign */
         if (MODE == 1 && i == 3) a->loss[i] = NAN;                    /* MODE 1: NaN */
+        /* MODE 7: NaN at sample 3 only when its advantage is off the
+           quarter grid. The host's load probe uses advantages on it
+           (-2.5 .. 2.5), training's normalised ones practically never are:
+           the plugin loads and fails mid-run. */
+        if (MODE == 7 && i == 3 && fmod(adv * 4.0, 1.0) != 0.0) a->loss[i] = NAN;
         if (a->active_clip) a->active_clip[i] = (uint8_t)(MODE == 6 ? 7 : active);
     }
     return CLIPLAB_STATUS_OK;

@@ -10,7 +10,7 @@ mod support;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
+use std::process::{Output, Stdio};
 
 use support::{built, host};
 
@@ -48,6 +48,26 @@ fn build_unresolved(dir: &Path) -> PathBuf {
     bad_plugin::build_source(dir, "unresolved", UNRESOLVED_C, &[])
 }
 
+/// `host train --quiet --objective lib --out run`.
+fn train_into(lib: &Path, run: &Path) -> Output {
+    host()
+        .args(["train", "--quiet", "--objective"])
+        .arg(lib)
+        .arg("--out")
+        .arg(run)
+        .output()
+        .unwrap()
+}
+
+/// `host objective check lib`.
+fn objective_check(lib: &Path) -> Output {
+    host()
+        .args(["objective", "check"])
+        .arg(lib)
+        .output()
+        .unwrap()
+}
+
 /// Case 5: `objective check` and `train` refuse the plugin with exit code 1
 /// and a message naming it and the symbol; train creates no run directory.
 #[test]
@@ -55,19 +75,9 @@ fn a_plugin_with_an_unresolved_symbol_is_refused_at_load() {
     let dir = tempfile::tempdir().unwrap();
     let lib = build_unresolved(dir.path());
 
-    let check = host()
-        .args(["objective", "check"])
-        .arg(&lib)
-        .output()
-        .unwrap();
+    let check = objective_check(&lib);
     let run = dir.path().join("run");
-    let train = host()
-        .args(["train", "--quiet", "--objective"])
-        .arg(&lib)
-        .arg("--out")
-        .arg(&run)
-        .output()
-        .unwrap();
+    let train = train_into(&lib, &run);
     for (what, out) in [("objective check", &check), ("train", &train)] {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{what}: {}\n{err}", out.status);
@@ -107,4 +117,48 @@ fn objective_eval_refuses_non_finite_input_rows() {
             "{row}: {err}"
         );
     }
+}
+
+/// #34 point 7: a plugin that writes NaN on the load probe is refused by
+/// `train` before a run directory exists, naming the plugin, the input that
+/// gave the NaN and the fix; `objective check` still reports it itself.
+#[test]
+fn a_plugin_that_writes_nan_is_refused_before_a_run_directory_exists() {
+    let dir = tempfile::tempdir().unwrap();
+    // MODE=1: a correct PPO except that loss[3] is NaN in every call.
+    let lib = bad_plugin::build(dir.path(), "alwaysnan", &["MODE=1"]);
+    let run = dir.path().join("run");
+    let train = train_into(&lib, &run);
+    let err = String::from_utf8_lossy(&train.stderr);
+    assert_eq!(
+        train.status.code(),
+        Some(1),
+        "train: {}\n{err}",
+        train.status
+    );
+    for needle in [
+        "plugin bad (",
+        "non-finite loss[3] = NaN",
+        // The probe's fourth sample: ratio 0.04 (0 is left out), A = -2.5.
+        "(r = 0.04, A = -2.5)",
+        "with eps = 0.2",
+        "before training",
+        &lib.display().to_string(),
+        "host objective check",
+    ] {
+        assert!(err.contains(needle), "missing {needle:?} in:\n{err}");
+    }
+    assert!(!run.exists(), "train created {}", run.display());
+
+    let check = objective_check(&lib);
+    let report = format!(
+        "{}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    assert!(
+        !check.status.success(),
+        "objective check passed it:\n{report}"
+    );
+    assert!(report.contains("NaN"), "objective check:\n{report}");
 }

@@ -220,8 +220,10 @@ fn a_misspelt_injection_is_refused() {
 #[test]
 fn a_plugin_nan_stops_training_and_keeps_the_last_good_state() {
     let dir = tempfile::tempdir().unwrap();
-    // MODE=1: a correct PPO except that loss[3] is NaN in every call.
-    let plugin = bad_plugin::build(dir.path(), "nanloss", &["MODE=1"]);
+    // MODE=7: a correct PPO except that loss[3] is NaN whenever its
+    // advantage is off the load probe's quarter grid: it loads, and its
+    // first update's first minibatch (normalised advantages) meets the NaN.
+    let plugin = bad_plugin::build(dir.path(), "nanloss", &["MODE=7"]);
     let run = dir.path().join("run");
     let out = host()
         .arg("train")

@@ -21,9 +21,8 @@
 use sha2::{Digest, Sha256};
 
 use super::check::parameter_sets;
+use super::probe::probe_samples;
 use super::{Objective, hex};
-
-const ADVANTAGES: [f32; 7] = [-2.5, -1.0, -0.25, 0.0, 0.25, 1.0, 2.5];
 
 /// Hex SHA-256 of the plugin's descriptor and of its outputs on the probe.
 pub fn behaviour_sha256(objective: &Objective) -> String {
@@ -57,29 +56,6 @@ pub fn behaviour_sha256(objective: &Objective) -> String {
         }
     }
     hex(&hash.finalize())
-}
-
-/// Every (ratio, advantage) pair of the probe for one parameter set.
-fn probe_samples(params: &[f64]) -> (Vec<f32>, Vec<f32>) {
-    let mut ratios: Vec<f32> = (0..=300).map(|i| i as f32 * 0.01).collect();
-    ratios.push(1.0);
-    for &p in params {
-        let p = p as f32;
-        for border in [1.0 + p, 1.0 - p, 1.0 / (1.0 + p), 1.0 / (1.0 - p)] {
-            if border.is_finite() && border > 0.0 {
-                ratios.extend([border - 1e-4, border, border + 1e-4]);
-            }
-        }
-    }
-    let mut ratio = Vec::with_capacity(ratios.len() * ADVANTAGES.len());
-    let mut adv = Vec::with_capacity(ratio.capacity());
-    for &a in &ADVANTAGES {
-        for &r in &ratios {
-            ratio.push(r);
-            adv.push(a);
-        }
-    }
-    (ratio, adv)
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@ pub mod locate;
 pub mod new;
 mod params;
 mod plot;
+mod probe;
 pub mod search;
 
 pub use eval::{EvalError, EvalOutput, RawOutcome, UNWRITTEN_F32_BITS, UNWRITTEN_FLAG};
@@ -23,4 +24,5 @@ pub use fingerprint::behaviour_sha256;
 pub use loader::{LoadError, Objective, hex};
 pub use params::{ParamError, ParamSpec, parse_override, table_text};
 pub use plot::plot_objectives;
+pub use probe::refuse_non_finite_on_probe;
 pub use search::{Located, PluginNotFound, locate};

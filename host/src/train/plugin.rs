@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::error::StepError;
 use super::objective::ClipObjective;
-use crate::objective::{EvalError, Objective, parse_override};
+use crate::objective::{EvalError, Objective, parse_override, refuse_non_finite_on_probe};
 use crate::rundir::config_file::ObjectiveInfo;
 
 /// Clip range used for the clip-fraction statistic when a plugin has no
@@ -50,6 +50,9 @@ impl PluginObjective {
         let values = objective
             .resolve_params(&parsed)
             .map_err(anyhow::Error::new)?;
+        // Before any run directory exists: a plugin that writes NaN on the
+        // probe would otherwise fail at the first update, after one exists.
+        refuse_non_finite_on_probe(&objective, &values)?;
         Ok(PluginObjective {
             given: objective.path().display().to_string(),
             objective,

@@ -169,6 +169,17 @@ pub struct PpoConfig {
     /// last minibatch's value); 0 = off. Default: 0 (every preset).
     #[serde(default)]
     pub target_kl: f64,
+    /// Whether updates change the network. false: every update runs at
+    /// learning rate 0 (its statistics are still logged), so the run plays
+    /// all its episodes with the initial network: a study's untrained
+    /// floor (and with `model.actor_head_gain = 0`, its uniform-random
+    /// one). Default: true.
+    #[serde(default = "learns_by_default")]
+    pub learn: bool,
+}
+
+fn learns_by_default() -> bool {
+    true
 }
 
 impl PpoConfig {
@@ -176,10 +187,15 @@ impl PpoConfig {
     /// a run's `episodes` (see `anneal_lr`).
     pub fn lr_after(&self, episodes_done: u64, episodes: u64) -> f64 {
         if !self.anneal_lr || episodes == 0 {
-            return self.lr;
+            return self.base_lr();
         }
         let left = 1.0 - episodes_done.min(episodes) as f64 / episodes as f64;
-        self.lr * left
+        self.base_lr() * left
+    }
+
+    /// The learning rate before any annealing: 0 when the run does not learn.
+    pub fn base_lr(&self) -> f64 {
+        if self.learn { self.lr } else { 0.0 }
     }
 }
 
@@ -264,6 +280,16 @@ pub struct ModelConfig {
     /// Orthogonal initialisation (gain sqrt 2; actor head 0.01, critic head 1),
     /// zero biases, as CleanRL. false: burn's default (Kaiming uniform). Default: true.
     pub orthogonal_init: bool,
+    /// The actor head's orthogonal gain (CleanRL's 0.01: near-uniform
+    /// first actions). 0 makes the head zero, every action exactly equally
+    /// likely: with `ppo.learn = false`, the uniform-random floor of a
+    /// study. Used with `orthogonal_init`. Default: 0.01.
+    #[serde(default = "default_actor_head_gain")]
+    pub actor_head_gain: f64,
+}
+
+fn default_actor_head_gain() -> f64 {
+    0.01
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -403,6 +429,7 @@ fn cpu_preset() -> TrainConfig {
             normalize_advantages: true,
             anneal_lr: false,
             target_kl: 0.0,
+            learn: true,
         },
         model: ModelConfig {
             kind: ModelKind::Auto,
@@ -413,6 +440,7 @@ fn cpu_preset() -> TrainConfig {
             learner: LearnerKind::Auto,
             cnn_hidden: 512,
             orthogonal_init: true,
+            actor_head_gain: default_actor_head_gain(),
         },
         mp: MpConfig::default(),
     }

@@ -390,7 +390,7 @@ fn try_update(
             cfg: first_run.ppo(),
             dev: &dev,
             index: index + 1,
-            lr: first_run.ppo().lr,
+            lr: first_run.ppo().base_lr(),
         };
         if cfg.fused_learner() {
             fused_updates(&learners, &mut batches, &args, cfg, timing).map_err(|e| match e {

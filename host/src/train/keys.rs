@@ -239,6 +239,11 @@ pub const KEYS: &[Key] = &[
         "e of the clipped value loss (0 = plain squared error; unused with value_clip_from = eps)",
     ),
     key(
+        "ppo.learn",
+        Bool,
+        "false: updates run at learning rate 0, the run plays with its initial network (a study's untrained floor)",
+    ),
+    key(
         "ppo.anneal_lr",
         Bool,
         "anneal the learning rate linearly to 0 over the run's episodes (CleanRL's --anneal-lr)",
@@ -294,6 +299,11 @@ pub const KEYS: &[Key] = &[
         "model.orthogonal_init",
         Bool,
         "orthogonal initialisation as CleanRL (false: burn's default)",
+    ),
+    key(
+        "model.actor_head_gain",
+        NonNegative,
+        "the actor head's orthogonal gain (0: a zero head, every action equally likely; with ppo.learn = false the uniform-random floor)",
     ),
     key(
         "mp.paths",

@@ -105,6 +105,7 @@ impl ActorCritic {
         let mut init = Init {
             rng,
             orthogonal: cfg.orthogonal_init,
+            actor_head_gain: cfg.actor_head_gain,
             dev,
         };
         match kind {
@@ -124,7 +125,6 @@ impl ActorCritic {
 }
 
 const SQRT_2: f64 = std::f64::consts::SQRT_2;
-const ACTOR_HEAD_GAIN: f64 = 0.01;
 const CRITIC_HEAD_GAIN: f64 = 1.0;
 
 impl Mlp {
@@ -136,7 +136,7 @@ impl Mlp {
                 .collect::<Vec<_>>()
         };
         let actor = torso(init);
-        let actor_head = init.linear(hidden, N_ACTIONS, ACTOR_HEAD_GAIN);
+        let actor_head = init.linear(hidden, N_ACTIONS, init.actor_head_gain);
         let critic = match cfg.torso {
             Torso::Separate => torso(init),
             Torso::Shared => Vec::new(),
@@ -284,7 +284,7 @@ impl Cnn {
         let c2 = init.conv(32, 64);
         let c3 = init.conv(64, 128);
         let fc = init.linear(128 * 8 * 8, hidden, SQRT_2);
-        let actor = init.linear(hidden, N_ACTIONS, ACTOR_HEAD_GAIN);
+        let actor = init.linear(hidden, N_ACTIONS, init.actor_head_gain);
         let critic = init.linear(hidden, 1, CRITIC_HEAD_GAIN);
         Cnn {
             c1,
@@ -330,6 +330,8 @@ impl Cnn {
 struct Init<'a> {
     rng: &'a mut Pcg64,
     orthogonal: bool,
+    /// The actor head's orthogonal gain (`model.actor_head_gain`).
+    actor_head_gain: f64,
     dev: &'a Device,
 }
 

@@ -1,6 +1,7 @@
 //! `host eval RUN --path all`: every policy path of an MP-MAPPO run on the
 //! same evaluation episodes, one table row each, each row what `--path K`
-//! alone gives; bad `--path` values are refused naming the fix.
+//! alone gives; bad `--path` values are refused naming the fix; `--record`
+//! makes the folder of its GIF.
 //! Needs the release build of the workspace: `cargo build --release --workspace`.
 
 #[path = "train_support.rs"]
@@ -114,4 +115,23 @@ fn a_one_path_run_gives_a_one_row_table() {
     let rows = table_rows(&stdout(&all));
     assert_eq!(rows.len(), 1, "{}", stdout(&all));
     assert_eq!(rows[0].1, single_means(&stdout(&eval(&run, "0"))));
+}
+
+#[test]
+fn record_makes_the_folder_of_its_gif() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    ok(&train(&run, &["--set", "episodes=2"]));
+    // Relative to the directory eval runs in, two folders that do not exist.
+    let out = host()
+        .current_dir(dir.path())
+        .arg("eval")
+        .arg(&run)
+        .args(["--episodes", "1", "--n-envs", "1"])
+        .args(["--record", "gifs/new/x.gif"])
+        .output()
+        .unwrap();
+    ok(&out);
+    let gif = std::fs::read(dir.path().join("gifs/new/x.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF89a"), "not a GIF");
 }

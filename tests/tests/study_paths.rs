@@ -14,18 +14,13 @@ use std::process::Command;
 
 use support::{TINY_SETS, built, ok};
 
-/// `bin/host compare` in `root` of one tiny cell into runs/s.
-fn tiny_compare(root: &Path) -> Command {
+/// `bin/host compare` in `root` of tiny cells (one per seed) into runs/s.
+fn tiny_compare(root: &Path, seeds: &str) -> Command {
     let mut cmd = Command::new(root.join("bin/host"));
     cmd.current_dir(root)
         .env_remove("CLIPLAB_PLUGIN_PATH")
-        .args([
-            "compare",
-            "--objectives",
-            "plugins/libppo.so",
-            "--seeds",
-            "0",
-        ])
+        .args(["compare", "--objectives", "plugins/libppo.so"])
+        .args(["--seeds", seeds])
         .args(["--n-pistons", "15", "--episodes", "2", "--preset", "cpu"]);
     for set in TINY_SETS {
         cmd.args(["--set", set]);
@@ -43,7 +38,7 @@ fn a_study_names_no_machine_folder_and_reads_back_to_its_files() {
         std::fs::create_dir_all(to.parent().unwrap()).unwrap();
         std::fs::copy(built(from), &to).unwrap();
     }
-    ok(&tiny_compare(&root_path).output().unwrap());
+    ok(&tiny_compare(&root_path, "0").output().unwrap());
     let study_file = root_path.join("runs/s/study.json");
     let study: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&study_file).unwrap()).unwrap();
@@ -79,7 +74,7 @@ fn a_study_names_no_machine_folder_and_reads_back_to_its_files() {
 
     // Read back, the paths are the same files: the same command again
     // finds its one cell finished and the plugin unchanged.
-    let again = tiny_compare(&root_path).output().unwrap();
+    let again = tiny_compare(&root_path, "0").output().unwrap();
     ok(&again);
     let after: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&study_file).unwrap()).unwrap();
@@ -88,4 +83,32 @@ fn a_study_names_no_machine_folder_and_reads_back_to_its_files() {
         "the second run changed a cell"
     );
     assert_eq!(after["grid"], study["grid"]);
+
+    // The whole folder moved (another checkout or machine): the study
+    // grows by a seed, trained with the plugin where it is now, and the
+    // finished cell is kept as it was.
+    let moved_parent = tempfile::tempdir().unwrap();
+    let moved = std::fs::canonicalize(moved_parent.path())
+        .unwrap()
+        .join("moved");
+    std::fs::rename(&root_path, &moved).unwrap();
+    ok(&tiny_compare(&moved, "0,1").output().unwrap());
+    let grown: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(moved.join("runs/s/study.json")).unwrap())
+            .unwrap();
+    let cells = grown["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 2);
+    assert_eq!(cells[0], study["cells"][0], "the finished cell changed");
+    assert_eq!(cells[1]["status"], "finished");
+    assert_eq!(
+        cells[1]["attempts"][0]["command"][0],
+        "<study>/../../bin/host"
+    );
+    let config =
+        std::fs::read_to_string(moved.join("runs/s/cells/ppo-n15-s1/config.toml")).unwrap();
+    let plugin = moved.join("plugins/libppo.so");
+    assert!(
+        config.contains(&format!("path = \"{}\"", plugin.display())),
+        "the new cell did not train with the moved plugin:\n{config}"
+    );
 }

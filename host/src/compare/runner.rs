@@ -107,7 +107,16 @@ pub fn trainer_args(job: &CellJob) -> Vec<OsString> {
 /// a cell begun with another build of the same plugin (another checkout or
 /// machine: other file bytes, the same numbers) resumes with this one.
 fn resume_args(run: &Path, cell: &Cell, grid: &Grid) -> Vec<OsString> {
-    let mut args: Vec<OsString> = vec!["train".into(), "--resume".into(), run.into()];
+    // The study's plugin, not the file the cell's config.toml names: a
+    // study moved to another folder or machine continues with its plugins
+    // where they are now (the trainer checks they compute the same numbers).
+    let mut args: Vec<OsString> = vec![
+        "train".into(),
+        "--resume".into(),
+        run.into(),
+        "--objective".into(),
+        cell.plugin_path.clone().into(),
+    ];
     let outputs = grid
         .objectives
         .iter()

@@ -76,6 +76,19 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         bail!("--episodes must be at least 1");
     }
     let cfg = config_file::read(&args.run)?.config;
+    if let Some(gif) = &args.record {
+        // As `--out` does: the folder is made, before any evaluation time
+        // is spent, so a path that cannot be written fails at once.
+        if let Some(folder) = gif.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(folder).with_context(|| {
+                format!(
+                    "--record {}: cannot create the folder {}",
+                    gif.display(),
+                    folder.display()
+                )
+            })?;
+        }
+    }
     let dev = cfg.device.train_device()?;
     let dir = checkpoint::latest(&args.run)?;
     let (paths, state) = checkpoint::load(&dir, fresh_paths(&cfg, obs_len(&cfg), &dev))?;

@@ -99,6 +99,22 @@ pub fn write_run(dir: &Path, eps: &[Ep], sha256: &str, finished: bool) {
     }
 }
 
+/// Every cell of `study` finished with synthetic metrics of `episodes`
+/// episodes (skill by objective), and the study saved in `dir`.
+pub fn finish_synthetic(dir: &Path, study: &mut host::compare::study::Study, episodes: usize) {
+    for cell in &mut study.cells {
+        let eps = synthetic_episodes(cell.seed, episodes, skill_of(&cell.id));
+        write_run(
+            &dir.join(cell.rel_dir()),
+            &eps,
+            &format!("{:0>64}", cell.objective),
+            true,
+        );
+        cell.status = host::compare::study::CellStatus::Finished;
+    }
+    study.save(dir).unwrap();
+}
+
 pub fn plugin(key: &str, params: &[(&str, f64)]) -> PluginRecord {
     PluginRecord {
         key: key.to_string(),

@@ -12,7 +12,7 @@ mod train;
 use std::path::Path;
 
 use host::compare::report::{build_report, preset_ran};
-use host::compare::study::{CellStatus, Study, trainer_config};
+use host::compare::study::{Study, trainer_config};
 use support::*;
 
 const EPISODES: usize = 150;
@@ -20,17 +20,7 @@ const EPISODES: usize = 150;
 /// A finished synthetic study of `grid` in `dir` (no training).
 fn finished_study(dir: &Path, grid: host::compare::study::Grid) -> Study {
     let mut study = Study::new(grid, None);
-    for cell in &mut study.cells {
-        let eps = synthetic_episodes(cell.seed, EPISODES, skill_of(&cell.id));
-        write_run(
-            &dir.join(cell.rel_dir()),
-            &eps,
-            &format!("{:0>64}", cell.objective),
-            true,
-        );
-        cell.status = CellStatus::Finished;
-    }
-    study.save(dir).unwrap();
+    finish_synthetic(dir, &mut study, EPISODES);
     study
 }
 

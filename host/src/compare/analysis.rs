@@ -29,6 +29,19 @@ pub struct SeedRun {
 pub struct VariantRuns {
     pub variant: Variant,
     pub runs: Vec<SeedRun>,
+    /// Only cells a narrower rerun set aside (the report marks the row).
+    pub set_aside: bool,
+}
+
+impl VariantRuns {
+    /// The row's name in tables and legends.
+    pub fn label(&self) -> String {
+        if self.set_aside {
+            format!("{} (set aside)", self.variant.label())
+        } else {
+            self.variant.label()
+        }
+    }
 }
 
 /// Everything trained at one piston count.
@@ -245,7 +258,7 @@ pub fn variant_stats(runs: &VariantRuns, boot: &Bootstrap) -> VariantStats {
         .collect();
     let aucs: Vec<f64> = seeds.iter().map(|s| s.auc).collect();
     VariantStats {
-        label: runs.variant.label(),
+        label: runs.label(),
         variant: runs.variant.clone(),
         last: averages_ci(&seeds, |s| s.last, boot),
         whole: averages_ci(&seeds, |s| s.whole, boot),
@@ -570,7 +583,7 @@ pub fn learning_curves(
                         })
                         .collect();
                     Curve {
-                        label: v.variant.label(),
+                        label: v.label(),
                         points,
                     }
                 })

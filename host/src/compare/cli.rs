@@ -9,9 +9,9 @@ use super::analysis::ALPHA;
 use super::grid_file::read_grid_file;
 use super::plugin_info;
 use super::power::seed_count_warning;
-use super::report::{ReportFiles, build_report};
+use super::report::{ReportFiles, Scope, build_report, build_runs_report, build_study_report};
 use super::runner::{Invocation, RESERVED_SETS, RunOptions, TrainerProcess, run_study_with};
-use super::study::{Grid, ParamSweep, PluginRecord, trainer_config};
+use super::study::{Grid, ParamSweep, PluginRecord, STUDY_FILE, trainer_config};
 use crate::train::config::Preset;
 
 /// Run a study: every objective x applicable parameter value x piston count x
@@ -79,11 +79,21 @@ pub struct CompareArgs {
     pub plan: bool,
 }
 
-/// Rebuild a study's report from its stored metrics, without training.
+/// Rebuild a study's report from its stored metrics, without training
+/// (every cell, those a narrower rerun set aside too), or report finished
+/// run folders of `host train` side by side.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:\n  \
+    host report runs/paper\n  \
+    host report runs/ppo-s0 runs/ppo-s1 runs/alr-s0 runs/alr-s1 --out runs/mine")]
 pub struct ReportArgs {
-    /// The study folder (the --out of `host compare`).
-    pub study: PathBuf,
+    /// A study folder (the --out of `host compare`), or run folders of
+    /// `host train` (one row per objective and parameter values; give --out).
+    #[arg(required = true, value_name = "STUDY | RUN...")]
+    pub folders: Vec<PathBuf>,
+    /// Where a report of run folders is written (a study's goes into its folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Seeds per training process when --group-seeds is not given: a paper
@@ -182,7 +192,28 @@ pub fn current_invocation() -> anyhow::Result<(PathBuf, Invocation)> {
 }
 
 pub fn run_report(args: ReportArgs) -> anyhow::Result<ExitCode> {
-    let files = build_report(&args.study)?;
+    let study = match args.folders.as_slice() {
+        [one] if one.join(STUDY_FILE).is_file() => Some(one),
+        _ => None,
+    };
+    let files = match (study, &args.out) {
+        (Some(dir), None) => build_study_report(dir, Scope::Everything)?,
+        (Some(dir), Some(_)) => bail!(
+            "{} is a study folder: its report is written inside it; drop --out",
+            dir.display()
+        ),
+        (None, Some(out)) => build_runs_report(&args.folders, out)?,
+        // One folder that is not a run either: the study's own error says what to do.
+        (None, None)
+            if args.folders.len() == 1 && !args.folders[0].join("config.toml").is_file() =>
+        {
+            build_report(&args.folders[0])?
+        }
+        (None, None) => bail!(
+            "a report of run folders needs --out DIR (host report RUN1 RUN2 ... --out DIR); \
+             a study folder (with {STUDY_FILE}) is reported alone, without --out"
+        ),
+    };
     print_report_files(&files);
     Ok(ExitCode::SUCCESS)
 }

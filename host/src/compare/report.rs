@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use serde::Serialize;
 
 use super::analysis::{
@@ -19,12 +19,18 @@ use super::pack::{PackedCell, read_study_pack};
 use super::paper_report;
 use super::plots::{window_note, write_curve_figure};
 use super::plugin_info::plot_objective_curves;
+mod run_folders;
+mod view;
+
 use super::session_accounts::{session_accounts, total_wall};
 use super::stats::{
     Bootstrap, CONFIDENCE, CURVE_RESAMPLES, Interval, ROLLING_WINDOW, TABLE_RESAMPLES,
 };
 use super::study::{Cell, CellStatus, Study, format_utc};
 use crate::train::config::Preset;
+use run_folders::study_of_runs;
+pub use view::Scope;
+use view::{Source, View, ViewCell};
 
 /// Folder of the report's figures inside the study folder.
 pub const FIGURES_DIR: &str = "report";
@@ -54,11 +60,49 @@ struct ReportJson<'a> {
     claims: Option<&'a [ClaimResult]>,
 }
 
-/// Rebuilds the report of the study in `dir` from its stored metrics.
+/// Rebuilds the report of the study in `dir` from its stored metrics: the
+/// cells its latest command named (what `host compare` writes).
 pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
+    build_study_report(dir, Scope::Requested)
+}
+
+/// The report of the study in `dir` showing the cells `scope` picks
+/// (`host report STUDY` shows [`Scope::Everything`]).
+pub fn build_study_report(dir: &Path, scope: Scope) -> anyhow::Result<ReportFiles> {
     let study = Study::load_existing(dir)?;
+    let view = View::of_study(&study, dir, scope);
+    let packed: HashMap<String, PackedCell> = read_study_pack(dir)?
+        .into_iter()
+        .map(|c| (c.id.clone(), c))
+        .collect();
+    write_report(dir, &view, &packed)
+}
+
+/// The report of finished run folders, written to `out`: one row per
+/// objective and parameter values (`host report RUN... --out DIR`).
+pub fn build_runs_report(runs: &[PathBuf], out: &Path) -> anyhow::Result<ReportFiles> {
+    let (study, folders) = study_of_runs(runs)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    if out.join(super::study::STUDY_FILE).is_file() {
+        bail!(
+            "{} is a study folder: its report would be replaced by one of other runs; \
+             choose another --out",
+            out.display()
+        );
+    }
+    let view = View::of_runs(&study, &folders, runs.to_vec());
+    write_report(out, &view, &HashMap::new())
+}
+
+/// Writes `dir/report.{md,html,json}` and `dir/report/` of `view`.
+fn write_report(
+    dir: &Path,
+    view: &View,
+    packed: &HashMap<String, PackedCell>,
+) -> anyhow::Result<ReportFiles> {
+    let study = view.study;
     let mut warnings = Vec::new();
-    let runs = collect_runs(dir, &study, &mut warnings)?;
+    let runs = collect_runs(view, packed, &mut warnings)?;
     let stats = analyse(&runs, &Bootstrap::tables());
 
     let fig_dir = dir.join(FIGURES_DIR);
@@ -108,15 +152,8 @@ pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
         claims = Some(results);
     }
 
-    let objective_block = objective_curves(dir, &study, &fig_dir, &mut figures, &mut warnings);
-    let mut blocks = document(
-        dir,
-        &study,
-        &stats,
-        curve_blocks,
-        objective_block,
-        &warnings,
-    );
+    let objective_block = objective_curves(dir, view, &fig_dir, &mut figures, &mut warnings);
+    let mut blocks = document(dir, view, &stats, curve_blocks, objective_block, &warnings);
     // After the method, before the per-piston-count sections.
     let at = blocks
         .iter()
@@ -130,8 +167,11 @@ pub fn build_report(dir: &Path) -> anyhow::Result<ReportFiles> {
     std::fs::write(&markdown, to_markdown(&blocks))
         .with_context(|| format!("cannot write {}", markdown.display()))?;
     let read_svg = |rel: &Path| std::fs::read_to_string(dir.join(rel)).ok();
-    std::fs::write(&html, to_html(&title(dir), &blocks, &read_svg))
-        .with_context(|| format!("cannot write {}", html.display()))?;
+    std::fs::write(
+        &html,
+        to_html(&title(dir, &view.source), &blocks, &read_svg),
+    )
+    .with_context(|| format!("cannot write {}", html.display()))?;
     let report_json = ReportJson {
         bootstrap_resamples: TABLE_RESAMPLES,
         curve_resamples: CURVE_RESAMPLES,
@@ -160,12 +200,15 @@ pub fn preset_ran(preset: Option<&str>) -> String {
     }
 }
 
-fn title(dir: &Path) -> String {
+fn title(dir: &Path, source: &Source) -> String {
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "study".into());
-    format!("cliplab study {name}")
+    match source {
+        Source::Study(_) => format!("cliplab study {name}"),
+        Source::RunFolders(_) => format!("cliplab runs {name}"),
+    }
 }
 
 fn relative(base: &Path, path: &Path) -> PathBuf {
@@ -179,30 +222,25 @@ fn relative(base: &Path, path: &Path) -> PathBuf {
 /// record in the study's pack (`cells.csv.gz`, [`super::pack`]), which
 /// gives the same rows.
 fn collect_runs(
-    dir: &Path,
-    study: &Study,
+    view: &View,
+    packed: &HashMap<String, PackedCell>,
     warnings: &mut Vec<String>,
 ) -> anyhow::Result<Vec<PistonRuns>> {
-    let packed: HashMap<String, PackedCell> = read_study_pack(dir)?
-        .into_iter()
-        .map(|c| (c.id.clone(), c))
-        .collect();
-    let variants = study.grid.variants();
     let mut pistons = Vec::new();
-    for &n_pistons in &study.grid.n_pistons {
+    for &n_pistons in &view.n_pistons {
         let mut rows = Vec::new();
-        for (variant, plugin) in &variants {
+        for row in &view.rows {
             let mut runs = Vec::new();
-            let cells = study
+            let cells = view
                 .cells
                 .iter()
-                .filter(|c| c.n_pistons == n_pistons && &c.variant() == variant);
-            for cell in cells {
-                let Some((summary, metrics)) = finished_cell(dir, cell, &packed)? else {
+                .filter(|c| c.cell.n_pistons == n_pistons && c.cell.variant() == row.variant);
+            for ViewCell { cell, run_dir, .. } in cells {
+                let Some((summary, metrics)) = finished_cell(run_dir, cell, packed)? else {
                     continue;
                 };
                 let trained_with = summary.objective.as_ref().and_then(|o| o.sha256.as_deref());
-                if let Some(sha) = trained_with
+                if let (Some(sha), Some(plugin)) = (trained_with, row.plugin)
                     && !plugin.is_build(sha)
                 {
                     warnings.push(format!(
@@ -227,8 +265,9 @@ fn collect_runs(
                 }
             }
             rows.push(VariantRuns {
-                variant: variant.clone(),
+                variant: row.variant.clone(),
                 runs,
+                set_aside: row.set_aside,
             });
         }
         pistons.push(PistonRuns {
@@ -242,12 +281,11 @@ fn collect_runs(
 /// A finished cell's summary and metrics (or why they do not read), from
 /// its run directory or else the pack; `None` for a cell not finished.
 fn finished_cell(
-    dir: &Path,
+    run_dir: &Path,
     cell: &Cell,
     packed: &HashMap<String, PackedCell>,
 ) -> anyhow::Result<Option<(RunSummary, anyhow::Result<RunMetrics>)>> {
-    let run_dir = dir.join(cell.rel_dir());
-    if let Some(summary) = finished_summary(&run_dir) {
+    if let Some(summary) = finished_summary(run_dir) {
         let weights = std::fs::read_to_string(run_dir.join("config.toml"))
             .ok()
             .and_then(|text| loss_weights(&text));
@@ -265,17 +303,16 @@ fn finished_cell(
 
 fn objective_curves(
     dir: &Path,
-    study: &Study,
+    view: &View,
     fig_dir: &Path,
     figures: &mut Vec<PathBuf>,
     warnings: &mut Vec<String>,
 ) -> Block {
     let stem = fig_dir.join("objectives");
-    let curves: Vec<_> = study
-        .grid
-        .variants()
-        .into_iter()
-        .map(|(v, plugin)| (plugin, v.params))
+    let curves: Vec<_> = view
+        .rows
+        .iter()
+        .filter_map(|r| Some((r.plugin?, r.variant.params.clone())))
         .collect();
     match plot_objective_curves(&curves, &stem) {
         Ok(()) => {
@@ -334,37 +371,47 @@ fn command_line(args: &[String]) -> String {
 /// Decimals of the length, return and success columns (as the paper prints them).
 pub const DIGITS: (usize, usize, usize) = (1, 2, 3);
 
-fn document(
-    dir: &Path,
-    study: &Study,
-    stats: &[PistonStats],
-    curve_blocks: Vec<Block>,
-    objective_block: Block,
-    warnings: &[String],
-) -> Vec<Block> {
-    let mut b = vec![Block::Heading(1, title(dir))];
+/// Which cells the report shows, when that is not simply every cell the
+/// latest command named.
+fn scope_fact(view: &View, scope: Scope) -> Option<String> {
+    match scope {
+        Scope::Requested if view.hidden > 0 => Some(format!(
+            "shown: the cells the latest command named; {} cells of earlier commands are set \
+             aside (kept in cells/ and study.json, not in this report): `host report` of this \
+             folder shows them too",
+            view.hidden
+        )),
+        Scope::Everything if view.set_aside_count() > 0 => Some(format!(
+            "shown: every cell of the study, {} of them set aside by the latest command (which did \
+             not name them), marked \"set aside\" in the Cells table, as are the rows made only of them",
+            view.set_aside_count()
+        )),
+        _ => None,
+    }
+}
+
+/// The study's command, versions, grid, cell counts and sessions.
+fn study_section(view: &View, scope: Scope) -> Vec<Block> {
+    let study = view.study;
     let grid = &study.grid;
-    let finished = study
+    let count = |status: CellStatus| {
+        view.cells
+            .iter()
+            .filter(|c| c.cell.status == status)
+            .count()
+    };
+    let (finished, crashed) = (count(CellStatus::Finished), count(CellStatus::Crashed));
+    let cell_wall: f64 = view
         .cells
         .iter()
-        .filter(|c| c.status == CellStatus::Finished)
-        .count();
-    let crashed = study
-        .cells
-        .iter()
-        .filter(|c| c.status == CellStatus::Crashed)
-        .count();
-    let cell_wall: f64 = study
-        .cells
-        .iter()
-        .flat_map(|c| &c.attempts)
+        .flat_map(|c| &c.cell.attempts)
         .filter_map(|a| a.wall_s)
         .sum();
 
     let accounts = session_accounts(study);
     let (total_wall_s, stopped_sessions) = total_wall(&accounts);
 
-    b.push(Block::Heading(2, "Study".into()));
+    let mut b = vec![Block::Heading(2, "Study".into())];
     if let Some(last) = study.sessions.last() {
         b.push(Block::Paragraph(format!(
             "Command (latest run, from {}):",
@@ -401,8 +448,8 @@ fn document(
         ),
         format!(
             "cells: {finished} finished, {crashed} crashed, {} not run, of {}",
-            study.cells.len() - finished - crashed,
-            study.cells.len()
+            view.cells.len() - finished - crashed,
+            view.cells.len()
         ),
         format!(
             "wall time: {}{:.0} s over {} session(s) of `host compare`{}; {:.0} s of training summed over cell attempts",
@@ -440,7 +487,55 @@ fn document(
                 .unwrap_or_default()
         ));
     }
+    facts.extend(scope_fact(view, scope));
     b.push(Block::Bullets(facts));
+    b
+}
+
+/// The run folders a report of runs shows, and how they were grouped.
+fn runs_section(view: &View, given: &[PathBuf]) -> Vec<Block> {
+    vec![
+        Block::Heading(2, "Runs".into()),
+        Block::Paragraph(format!(
+            "{} run folders of `host train`, one row per objective and parameter values \
+             (other settings are not compared: check their config.toml).",
+            given.len()
+        )),
+        Block::Table {
+            header: ["run folder", "row", "pistons", "seed"]
+                .map(String::from)
+                .to_vec(),
+            rows: view
+                .cells
+                .iter()
+                .map(|c| {
+                    vec![
+                        c.run_dir.display().to_string(),
+                        c.cell.variant().label(),
+                        c.cell.n_pistons.to_string(),
+                        c.cell.seed.to_string(),
+                    ]
+                })
+                .collect(),
+        },
+    ]
+}
+
+fn document(
+    dir: &Path,
+    view: &View,
+    stats: &[PistonStats],
+    curve_blocks: Vec<Block>,
+    objective_block: Block,
+    warnings: &[String],
+) -> Vec<Block> {
+    let mut b = vec![Block::Heading(1, title(dir, &view.source))];
+    let study = view.study;
+    let grid = &study.grid;
+    match &view.source {
+        Source::Study(scope) => b.extend(study_section(view, *scope)),
+        Source::RunFolders(given) => b.extend(runs_section(view, given)),
+    }
     b.push(Block::Table {
         header: [
             "objective",
@@ -679,27 +774,36 @@ fn document(
         ]
         .map(String::from)
         .to_vec(),
-        rows: study
+        rows: view
             .cells
             .iter()
-            .map(|c| {
-                let last = c.attempts.last();
-                vec![
-                    c.id.clone(),
-                    format!("{:?}", c.status).to_lowercase(),
-                    c.attempts.len().to_string(),
-                    last.and_then(|a| a.exit.clone()).unwrap_or_default(),
-                    last.and_then(|a| a.wall_s)
-                        .map(|w| format!("{w:.1}"))
-                        .unwrap_or_default(),
-                ]
-            })
+            .map(
+                |ViewCell {
+                     cell: c, set_aside, ..
+                 }| {
+                    let last = c.attempts.last();
+                    let status = format!("{:?}", c.status).to_lowercase();
+                    vec![
+                        c.id.clone(),
+                        if *set_aside {
+                            format!("{status} (set aside)")
+                        } else {
+                            status
+                        },
+                        c.attempts.len().to_string(),
+                        last.and_then(|a| a.exit.clone()).unwrap_or_default(),
+                        last.and_then(|a| a.wall_s)
+                            .map(|w| format!("{w:.1}"))
+                            .unwrap_or_default(),
+                    ]
+                },
+            )
             .collect(),
     });
-    let crashes: Vec<String> = study
+    let crashes: Vec<String> = view
         .cells
         .iter()
-        .flat_map(|c| c.attempts.iter().map(move |a| (c, a)))
+        .flat_map(|c| c.cell.attempts.iter().map(move |a| (c.cell, a)))
         .filter(|(_, a)| a.outcome == "crashed" || a.outcome == "interrupted")
         .map(|(c, a)| {
             let tail = a.stderr_tail.lines().last().unwrap_or("(no stderr)");

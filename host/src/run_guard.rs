@@ -8,6 +8,7 @@ use anyhow::{Context, bail};
 
 use crate::rundir::metrics::METRICS_JSONL;
 use crate::rundir::summary::SUMMARY_JSON;
+use crate::rundir::write_error::WriteError;
 
 /// Episode rows in a run's `metrics.jsonl`. A torn last line (a killed
 /// writer) is not an episode; a damaged line before it is an error.
@@ -192,13 +193,16 @@ pub fn objective_for_fresh_run(
 }
 
 /// Adds what to do to an error caused by a full disk (or quota): the
-/// write that failed is named by the error's context already.
+/// write that failed is named by the error itself (a [`WriteError`] names
+/// its file). Keyed on the error's type and kind, never on its text.
 pub fn full_disk_hint(err: anyhow::Error, run_dir: &Path) -> anyhow::Error {
     let full = err.chain().any(|cause| {
-        cause.downcast_ref::<std::io::Error>().is_some_and(|io| {
-            io.kind() == std::io::ErrorKind::StorageFull
-                || io.kind() == std::io::ErrorKind::QuotaExceeded
-        }) || says_disk_full(&cause.to_string())
+        cause
+            .downcast_ref::<WriteError>()
+            .is_some_and(WriteError::is_disk_full)
+            || cause
+                .downcast_ref::<std::io::Error>()
+                .is_some_and(|io| crate::rundir::write_error::is_full(io.kind()))
     });
     if !full {
         return err;
@@ -211,47 +215,30 @@ pub fn full_disk_hint(err: anyhow::Error, run_dir: &Path) -> anyhow::Error {
     ))
 }
 
-/// Whether an error's text reports a full disk or quota. Libraries that do
-/// not pass the `std::io::Error` on (burn's record errors, plotters' drawing
-/// errors) keep only its text, in `Display` or `Debug` form.
-fn says_disk_full(text: &str) -> bool {
-    const MARKS: [&str; 6] = [
-        "No space left on device",
-        "os error 28",
-        "StorageFull",
-        "Disk quota exceeded",
-        "os error 122",
-        "QuotaExceeded",
-    ];
-    MARKS.iter().any(|m| text.contains(m))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn the_full_disk_hint_fires_for_errors_that_kept_only_the_text() {
-        // As burn's and plotters' errors arrive: a string, no io::Error.
-        for text in [
-            "cannot save the optimiser to r/checkpoints/.tmp-update-000060/optim.bpk: Io(Os { code: 28, kind: StorageFull, message: \"No space left on device\" })",
-            "cannot draw r/curves.svg: DrawingError(BackendError(Io(StorageFull)))",
-        ] {
-            let hinted = format!(
-                "{:#}",
-                full_disk_hint(anyhow::anyhow!(text), Path::new("r"))
-            );
-            assert!(
-                hinted.contains("continue the run with --resume r"),
-                "{hinted}"
-            );
-            assert!(hinted.contains(text), "{hinted}");
-        }
-        let other = format!(
-            "{:#}",
-            full_disk_hint(anyhow::anyhow!("bad plugin"), Path::new("r"))
+    fn the_full_disk_hint_fires_for_a_write_error_and_not_for_a_message_alone() {
+        let path = Path::new("r/checkpoints/update-000060/optim.bpk");
+        let full = WriteError::new("write", path, std::io::Error::from_raw_os_error(28));
+        let hinted = format!("{:#}", full_disk_hint(full.into(), Path::new("r")));
+        assert!(
+            hinted.contains("continue the run with --resume r")
+                && hinted.contains(&path.display().to_string()),
+            "{hinted}"
         );
-        assert_eq!(other, "bad plugin");
+        // The same words with no error behind them are not a full disk.
+        let text = anyhow::anyhow!("bad plugin: No space left on device");
+        assert_eq!(
+            format!("{:#}", full_disk_hint(text, Path::new("r"))),
+            "bad plugin: No space left on device"
+        );
+        let denied = WriteError::new("write", path, std::io::Error::from_raw_os_error(13));
+        assert!(
+            !format!("{:#}", full_disk_hint(denied.into(), Path::new("r"))).contains("--resume")
+        );
     }
 
     #[test]

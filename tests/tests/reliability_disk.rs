@@ -192,11 +192,30 @@ fn a_full_disk_in_the_checkpoint_writer_names_the_file_hints_and_leaves_no_tmp()
         first.contains(&format!("continue the run with --resume {}", run.display())),
         "no resume hint: {first}"
     );
+    // The writer's own error: the file, then the OS's words once (burn's
+    // record writer passed on only a Debug dump of them, `Io("...")`).
+    assert_plain_cause(&first);
     let listing = read(&out.join("ls"));
     assert!(
         !listing.contains(".tmp"),
         "a half-written checkpoint stayed behind: {listing}"
     );
+}
+
+/// The message ends in the OS's words for a full disk, once, and holds no
+/// `Debug` dump of a library's error.
+fn assert_plain_cause(err: &str) {
+    assert_eq!(
+        err.matches("No space left on device (os error 28)").count(),
+        1,
+        "the cause is not given once in the OS's words: {err}"
+    );
+    for dump in ["Io(", "Os {", "StorageFull"] {
+        assert!(
+            !err.contains(dump),
+            "a library's Debug dump {dump:?} in: {err}"
+        );
+    }
 }
 
 /// A fresh run directory with `name` (relative to it) linked to
@@ -214,12 +233,12 @@ fn train_with_full(name: &str) -> (std::path::PathBuf, String, tempfile::TempDir
     (run, stderr, dir)
 }
 
-#[test]
-fn a_full_disk_under_the_plotter_names_the_file_and_hints() {
-    let (run, err, _dir) = train_with_full("curves.svg");
+/// `name` under the run is named, with the resume hint.
+fn assert_names_and_hints(run: &Path, name: &str, err: &str) {
     assert!(
-        err.contains(&format!("{}", run.join("curves.svg").display())),
-        "{err}"
+        err.contains(&format!("cannot {}", run.join(name).display()))
+            || err.contains(&format!("{}: ", run.join(name).display())),
+        "{name} is not named: {err}"
     );
     assert!(
         err.contains(&format!("continue the run with --resume {}", run.display())),
@@ -228,17 +247,27 @@ fn a_full_disk_under_the_plotter_names_the_file_and_hints() {
 }
 
 #[test]
+fn a_full_disk_under_the_plotter_names_the_file_and_hints() {
+    let (run, err, _dir) = train_with_full("curves.svg");
+    assert_names_and_hints(&run, "curves.svg", &err);
+    // plotters' SVG writer gave `DrawingError(Os { .. StorageFull .. })`.
+    assert_plain_cause(&err);
+    // The PNG backend writes its file itself; its error's kind is read back
+    // from plotters' text, so the hint still fires.
+    let (run, err, _dir) = train_with_full("curves.png");
+    assert_names_and_hints(&run, "curves.png", &err);
+}
+
+#[test]
+fn a_full_disk_under_the_tensorboard_log_names_the_file_and_hints() {
+    let (run, err, _dir) = train_with_full("events.out.tfevents.cliplab");
+    assert_names_and_hints(&run, "events.out.tfevents.cliplab", &err);
+    assert_plain_cause(&err);
+}
+
+#[test]
 fn a_full_disk_under_the_action_journal_names_the_file_and_hints() {
     let (run, err, _dir) = train_with_full("checkpoints/actions.bin");
-    assert!(
-        err.contains(&format!(
-            "{}",
-            run.join("checkpoints").join("actions.bin").display()
-        )),
-        "{err}"
-    );
-    assert!(
-        err.contains(&format!("continue the run with --resume {}", run.display())),
-        "no resume hint: {err}"
-    );
+    assert_names_and_hints(&run, "checkpoints/actions.bin", &err);
+    assert_plain_cause(&err);
 }

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 
 use super::checkpoint::CHECKPOINTS;
+use super::write_error::Writing;
 
 pub const ACTIONS: &str = "actions.bin";
 
@@ -32,24 +33,21 @@ impl ActionLog {
         keep_steps: Option<u64>,
     ) -> anyhow::Result<ActionLog> {
         let root = run_dir.join(CHECKPOINTS);
-        std::fs::create_dir_all(&root)
-            .with_context(|| format!("cannot create {}", root.display()))?;
+        std::fs::create_dir_all(&root).writing("create", &root)?;
         let path = root.join(ACTIONS);
         let file = match keep_steps {
-            None => {
-                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?
-            }
+            None => File::create(&path).writing("create", &path)?,
             Some(steps) => {
                 let f = OpenOptions::new()
                     .write(true)
                     .open(&path)
-                    .with_context(|| format!("cannot reopen {}", path.display()))?;
+                    .writing("reopen", &path)?;
                 f.set_len(steps * step_bytes as u64)
-                    .with_context(|| format!("cannot cut {} to {steps} steps", path.display()))?;
+                    .writing("cut to the checkpoint's steps", &path)?;
                 OpenOptions::new()
                     .append(true)
                     .open(&path)
-                    .with_context(|| format!("cannot reopen {}", path.display()))?
+                    .writing("reopen", &path)?
             }
         };
         Ok(ActionLog {
@@ -61,15 +59,11 @@ impl ActionLog {
 
     pub fn push(&mut self, actions: &[u8]) -> anyhow::Result<()> {
         debug_assert_eq!(actions.len(), self.step_bytes);
-        self.out
-            .write_all(actions)
-            .with_context(|| format!("cannot write {}", self.path.display()))
+        Ok(self.out.write_all(actions).writing("write", &self.path)?)
     }
 
     pub fn flush(&mut self) -> anyhow::Result<()> {
-        self.out
-            .flush()
-            .with_context(|| format!("cannot write {}", self.path.display()))
+        Ok(self.out.flush().writing("write", &self.path)?)
     }
 
     /// The first `steps` records.

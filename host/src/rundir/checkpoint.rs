@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use super::metrics::{EpisodeRow, LogOffsets};
 use super::write_atomic;
+use super::write_error::Writing;
 use crate::train::paths::{Learner, MpState};
 use crate::train::returns::ValueNorm;
 use crate::vecenv::Restart;
@@ -92,17 +93,28 @@ fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) ->
     move |e| anyhow!("{msg}: {e:?}")
 }
 
+/// Writes a burnpack container `bytes` (burn makes the bytes, this writes
+/// them: burn's own file writer keeps only the text of an I/O error, and
+/// leaves a scratch file of its own beside `path` when the disk fills).
+fn write_record(
+    path: &Path,
+    bytes: Result<burn::tensor::Bytes, burn::store::RecordError>,
+    what: &str,
+) -> anyhow::Result<()> {
+    let bytes = bytes.map_err(burn_err(what, path))?;
+    Ok(std::fs::write(path, &bytes[..]).writing("write", path)?)
+}
+
 /// Saves a complete checkpoint and makes it the latest. On failure nothing
 /// half-written stays behind (the temporary folder is removed) and the
 /// error names the file that could not be written.
 pub fn save(run_dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Result<PathBuf> {
     let root = run_dir.join(CHECKPOINTS);
-    std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
+    std::fs::create_dir_all(&root).writing("create", &root)?;
     let name = format!("update-{:06}", state.update);
     let tmp = root.join(format!(".tmp-{name}"));
     if tmp.exists() {
-        std::fs::remove_dir_all(&tmp)
-            .with_context(|| format!("cannot remove the leftover {}", tmp.display()))?;
+        std::fs::remove_dir_all(&tmp).writing("remove the leftover", &tmp)?;
     }
     if let Err(e) = write_files(&tmp, paths, state) {
         // A full disk would otherwise keep a partial folder that holds
@@ -112,11 +124,9 @@ pub fn save(run_dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Re
     }
     let dest = root.join(&name);
     if dest.exists() {
-        std::fs::remove_dir_all(&dest)
-            .with_context(|| format!("cannot replace {}", dest.display()))?;
+        std::fs::remove_dir_all(&dest).writing("replace", &dest)?;
     }
-    std::fs::rename(&tmp, &dest)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), dest.display()))?;
+    std::fs::rename(&tmp, &dest).writing("rename into place", &dest)?;
     write_atomic(&root.join(LATEST), name.as_bytes())?;
     prune(&root, &name)?;
     Ok(dest)
@@ -124,21 +134,23 @@ pub fn save(run_dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Re
 
 /// A checkpoint's files, and last their checksums, into `dir`.
 fn write_files(dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir).writing("create", dir)?;
     for (k, path) in paths.iter().enumerate() {
         let model_path = dir.join(tensor_file("model", k));
-        path.model
-            .clone()
-            .save_file(&model_path)
-            .map_err(burn_err("cannot save the model to", &model_path))?;
+        write_record(
+            &model_path,
+            path.model.clone().into_record().into_bytes(),
+            "cannot pack the model for",
+        )?;
         let optim_path = dir.join(tensor_file("optim", k));
-        path.optim
-            .save(&optim_path)
-            .map_err(burn_err("cannot save the optimiser to", &optim_path))?;
+        write_record(
+            &optim_path,
+            path.optim.into_bytes(),
+            "cannot pack the optimiser for",
+        )?;
     }
     let state_path = dir.join("state.json");
-    std::fs::write(&state_path, serde_json::to_vec(state)?)
-        .with_context(|| format!("cannot write {}", state_path.display()))?;
+    std::fs::write(&state_path, serde_json::to_vec(state)?).writing("write", &state_path)?;
     write_checksums(dir)
 }
 
@@ -162,8 +174,7 @@ fn write_checksums(dir: &Path) -> anyhow::Result<()> {
         }
     }
     let path = dir.join(CHECKSUMS);
-    std::fs::write(&path, serde_json::to_vec_pretty(&sums)?)
-        .with_context(|| format!("cannot write {}", path.display()))
+    Ok(std::fs::write(&path, serde_json::to_vec_pretty(&sums)?).writing("write", &path)?)
 }
 
 /// Whether the checkpoint in `dir` is the one that was written: `Ok(true)`

@@ -2,12 +2,12 @@
 
 use std::path::Path;
 
-use anyhow::Context;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::metrics::{EpisodeMeans, EpisodeRow, rolling};
+use super::write_error::{WriteError, Writing};
 use crate::plotting::{FONT_FAMILY, ensure_font};
 
 /// Writes `curves.png` and `curves.svg`: length, return, success (rolling
@@ -20,14 +20,18 @@ pub fn draw_curves(
 ) -> anyhow::Result<()> {
     ensure_font();
     let size = (1400, 900);
+    // The SVG is drawn into memory and written here, so a failed write is
+    // the OS's own error; the PNG backend writes the file itself.
     let svg = dir.join("curves.svg");
+    let mut text = String::new();
     draw(
-        SVGBackend::new(&svg, size).into_drawing_area(),
+        SVGBackend::with_string(&mut text, size).into_drawing_area(),
         title,
         episodes,
         clip,
     )
-    .with_context(|| format!("cannot draw {}", svg.display()))?;
+    .map_err(|e| plot_error(&svg, &e))?;
+    std::fs::write(&svg, text).writing("write", &svg)?;
     let png = dir.join("curves.png");
     draw(
         BitMapBackend::new(&png, size).into_drawing_area(),
@@ -35,8 +39,15 @@ pub fn draw_curves(
         episodes,
         clip,
     )
-    .with_context(|| format!("cannot draw {}", png.display()))?;
+    .map_err(|e| plot_error(&png, &e))?;
     Ok(())
+}
+
+/// plotters' errors keep only the text of the I/O error behind them (its
+/// `Debug` form, such as `IOError(Os { code: 28, kind: StorageFull, .. })`):
+/// this is the one place that text becomes a [`WriteError`] with its kind.
+fn plot_error(path: &Path, e: &anyhow::Error) -> WriteError {
+    WriteError::from_text("draw", path, format!("{e:#}"))
 }
 
 fn draw<DB>(

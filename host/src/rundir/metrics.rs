@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::tensorboard::{EventFile, scalars_of_row};
+use super::write_error::Writing;
 use crate::train::update::UpdateStats;
 
 pub const METRICS_JSONL: &str = "metrics.jsonl";
@@ -103,12 +104,13 @@ impl RunLog {
     pub fn create(dir: &Path) -> anyhow::Result<RunLog> {
         let open = |name: &str| {
             let path = dir.join(name);
-            File::create(&path).with_context(|| format!("cannot create {}", path.display()))
+            File::create(&path).writing("create", &path)
         };
         let jsonl = open(METRICS_JSONL)?;
         let mut csv = open(METRICS_CSV)?;
         let header = format!("{}\n", CSV_COLUMNS.join(","));
-        csv.write_all(header.as_bytes())?;
+        csv.write_all(header.as_bytes())
+            .writing("write", &dir.join(METRICS_CSV))?;
         Ok(RunLog {
             dir: dir.to_path_buf(),
             jsonl,
@@ -136,18 +138,20 @@ impl RunLog {
             let f = OpenOptions::new()
                 .write(true)
                 .open(&path)
-                .with_context(|| format!("cannot reopen {}", path.display()))?;
-            let actual = f.metadata()?.len();
+                .writing("reopen", &path)?;
+            let actual = f.metadata().writing("read the length of", &path)?.len();
             if actual < len {
                 anyhow::bail!(
                     "{} is shorter ({actual} bytes) than its checkpoint says ({len}); the run directory is damaged",
                     path.display()
                 );
             }
-            f.set_len(len)?;
-            let mut f = OpenOptions::new().append(true).open(&path)?;
-            f.flush()?;
-            Ok(f)
+            f.set_len(len)
+                .writing("cut to the checkpoint's length", &path)?;
+            Ok(OpenOptions::new()
+                .append(true)
+                .open(&path)
+                .writing("reopen", &path)?)
         };
         let jsonl = open(METRICS_JSONL, offsets.jsonl)?;
         let csv = open(METRICS_CSV, offsets.csv)?;
@@ -172,11 +176,9 @@ impl RunLog {
         csv_fields: &[(&str, String)],
     ) -> anyhow::Result<()> {
         let line = format!("{json_row}\n");
-        let dir = &self.dir;
-        let named = |name: &str| format!("cannot write {}", dir.join(name).display());
         self.jsonl
             .write_all(line.as_bytes())
-            .with_context(|| named(METRICS_JSONL))?;
+            .writing("write", &self.dir.join(METRICS_JSONL))?;
         self.offsets.jsonl += line.len() as u64;
         let mut cells = vec![String::new(); CSV_COLUMNS.len()];
         for (name, value) in csv_fields {
@@ -187,7 +189,7 @@ impl RunLog {
         let line = format!("{}\n", cells.join(","));
         self.csv
             .write_all(line.as_bytes())
-            .with_context(|| named(METRICS_CSV))?;
+            .writing("write", &self.dir.join(METRICS_CSV))?;
         self.offsets.csv += line.len() as u64;
         if let Some((step, scalars)) = scalars_of_row(&json_row) {
             self.events.scalars(step, &scalars)?;
@@ -263,10 +265,12 @@ impl RunLog {
 
     /// Flushes both files to the OS (before a checkpoint records their lengths).
     pub fn flush(&mut self) -> anyhow::Result<()> {
-        let dir = &self.dir;
-        let named = |name: &str| format!("cannot write {}", dir.join(name).display());
-        self.jsonl.flush().with_context(|| named(METRICS_JSONL))?;
-        self.csv.flush().with_context(|| named(METRICS_CSV))?;
+        self.jsonl
+            .flush()
+            .writing("write", &self.dir.join(METRICS_JSONL))?;
+        self.csv
+            .flush()
+            .writing("write", &self.dir.join(METRICS_CSV))?;
         self.events.flush()
     }
 

@@ -20,32 +20,32 @@ pub mod curves;
 pub mod metrics;
 pub mod summary;
 pub mod tensorboard;
+pub mod write_error;
 
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
+
+use write_error::{WriteError, Writing};
 
 /// Writes `bytes` to `path` through a temporary file and a rename; on
 /// failure the temporary file is removed (a full disk keeps no half file).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let tmp = path.with_extension("tmp");
     let written = File::create(&tmp)
-        .with_context(|| format!("cannot create {}", tmp.display()))
+        .writing("create", &tmp)
         .and_then(|mut f| {
             f.write_all(bytes)
                 .and_then(|()| f.sync_all())
-                .with_context(|| format!("cannot write {}", path.display()))
+                .writing("write", path)
         })
-        .and_then(|()| {
-            std::fs::rename(&tmp, path)
-                .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
-        });
+        .and_then(|()| std::fs::rename(&tmp, path).writing("rename into place", path));
     if written.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    written
+    Ok(written?)
 }
 
 /// `runs/<date>-<time>-<objective>/` (UTC).
@@ -90,7 +90,7 @@ pub fn clear_outputs(run_dir: &Path) -> anyhow::Result<()> {
         match removed {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(e).with_context(|| format!("cannot remove {}", path.display())),
+            Err(e) => return Err(WriteError::new("remove", &path, e).into()),
         }
     }
     Ok(())
@@ -99,8 +99,7 @@ pub fn clear_outputs(run_dir: &Path) -> anyhow::Result<()> {
 /// Creates a fresh run directory holding `config_toml`; refuses one that
 /// already holds a run.
 pub fn create(run_dir: &Path, config_toml: &str) -> anyhow::Result<()> {
-    std::fs::create_dir_all(run_dir)
-        .with_context(|| format!("cannot create the run directory {}", run_dir.display()))?;
+    std::fs::create_dir_all(run_dir).writing("create the run directory", run_dir)?;
     if run_dir.join(metrics::METRICS_JSONL).exists() {
         bail!(
             "{} already holds a run; choose another --out, continue it with --resume {}, \
@@ -110,5 +109,5 @@ pub fn create(run_dir: &Path, config_toml: &str) -> anyhow::Result<()> {
         );
     }
     let path = run_dir.join(config_file::CONFIG_TOML);
-    std::fs::write(&path, config_toml).with_context(|| format!("cannot write {}", path.display()))
+    Ok(std::fs::write(&path, config_toml).writing("write", &path)?)
 }

@@ -16,7 +16,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use super::write_error::Writing;
 
 /// The file's name. TensorBoard reads any file whose name contains
 /// `tfevents`; one fixed name per run directory means a resume replaces it.
@@ -134,8 +134,7 @@ impl EventFile {
     /// version record every reader expects first.
     pub fn create(dir: &Path) -> anyhow::Result<EventFile> {
         let path = dir.join(EVENTS_FILE);
-        let file =
-            File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        let file = File::create(&path).writing("create", &path)?;
         let mut events = EventFile {
             path,
             out: BufWriter::new(file),
@@ -151,9 +150,10 @@ impl EventFile {
 
     fn write(&mut self, event: Event) -> anyhow::Result<()> {
         let data = prost::Message::encode_to_vec(&event);
-        self.out
+        Ok(self
+            .out
             .write_all(&record(&data))
-            .with_context(|| format!("cannot write {}", self.path.display()))
+            .writing("write", &self.path)?)
     }
 
     /// One event holding `scalars` at `step`.
@@ -174,9 +174,7 @@ impl EventFile {
     }
 
     pub fn flush(&mut self) -> anyhow::Result<()> {
-        self.out
-            .flush()
-            .with_context(|| format!("cannot write {}", self.path.display()))
+        Ok(self.out.flush().writing("write", &self.path)?)
     }
 }
 

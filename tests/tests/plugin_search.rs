@@ -235,3 +235,40 @@ fn grid_files_and_compare_take_names() {
         .collect();
     assert_eq!(names, ["ppo", "alr"]);
 }
+
+/// The target, end to end: from a directory outside the checkout,
+/// train with `--objective alr`, move the plugin, resume with
+/// `--objective NEWPATH`.
+#[test]
+fn train_by_name_move_the_plugin_and_resume_with_its_new_path() {
+    let cwd = tempfile::tempdir().unwrap();
+    let mine = cwd.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::copy(built("libalr.so"), mine.join("libalr.so")).unwrap();
+    let out = host_in(cwd.path())
+        .env(PATH_VAR, &mine)
+        .args(["train", "--objective", "alr"])
+        .args(SMALL)
+        .args(["--set", "episodes=3", "--quiet", "--out", "run"])
+        .output()
+        .unwrap();
+    ok(&out);
+    let run = cwd.path().join("run");
+    assert_eq!(
+        PathBuf::from(recorded(&run, "path")),
+        mine.join("libalr.so")
+    );
+    let new_place = cwd.path().join("moved/libalr.so");
+    std::fs::create_dir(new_place.parent().unwrap()).unwrap();
+    std::fs::rename(mine.join("libalr.so"), &new_place).unwrap();
+    let resume = |extra: &[&str]| {
+        host_in(cwd.path())
+            .args(["train", "--resume", "run", "--set", "episodes=5", "--quiet"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let text = failed(&resume(&[]), "a resume without its plugin");
+    assert!(text.contains("--objective"), "{text}");
+    ok(&resume(&["--objective", "moved/libalr.so"]));
+}

@@ -51,8 +51,8 @@ fn mount_refused(dir: &Path) -> Option<String> {
 /// Inside the namespace: a 1 MiB tmpfs at $1 with a filler file that leaves
 /// about 160 KiB, a long training into it (the rest of the arguments; it
 /// stops on ENOSPC), the filler removed, the run resumed to 4 episodes more
-/// than it logged. Each step's stderr and exit status, and the episode
-/// target, land in $2 (outside the tmpfs); the run directory is copied there
+/// than it logged. Each step's stderr and exit status, the files the first
+/// left, and the episode target, land in $2 (outside the tmpfs); the run directory is copied there
 /// before the namespace (and the tmpfs) goes away.
 const SCRIPT: &str = r#"
 set -u
@@ -61,6 +61,7 @@ mount -t tmpfs -o size=1m,mode=0700 tmpfs "$mnt" || exit 90
 head -c 880000 /dev/zero > "$mnt/filler" || exit 91
 "$@" --out "$mnt/run" > "$out/first.stdout" 2> "$out/first.stderr"
 echo $? > "$out/first.rc"
+find "$mnt/run" > "$out/first.files"
 rm "$mnt/filler"
 episodes=$(( $(grep -c '"type":"episode"' "$mnt/run/metrics.jsonl") + 4 ))
 echo $episodes > "$out/episodes"
@@ -123,6 +124,15 @@ fn a_full_disk_names_the_file_and_the_run_resumes_after_space_is_freed() {
         first.contains(&format!("{}/", run.display())),
         "the file that could not be written is not named: {first}"
     );
+
+    // Whichever write met the full disk, nothing half-written stays: no
+    // `.tmp-update-*` folder, no `*.tmp` file of an atomic write.
+    let files = read(&out.join("first.files"));
+    let half_written = files.lines().filter(|line| {
+        let name = line.rsplit('/').next().unwrap_or(line);
+        name.starts_with(".tmp") || name.ends_with(".tmp")
+    });
+    assert_eq!(half_written.count(), 0, "left behind:\n{files}");
 
     let resume = read(&out.join("resume.stderr"));
     assert_eq!(read(&out.join("resume.rc")).trim(), "0", "{resume}");

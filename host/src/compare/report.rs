@@ -289,7 +289,7 @@ fn finished_cell(
         let weights = std::fs::read_to_string(run_dir.join("config.toml"))
             .ok()
             .and_then(|text| loss_weights(&text));
-        let metrics = read_metrics(&run_dir).map(|m| RunMetrics {
+        let metrics = read_metrics(run_dir).map(|m| RunMetrics {
             loss_weights: weights,
             ..m
         });

@@ -2,8 +2,9 @@
 //! a clipping objective from a plugin. `trainer` is the loop, `session` what
 //! it holds between updates; `rollout`, `returns` and `update` its steps;
 //! `setup` the environments, networks and RNG streams; `config` the
-//! settings; `cli` and `eval` the commands. The run directory it writes is
-//! `crate::rundir`.
+//! settings; `cli` and `eval` the commands; `gaussian` the policy head for
+//! continuous actions (not wired into training yet). The run directory it
+//! writes is `crate::rundir`.
 
 pub mod cli;
 pub mod config;
@@ -12,6 +13,7 @@ pub mod error;
 pub mod eval;
 pub mod fault_injection;
 pub mod fused;
+pub mod gaussian;
 pub mod group;
 pub mod group_cli;
 pub mod group_loss;

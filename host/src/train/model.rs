@@ -395,7 +395,7 @@ fn uniform(n: usize, bound: f64, rng: &mut Pcg64) -> Vec<f32> {
 }
 
 /// A standard normal draw (Box-Muller; rand_distr is not a dependency).
-fn normal(rng: &mut Pcg64) -> f64 {
+pub(crate) fn normal(rng: &mut Pcg64) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
     let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()

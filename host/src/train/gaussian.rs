@@ -79,7 +79,9 @@ impl ActionBounds {
             low.len(),
             high.len()
         );
-        if let Some(i) = (0..low.len()).find(|&i| !(low[i] <= high[i])) {
+        if let Some(i) =
+            (0..low.len()).find(|&i| low[i].is_nan() || high[i].is_nan() || low[i] > high[i])
+        {
             anyhow::bail!(
                 "action dimension {i}: low {} is not at most high {}",
                 low[i],

@@ -122,9 +122,13 @@ fn fixed_pick_trains_path_0_as_a_plain_run_and_never_touches_path_1() {
             .output()
             .unwrap();
         ok(&out);
-        // The figures, without the heading line (the run's name and length).
+        // The figures (the indented lines), without the heading: the run's
+        // name, its length and which checkpoint eval took differ by run.
         let text = String::from_utf8_lossy(&out.stdout).into_owned();
-        text.lines().skip(1).collect::<Vec<_>>().join("\n")
+        text.lines()
+            .filter(|l| l.starts_with("  "))
+            .collect::<Vec<_>>()
+            .join("\n")
     };
     assert_ne!(eval(&long, "0"), eval(&short, "0"), "path 0 did not learn");
     assert_eq!(

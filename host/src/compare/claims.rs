@@ -6,7 +6,9 @@
 //!
 //! A comparison "A > B" is *supported* when the PoI interval lies above 0.5
 //! and p < [`ALPHA`], *contradicted* when it lies below 0.5 and p < ALPHA,
-//! else *not distinguishable from seed noise*; so no verdict is ever drawn
+//! else *not distinguishable from seed noise*; within a claim, p is Holm's
+//! adjustment over the claim's comparisons (power::holm_adjust), so a claim
+//! of eight comparisons is not decided at eight chances of a false one; so no verdict is ever drawn
 //! from an interval that contains 0.5. "A on par with B" can only be
 //! contradicted (a clear difference) or not distinguishable: a test of
 //! improvement cannot show equality. A claim is contradicted if any of its
@@ -16,6 +18,7 @@
 use serde::Serialize;
 
 use super::analysis::{ALPHA, PistonStats, SeedStats, VariantStats};
+use super::power::holm_adjust;
 use super::stats::{Bootstrap, Interval, bootstrap_poi, permutation_p_value};
 
 /// A per-seed number a claim is decided on.
@@ -121,6 +124,9 @@ pub struct ComparisonResult {
     /// P(A > B) with its interval and the permutation p; `None` when absent.
     pub poi: Option<Interval>,
     pub p_value: Option<f64>,
+    /// `p_value` after Holm's adjustment over the comparisons of its claim
+    /// (equal to it for a comparison decided alone); the verdict uses it.
+    pub p_holm: Option<f64>,
     pub seeds: (usize, usize),
     pub verdict: Verdict,
 }
@@ -142,10 +148,11 @@ impl ComparisonResult {
         );
         match (self.poi, self.p_value) {
             (Some(poi), Some(p)) => format!(
-                "{head}: P(A > B) = {:.2} [{:.2}, {:.2}], p = {p:.3}, {} vs {} seeds ({})",
+                "{head}: P(A > B) = {:.2} [{:.2}, {:.2}], p = {p:.3} (Holm {:.3}), {} vs {} seeds ({})",
                 poi.estimate,
                 poi.lo,
                 poi.hi,
+                self.p_holm.unwrap_or(p),
                 self.seeds.0,
                 self.seeds.1,
                 self.verdict.text()
@@ -312,22 +319,47 @@ pub fn decide(stats: &[PistonStats], spec: ComparisonSpec, boot: &Bootstrap) -> 
             spec,
             poi: None,
             p_value: None,
+            p_holm: None,
             seeds,
             verdict: Verdict::Absent,
         };
-    };
-    let clear = poi.excludes(0.5) && p < ALPHA;
-    let verdict = match (spec.expect, clear, poi.estimate > 0.5) {
-        (_, false, _) => Verdict::NotDistinguishable,
-        (Expect::Greater, true, true) => Verdict::Supported,
-        (Expect::Greater, true, false) | (Expect::OnPar, true, _) => Verdict::Contradicted,
     };
     ComparisonResult {
         spec,
         poi: Some(poi),
         p_value: Some(p),
+        p_holm: Some(p),
         seeds,
-        verdict,
+        verdict: verdict_of(spec.expect, poi, p),
+    }
+}
+
+/// The verdict of a comparison from its interval and (adjusted) p.
+fn verdict_of(expect: Expect, poi: Interval, p: f64) -> Verdict {
+    let clear = poi.excludes(0.5) && p < ALPHA;
+    match (expect, clear, poi.estimate > 0.5) {
+        (_, false, _) => Verdict::NotDistinguishable,
+        (Expect::Greater, true, true) => Verdict::Supported,
+        (Expect::Greater, true, false) | (Expect::OnPar, true, _) => Verdict::Contradicted,
+    }
+}
+
+/// Holm's adjustment over a claim's decided comparisons, and their
+/// verdicts with the adjusted p (absent ones stay absent).
+fn adjust_for_the_claim(comparisons: &mut [ComparisonResult]) {
+    let decided: Vec<usize> = (0..comparisons.len())
+        .filter(|&i| comparisons[i].p_value.is_some())
+        .collect();
+    let raw: Vec<f64> = decided
+        .iter()
+        .filter_map(|&i| comparisons[i].p_value)
+        .collect();
+    for (&i, adjusted) in decided.iter().zip(holm_adjust(&raw)) {
+        let c = &mut comparisons[i];
+        c.p_holm = Some(adjusted);
+        if let Some(poi) = c.poi {
+            c.verdict = verdict_of(c.spec.expect, poi, adjusted);
+        }
     }
 }
 
@@ -349,11 +381,12 @@ pub fn evaluate(stats: &[PistonStats], claims: &[ClaimSpec], boot: &Bootstrap) -
     claims
         .iter()
         .map(|c| {
-            let comparisons: Vec<ComparisonResult> = c
+            let mut comparisons: Vec<ComparisonResult> = c
                 .comparisons
                 .iter()
                 .map(|&s| decide(stats, s, boot))
                 .collect();
+            adjust_for_the_claim(&mut comparisons);
             let verdicts: Vec<Verdict> = comparisons.iter().map(|r| r.verdict).collect();
             ClaimResult {
                 text: c.text,
@@ -543,5 +576,61 @@ mod tests {
         let s = study(vec![row("good", &HIGH), row("bad", &LOW)]);
         let results = evaluate(&s, &paper_claims(), &Bootstrap::tables());
         assert!(results.iter().all(|r| r.verdict == Verdict::Absent));
+    }
+
+    #[test]
+    fn a_claim_decides_on_holm_adjusted_p_values() {
+        // Three rows far above a fourth, 5 seeds each: every raw p is
+        // 2/252 = 0.0079, supported alone; a claim of the three
+        // comparisons multiplies the smallest by 3 (0.024, still below
+        // 0.05), and one of eight by 8 (0.063): no longer supported.
+        let s = study(vec![
+            row("a", &HIGH[..5]),
+            row("b", &HIGH[..5]),
+            row("c", &HIGH[..5]),
+            row("z", &LOW[..5]),
+        ]);
+        let boot = Bootstrap::tables();
+        let three = ClaimSpec {
+            text: "three",
+            comparisons: vec![greater("a", "z"), greater("b", "z"), greater("c", "z")],
+        };
+        let eight = ClaimSpec {
+            text: "eight",
+            comparisons: [greater("a", "z"), greater("b", "z")].repeat(4),
+        };
+        let results = evaluate(&s, &[three, eight], &boot);
+        let raw = results[0].comparisons[0].p_value.unwrap();
+        assert!((raw - 2.0 / 252.0).abs() < 1e-12, "{raw}");
+        for c in &results[0].comparisons {
+            assert!((c.p_holm.unwrap() - 3.0 * raw).abs() < 1e-12);
+            assert_eq!(c.verdict, Verdict::Supported);
+        }
+        assert_eq!(results[0].verdict, Verdict::Supported);
+        for c in &results[1].comparisons {
+            assert!((c.p_holm.unwrap() - 8.0 * raw).abs() < 1e-12);
+            assert_eq!(c.verdict, Verdict::NotDistinguishable, "{}", c.describe());
+        }
+        assert_eq!(results[1].verdict, Verdict::NotDistinguishable);
+    }
+
+    #[test]
+    fn the_seed_spread_pools_the_rows_variances() {
+        // Variances 0.02 (0.1, 0.3) and 0.04 (0.2, 0.4, 0.6): pooled SD
+        // sqrt(0.03); the fewest seeds 2; a one-seed row is left out.
+        let s = study(vec![
+            row("a", &[0.1, 0.3]),
+            row("b", &[0.2, 0.4, 0.6]),
+            row("c", &[0.9]),
+        ]);
+        let (sd, n) = super::super::paper_report::seed_spread(&s[0]).unwrap();
+        assert!((sd - 0.03f64.sqrt()).abs() < 1e-12, "{sd}");
+        assert_eq!(n, 2);
+        let lone = study(vec![row("a", &[0.1, 0.3])]);
+        assert!(super::super::paper_report::seed_spread(&lone[0]).is_none());
+        // Two seeds a side can never reach p < 0.05: the line says so.
+        let blocks = super::super::paper_report::detectable_differences(&s);
+        let text = format!("{blocks:?}");
+        assert!(text.contains("cannot reach p < 0.05"), "{text}");
     }
 }

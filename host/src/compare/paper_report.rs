@@ -198,7 +198,7 @@ pub fn claims(results: &[ClaimResult]) -> Vec<Block> {
     let mut b = vec![
         Block::Heading(2, "The paper's claims".into()),
         Block::Paragraph(
-            "Each claim is decided by pairwise comparisons of per-seed numbers: P(A > B) with its 95% bootstrap interval and the exact permutation p. A comparison supports \"A > B\" only when the interval lies above 0.5 and p < 0.05, contradicts it only when the interval lies below 0.5 and p < 0.05; otherwise it is not distinguishable from seed noise. \"On par\" can be contradicted by a clear difference but never shown by this test. A claim is contradicted if any comparison is, supported if all are, and absent if the study lacks its rows.".into(),
+            "Each claim is decided by pairwise comparisons of per-seed numbers: P(A > B) with its 95% bootstrap interval and the exact permutation p, adjusted by Holm's step-down method over the claim's comparisons (a claim of m comparisons is not decided at m chances of a false one). A comparison supports \"A > B\" only when the interval lies above 0.5 and the adjusted p < 0.05, contradicts it only when the interval lies below 0.5 and the adjusted p < 0.05; otherwise it is not distinguishable from seed noise. \"On par\" can be contradicted by a clear difference but never shown by this test. A claim is contradicted if any comparison is, supported if all are, and absent if the study lacks its rows.".into(),
         ),
     ];
     for r in results {
@@ -223,4 +223,61 @@ pub fn claims(results: &[ClaimResult]) -> Vec<Block> {
         b.push(Block::Bullets(lines));
     }
     b
+}
+
+/// The pooled seed SD of the rows' whole-run success and the fewest seeds a
+/// row has, at one piston count; `None` without two rows of two seeds.
+pub fn seed_spread(stats: &PistonStats) -> Option<(f64, usize)> {
+    let variances: Vec<(f64, usize)> = stats
+        .rows
+        .iter()
+        .filter(|r| r.seeds.len() >= 2)
+        .map(|r| {
+            let xs: Vec<f64> = r.seeds.iter().map(|s| s.whole.success).collect();
+            let n = xs.len() as f64;
+            let mean = xs.iter().sum::<f64>() / n;
+            let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            (var, xs.len())
+        })
+        .collect();
+    if variances.len() < 2 {
+        return None;
+    }
+    let pooled = variances.iter().map(|(v, _)| v).sum::<f64>() / variances.len() as f64;
+    let fewest = variances.iter().map(|&(_, n)| n).min()?;
+    Some((pooled.sqrt(), fewest))
+}
+
+/// What the design can detect: per piston count, the whole-run success
+/// difference between two rows that the claims' test finds with 80 %
+/// power at the seed spread the study measured (normal seed noise).
+pub fn detectable_differences(stats: &[PistonStats]) -> Vec<Block> {
+    let mut lines = Vec::new();
+    for s in stats {
+        let Some((sd, n)) = seed_spread(s) else {
+            continue;
+        };
+        let line = match super::power::detectable_shift(n, n, super::analysis::ALPHA, 0.8) {
+            Some(shift) => format!(
+                "{} pistons: {n} seeds per row, pooled seed SD of the whole-run success {sd:.3}: \
+                 a difference of {:.3} between two rows is found with 80% power ({shift:.2} SD)",
+                s.n_pistons,
+                shift * sd
+            ),
+            None => format!(
+                "{} pistons: {n} seeds per row cannot reach p < 0.05, so no difference is detectable",
+                s.n_pistons
+            ),
+        };
+        lines.push(line);
+    }
+    if lines.is_empty() {
+        return Vec::new();
+    }
+    vec![
+        Block::Paragraph(
+            "What the design detects: the smallest whole-run success difference the permutation test at p < 0.05 finds in 80% of studies like this one, with seed noise normal at the rows' pooled seed SD (compare::power; before Holm's adjustment, which asks for more).".into(),
+        ),
+        Block::Bullets(lines),
+    ]
 }

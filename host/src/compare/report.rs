@@ -149,6 +149,7 @@ fn write_report(
         }
         let results = evaluate(&stats, &paper_claims(), &Bootstrap::tables());
         paper_blocks.extend(paper_report::claims(&results));
+        paper_blocks.extend(paper_report::detectable_differences(&stats));
         claims = Some(results);
     }
 

@@ -365,8 +365,9 @@ pub fn verdict(
             s.push_str(" Every pair is.");
         }
     }
-    if max_seeds <= 3 {
-        // Smallest two-sided permutation p-value is 2 / C(2n, n): 1/3, 1/10 for 2 and 3 seeds.
+    // The smallest two-sided permutation p with n seeds a side is
+    // 2 / C(2n, n): 1/3 and 1/10 for 2 and 3 seeds, 1/35 for 4.
+    if super::power::smallest_p(max_seeds, max_seeds) >= ALPHA {
         s.push_str(&format!(
             " With {max_seeds} or fewer seeds per objective the permutation test cannot reach p < {ALPHA}, \
              so no pair can be called distinguishable: run more seeds."

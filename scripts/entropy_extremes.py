@@ -1,27 +1,31 @@
 #!/usr/bin/env python3
-"""The lowest policy entropies of a packed study (host pack's cells.csv.gz).
+"""The lowest policy entropies of a packed study (host pack's packed/ folder).
 
 Per cell: the mean over the updates of its last 100 episodes (what the
 report's late entropy is), the lowest trailing 100-episode mean of its
 update entropies (the entropy curve's smoothing), and the lowest single
 update. Prints the minimum of each over all cells, and the cells.
 
-    python3 scripts/entropy_extremes.py docs/results/paper/cells.csv.gz
+    python3 scripts/entropy_extremes.py docs/results/paper/packed
 """
 import csv
 import gzip
+import os
 import sys
 from collections import defaultdict
 
 csv.field_size_limit(1 << 30)
 updates = defaultdict(list)  # cell -> [(episodes, entropy)]
 episodes = {}
-with gzip.open(sys.argv[1], "rt", newline="") as f:
-    for rec in csv.DictReader(f):
-        if rec["row"] == "update" and rec["entropy"]:
-            updates[rec["cell"]].append((int(rec["episodes"]), float(rec["entropy"])))
-        elif rec["row"] == "cell":
-            episodes[rec["cell"]] = int(rec["episode_rows"])
+for name in sorted(os.listdir(sys.argv[1])):
+    if not name.endswith(".csv.gz"):
+        continue
+    with gzip.open(os.path.join(sys.argv[1], name), "rt", newline="") as f:
+        for rec in csv.DictReader(f):
+            if rec["row"] == "update" and rec["entropy"]:
+                updates[rec["cell"]].append((int(rec["episodes"]), float(rec["entropy"])))
+            elif rec["row"] == "cell":
+                episodes[rec["cell"]] = int(rec["episode_rows"])
 
 late, rolling, single = [], [], []
 for cell, rows in updates.items():

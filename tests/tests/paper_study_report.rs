@@ -1,6 +1,6 @@
 //! The committed studies' numbers are what their committed cells give:
 //! `host report` on a folder holding only a study's committed `study.json`
-//! and `cells.csv.gz` (docs/results/paper/README.md) must rebuild its
+//! and `packed/` (docs/results/paper/README.md) must rebuild its
 //! committed report.json byte for byte (the report's bootstrap uses a fixed
 //! RNG seed), so no figure in docs/study-paper.md or the README can drift
 //! from the data.
@@ -19,9 +19,16 @@ fn rebuilds_its_committed_report(name: &str) {
     let tmp = tempfile::tempdir().expect("temp dir");
     let study = tmp.path().join(name);
     fs::create_dir_all(&study).expect("mkdir");
-    for file in ["study.json", "cells.csv.gz"] {
-        fs::copy(committed.join(file), study.join(file))
-            .unwrap_or_else(|e| panic!("docs/results/{name}/{file}: {e}"));
+    fs::copy(committed.join("study.json"), study.join("study.json"))
+        .unwrap_or_else(|e| panic!("docs/results/{name}/study.json: {e}"));
+    let packed = committed.join("packed");
+    fs::create_dir_all(study.join("packed")).expect("mkdir");
+    for entry in fs::read_dir(&packed).unwrap_or_else(|e| panic!("{}: {e}", packed.display())) {
+        let from = entry.expect("a packed cell").path();
+        let size = fs::metadata(&from).expect("stat").len();
+        // One file per cell keeps each small enough to commit.
+        assert!(size < 2_000_000, "{} is {size} bytes", from.display());
+        fs::copy(&from, study.join("packed").join(from.file_name().unwrap())).expect("copy");
     }
 
     let out = support::host()
@@ -39,7 +46,7 @@ fn rebuilds_its_committed_report(name: &str) {
         fs::read_to_string(committed.join("report.json")).expect("committed report.json");
     assert!(
         rebuilt == expected,
-        "docs/results/{name}/report.json differs from the report rebuilt from its cells.csv.gz \
+        "docs/results/{name}/report.json differs from the report rebuilt from its packed/ cells \
          ({} vs {} bytes): rebuild it with `host report` on the restored study and commit it",
         expected.len(),
         rebuilt.len()

@@ -99,7 +99,12 @@ fn a_packed_tiny_study_reports_byte_for_byte_and_resumes_only_its_unfinished_cel
 
     let said = ok(pack(&trained, Some(&clone)), "host pack");
     assert!(said.contains("packed 2 finished cells"), "{said}");
-    assert_eq!(names(&clone), ["cells.csv.gz", "study.json"]);
+    assert_eq!(names(&clone), ["packed", "study.json"]);
+    assert_eq!(
+        names(&clone.join("packed")),
+        ["alr-n15-s0.csv.gz", "ppo-n15-s0.csv.gz"],
+        "one file per cell"
+    );
     ok(report(&clone), "host report on the pack");
     let files = report_files(&trained);
     assert!(files.len() > 10, "too few report files: {files:?}");
@@ -133,11 +138,18 @@ fn a_packed_tiny_study_reports_byte_for_byte_and_resumes_only_its_unfinished_cel
     );
     fs::remove_dir_all(clone.join("cells")).expect("rm cells");
     // Packing the packed cells again gives the same bytes (no change for git).
-    let packed = fs::read(clone.join("cells.csv.gz")).expect("read");
+    let read_all = |dir: &Path| -> Vec<(String, Vec<u8>)> {
+        names(dir)
+            .into_iter()
+            .map(|n| (n.clone(), fs::read(dir.join(&n)).expect("read")))
+            .collect()
+    };
+    let packed = read_all(&clone.join("packed"));
+    assert_eq!(packed.len(), 4);
     ok(pack(&clone, None), "host pack of the pack alone");
     assert!(
-        packed == fs::read(clone.join("cells.csv.gz")).expect("read"),
-        "repacking changed the file"
+        packed == read_all(&clone.join("packed")),
+        "repacking changed a file"
     );
     ok(report(&clone), "host report on the grown pack");
     let json: serde_json::Value =
@@ -201,14 +213,15 @@ fn packing_never_drops_a_committed_cell_and_a_damaged_pack_is_refused() {
     );
 
     // Cut short, the pack is refused by the report, naming the file and the fix.
-    let path = committed.join("cells.csv.gz");
+    let first = names(&committed.join("packed")).remove(0);
+    let path = committed.join("packed").join(&first);
     let bytes = fs::read(&path).expect("read");
     fs::write(&path, &bytes[..bytes.len() / 2]).expect("write");
     let out = report(&committed);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(
-        err.contains("cells.csv.gz is damaged or cut short") && err.contains("host pack"),
+        err.contains(&format!("{first} is damaged or cut short")) && err.contains("host pack"),
         "{err}"
     );
 }

@@ -1,4 +1,4 @@
-//! A study's finished cells in one compact file, `<study>/cells.csv.gz`:
+//! A study's finished cells in compact files, `<study>/packed/<cell>.csv.gz`:
 //! what `host report` reads from a cell (its episode rows, its update rows,
 //! its `config.toml` and `summary.json`), without checkpoints or run
 //! directories, so a study can be committed and reported from a clone.
@@ -18,7 +18,7 @@
 //!   `active_clip_fraction`, `policy_objective`, `value_loss`, `entropy`
 //!   (empty where the run did not log it).
 //!
-//! CSV and gzip rather than Parquet: `zcat cells.csv.gz | head` or pandas'
+//! CSV and gzip rather than Parquet: `zcat packed/<cell>.csv.gz | head` or pandas'
 //! `read_csv` read it with no Parquet reader, and the `csv` and `flate2`
 //! crates are small and already in the build (flate2 through png), where a
 //! Parquet writer brings arrow's dependency tree. Floats are written as the
@@ -49,8 +49,10 @@ use serde::{Deserialize, Serialize};
 
 use super::metrics::{EpisodeRow, RunMetrics, RunSummary, UpdateRow, loss_weights};
 
-/// The pack's file name inside a study folder.
-pub const PACK_FILE: &str = "cells.csv.gz";
+/// The pack's folder inside a study folder: `packed/<cell>.csv.gz`.
+pub const PACK_DIR: &str = "packed";
+/// The end of a cell file's name.
+const CELL_SUFFIX: &str = ".csv.gz";
 /// The version written in the `format` row.
 pub const FORMAT: u64 = 1;
 
@@ -133,9 +135,34 @@ const COLUMNS: [&str; 15] = [
     "summary_json",
 ];
 
-/// The pack of the study in `dir`.
+/// The pack folder of the study in `dir`: one file per cell.
 pub fn pack_path(dir: &Path) -> PathBuf {
-    dir.join(PACK_FILE)
+    dir.join(PACK_DIR)
+}
+
+/// A cell's file in a pack folder.
+fn cell_file(pack: &Path, id: &str) -> PathBuf {
+    pack.join(format!("{id}{CELL_SUFFIX}"))
+}
+
+/// The cell files of the pack folder `pack`, in name order (none without one).
+fn cell_files(pack: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    if !pack.exists() {
+        return Ok(Vec::new());
+    }
+    let mut files = Vec::new();
+    for entry in
+        std::fs::read_dir(pack).with_context(|| format!("cannot read {}", pack.display()))?
+    {
+        let path = entry
+            .with_context(|| format!("cannot read {}", pack.display()))?
+            .path();
+        if path.to_string_lossy().ends_with(CELL_SUFFIX) {
+            files.push(path);
+        }
+    }
+    files.sort();
+    Ok(files)
 }
 
 /// The gzip-compressed CSV of `cells`, in their order. The gzip header
@@ -190,10 +217,16 @@ pub fn encode(cells: &[PackedCell]) -> anyhow::Result<Vec<u8>> {
     Ok(gz.finish()?)
 }
 
-/// Writes `cells` to `path` (through a temporary file: an interrupted
-/// write leaves the earlier pack).
-pub fn write_pack(path: &Path, cells: &[PackedCell]) -> anyhow::Result<()> {
-    crate::rundir::write_atomic(path, &encode(cells)?)
+/// Writes each of `cells` to its own file in the pack folder `pack`
+/// (through a temporary file: an interrupted write leaves the earlier one).
+/// A file per cell keeps every file small and makes a commit of newly
+/// finished cells add files rather than rewrite one large one.
+pub fn write_pack(pack: &Path, cells: &[PackedCell]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(pack).with_context(|| format!("cannot create {}", pack.display()))?;
+    for c in cells {
+        crate::rundir::write_atomic(&cell_file(pack, &c.id), &encode(std::slice::from_ref(c))?)?;
+    }
+    Ok(())
 }
 
 /// What to do about a pack that does not read.
@@ -346,29 +379,26 @@ pub fn read_pack(path: &Path) -> anyhow::Result<Vec<PackedCell>> {
 /// The ids of the cells packed in the study folder `dir` (none without a
 /// pack). Reads only the cell rows at the file's start.
 pub fn packed_ids(dir: &Path) -> anyhow::Result<BTreeSet<String>> {
-    let path = pack_path(dir);
     let mut ids = BTreeSet::new();
-    if !path.exists() {
-        return Ok(ids);
+    for path in cell_files(&pack_path(dir))? {
+        read_records(&path, |rec, _| {
+            if rec.row != RowKind::Cell {
+                return Ok(true);
+            }
+            ids.insert(rec.cell);
+            Ok(false)
+        })?;
     }
-    read_records(&path, |rec, _| {
-        if rec.row != RowKind::Cell {
-            return Ok(true);
-        }
-        ids.insert(rec.cell);
-        Ok(false)
-    })?;
     Ok(ids)
 }
 
 /// The pack of the study folder `dir`, or no cells without one.
 pub fn read_study_pack(dir: &Path) -> anyhow::Result<Vec<PackedCell>> {
-    let path = pack_path(dir);
-    if path.exists() {
-        read_pack(&path)
-    } else {
-        Ok(Vec::new())
+    let mut cells = Vec::new();
+    for path in cell_files(&pack_path(dir))? {
+        cells.extend(read_pack(&path)?);
     }
+    Ok(cells)
 }
 
 #[cfg(test)]
@@ -426,7 +456,7 @@ mod tests {
     }
 
     fn write(dir: &Path, bytes: &[u8]) -> PathBuf {
-        let path = dir.join(PACK_FILE);
+        let path = dir.join("cell.csv.gz");
         std::fs::write(&path, bytes).unwrap();
         path
     }
@@ -482,8 +512,16 @@ mod tests {
         assert_eq!(back[0].metrics().loss_weights, Some((0.5, 0.01)));
         assert_eq!(back[1].metrics().loss_weights, None);
         assert!(back[0].summary().unwrap().completed);
+        // A study's pack folder: a file per cell, read back whole.
+        write_pack(&pack_path(dir.path()), &cells()).unwrap();
         let ids: Vec<String> = packed_ids(dir.path()).unwrap().into_iter().collect();
         assert_eq!(ids, ["ppo,odd-n15-s0", "rb-n20-s1"]);
+        let files = cell_files(&pack_path(dir.path())).unwrap();
+        assert_eq!(files.len(), 2, "one file per cell: {files:?}");
+        let study = read_study_pack(dir.path()).unwrap();
+        for (a, b) in cells().iter().zip(&study) {
+            same(a, b);
+        }
     }
 
     #[test]
@@ -496,7 +534,7 @@ mod tests {
             err.contains("damaged or cut short") && err.contains("git checkout"),
             "{err}"
         );
-        assert!(err.contains(PACK_FILE), "{err}");
+        assert!(err.contains("cell.csv.gz"), "{err}");
     }
 
     /// `text` as a pack's bytes: the header, then the given lines.

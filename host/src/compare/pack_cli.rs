@@ -1,5 +1,5 @@
 //! `host pack STUDY [--out DIR]`: writes the study's finished cells into
-//! one compact file ([`super::pack`]) with its `study.json` beside it, for
+//! compact files, one per cell ([`super::pack`]), with its `study.json` beside them, for
 //! committing. Run it as cells finish: each run packs every finished cell,
 //! those of the run directories and those the study's own pack already
 //! holds (a study resumed from the repository), so a cell is packed once
@@ -13,20 +13,20 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 
 use super::metrics::{finished_summary, read_metrics};
-use super::pack::{PACK_FILE, PackedCell, pack_path, packed_ids, read_study_pack, write_pack};
+use super::pack::{PACK_DIR, PackedCell, pack_path, packed_ids, read_study_pack, write_pack};
 use super::study::{Cell, STUDY_FILE, Study};
 
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:\n  \
     host pack runs/paper --out docs/results/paper   commit a study's finished cells\n  \
     host report docs/results/paper                  its report, from the pack alone\n\n\
-    Resume a committed study: copy its study.json and cells.csv.gz into a study folder \
-    (`mkdir -p runs/paper && cp docs/results/paper/{study.json,cells.csv.gz} runs/paper/`) and \
+    Resume a committed study: copy its study.json and packed/ into a study folder \
+    (`mkdir -p runs/paper && cp -r docs/results/paper/{study.json,packed} runs/paper/`) and \
     run its `host compare` command with --out runs/paper: packed cells count as finished.")]
 pub struct PackArgs {
     /// The study folder (the --out of `host compare`).
     pub study: PathBuf,
-    /// Folder to write cells.csv.gz and a copy of study.json into (default:
+    /// Folder to write packed/ (a file per cell) and a copy of study.json into (default:
     /// the study folder itself). A pack already there must hold no cell
     /// that the new one would drop.
     #[arg(long)]
@@ -52,7 +52,12 @@ pub fn run_pack(args: PackArgs) -> anyhow::Result<ExitCode> {
         std::fs::copy(&from, &to)
             .with_context(|| format!("cannot copy {} to {}", from.display(), to.display()))?;
     }
-    let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let bytes: u64 = std::fs::read_dir(&path)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok()?.metadata().ok())
+        .map(|m| m.len())
+        .sum();
     let unfinished: Vec<&str> = all_cells(&study)
         .filter(|c| !ids.contains(&c.id))
         .map(|c| c.id.as_str())
@@ -105,7 +110,7 @@ fn finished_cells(dir: &Path, study: &Study) -> anyhow::Result<(Vec<PackedCell>,
     if !strays.is_empty() {
         bail!(
             "{} holds cells that {} does not list: {}; that pack is another study's (pack a \
-             study folder restored from its own study.json and {PACK_FILE})",
+             study folder restored from its own study.json and {PACK_DIR}/)",
             pack_path(dir).display(),
             dir.join(STUDY_FILE).display(),
             strays.join(", ")
@@ -144,7 +149,7 @@ fn refuse_dropping(out: &Path, ids: &BTreeSet<String>, study_dir: &Path) -> anyh
     }
     bail!(
         "{} holds {} finished cells that {} has not ({}); packing would drop them. Restore the \
-         study folder from it first (`cp {}/{{{STUDY_FILE},{PACK_FILE}}} {}/`), then resume and pack again",
+         study folder from it first (`cp -r {}/{{{STUDY_FILE},{PACK_DIR}}} {}/`), then resume and pack again",
         pack_path(out).display(),
         lost.len(),
         study_dir.display(),

@@ -220,7 +220,7 @@ fn relative(base: &Path, path: &Path) -> PathBuf {
 
 /// The finished cells' metrics grouped by piston count and table row: a
 /// cell's run directory where it holds the finished run, else the cell's
-/// record in the study's pack (`cells.csv.gz`, [`super::pack`]), which
+/// record in the study's pack (`packed/`, [`super::pack`]), which
 /// gives the same rows.
 fn collect_runs(
     view: &View,

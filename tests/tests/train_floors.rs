@@ -14,7 +14,7 @@ use std::path::Path;
 use std::process::Command;
 
 use rsupport::update_rows;
-use support::{built, ok, train};
+use support::{TINY_SETS, built, ok, train};
 
 /// The model files of the run's kept checkpoints, oldest first.
 fn checkpoint_models(run: &Path) -> Vec<Vec<u8>> {
@@ -83,6 +83,9 @@ fn the_floors_are_rows_of_a_study_reported_like_the_objectives() {
     let dir = tempfile::tempdir().unwrap();
     let ppo = built("libppo.so").display().to_string();
     let grid = dir.path().join("grid.toml");
+    // The compare tests' tiny settings, as TOML strings.
+    let sets: Vec<String> = TINY_SETS.iter().map(|s| format!("{s:?}")).collect();
+    let sets = sets.join(", ");
     std::fs::write(
         &grid,
         format!(
@@ -90,8 +93,7 @@ fn the_floors_are_rows_of_a_study_reported_like_the_objectives() {
 preset = "cpu"
 episodes = 4
 n_pistons = [15]
-sets = ["ppo.minibatch_size=32", "ppo.epochs=1", "model.hidden=8", "model.layers=1",
-        "rollout.n_envs=2", "rollout.backend=local", "rollout.steps=32"]
+sets = [{sets}]
 
 [[row]]
 name = "ppo"

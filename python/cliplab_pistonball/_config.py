@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import numbers
 import secrets
 
@@ -35,11 +37,41 @@ _BOOLS = ("continuous", "random_drop", "random_rotate")
 SEED_MAX = 2**64 - 1
 
 
-def constructor_args(values):
-    """The environment arguments (the names in DEFAULTS) out of a constructor's
-    ``locals()``, so each constructor spells its keyword arguments once, in
-    its signature."""
-    return {name: values[name] for name in DEFAULTS}
+def takes_environment_arguments(*, keyword_only=False):
+    """Gives a constructor the environment arguments (the names in DEFAULTS,
+    with their defaults), so the two environments list them once, here.
+
+    The constructor is written ``def __init__(self, <its own parameters>,
+    **env)`` and is called with ``env`` holding every name of DEFAULTS. Its
+    signature, as ``inspect.signature`` and ``help()`` show it and as calls
+    are checked against, is pistonball_v6's plus ``obs_mode`` last: with
+    ``keyword_only``, the constructor's own parameters then the environment
+    arguments after a ``*``; without, ``self``, the environment arguments, the
+    constructor's own (``render_mode``), then ``obs_mode``.
+    """
+
+    def decorate(init):
+        params = inspect.signature(init).parameters.values()
+        own = [p for p in params if p.kind is not inspect.Parameter.VAR_KEYWORD]
+        kind = inspect.Parameter.KEYWORD_ONLY if keyword_only else inspect.Parameter.POSITIONAL_OR_KEYWORD
+        env = {name: inspect.Parameter(name, kind, default=value) for name, value in DEFAULTS.items()}
+        obs_mode = env.pop("obs_mode")
+        if keyword_only:  # (self, num_envs=8, *, n_pistons=20, ..., obs_mode="pixels")
+            order = [*own, *env.values(), obs_mode]
+        else:  # (self, n_pistons=20, ..., max_cycles=125, render_mode=None, obs_mode="pixels")
+            order = [own[0], *env.values(), *own[1:], obs_mode]
+        signature = inspect.Signature(order)
+
+        @functools.wraps(init)
+        def constructor(*args, **kwargs):
+            bound = signature.bind(*args, **kwargs)
+            bound.apply_defaults()
+            return init(**bound.arguments)
+
+        constructor.__signature__ = signature
+        return constructor
+
+    return decorate
 
 
 def core_args(**kwargs):

@@ -14,14 +14,13 @@ from pettingzoo.utils import parallel_to_aec, wrappers
 
 from . import _core
 from ._config import (
-    DEFAULTS,
     InvalidAction,
     action_space,
     actions_to_f32,
     check_seed,
-    constructor_args,
     core_args,
     observation_space,
+    takes_environment_arguments,
 )
 
 FPS = 20
@@ -108,21 +107,8 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
         "render_fps": FPS,
     }
 
-    def __init__(
-        self,
-        n_pistons=DEFAULTS["n_pistons"],
-        time_penalty=DEFAULTS["time_penalty"],
-        continuous=DEFAULTS["continuous"],
-        random_drop=DEFAULTS["random_drop"],
-        random_rotate=DEFAULTS["random_rotate"],
-        ball_mass=DEFAULTS["ball_mass"],
-        ball_friction=DEFAULTS["ball_friction"],
-        ball_elasticity=DEFAULTS["ball_elasticity"],
-        max_cycles=DEFAULTS["max_cycles"],
-        render_mode=None,
-        obs_mode=DEFAULTS["obs_mode"],
-    ):
-        args = constructor_args(locals())
+    @takes_environment_arguments()
+    def __init__(self, render_mode=None, **args):
         EzPickle.__init__(self, render_mode=render_mode, **args)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -140,11 +126,11 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
         self._core = _core.Core(core_args(**args))
         self.render_mode = render_mode
         self.n_pistons = self._core.n_pistons
-        self.continuous = bool(continuous)
+        self.continuous = bool(args["continuous"])
         self.obs_mode = self._core.obs_mode
         # Read at construction, like the reference's parallel_env (setting it
         # afterwards, as PettingZoo's parallel_api_test does, changes nothing).
-        self.max_cycles = int(max_cycles)
+        self.max_cycles = int(args["max_cycles"])
 
         self.possible_agents = [f"piston_{i}" for i in range(self.n_pistons)]
         self.agents = []

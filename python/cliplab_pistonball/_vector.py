@@ -10,13 +10,12 @@ from gymnasium.utils import EzPickle
 
 from . import _core
 from ._config import (
-    DEFAULTS,
     InvalidAction,
     action_space,
     check_seed,
-    constructor_args,
     core_args,
     observation_space,
+    takes_environment_arguments,
 )
 
 
@@ -52,22 +51,8 @@ class VectorPistonball(EzPickle):
 
     metadata = {"name": "pistonball_v6", "render_fps": 20, "autoreset_mode": "same-step"}
 
-    def __init__(
-        self,
-        num_envs=8,
-        *,
-        n_pistons=DEFAULTS["n_pistons"],
-        time_penalty=DEFAULTS["time_penalty"],
-        continuous=DEFAULTS["continuous"],
-        random_drop=DEFAULTS["random_drop"],
-        random_rotate=DEFAULTS["random_rotate"],
-        ball_mass=DEFAULTS["ball_mass"],
-        ball_friction=DEFAULTS["ball_friction"],
-        ball_elasticity=DEFAULTS["ball_elasticity"],
-        max_cycles=DEFAULTS["max_cycles"],
-        obs_mode=DEFAULTS["obs_mode"],
-    ):
-        kwargs = constructor_args(locals())
+    @takes_environment_arguments(keyword_only=True)
+    def __init__(self, num_envs=8, **kwargs):
         # Pickling keeps these arguments only and builds the copy afresh
         # (gymnasium's EzPickle, as parallel_env and pistonball_v6 do): its
         # own arrays, a new seed, reset() needed before step().
@@ -79,9 +64,9 @@ class VectorPistonball(EzPickle):
         self._seeded = False
         self.num_envs = self._core.num_envs
         self.n_pistons = self._core.n_pistons
-        self.continuous = bool(continuous)
+        self.continuous = bool(kwargs["continuous"])
         self.obs_mode = self._core.obs_mode
-        self.max_cycles = int(max_cycles)
+        self.max_cycles = int(kwargs["max_cycles"])
         self.possible_agents = [f"piston_{i}" for i in range(self.n_pistons)]
 
         self.single_observation_space = observation_space(self._core)

@@ -347,37 +347,11 @@ impl Core {
         self.game.as_ref().map_or(0, Game::frames)
     }
 
-    #[getter]
-    fn n_pistons(&self) -> usize {
-        self.config.n_pistons
-    }
-
-    #[getter]
-    fn obs_mode(&self) -> &'static str {
-        self.config.obs_mode.name()
-    }
-
-    #[getter]
-    fn obs_shape(&self) -> Vec<usize> {
-        self.config.obs_layout().shape
-    }
-
-    #[getter]
-    fn obs_dtype(&self) -> &'static str {
-        dtype_name(self.config.obs_layout().dtype)
-    }
-
     /// (height, width) of the full frame.
     #[getter]
     fn frame_size(&self) -> (usize, usize) {
         let frame_width = Frame::width_for(self.config.n_pistons);
         (env_pistonball::render::FRAME_HEIGHT, frame_width)
-    }
-
-    /// The configuration in `env-pistonball`'s TOML form (`--config FILE`).
-    #[getter]
-    fn config_toml(&self) -> String {
-        self.config.to_toml_string()
     }
 }
 
@@ -587,26 +561,6 @@ impl VecCore {
     fn num_envs(&self) -> usize {
         self.batch.n_envs()
     }
-    #[getter]
-    fn n_pistons(&self) -> usize {
-        self.config.n_pistons
-    }
-    #[getter]
-    fn obs_mode(&self) -> &'static str {
-        self.config.obs_mode.name()
-    }
-    #[getter]
-    fn obs_shape(&self) -> Vec<usize> {
-        self.config.obs_layout().shape
-    }
-    #[getter]
-    fn obs_dtype(&self) -> &'static str {
-        dtype_name(self.config.obs_layout().dtype)
-    }
-    #[getter]
-    fn config_toml(&self) -> String {
-        self.config.to_toml_string()
-    }
 
     /// The ball of environment `env` (as `Core.ball`), for scripted policies.
     fn ball(&self, env: usize) -> PyResult<(f32, f32, f32, f32, f32, f32)> {
@@ -622,6 +576,45 @@ impl VecCore {
         Ok((x, y, vx, vy, game.ball_angle(), game.ball_angvel()))
     }
 }
+
+/// The getters `Core` and `VecCore` share, read from the class's `config`:
+/// one definition for both (a second `#[pymethods]` block per class, which
+/// pyo3's `multiple-pymethods` feature allows).
+macro_rules! config_getters {
+    ($class:ty) => {
+        #[pymethods]
+        impl $class {
+            #[getter]
+            fn n_pistons(&self) -> usize {
+                self.config.n_pistons
+            }
+
+            #[getter]
+            fn obs_mode(&self) -> &'static str {
+                self.config.obs_mode.name()
+            }
+
+            #[getter]
+            fn obs_shape(&self) -> Vec<usize> {
+                self.config.obs_layout().shape
+            }
+
+            #[getter]
+            fn obs_dtype(&self) -> &'static str {
+                dtype_name(self.config.obs_layout().dtype)
+            }
+
+            /// The configuration in `env-pistonball`'s TOML form (`--config FILE`).
+            #[getter]
+            fn config_toml(&self) -> String {
+                self.config.to_toml_string()
+            }
+        }
+    };
+}
+
+config_getters!(Core);
+config_getters!(VecCore);
 
 #[pymodule]
 #[pyo3(name = "_core")]

@@ -1,7 +1,7 @@
 //! `host compare` and `host report`.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode, Stdio};
+use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
@@ -9,8 +9,9 @@ use super::analysis::ALPHA;
 use super::grid_file::read_grid_file;
 use super::plugin_info;
 use super::power::seed_count_warning;
+use super::provenance::current_invocation;
 use super::report::{ReportFiles, Scope, build_report, build_runs_report, build_study_report};
-use super::runner::{Invocation, RESERVED_SETS, RunOptions, TrainerProcess, run_study_with};
+use super::runner::{RESERVED_SETS, RunOptions, TrainerProcess, run_study_with};
 use super::study::{Grid, ParamSweep, PluginRecord, STUDY_FILE, trainer_config};
 use crate::train::config::Preset;
 
@@ -172,23 +173,6 @@ pub fn run_compare(args: CompareArgs) -> anyhow::Result<ExitCode> {
         );
         Ok(ExitCode::FAILURE)
     }
-}
-
-/// This process as the study records it, with the path of its executable.
-pub fn current_invocation() -> anyhow::Result<(PathBuf, Invocation)> {
-    let exe = std::env::current_exe()
-        .context("cannot find the host executable to start training runs")?;
-    let cwd = std::env::current_dir()
-        .map(|d| d.display().to_string())
-        .unwrap_or_default();
-    let invocation = Invocation {
-        command: std::env::args().collect(),
-        cwd: cwd.clone(),
-        // The checkout the study runs in, else the one the host binary is in.
-        git_commit: git_commit(Path::new(&cwd)).or_else(|| exe.parent().and_then(git_commit)),
-        host_sha256: file_sha256(&exe),
-    };
-    Ok((exe, invocation))
 }
 
 pub fn run_report(args: ReportArgs) -> anyhow::Result<ExitCode> {
@@ -479,36 +463,6 @@ pub fn parse_sweep(text: &str) -> anyhow::Result<ParamSweep> {
     Ok(ParamSweep {
         name: name.to_string(),
         values: parsed,
-    })
-}
-
-/// Hex SHA-256 of a file, `None` if unreadable.
-pub fn file_sha256(path: &Path) -> Option<String> {
-    use sha2::{Digest, Sha256};
-    let bytes = std::fs::read(path).ok()?;
-    Some(crate::objective::hex(&Sha256::digest(&bytes)))
-}
-
-/// The checkout's commit (with `-dirty` if tracked files changed), if `cwd`
-/// is in a git work tree and git is installed.
-fn git_commit(cwd: &Path) -> Option<String> {
-    let run = |args: &[&str]| {
-        Command::new("git")
-            .args(args)
-            .current_dir(cwd)
-            .stderr(Stdio::null())
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    let commit = run(&["rev-parse", "HEAD"])?;
-    let dirty =
-        run(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
-    Some(if dirty {
-        format!("{commit}-dirty")
-    } else {
-        commit
     })
 }
 

@@ -8,10 +8,11 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use super::cell_claim::claim_holder;
 use super::cli::print_report_files;
 use super::metrics::finished_summary;
 use super::report::build_report;
-use super::run_cell::{AttemptRecord, claim_holder, read_records};
+use super::run_cell::{AttemptRecord, read_records};
 use super::study::{Attempt, CellStatus, Study};
 
 #[derive(clap::Args, Debug)]

@@ -27,6 +27,7 @@
 //! `docs/study-six-objectives-cpu.md` at the repository root reports the six-objective cpu-preset study.
 
 pub mod analysis;
+pub mod cell_claim;
 pub mod claims;
 pub mod cli;
 pub mod cluster_cli;
@@ -42,10 +43,11 @@ pub mod plan;
 pub mod plots;
 pub mod plugin_info;
 pub mod power;
+pub mod provenance;
 pub mod report;
+pub mod report_format;
 pub mod run_cell;
 pub mod runner;
 pub mod session_accounts;
 pub mod stats;
 pub mod study;
-pub mod study_paths;

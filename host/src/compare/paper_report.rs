@@ -9,7 +9,7 @@ use super::analysis::{AveragesCi, CurveMetric, PistonRuns, PistonStats, learning
 use super::claims::{ClaimResult, Verdict};
 use super::doc::Block;
 use super::plots::{window_note, write_curve_figure};
-use super::report::{CURVE_POINTS, DIGITS, fmt_interval};
+use super::report_format::{CURVE_POINTS, DIGITS, fmt_interval};
 use super::stats::{Bootstrap, CONFIDENCE, ROLLING_WINDOW};
 use super::study::{Grid, TableSpec};
 

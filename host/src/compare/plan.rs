@@ -13,9 +13,9 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
-use super::cli::current_invocation;
+use super::cell_claim::claim_holder;
 use super::metrics::finished_summary;
-use super::run_cell::claim_holder;
+use super::provenance::current_invocation;
 use super::runner::{CellJob, open_study, trainer_args};
 use super::study::{CellStatus, Grid, LOGS_DIR, Session, unix_now};
 

@@ -22,18 +22,17 @@ use anyhow::{Context, bail};
 use clap::Parser;
 use serde::{Deserialize, Serialize};
 
-use super::cli::file_sha256;
+use super::cell_claim::claim;
 use super::metrics::finished_summary;
 use super::plan::{PLAN_FILE, read_plan, write_atomically};
 use super::plugin_info::is_recorded_objective;
+use super::provenance::file_sha256;
 use super::runner::{CellJob, trainer_args};
 use super::study::{Cell, LOGS_DIR, Study, unix_now};
-use crate::lock::{DirLock, LOCK_FILE, host_name};
+use crate::lock::host_name;
 use crate::objective::Objective;
 use crate::train::cli::TrainArgs;
 
-/// Folder of the cells' claims inside the study folder.
-pub const CLAIMS_DIR: &str = "claims";
 /// Folder of the attempt records inside the study folder.
 pub const ATTEMPTS_DIR: &str = "attempts";
 /// The exit status of a task stopped by SIGTERM after saving a checkpoint
@@ -286,33 +285,6 @@ fn check_builds(study: &Study, cell: &Cell) -> anyhow::Result<()> {
 
 fn short(sha: &str) -> &str {
     &sha[..sha.len().min(16)]
-}
-
-/// Takes the cell's claim, refused while another task holds it.
-fn claim(dir: &Path, cell_id: &str) -> anyhow::Result<DirLock> {
-    let claim_dir = dir.join(CLAIMS_DIR).join(cell_id);
-    std::fs::create_dir_all(&claim_dir)
-        .with_context(|| format!("cannot create {}", claim_dir.display()))?;
-    DirLock::acquire(
-        &claim_dir,
-        &format!("claim of cell {cell_id}"),
-        "another task is training this cell; two array tasks with the same index, \
-         or a re-planned study while its array still runs?",
-    )
-}
-
-/// `Some(holder line)` while a task holds the cell's claim.
-pub fn claim_holder(dir: &Path, cell_id: &str) -> Option<String> {
-    let path = dir.join(CLAIMS_DIR).join(cell_id).join(LOCK_FILE);
-    let file = std::fs::File::open(&path).ok()?;
-    match file.try_lock_shared() {
-        Ok(()) => None,
-        Err(_) => Some(
-            std::fs::read_to_string(&path)
-                .map(|s| s.trim().to_string())
-                .unwrap_or_default(),
-        ),
-    }
 }
 
 fn record_path(dir: &Path, record: &AttemptRecord) -> PathBuf {

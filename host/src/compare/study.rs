@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
+pub mod paths;
+
 /// Manifest file name inside the study folder.
 pub const STUDY_FILE: &str = "study.json";
 /// Folder of the cells' run directories inside the study folder.
@@ -40,7 +42,7 @@ pub struct PluginRecord {
     /// The path as given on the command line.
     pub given_path: String,
     /// Absolute path, passed to the trainer (study.json stores it relative
-    /// to the study folder where it can, see [`super::study_paths`]).
+    /// to the study folder where it can, see [`paths`]).
     pub path: PathBuf,
     /// SHA-256 of the library file.
     pub sha256: String,
@@ -469,7 +471,7 @@ impl Study {
                 study.format
             );
         }
-        super::study_paths::resolve(&mut study, dir);
+        paths::resolve(&mut study, dir);
         Ok(Some(study))
     }
 
@@ -486,11 +488,11 @@ impl Study {
 
     /// Writes `<dir>/study.json` atomically (temporary file, then rename), so
     /// an interruption never leaves half a manifest. Paths are stored
-    /// relative to `dir` where they can be ([`super::study_paths`]).
+    /// relative to `dir` where they can be ([`paths`]).
     pub fn save(&self, dir: &Path) -> anyhow::Result<()> {
         let path = dir.join(STUDY_FILE);
         let tmp = dir.join(format!("{STUDY_FILE}.tmp"));
-        let text = serde_json::to_string_pretty(&super::study_paths::stored(self, dir))?;
+        let text = serde_json::to_string_pretty(&paths::stored(self, dir))?;
         std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())

@@ -15,7 +15,7 @@
 
 use std::path::{Component, Path, PathBuf};
 
-use super::study::Study;
+use super::Study;
 
 /// What a command word relative to the study folder starts with.
 pub const STUDY_PREFIX: &str = "<study>/";

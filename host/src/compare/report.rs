@@ -8,9 +8,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use serde::Serialize;
 
+mod cell_tables;
+mod piston_section;
+mod run_folders;
+mod study_section;
+mod view;
+
 use super::analysis::{
-    CurveMetric, PistonRuns, PistonStats, REACH_THRESHOLDS, SeedRun, VariantRuns, analyse,
-    learning_curves,
+    CurveMetric, PistonRuns, PistonStats, SeedRun, VariantRuns, analyse, learning_curves,
 };
 use super::claims::{ClaimResult, evaluate, paper_claims};
 use super::doc::{Block, to_html, to_markdown};
@@ -19,23 +24,19 @@ use super::pack::{PackedCell, read_study_pack};
 use super::paper_report;
 use super::plots::{window_note, write_curve_figure};
 use super::plugin_info::plot_objective_curves;
-mod run_folders;
-mod view;
-
-use super::session_accounts::{session_accounts, total_wall};
-use super::stats::{
-    Bootstrap, CONFIDENCE, CURVE_RESAMPLES, Interval, ROLLING_WINDOW, TABLE_RESAMPLES,
-};
-use super::study::{Cell, CellStatus, Study, format_utc};
+use super::report_format::CURVE_POINTS;
+use super::stats::{Bootstrap, CONFIDENCE, CURVE_RESAMPLES, ROLLING_WINDOW, TABLE_RESAMPLES};
+use super::study::{Cell, Study};
 use crate::train::config::Preset;
+use cell_tables::{cells_section, per_seed_results};
+use piston_section::piston_section;
 use run_folders::study_of_runs;
+use study_section::{objectives_and_warnings, runs_section, study_section};
 pub use view::Scope;
 use view::{Source, View, ViewCell};
 
 /// Folder of the report's figures inside the study folder.
 pub const FIGURES_DIR: &str = "report";
-/// Points per learning curve.
-pub const CURVE_POINTS: usize = 200;
 
 /// The files a report consists of.
 #[derive(Clone, Debug)]
@@ -338,190 +339,8 @@ fn short(sha: &str) -> &str {
     &sha[..sha.len().min(16)]
 }
 
-/// `12.3 [10.1, 14.0]` with `digits` decimals.
-pub fn fmt_interval(i: &Interval, digits: usize) -> String {
-    format!(
-        "{:.d$} [{:.d$}, {:.d$}]",
-        i.estimate,
-        i.lo,
-        i.hi,
-        d = digits
-    )
-}
-
-/// Shell-quotes one argument where needed, so a printed command can be pasted.
-pub fn shell_quote(arg: &str) -> String {
-    let plain = !arg.is_empty()
-        && arg
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
-    if plain {
-        arg.to_string()
-    } else {
-        format!("'{}'", arg.replace('\'', "'\\''"))
-    }
-}
-
-fn command_line(args: &[String]) -> String {
-    args.iter()
-        .map(|a| shell_quote(a))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// Decimals of the length, return and success columns (as the paper prints them).
-pub const DIGITS: (usize, usize, usize) = (1, 2, 3);
-
-/// Which cells the report shows, when that is not simply every cell the
-/// latest command named.
-fn scope_fact(view: &View, scope: Scope) -> Option<String> {
-    match scope {
-        Scope::Requested if view.hidden > 0 => Some(format!(
-            "shown: the cells the latest command named; {} cells of earlier commands are set \
-             aside (kept in cells/ and study.json, not in this report): `host report` of this \
-             folder shows them too",
-            view.hidden
-        )),
-        Scope::Everything if view.set_aside_count() > 0 => Some(format!(
-            "shown: every cell of the study, {} of them set aside by the latest command (which did \
-             not name them), marked \"set aside\" in the Cells table, as are the rows made only of them",
-            view.set_aside_count()
-        )),
-        _ => None,
-    }
-}
-
-/// The study's command, versions, grid, cell counts and sessions.
-fn study_section(view: &View, scope: Scope) -> Vec<Block> {
-    let study = view.study;
-    let grid = &study.grid;
-    let count = |status: CellStatus| {
-        view.cells
-            .iter()
-            .filter(|c| c.cell.status == status)
-            .count()
-    };
-    let (finished, crashed) = (count(CellStatus::Finished), count(CellStatus::Crashed));
-    let cell_wall: f64 = view
-        .cells
-        .iter()
-        .flat_map(|c| &c.cell.attempts)
-        .filter_map(|a| a.wall_s)
-        .sum();
-
-    let accounts = session_accounts(study);
-    let (total_wall_s, stopped_sessions) = total_wall(&accounts);
-
-    let mut b = vec![Block::Heading(2, "Study".into())];
-    if let Some(last) = study.sessions.last() {
-        b.push(Block::Paragraph(format!(
-            "Command (latest run, from {}):",
-            last.cwd
-        )));
-        b.push(Block::Code(command_line(&last.command)));
-    }
-    let mut facts = vec![
-        format!(
-            "cliplab {}{}",
-            study.cliplab_version,
-            study
-                .git_commit
-                .as_ref()
-                .map(|c| format!(", git commit {c}"))
-                .unwrap_or_default()
-        ),
-        format!("created {}", format_utc(study.created_unix)),
-        format!(
-            "grid: {} objectives x parameter values = {} rows, piston counts {:?}, seeds {:?}, episodes {}, preset {}{}",
-            grid.objectives.len(),
-            grid.variants().len(),
-            grid.n_pistons,
-            grid.seeds,
-            grid.episodes
-                .map(|e| e.to_string())
-                .unwrap_or_else(|| "trainer default".into()),
-            preset_ran(grid.preset.as_deref()),
-            if grid.sets.is_empty() {
-                String::new()
-            } else {
-                format!(", overrides {}", grid.sets.join(" "))
-            }
-        ),
-        format!(
-            "cells: {finished} finished, {crashed} crashed, {} not run, of {}",
-            view.cells.len() - finished - crashed,
-            view.cells.len()
-        ),
-        format!(
-            "wall time: {}{:.0} s over {} session(s) of `host compare`{}; {:.0} s of training summed over cell attempts",
-            if stopped_sessions > 0 {
-                "at least "
-            } else {
-                ""
-            },
-            total_wall_s,
-            study.sessions.len(),
-            if stopped_sessions > 0 {
-                format!(
-                    " ({stopped_sessions} stopped before they recorded their end, each counted to its last ended cell)"
-                )
-            } else {
-                String::new()
-            },
-            cell_wall
-        ),
-    ];
-    for (s, account) in study.sessions.iter().zip(&accounts) {
-        facts.push(format!(
-            "session {}: {} jobs, {} cells ended, {}{}",
-            format_utc(s.started_unix),
-            s.jobs,
-            account.cells_ended,
-            if account.stopped {
-                format!("stopped after at least {:.0} s", account.wall_s)
-            } else {
-                format!("{:.0} s", account.wall_s)
-            },
-            s.host_sha256
-                .as_deref()
-                .map(|h| format!(", host binary sha256 {}", short(h)))
-                .unwrap_or_default()
-        ));
-    }
-    facts.extend(scope_fact(view, scope));
-    b.push(Block::Bullets(facts));
-    b
-}
-
-/// The run folders a report of runs shows, and how they were grouped.
-fn runs_section(view: &View, given: &[PathBuf]) -> Vec<Block> {
-    vec![
-        Block::Heading(2, "Runs".into()),
-        Block::Paragraph(format!(
-            "{} run folders of `host train`, one row per objective and parameter values \
-             (other settings are not compared: check their config.toml).",
-            given.len()
-        )),
-        Block::Table {
-            header: ["run folder", "row", "pistons", "seed"]
-                .map(String::from)
-                .to_vec(),
-            rows: view
-                .cells
-                .iter()
-                .map(|c| {
-                    vec![
-                        c.run_dir.display().to_string(),
-                        c.cell.variant().label(),
-                        c.cell.n_pistons.to_string(),
-                        c.cell.seed.to_string(),
-                    ]
-                })
-                .collect(),
-        },
-    ]
-}
-
+/// The report's blocks in order; the paper study's are spliced in after the
+/// method by [`write_report`].
 fn document(
     dir: &Path,
     view: &View,
@@ -531,47 +350,32 @@ fn document(
     warnings: &[String],
 ) -> Vec<Block> {
     let mut b = vec![Block::Heading(1, title(dir, &view.source))];
-    let study = view.study;
-    let grid = &study.grid;
     match &view.source {
         Source::Study(scope) => b.extend(study_section(view, *scope)),
         Source::RunFolders(given) => b.extend(runs_section(view, given)),
     }
-    b.push(Block::Table {
-        header: [
-            "objective",
-            "plugin name",
-            "version",
-            "file",
-            "sha256 (first 16)",
-            "parameters (defaults)",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows: grid
-            .objectives
-            .iter()
-            .map(|p| {
-                vec![
-                    p.key.clone(),
-                    p.name.clone(),
-                    p.version.clone(),
-                    p.given_path.clone(),
-                    short(&p.sha256).to_string(),
-                    p.params
-                        .iter()
-                        .map(|q| format!("{}={}", q.name, q.default))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                ]
-            })
-            .collect(),
-    });
-    if !warnings.is_empty() {
-        b.push(Block::Heading(3, "Warnings".into()));
-        b.push(Block::Bullets(warnings.to_vec()));
+    b.extend(objectives_and_warnings(&view.study.grid, warnings));
+    b.extend(method_section());
+    for p in stats {
+        b.extend(piston_section(p));
     }
 
+    b.push(Block::Heading(2, "Learning curves".into()));
+    if curve_blocks.is_empty() {
+        b.push(Block::Paragraph("No finished runs yet.".into()));
+    }
+    b.extend(curve_blocks);
+    b.push(Block::Heading(2, "Objective curves".into()));
+    b.push(objective_block);
+
+    b.extend(per_seed_results(stats));
+    b.extend(cells_section(view));
+    b
+}
+
+/// `## Method`: how every number of the report is computed.
+fn method_section() -> Vec<Block> {
+    let mut b = Vec::new();
     b.push(Block::Heading(2, "Method".into()));
     b.push(Block::Bullets(vec![
         format!(
@@ -589,245 +393,5 @@ fn document(
         ),
         "Probability of improvement P(A > B) = P(X > Y) + 0.5 P(X = Y) for X a random seed of A and Y a random seed of B; its interval resamples each objective's seeds independently. A difference is called distinguishable from seed noise when that interval excludes 0.5 and an exact two-sided permutation test of the same statistic gives p < 0.05 (the permutation test keeps two or three seeds from looking decisive).".into(),
     ]));
-
-    for p in stats {
-        b.push(Block::Heading(2, format!("{} pistons", p.n_pistons)));
-        for (name, pick) in [
-            (format!("Last {ROLLING_WINDOW} episodes"), true),
-            ("Whole run".to_string(), false),
-        ] {
-            b.push(Block::Heading(
-                3,
-                format!("{name} (mean [{:.0}% CI] over seeds)", CONFIDENCE * 100.0),
-            ));
-            b.push(Block::Table {
-                header: [
-                    "objective",
-                    "seeds",
-                    "average episode length",
-                    "average episode return",
-                    "success rate",
-                ]
-                .map(String::from)
-                .to_vec(),
-                rows: p
-                    .rows
-                    .iter()
-                    .map(|r| {
-                        let a = if pick { r.last } else { r.whole };
-                        let mut row = vec![r.label.clone(), r.seeds.len().to_string()];
-                        match a {
-                            Some(a) => row.extend([
-                                fmt_interval(&a.length, DIGITS.0),
-                                fmt_interval(&a.ret, DIGITS.1),
-                                fmt_interval(&a.success, DIGITS.2),
-                            ]),
-                            None => row.extend([
-                                "no finished runs".into(),
-                                String::new(),
-                                String::new(),
-                            ]),
-                        }
-                        row
-                    })
-                    .collect(),
-            });
-        }
-        b.push(Block::Heading(3, "Learning speed".into()));
-        let mut header = vec!["objective".to_string()];
-        for t in REACH_THRESHOLDS {
-            header.push(format!("episodes to success {t}"));
-            header.push(format!("seeds reaching {t}"));
-        }
-        header.push("success AUC".into());
-        b.push(Block::Table {
-            header,
-            rows: p
-                .rows
-                .iter()
-                .map(|r| {
-                    let mut row = vec![r.label.clone()];
-                    for reach in &r.reach {
-                        row.push(
-                            reach
-                                .episodes
-                                .as_ref()
-                                .map(|i| fmt_interval(i, 0))
-                                .unwrap_or_else(|| "-".into()),
-                        );
-                        row.push(format!("{}/{}", reach.reached, reach.of));
-                    }
-                    row.push(
-                        r.auc
-                            .as_ref()
-                            .map(|i| fmt_interval(i, 3))
-                            .unwrap_or_else(|| "-".into()),
-                    );
-                    row
-                })
-                .collect(),
-        });
-        // Full windows only: a threshold met within the first window shows as that window's end.
-        let floor = p
-            .rows
-            .iter()
-            .flat_map(|r| &r.seeds)
-            .find(|s| s.reach.contains(&Some(s.last_window)))
-            .map(|s| s.last_window);
-        if let Some(floor) = floor {
-            b.push(Block::Paragraph(format!(
-                "Episode {floor} is the end of the first full window, the earliest a threshold can be seen: \
-                 a value of {floor} means the threshold was met by then, possibly earlier."
-            )));
-        }
-        for table in &p.pair_tables {
-            b.push(Block::Heading(
-                3,
-                format!("Probability of improvement: {}", table.metric.description()),
-            ));
-            b.push(Block::Paragraph(table.verdict.clone()));
-            if !table.pairs.is_empty() {
-                b.push(Block::Table {
-                    header: [
-                        "A",
-                        "B",
-                        "P(A > B) [95% CI]",
-                        "permutation p",
-                        "distinguishable",
-                    ]
-                    .map(String::from)
-                    .to_vec(),
-                    rows: table
-                        .pairs
-                        .iter()
-                        .map(|c| {
-                            vec![
-                                c.a.clone(),
-                                c.b.clone(),
-                                fmt_interval(&c.poi, 2),
-                                format!("{:.3}", c.p_value),
-                                if c.distinguishable { "yes" } else { "no" }.into(),
-                            ]
-                        })
-                        .collect(),
-                });
-            }
-        }
-    }
-
-    b.push(Block::Heading(2, "Learning curves".into()));
-    if curve_blocks.is_empty() {
-        b.push(Block::Paragraph("No finished runs yet.".into()));
-    }
-    b.extend(curve_blocks);
-    b.push(Block::Heading(2, "Objective curves".into()));
-    b.push(objective_block);
-
-    b.push(Block::Heading(2, "Per-seed results".into()));
-    b.push(Block::Table {
-        header: [
-            "pistons",
-            "objective",
-            "seed",
-            "episodes",
-            "last-window length",
-            "last-window return",
-            "last-window success",
-            "whole-run success",
-            "success AUC",
-            "last-window clip fraction",
-            "last-window entropy",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows: stats
-            .iter()
-            .flat_map(|p| {
-                p.rows.iter().flat_map(move |r| {
-                    r.seeds.iter().map(move |s| {
-                        vec![
-                            p.n_pistons.to_string(),
-                            r.label.clone(),
-                            s.seed.to_string(),
-                            s.episodes.to_string(),
-                            format!("{:.1$}", s.last.length, DIGITS.0),
-                            format!("{:.1$}", s.last.ret, DIGITS.1),
-                            format!("{:.1$}", s.last.success, DIGITS.2),
-                            format!("{:.1$}", s.whole.success, DIGITS.2),
-                            format!("{:.3}", s.auc),
-                            optional(s.late_clip_fraction, 3),
-                            optional(s.late_entropy, 3),
-                        ]
-                    })
-                })
-            })
-            .collect(),
-    });
-
-    b.push(Block::Heading(2, "Cells".into()));
-    b.push(Block::Table {
-        header: [
-            "cell",
-            "status",
-            "attempts",
-            "last exit",
-            "training wall time (s)",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows: view
-            .cells
-            .iter()
-            .map(
-                |ViewCell {
-                     cell: c, set_aside, ..
-                 }| {
-                    let last = c.attempts.last();
-                    let status = format!("{:?}", c.status).to_lowercase();
-                    vec![
-                        c.id.clone(),
-                        if *set_aside {
-                            format!("{status} (set aside)")
-                        } else {
-                            status
-                        },
-                        c.attempts.len().to_string(),
-                        last.and_then(|a| a.exit.clone()).unwrap_or_default(),
-                        last.and_then(|a| a.wall_s)
-                            .map(|w| format!("{w:.1}"))
-                            .unwrap_or_default(),
-                    ]
-                },
-            )
-            .collect(),
-    });
-    let crashes: Vec<String> = view
-        .cells
-        .iter()
-        .flat_map(|c| c.cell.attempts.iter().map(move |a| (c.cell, a)))
-        .filter(|(_, a)| a.outcome == "crashed" || a.outcome == "interrupted")
-        .map(|(c, a)| {
-            let tail = a.stderr_tail.lines().last().unwrap_or("(no stderr)");
-            format!(
-                "{} {} at {} ({}): {tail}",
-                c.id,
-                a.outcome,
-                format_utc(a.started_unix),
-                a.exit.clone().unwrap_or_default()
-            )
-        })
-        .collect();
-    if !crashes.is_empty() {
-        b.push(Block::Heading(
-            3,
-            "Crashes and interruptions (full stderr tails in study.json, logs in logs/)".into(),
-        ));
-        b.push(Block::Bullets(crashes));
-    }
     b
-}
-
-/// A number that old runs may lack, as "-" then.
-fn optional(value: Option<f64>, digits: usize) -> String {
-    value.map_or_else(|| "-".into(), |v| format!("{v:.digits$}"))
 }

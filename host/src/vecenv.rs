@@ -133,6 +133,14 @@ pub trait VecEnv {
         let _ = group;
         0..self.spec().n_envs
     }
+    /// Whether a batch of one group (`n_groups() == 1`) steps in the
+    /// background all the same: `begin_step(0, ..)` sends the whole batch
+    /// its actions and returns, `finish_step(0)` waits. A seed group's
+    /// collection steps every seed's batch so, one seed's while the host
+    /// chooses another's actions.
+    fn steps_in_background(&self) -> bool {
+        false
+    }
     /// Sends group `group` its actions (`group_envs(group).len() * n_agents`
     /// of them) and returns while it steps.
     fn begin_step(&mut self, group: usize, actions: &[f32]) -> anyhow::Result<()> {

@@ -279,8 +279,8 @@ fn ctrl_c_during_the_rollouts_stops_every_seed_at_one_update() {
     let dir = tempfile::tempdir().unwrap();
     let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
     ok(&group(&whole, "0..3", &[]));
-    // Ctrl-C as seed 1 starts collecting update 3's batch: seed 0 has
-    // collected its batch by then, seed 2 has not begun.
+    // Ctrl-C as seed 1 starts collecting update 3's batch: seed 0's
+    // rollout has begun by then (its first step sent), seed 2's has not.
     let out = train_cmd(&cut, &["--seeds", "0..3", "--set", EPISODES])
         .env("CLIPLAB_INJECT_NONFINITE", "interrupt@3#1")
         .output()

@@ -30,6 +30,11 @@ pub struct PoolConfig {
     /// One per environment; environment i is seeded by `seeds[i]` alone.
     pub seeds: Vec<u64>,
     pub n_workers: usize,
+    /// Environments per worker, in worker order (`n_workers` entries
+    /// summing to the environments); empty: as even as possible
+    /// ([`split_envs`]). A seed group's pool gives each seed's workers the
+    /// split the seed's own pool would have.
+    pub env_split: Vec<usize>,
     /// The `env-pistonball` binary; default: [`find_worker_exe`].
     pub worker_exe: Option<PathBuf>,
     pub mode: WorkerMode,
@@ -95,6 +100,7 @@ impl PoolConfig {
             env,
             seeds,
             n_workers,
+            env_split: Vec::new(),
             worker_exe: None,
             mode: WorkerMode::Spawn,
             step_timeout: Duration::from_secs(10),
@@ -139,7 +145,18 @@ pub(super) fn check_config(cfg: &PoolConfig) -> anyhow::Result<()> {
             wire::MAX_WORKERS.min(n_envs)
         );
     }
-    if n_envs.div_ceil(cfg.n_workers) > wire::MAX_ENVS_PER_WORKER {
+    if !cfg.env_split.is_empty()
+        && (cfg.env_split.len() != cfg.n_workers
+            || cfg.env_split.contains(&0)
+            || cfg.env_split.iter().sum::<usize>() != n_envs)
+    {
+        bail!(
+            "the environment split {:?} does not give each of {} workers at least one of {n_envs} environments",
+            cfg.env_split,
+            cfg.n_workers
+        );
+    }
+    if worker_envs(cfg).into_iter().max().unwrap_or(0) > wire::MAX_ENVS_PER_WORKER {
         bail!(
             "{n_envs} environments on {} workers is more than {} per worker: use more workers",
             cfg.n_workers,
@@ -147,6 +164,15 @@ pub(super) fn check_config(cfg: &PoolConfig) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Environments per worker: the configured split, or an even one.
+pub(super) fn worker_envs(cfg: &PoolConfig) -> Vec<usize> {
+    if cfg.env_split.is_empty() {
+        split_envs(cfg.seeds.len(), cfg.n_workers)
+    } else {
+        cfg.env_split.clone()
+    }
 }
 
 /// Environments per worker: as even as possible, the first ones get the rest.

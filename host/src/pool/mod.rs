@@ -18,6 +18,7 @@
 //! [`LocalVecEnv`] is the in-process baseline with the same trait.
 
 mod config;
+mod group;
 mod link;
 pub mod local;
 mod process;
@@ -37,7 +38,8 @@ use tracing::{info, warn};
 
 use crate::vecenv::{EnvSpec, Restart, StepView, VecEnv};
 pub use config::{InjectedCrash, PoolConfig, PoolEvent, WorkerMode};
-use config::{check_config, split_envs};
+use config::{check_config, worker_envs};
+pub use group::{GroupPool, SeedEnv};
 use link::WorkerLink;
 pub use local::{LocalVecEnv, env_spec};
 use process::WorkerProcess;
@@ -124,10 +126,7 @@ impl Pool {
         };
         // From here on, an error drops `pool`, which stops what was started.
         let mut first_env = 0;
-        for (id, n_envs) in split_envs(pool.spec.n_envs, pool.cfg.n_workers)
-            .into_iter()
-            .enumerate()
-        {
+        for (id, n_envs) in worker_envs(&pool.cfg).into_iter().enumerate() {
             let layout = env_pistonball::serve::step_layout(&pool.cfg.env, n_envs);
             let link = WorkerLink::open(pool.node()?, &run, id, first_env, layout)?;
             pool.slots.push(Slot {
@@ -234,13 +233,30 @@ impl VecEnv for Pool {
     }
 
     fn restart(&mut self, restarts: &[Restart]) -> anyhow::Result<StepView<'_>> {
-        self.ensure_idle(0..self.slots.len(), "a restart")?;
+        let all = 0..self.slots.len();
+        self.restart_workers(all.clone(), restarts)?;
+        self.view(all, Vec::new())
+    }
+
+    fn steps_in_background(&self) -> bool {
+        true
+    }
+}
+
+impl Pool {
+    /// Restarts environments of the slots `workers` on the given seeds
+    /// (`VecEnv::restart`; environments numbered as in the whole pool).
+    fn restart_workers(
+        &mut self,
+        workers: Range<usize>,
+        restarts: &[Restart],
+    ) -> anyhow::Result<()> {
+        self.ensure_idle(workers.clone(), "a restart")?;
         let mut touched = Vec::new();
         for r in restarts {
-            let w = self
-                .slots
-                .iter()
-                .position(|s| s.envs().contains(&r.env))
+            let w = workers
+                .clone()
+                .find(|&w| self.slots[w].envs().contains(&r.env))
                 .with_context(|| {
                     format!(
                         "restart of environment {}, the pool has {}",
@@ -273,8 +289,17 @@ impl VecEnv for Pool {
                 slot.seeds[r.env - envs.start] = r.seed;
             }
         }
-        self.reset_workers(&touched)?;
-        self.view(0..self.slots.len(), Vec::new())
+        self.reset_workers(&touched)
+    }
+
+    /// Resets the slots `workers` on their seeds (`VecEnv::reset` of a part
+    /// of the pool).
+    fn reset_range(&mut self, workers: Range<usize>) -> anyhow::Result<()> {
+        self.ensure_idle(workers.clone(), "a reset")?;
+        let which: Vec<usize> = workers.collect();
+        self.reset_workers(&which)?;
+        self.was_reset = true;
+        Ok(())
     }
 }
 

@@ -183,10 +183,11 @@ impl Pool {
     }
 
     /// The worker slots of double-buffering group `group`: the first half of
-    /// the workers, or the second.
+    /// the workers, or the second (all of them in a one-group pool).
     pub(super) fn group_workers(&self, group: usize) -> anyhow::Result<Range<usize>> {
         let w = self.slots.len();
         match (self.n_groups(), group) {
+            (1, 0) => Ok(0..w),
             (2, 0) => Ok(0..w / 2),
             (2, 1) => Ok(w / 2..w),
             (n, g) => bail!("worker group {g} does not exist: this pool has {n} group(s)"),

@@ -15,6 +15,12 @@
 //! is redone for the others without it (the same numbers they would have
 //! had: nothing of theirs depends on it). Seeds resumed from different
 //! updates train as separate lock-step groups, one after another.
+//!
+//! The seeds' environments are one pool of worker processes, each seed's
+//! part the workers it would have alone, and the seeds collect their
+//! rollouts in lock step ([`rollouts`]): the group's step is one round trip.
+
+mod rollouts;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -38,6 +44,7 @@ use super::session::{PathBatch, Session};
 use super::setup::{RNG_UPDATE, fresh_optim, interrupted, rng_for};
 use super::trainer::{Outcome, RunTiming, TrainRequest, TrainResult, advantages};
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming};
+use crate::pool::GroupPool;
 
 /// How one seed of a group ended.
 pub struct MemberOutcome {
@@ -54,6 +61,8 @@ pub struct GroupResult {
 
 struct Member<'a> {
     req: TrainRequest<'a>,
+    /// The seed's part of the group's pool.
+    part: usize,
     /// None once the seed finished or stopped.
     run: Option<Session>,
     result: Option<anyhow::Result<TrainResult>>,
@@ -134,11 +143,16 @@ pub fn check_config(cfg: &TrainConfig) -> anyhow::Result<()> {
 pub fn train_group(reqs: Vec<TrainRequest>) -> anyhow::Result<GroupResult> {
     check_group(&reqs)?;
     let started = Instant::now();
+    let mut pool = rollouts::group_pool(&reqs)?;
     let mut opened = Vec::with_capacity(reqs.len());
-    for req in reqs {
-        let run = Session::open(&req)?;
+    for (part, req) in reqs.into_iter().enumerate() {
+        let run = match pool.as_mut() {
+            Some(pool) => Session::open_on(&req, &mut pool.seed_env(part))?,
+            None => Session::open(&req)?,
+        };
         opened.push(Member {
             req,
+            part,
             run: Some(run),
             result: None,
         });
@@ -146,7 +160,7 @@ pub fn train_group(reqs: Vec<TrainRequest>) -> anyhow::Result<GroupResult> {
     let mut timing = RunTiming::default();
     let mut done = Vec::with_capacity(opened.len());
     for (order, mut members) in lock_step_parts(opened) {
-        train_in_lock_step(&mut members, &mut timing)?;
+        train_in_lock_step(&mut members, pool.as_mut(), &mut timing)?;
         done.extend(order.into_iter().zip(members));
     }
     done.sort_by_key(|(order, _)| *order);
@@ -224,9 +238,13 @@ fn unequal_batches(cfg: &TrainConfig) -> bool {
 
 /// Trains seeds that start from the same update to their ends, one batched
 /// update per step for all.
-fn train_in_lock_step(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result<()> {
+fn train_in_lock_step(
+    members: &mut [Member],
+    mut pool: Option<&mut GroupPool>,
+    timing: &mut RunTiming,
+) -> anyhow::Result<()> {
     while members.iter().any(|m| m.run.is_some()) {
-        let collected = collect_all(members, timing)?;
+        let collected = collect_all(members, pool.as_deref_mut(), timing)?;
         if interrupted() {
             // Ctrl-C during the rollouts: the seeds that had collected
             // their batch stop at the boundary before it too, as the one
@@ -252,17 +270,17 @@ fn train_in_lock_step(members: &mut [Member], timing: &mut RunTiming) -> anyhow:
 /// Every running seed's next rollout, with its advantages; seeds whose
 /// rollout ended early (episode budget, Ctrl-C) finish, seeds whose
 /// environments failed stop (their updates so far are saved).
-fn collect_all(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result<Vec<Collected>> {
+fn collect_all(
+    members: &mut [Member],
+    pool: Option<&mut GroupPool>,
+    timing: &mut RunTiming,
+) -> anyhow::Result<Vec<Collected>> {
     let mut out = Vec::new();
-    for (i, m) in members.iter_mut().enumerate() {
+    for rolled in rollouts::collect_rollouts(members, pool, &mut timing.collect) {
+        let i = rolled.member;
+        let m = &mut members[i];
         let Some(run) = m.run.as_mut() else { continue };
-        super::fault_injection::interrupt_before_collect(
-            m.req.config.seed,
-            run.journal.state.update + 1,
-        );
-        let started = Instant::now();
-        let env_steps_before = run.journal.state.env_steps;
-        match run.collect(&m.req, &mut timing.collect) {
+        match rolled.result {
             Ok(Some(buf)) => {
                 let t_gae = Instant::now();
                 let (adv, targets) = advantages(&buf, run.collector_norm(), &m.req.config.ppo);
@@ -280,8 +298,8 @@ fn collect_all(members: &mut [Member], timing: &mut RunTiming) -> anyhow::Result
                     buf,
                     adv,
                     paths,
-                    started,
-                    env_steps_before,
+                    started: rolled.started,
+                    env_steps_before: rolled.env_steps_before,
                 });
             }
             Ok(None) => finish(m, interrupted()),

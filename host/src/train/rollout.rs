@@ -15,6 +15,9 @@ use super::model::{ActorCritic, N_ACTIONS};
 use super::returns::ValueNorm;
 use crate::vecenv::{EpisodeEnd, ObsDtype, Restart, StepView, VecEnv};
 
+mod steps;
+pub use steps::{Rollout, RolloutArgs};
+
 /// Observations of many agents, stored as the environment sends them (u8
 /// pixels stay u8 until they are batched, a quarter of the memory).
 #[derive(Clone, Debug)]
@@ -351,7 +354,11 @@ impl Collector {
     /// policy chooses the other group's actions; otherwise the whole batch
     /// steps at once. Both give the same actions from the same RNG stream
     /// (groups are sampled in environment order, step by step); only the
-    /// network's rounding may differ, as it runs on half batches.
+    /// network's rounding may differ, as it runs on half batches. A batch
+    /// that steps in the background (`VecEnv::steps_in_background`, the
+    /// pool) is sent each step as soon as its actions are chosen, and
+    /// waited for when its data are needed; the same numbers either way.
+    /// The steps themselves: [`Collector::begin`], [`Collector::advance`].
     pub fn collect(
         &mut self,
         env: &mut dyn VecEnv,
@@ -369,77 +376,19 @@ impl Collector {
             rng,
             timing,
         } = args;
-        let s = self.streams();
-        let mut buf = RolloutBuffer::with_capacity(s, self.obs_len, self.current.dtype(), steps);
-        let infer_model = Policy::new(model, fused)?;
-        let groups = step_groups(env, double_buffer, self.n_envs);
-        let mut ctx = StepCtx {
-            model: &infer_model,
-            norm,
-            dev,
-            rng,
-            timing,
+        let args = RolloutArgs {
+            model,
+            fused,
+            norm: norm.clone(),
+            steps,
+            until_episode_end,
+            double_buffer,
+            rng: rng.clone(),
         };
-        // Every group is started on step 0, then each group, as soon as its
-        // step t is back, is started on step t + 1: while one group's
-        // actions are chosen, the other groups step.
-        let mut group_steps = GroupSteps {
-            split: groups.len() > 1,
-            pending: vec![Vec::new(); groups.len()],
-        };
-        for (g, envs) in groups.iter().enumerate() {
-            let actions = self.choose(envs.clone(), &mut buf, &mut ctx)?;
-            group_steps.begin(env, g, actions)?;
-        }
-        let mut trunc_values = vec![0.0f32; s];
-        let mut outcome = StepOutcome::default();
-        let mut taken = Vec::with_capacity(s);
-        let mut stopped = false;
-        for t in 0..steps {
-            // With `until_episode_end` (one environment, one group): the
-            // step that ends its episode is the rollout's last.
-            let mut episode_over = false;
-            for (g, envs) in groups.iter().enumerate() {
-                let waited = std::time::Instant::now();
-                let view = group_steps
-                    .finish(env, g)
-                    .context("stepping the environments")?;
-                let absorbed = std::time::Instant::now();
-                ctx.timing.env_s += (absorbed - waited).as_secs_f64();
-                self.absorb(&view, &mut buf, &mut trunc_values, &mut outcome, &mut ctx)?;
-                drop(view);
-                ctx.timing.inference_s += absorbed.elapsed().as_secs_f64();
-                episode_over =
-                    until_episode_end && (!outcome.episodes.is_empty() || outcome.interrupted > 0);
-                if t + 1 < steps && !episode_over {
-                    let actions = self.choose(envs.clone(), &mut buf, &mut ctx)?;
-                    group_steps.begin(env, g, actions)?;
-                }
-            }
-            // Step t is complete in every group.
-            buf.truncated_values.extend_from_slice(&trunc_values);
-            trunc_values.fill(0.0);
-            taken.clear();
-            taken.extend(buf.actions[t * s..(t + 1) * s].iter().map(|&a| a as u8));
-            let go_on = on_step(&std::mem::take(&mut outcome), &taken)?;
-            if episode_over {
-                // The episode is whole: it is learnt from even when the
-                // run stops here (its last episode, or Ctrl-C), as the
-                // paper's Algorithm 1 updates after every episode.
-                break;
-            }
-            if !go_on {
-                stopped = true;
-                group_steps.drain(env, t + 1 < steps)?;
-                buf.keep_steps(t + 1);
-                break;
-            }
-        }
-        let t0 = std::time::Instant::now();
-        let all = 0..self.current.rows(self.obs_len);
-        let (_, last) = infer_model.infer(&self.current, all, self.obs_len, dev)?;
-        buf.last_values = last.iter().map(|&v| norm.denormalize(v)).collect();
-        ctx.timing.inference_s += t0.elapsed().as_secs_f64();
+        let mut rollout = self.begin(env, args, dev, timing)?;
+        while !self.advance(env, &mut rollout, dev, timing, on_step)? {}
+        let (buf, stopped, used) = self.end(rollout, dev, timing)?;
+        *rng = used;
         Ok((buf, stopped))
     }
 
@@ -573,16 +522,6 @@ pub struct CollectArgs<'a> {
     pub timing: &'a mut CollectTiming,
 }
 
-/// The environment groups stepped in turn: the environments' own groups
-/// when double buffering over two or more, else the whole batch.
-fn step_groups(env: &dyn VecEnv, double_buffer: bool, n_envs: usize) -> Vec<Range<usize>> {
-    if double_buffer && env.n_groups() >= 2 {
-        (0..env.n_groups()).map(|g| env.group_envs(g)).collect()
-    } else {
-        std::iter::once(0..n_envs).collect()
-    }
-}
-
 /// What choosing and absorbing need besides the collector.
 struct StepCtx<'a> {
     model: &'a Policy,
@@ -590,53 +529,6 @@ struct StepCtx<'a> {
     dev: &'a Device,
     rng: &'a mut Pcg64,
     timing: &'a mut CollectTiming,
-}
-
-/// Sends and receives one group's step: through the environments' own
-/// groups when split, else (one group, the whole batch) by holding the
-/// actions until the step is asked for and then stepping the whole batch.
-struct GroupSteps {
-    split: bool,
-    pending: Vec<Vec<f32>>,
-}
-
-impl GroupSteps {
-    fn begin(
-        &mut self,
-        env: &mut dyn VecEnv,
-        group: usize,
-        actions: Vec<f32>,
-    ) -> anyhow::Result<()> {
-        if self.split {
-            env.begin_step(group, &actions)
-        } else {
-            self.pending[group] = actions;
-            Ok(())
-        }
-    }
-
-    /// After an early stop: groups already sent the next step (`pending`)
-    /// finish it; its data are dropped with the actions chosen for it.
-    fn drain(&mut self, env: &mut dyn VecEnv, pending: bool) -> anyhow::Result<()> {
-        if self.split && pending {
-            for g in 0..self.pending.len() {
-                self.finish(env, g)?;
-            }
-        }
-        Ok(())
-    }
-
-    fn finish<'e>(
-        &mut self,
-        env: &'e mut dyn VecEnv,
-        group: usize,
-    ) -> anyhow::Result<StepView<'e>> {
-        if self.split {
-            env.finish_step(group)
-        } else {
-            env.step(&self.pending[group])
-        }
-    }
 }
 
 /// Seconds spent in the parts of collection (the benchmark's breakdown).

@@ -22,7 +22,7 @@ use super::paths::{
 };
 use super::progress;
 use super::returns::ValueNorm;
-use super::rollout::{CollectArgs, CollectTiming, Collector, RolloutBuffer, StepOutcome};
+use super::rollout::{CollectTiming, Collector, Rollout, RolloutArgs, RolloutBuffer, StepOutcome};
 use super::setup::{
     RNG_ROLLOUT, RNG_UPDATE, env_seeds, fresh_optim, interrupted, make_env, obs_len, rng_for,
 };
@@ -36,7 +36,9 @@ use crate::vecenv::VecEnv;
 
 /// The environments, the learner and the journal of one run.
 pub struct Session {
-    env: Box<dyn VecEnv>,
+    /// The run's own environments; None in a seed group whose pool holds
+    /// them (each call that steps them is given the seed's part).
+    env: Option<Box<dyn VecEnv>>,
     collector: Collector,
     /// MP-MAPPO's policy paths; one in a plain run.
     paths: Vec<Learner>,
@@ -52,6 +54,33 @@ pub struct Session {
     /// (`super::value_clip`).
     ppo: PpoConfig,
     pub journal: Journal,
+}
+
+/// A rollout under way, with the run's lost-worker totals when it began.
+pub(crate) struct SeedRollout {
+    rollout: Rollout,
+    lost_before: (u64, u64),
+}
+
+impl SeedRollout {
+    pub(crate) fn is_over(&self) -> bool {
+        self.rollout.is_over()
+    }
+}
+
+/// The environments a call steps: the ones the caller gives (a seed's
+/// part of its group's pool), else the run's own.
+fn env_of<'a, 'e: 'a>(
+    own: &'a mut Option<Box<dyn VecEnv>>,
+    shared: Option<&'a mut (dyn VecEnv + 'e)>,
+) -> anyhow::Result<&'a mut (dyn VecEnv + 'a)> {
+    match (shared, own) {
+        (Some(env), _) => Ok(env),
+        (None, Some(env)) => Ok(env.as_mut()),
+        (None, None) => Err(anyhow::anyhow!(
+            "internal: a seed of a group's pool stepped without its part of the pool"
+        )),
+    }
 }
 
 /// What one policy path learns from a batch besides the batch itself.
@@ -86,13 +115,31 @@ impl Session {
     pub fn open(req: &TrainRequest) -> anyhow::Result<Session> {
         let cfg = &req.config;
         let started = Instant::now();
+        let env = make_env(cfg, env_seeds(cfg.seed, cfg.rollout.n_envs))?;
+        Session::open_with(req, started, Some(env), None)
+    }
+
+    /// As [`Session::open`], on environments the caller holds (a seed's
+    /// part of its group's pool, seeded by `env_seeds` as its own would
+    /// be); every later call that steps them is given them again.
+    pub(crate) fn open_on(req: &TrainRequest, env: &mut dyn VecEnv) -> anyhow::Result<Session> {
+        Session::open_with(req, Instant::now(), None, Some(env))
+    }
+
+    fn open_with(
+        req: &TrainRequest,
+        started: Instant,
+        mut own: Option<Box<dyn VecEnv>>,
+        shared: Option<&mut dyn VecEnv>,
+    ) -> anyhow::Result<Session> {
+        let cfg = &req.config;
         let ppo = value_clip::resolve(&cfg.ppo, &req.info.name, &req.info.params)?;
         let dev = cfg.device.train_device()?;
         let idev = dev.clone().inner();
         let obs_len = obs_len(cfg);
         let mut paths = fresh_paths(cfg, obs_len, &dev);
-        let mut env = make_env(cfg, env_seeds(cfg.seed, cfg.rollout.n_envs))?;
-        let mut collector = Collector::start(env.as_mut())?;
+        let env = env_of(&mut own, shared)?;
+        let mut collector = Collector::start(env)?;
         let streams = collector.n_envs * collector.n_agents;
         let (state, log, actions) = if req.resume {
             let (dir, loaded, state) =
@@ -100,7 +147,7 @@ impl Session {
             paths = loaded;
             let recorded = ActionLog::read(&req.run_dir, streams, state.batch_steps)?;
             collector
-                .replay(env.as_mut(), &recorded, &state.restarts)
+                .replay(env, &recorded, &state.restarts)
                 .context("replaying to the checkpoint")?;
             let log = RunLog::resume(
                 &req.run_dir,
@@ -148,7 +195,7 @@ impl Session {
         };
         journal.mark_boundary();
         Ok(Session {
-            env,
+            env: own,
             collector,
             paths,
             mp_log: mp_log.transpose()?,
@@ -194,40 +241,128 @@ impl Session {
         req: &TrainRequest,
         timing: &mut CollectTiming,
     ) -> anyhow::Result<Option<RolloutBuffer>> {
+        let mut rollout = self.begin_rollout(req, None, timing)?;
+        while !self.advance_rollout(req, &mut rollout, None, timing)? {}
+        self.end_rollout(req, rollout, None, timing)
+    }
+
+    /// Starts the next rollout: its first actions are sent. `shared`: the
+    /// seed's part of its group's pool (None: the run's own environments).
+    pub(crate) fn begin_rollout(
+        &mut self,
+        req: &TrainRequest,
+        shared: Option<&mut dyn VecEnv>,
+        timing: &mut CollectTiming,
+    ) -> anyhow::Result<SeedRollout> {
         let cfg = &req.config;
-        let mut rng = rng_for(cfg.seed, RNG_ROLLOUT, self.journal.state.update);
-        // The collector reads the normaliser while the journal counts steps.
+        let rng = rng_for(cfg.seed, RNG_ROLLOUT, self.journal.state.update);
         let k = self.current();
         let norm = self.collector_norm().clone();
         self.episodes_before = self.journal.state.episodes;
-        let journal = &mut self.journal;
-        let lost_before = self.env.workers_lost();
-        let collected = self.collector.collect(
-            self.env.as_mut(),
-            CollectArgs {
-                model: &self.paths[k].model,
-                fused: cfg.fused_learner(),
-                norm: &norm,
-                dev: &self.idev,
-                steps: cfg.steps_per_update(),
-                until_episode_end: cfg.rollout.unit == RolloutUnit::Episode,
-                double_buffer: cfg.rollout.double_buffer,
-                rng: &mut rng,
-                timing,
-            },
-            &mut |step, taken| journal.record_step(step, taken),
-        );
-        let lost = self.env.workers_lost();
-        let state = &mut self.journal.state;
-        state.worker_crashes += lost.0 - lost_before.0;
-        state.worker_timeouts += lost.1 - lost_before.1;
-        let (buf, stopped) = match collected {
-            Ok(x) => x,
-            // The environments failed for good (a worker replaced too
-            // often): keep the updates done before giving up.
-            Err(e) => return Err(self.stop_keeping_updates(e, req)),
+        let Session {
+            env: own,
+            collector,
+            paths,
+            idev,
+            ..
+        } = &mut *self;
+        let env = env_of(own, shared)?;
+        let lost_before = env.workers_lost();
+        let args = RolloutArgs {
+            model: &paths[k].model,
+            fused: cfg.fused_learner(),
+            norm,
+            steps: cfg.steps_per_update(),
+            until_episode_end: cfg.rollout.unit == RolloutUnit::Episode,
+            double_buffer: cfg.rollout.double_buffer,
+            rng,
         };
-        Ok((!stopped).then_some(buf))
+        match collector.begin(env, args, idev, timing) {
+            Ok(rollout) => Ok(SeedRollout {
+                rollout,
+                lost_before,
+            }),
+            Err(e) => {
+                let lost = env.workers_lost();
+                Err(self.rollout_failed(req, (lost_before, lost), e))
+            }
+        }
+    }
+
+    /// Takes in the rollout's next step (of one of its environment groups)
+    /// and books it; returns whether the rollout is over.
+    pub(crate) fn advance_rollout(
+        &mut self,
+        req: &TrainRequest,
+        r: &mut SeedRollout,
+        shared: Option<&mut dyn VecEnv>,
+        timing: &mut CollectTiming,
+    ) -> anyhow::Result<bool> {
+        let Session {
+            env: own,
+            collector,
+            journal,
+            idev,
+            ..
+        } = &mut *self;
+        let env = env_of(own, shared)?;
+        let advanced = collector.advance(env, &mut r.rollout, idev, timing, &mut |step, taken| {
+            journal.record_step(step, taken)
+        });
+        match advanced {
+            Ok(over) => Ok(over),
+            Err(e) => {
+                let lost = env.workers_lost();
+                Err(self.rollout_failed(req, (r.lost_before, lost), e))
+            }
+        }
+    }
+
+    /// The rollout's batch; `None` when it stopped early (the target was
+    /// reached, or Ctrl-C).
+    pub(crate) fn end_rollout(
+        &mut self,
+        req: &TrainRequest,
+        r: SeedRollout,
+        shared: Option<&mut dyn VecEnv>,
+        timing: &mut CollectTiming,
+    ) -> anyhow::Result<Option<RolloutBuffer>> {
+        let Session {
+            env: own,
+            collector,
+            idev,
+            ..
+        } = &mut *self;
+        let env = env_of(own, shared)?;
+        let lost = env.workers_lost();
+        let ended = collector.end(r.rollout, idev, timing);
+        match ended {
+            Ok((buf, stopped, _)) => {
+                self.book_lost((r.lost_before, lost));
+                Ok((!stopped).then_some(buf))
+            }
+            Err(e) => Err(self.rollout_failed(req, (r.lost_before, lost), e)),
+        }
+    }
+
+    /// Counts the workers lost between `(before, now)` totals.
+    fn book_lost(&mut self, (before, now): ((u64, u64), (u64, u64))) {
+        let state = &mut self.journal.state;
+        state.worker_crashes += now.0 - before.0;
+        state.worker_timeouts += now.1 - before.1;
+    }
+
+    /// The environments failed for good during a rollout (a worker
+    /// replaced too often): books the lost workers and keeps the updates
+    /// done before giving up.
+    fn rollout_failed(
+        &mut self,
+        req: &TrainRequest,
+        lost: ((u64, u64), (u64, u64)),
+        e: anyhow::Error,
+    ) -> anyhow::Error {
+        self.book_lost(lost);
+        self.stop_keeping_updates(e, req)
     }
 
     /// The path collecting the current batch.

@@ -63,18 +63,20 @@ pub fn env_seeds(seed: u64, n_envs: usize) -> Vec<u64> {
 pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn VecEnv>> {
     Ok(match cfg.rollout.backend {
         EnvBackend::Local => Box::new(LocalVecEnv::new(&cfg.env, &seeds)?),
-        EnvBackend::Pool => {
-            let run_name = format!("tr{}-{}", std::process::id(), now_millis() % 1_000_000);
-            let mut pool_cfg =
-                PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers);
-            pool_cfg.inject_crash = injected_crash()?;
-            pool_cfg.step_timeout = std::time::Duration::from_secs_f64(cfg.rollout.step_timeout_s);
-            Box::new(
-                Pool::start(pool_cfg)
-                    .context("starting the environment workers (use --set rollout.backend=local to run in-process)")?,
-            )
-        }
+        EnvBackend::Pool => Box::new(Pool::start(pool_config(cfg, seeds)?).context(
+            "starting the environment workers (use --set rollout.backend=local to run in-process)",
+        )?),
     })
+}
+
+/// The configured pool's settings for environments seeded by `seeds`
+/// (a seed group's pool starts from them too).
+pub fn pool_config(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<PoolConfig> {
+    let run_name = format!("tr{}-{}", std::process::id(), now_millis() % 1_000_000);
+    let mut pool_cfg = PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers);
+    pool_cfg.inject_crash = injected_crash()?;
+    pool_cfg.step_timeout = std::time::Duration::from_secs_f64(cfg.rollout.step_timeout_s);
+    Ok(pool_cfg)
 }
 
 /// Fault injection for the end-to-end tests (a worker crash at a chosen step

@@ -11,7 +11,7 @@ use std::path::Path;
 use std::sync::Mutex;
 
 use host::compare::runner::{CellExit, CellJob, CellRunner, run_study};
-use host::compare::study::{CellStatus, Study};
+use host::compare::study::{AttemptOutcome, CellStatus, Study};
 use support::*;
 
 /// Finishes every cell it is given (a run whose summary records its
@@ -135,7 +135,7 @@ fn an_attempt_a_stopped_study_left_running_gets_its_real_outcome() {
     let cell = &mut study.cells[0];
     cell.status = CellStatus::Running;
     let attempt = cell.attempts.last_mut().unwrap();
-    attempt.outcome = "running".into();
+    attempt.outcome = AttemptOutcome::Running;
     attempt.wall_s = None;
     attempt.exit = None;
     attempt.started_unix -= 5.0;

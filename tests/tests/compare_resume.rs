@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::Mutex;
 
 use host::compare::runner::{CellExit, CellJob, CellRunner, run_study};
-use host::compare::study::{CellStatus, Study};
+use host::compare::study::{AttemptOutcome, CellStatus, Study};
 use support::*;
 
 /// Finishes the first `succeed_first` cells it is given, then crashes (writes
@@ -159,7 +159,7 @@ fn a_cell_left_running_by_a_killed_study_is_recorded_as_interrupted_and_rerun() 
     let victim = study.cells[0].id.clone();
     study.cells[0].status = CellStatus::Running;
     let killed = study.cells[0].attempts.last_mut().unwrap();
-    killed.outcome = "running".into();
+    killed.outcome = AttemptOutcome::Running;
     // A killed study never records the attempt's end.
     killed.wall_s = None;
     let started = killed.started_unix;

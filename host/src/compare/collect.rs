@@ -13,7 +13,7 @@ use super::cli::print_report_files;
 use super::metrics::finished_summary;
 use super::report::build_report;
 use super::run_cell::{AttemptRecord, read_records};
-use super::study::{Attempt, CellStatus, Study};
+use super::study::{AttemptOutcome, CellStatus, Study};
 
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Exit status: 0 every cell is finished, 1 some are not (listed).")]
@@ -95,7 +95,7 @@ pub fn run_collect(args: CollectArgs) -> anyhow::Result<ExitCode> {
 /// Whether a record's task still trains: its pid and host hold the claim.
 fn is_live(dir: &std::path::Path, record: &AttemptRecord) -> bool {
     claim_holder(dir, &record.cell)
-        .is_some_and(|h| h == format!("pid {} host {}", record.pid, record.host))
+        .is_some_and(|h| h == format!("pid {} host {}", record.pid, record.host()))
 }
 
 /// Adds each record that ended (or whose task died) to its cell's attempts,
@@ -113,29 +113,20 @@ fn fold(
         if cell
             .attempts
             .iter()
-            .any(|a| a.started_unix == record.started_unix)
+            .any(|a| a.started_unix == record.attempt.started_unix)
         {
             continue;
         }
-        let mut outcome = record.outcome.clone();
-        let mut exit = record.exit.clone();
-        if outcome == "running" {
+        let mut attempt = record.attempt.clone();
+        if attempt.outcome == AttemptOutcome::Running {
             if live(record) {
                 continue;
             }
-            outcome = "killed".into();
-            exit = Some("the task died without recording an exit (SIGKILL, OOM, node lost)".into());
+            attempt.outcome = AttemptOutcome::Killed;
+            attempt.exit =
+                Some("the task died without recording an exit (SIGKILL, OOM, node lost)".into());
         }
-        cell.attempts.push(Attempt {
-            started_unix: record.started_unix,
-            wall_s: record.wall_s,
-            outcome,
-            exit,
-            stderr_tail: String::new(),
-            command: record.command.clone(),
-            host: Some(record.host.clone()),
-            cpu_model: Some(record.cpu_model.clone()),
-        });
+        cell.attempts.push(attempt);
         cell.attempts
             .sort_by(|a, b| a.started_unix.total_cmp(&b.started_unix));
         added += 1;
@@ -156,12 +147,12 @@ fn settle(study: &mut Study, dir: &std::path::Path, packed: &BTreeSet<String>) -
             cell.status = CellStatus::Running;
             tally.running.push(id);
         } else {
-            match cell.attempts.last().map(|a| a.outcome.as_str()) {
+            match cell.attempts.last().map(|a| a.outcome) {
                 None => {
                     cell.status = CellStatus::Pending;
                     tally.missing.push(id);
                 }
-                Some("interrupted") => {
+                Some(AttemptOutcome::Interrupted) => {
                     cell.status = CellStatus::Pending;
                     tally.interrupted.push(id);
                 }
@@ -184,15 +175,18 @@ fn note_session(study: &mut Study, records: &[AttemptRecord]) {
     };
     let mine: Vec<&AttemptRecord> = records
         .iter()
-        .filter(|r| r.started_unix >= session.started_unix)
+        .filter(|r| r.attempt.started_unix >= session.started_unix)
         .collect();
     if mine.is_empty() {
         return;
     }
-    let start = mine.iter().map(|r| r.started_unix).fold(f64::MAX, f64::min);
+    let start = mine
+        .iter()
+        .map(|r| r.attempt.started_unix)
+        .fold(f64::MAX, f64::min);
     let end = mine
         .iter()
-        .map(|r| r.ended_unix.unwrap_or(r.started_unix))
+        .map(|r| r.ended_unix.unwrap_or(r.attempt.started_unix))
         .fold(f64::MIN, f64::max);
     session.wall_s = Some((end - start).max(0.0));
     session.jobs = max_overlap(&mine);
@@ -201,8 +195,8 @@ fn note_session(study: &mut Study, records: &[AttemptRecord]) {
 fn max_overlap(records: &[&AttemptRecord]) -> usize {
     let mut events: Vec<(f64, i32)> = Vec::new();
     for r in records {
-        events.push((r.started_unix, 1));
-        events.push((r.ended_unix.unwrap_or(r.started_unix), -1));
+        events.push((r.attempt.started_unix, 1));
+        events.push((r.ended_unix.unwrap_or(r.attempt.started_unix), -1));
     }
     // Ends before starts at the same instant.
     events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -229,23 +223,26 @@ fn cpu_models(study: &Study) -> BTreeSet<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::compare::study::{Grid, PluginRecord};
+    use crate::compare::study::{Attempt, Grid, PluginRecord};
 
-    fn record(cell: &str, start: f64, end: Option<f64>, outcome: &str) -> AttemptRecord {
+    fn record(cell: &str, start: f64, end: Option<f64>, outcome: AttemptOutcome) -> AttemptRecord {
         AttemptRecord {
             cell: cell.into(),
             index: 0,
-            host: "node".into(),
-            cpu_model: "cpu".into(),
             pid: 7,
-            started_unix: start,
             ended_unix: end,
-            wall_s: end.map(|e| e - start),
-            outcome: outcome.into(),
-            exit: None,
             resumed_from: None,
             scheduler_task: None,
-            command: vec![],
+            attempt: Attempt {
+                started_unix: start,
+                wall_s: end.map(|e| e - start),
+                outcome,
+                exit: None,
+                stderr_tail: String::new(),
+                command: vec![],
+                host: Some("node".into()),
+                cpu_model: Some("cpu".into()),
+            },
         }
     }
 
@@ -281,10 +278,10 @@ mod tests {
     fn records_fold_once_and_a_dead_running_task_counts_as_killed() {
         let mut s = study();
         let records = vec![
-            record("ppo-n15-s0", 1.0, None, "running"),
-            record("ppo-n15-s0", 2.0, Some(3.0), "finished"),
-            record("ppo-n15-s1", 1.5, None, "running"),
-            record("not-in-grid", 1.0, Some(2.0), "finished"),
+            record("ppo-n15-s0", 1.0, None, AttemptOutcome::Running),
+            record("ppo-n15-s0", 2.0, Some(3.0), AttemptOutcome::Finished),
+            record("ppo-n15-s1", 1.5, None, AttemptOutcome::Running),
+            record("not-in-grid", 1.0, Some(2.0), AttemptOutcome::Finished),
         ];
         // The s1 task still holds its claim; the s0 one died.
         let live = |r: &AttemptRecord| r.cell == "ppo-n15-s1";
@@ -311,9 +308,9 @@ mod tests {
 
     #[test]
     fn overlap_counts_attempts_running_at_once() {
-        let a = record("x", 0.0, Some(10.0), "finished");
-        let b = record("x", 5.0, Some(12.0), "finished");
-        let c = record("x", 10.0, Some(11.0), "finished");
+        let a = record("x", 0.0, Some(10.0), AttemptOutcome::Finished);
+        let b = record("x", 5.0, Some(12.0), AttemptOutcome::Finished);
+        let c = record("x", 10.0, Some(11.0), AttemptOutcome::Finished);
         assert_eq!(max_overlap(&[&a, &b, &c]), 2);
         assert_eq!(max_overlap(&[&a]), 1);
     }

@@ -28,7 +28,7 @@ use super::plan::{PLAN_FILE, read_plan, write_atomically};
 use super::plugin_info::is_recorded_objective;
 use super::provenance::file_sha256;
 use super::runner::{CellJob, trainer_args};
-use super::study::{Cell, LOGS_DIR, Study, unix_now};
+use super::study::{Attempt, AttemptOutcome, Cell, LOGS_DIR, Study, unix_now};
 use crate::lock::host_name;
 use crate::objective::Objective;
 use crate::train::cli::TrainArgs;
@@ -54,32 +54,32 @@ pub struct RunCellArgs {
     pub index: usize,
 }
 
-/// One attempt at a cell by `run-cell`, in its own file.
+/// One attempt at a cell by `run-cell`, in its own file: the attempt as
+/// study.json will hold it (`collect` folds it in) and the task's own facts.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AttemptRecord {
     pub cell: String,
     pub index: usize,
-    pub host: String,
-    pub cpu_model: String,
     pub pid: u32,
-    pub started_unix: f64,
     #[serde(default)]
     pub ended_unix: Option<f64>,
-    #[serde(default)]
-    pub wall_s: Option<f64>,
-    /// `running` (or the task died without a word), `finished`,
-    /// `interrupted` (checkpoint saved, to be resumed), `crashed`.
-    pub outcome: String,
-    #[serde(default)]
-    pub exit: Option<String>,
     /// The checkpoint this attempt resumed, if any.
     #[serde(default)]
     pub resumed_from: Option<String>,
     /// The scheduler's id of this task (Slurm `JOBID_TASKID`), if any.
     #[serde(default)]
     pub scheduler_task: Option<String>,
-    /// The trainer arguments this attempt ran.
-    pub command: Vec<String>,
+    /// Its start, time, outcome, exit and trainer arguments, and the
+    /// machine (`host`, `cpu_model`: always set by `run-cell`).
+    #[serde(flatten)]
+    pub attempt: Attempt,
+}
+
+impl AttemptRecord {
+    /// The machine the task ran on.
+    pub fn host(&self) -> &str {
+        self.attempt.host.as_deref().unwrap_or_default()
+    }
 }
 
 pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
@@ -114,20 +114,23 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
     let mut record = AttemptRecord {
         cell: cell.id.clone(),
         index: args.index,
-        host: host_name(),
-        cpu_model: cpu_model(),
         pid: std::process::id(),
-        started_unix: unix_now(),
         ended_unix: None,
-        wall_s: None,
-        outcome: "running".into(),
-        exit: None,
         resumed_from: resumed_from.as_ref().map(|p| p.display().to_string()),
         scheduler_task: scheduler_task(),
-        command: argv
-            .iter()
-            .map(|a| a.to_string_lossy().into_owned())
-            .collect(),
+        attempt: Attempt {
+            started_unix: unix_now(),
+            wall_s: None,
+            outcome: AttemptOutcome::Running,
+            exit: None,
+            stderr_tail: String::new(),
+            command: argv
+                .iter()
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect(),
+            host: Some(host_name()),
+            cpu_model: Some(cpu_model()),
+        },
     };
     let record_path = record_path(dir, &record);
     write_record(&record_path, &record)?;
@@ -135,7 +138,7 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
         "{} (row {}) on {}: {}",
         cell.id,
         args.index,
-        record.host,
+        record.host(),
         match &record.resumed_from {
             Some(c) => format!("resuming {c}"),
             None => "starting".into(),
@@ -144,11 +147,11 @@ pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
 
     let started = Instant::now();
     let result = train_in_process(argv);
-    record.wall_s = Some(started.elapsed().as_secs_f64());
+    record.attempt.wall_s = Some(started.elapsed().as_secs_f64());
     record.ended_unix = Some(unix_now());
     let (outcome, exit, code) = outcome_of(&result, finished_summary(&run_dir).is_some());
-    record.outcome = outcome.into();
-    record.exit = Some(exit);
+    record.attempt.outcome = outcome;
+    record.attempt.exit = Some(exit);
     write_record(&record_path, &record)?;
     eprintln!(
         "{} {outcome} after {:.0} s",
@@ -186,20 +189,28 @@ fn cell_argv(
 fn outcome_of(
     result: &anyhow::Result<ExitCode>,
     finished: bool,
-) -> (&'static str, String, ExitCode) {
+) -> (AttemptOutcome, String, ExitCode) {
     match result {
-        _ if finished => ("finished", "exit code 0".to_string(), ExitCode::SUCCESS),
+        _ if finished => (
+            AttemptOutcome::Finished,
+            "exit code 0".to_string(),
+            ExitCode::SUCCESS,
+        ),
         Ok(c) if *c == ExitCode::from(TRAINER_INTERRUPTED) => (
-            "interrupted",
+            AttemptOutcome::Interrupted,
             format!("stopped by a signal, checkpoint saved: exit code {REQUEUE_EXIT}"),
             ExitCode::from(REQUEUE_EXIT),
         ),
         Ok(_) => (
-            "crashed",
+            AttemptOutcome::Crashed,
             "the trainer ended without finishing".to_string(),
             ExitCode::FAILURE,
         ),
-        Err(e) => ("crashed", format!("error: {e:#}"), ExitCode::FAILURE),
+        Err(e) => (
+            AttemptOutcome::Crashed,
+            format!("error: {e:#}"),
+            ExitCode::FAILURE,
+        ),
     }
 }
 
@@ -290,9 +301,9 @@ fn short(sha: &str) -> &str {
 fn record_path(dir: &Path, record: &AttemptRecord) -> PathBuf {
     dir.join(ATTEMPTS_DIR).join(&record.cell).join(format!(
         "{}-{}-{}.json",
-        super::study::file_safe(&record.host),
+        super::study::file_safe(record.host()),
         record.pid,
-        (record.started_unix * 1000.0) as u64
+        (record.attempt.started_unix * 1000.0) as u64
     ))
 }
 
@@ -328,7 +339,7 @@ pub fn read_records(dir: &Path) -> anyhow::Result<Vec<AttemptRecord>> {
             records.push(record);
         }
     }
-    records.sort_by(|a, b| a.started_unix.total_cmp(&b.started_unix));
+    records.sort_by(|a, b| a.attempt.started_unix.total_cmp(&b.attempt.started_unix));
     Ok(records)
 }
 

@@ -24,7 +24,7 @@ use super::groups::{Job, plan_jobs, run_dir_template};
 use super::metrics::{RunState, finished_summary, run_state};
 use super::pack::packed_ids;
 use super::study::{
-    Attempt, CELLS_DIR, Cell, CellStatus, Grid, LOGS_DIR, Session, Study, unix_now,
+    Attempt, AttemptOutcome, CELLS_DIR, Cell, CellStatus, Grid, LOGS_DIR, Session, Study, unix_now,
 };
 
 /// Everything a runner needs to train one cell.
@@ -419,62 +419,7 @@ pub fn run_study_with(
     let mut study = open_study(dir, grid, invocation, log_progress)?;
 
     refuse_live_writers(dir, &study)?;
-    let mut outcome = RunOutcome::default();
-    let mut pending = Vec::new();
-    let packed = packed_ids(dir)?;
-    for (index, cell) in study.cells.iter_mut().enumerate() {
-        let run_dir = dir.join(cell.rel_dir());
-        match run_state(&run_dir) {
-            RunState::Finished(summary) => {
-                if cell.status == CellStatus::Running
-                    && let Some(last) = cell.attempts.last_mut()
-                    && last.outcome == "running"
-                {
-                    // A trainer the stopped study left running finished
-                    // the cell: its attempt did finish, its end unseen.
-                    last.outcome = "finished".to_string();
-                    last.exit = Some("finished after its study process stopped".to_string());
-                    last.wall_s = last
-                        .wall_s
-                        .or_else(|| seconds_to_last_write(&run_dir, last.started_unix))
-                        .or(summary.wall_time_s);
-                }
-                cell.status = CellStatus::Finished;
-                outcome.skipped += 1;
-                continue;
-            }
-            // Committed in the study's pack (a study resumed from the
-            // repository): finished, though no run directory holds it.
-            _ if packed.contains(&cell.id) => {
-                cell.status = CellStatus::Finished;
-                outcome.skipped += 1;
-                continue;
-            }
-            RunState::Damaged(why) => {
-                // Its metrics are not what its summary says: no part of the
-                // run can be trusted, so it trains again from the start.
-                if log_progress {
-                    eprintln!("{}: {why}; training it again from the start", cell.id);
-                }
-                clear_run(&run_dir)?;
-            }
-            RunState::Unfinished => {}
-        }
-        if cell.status == CellStatus::Running {
-            // The study process stopped while this cell trained.
-            if let Some(last) = cell.attempts.last_mut() {
-                last.outcome = "interrupted".to_string();
-                last.stderr_tail =
-                    log_tail(&dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id)), 20);
-                // Nobody saw it end: its time is until its last metrics write.
-                last.wall_s = last
-                    .wall_s
-                    .or_else(|| seconds_to_last_write(&run_dir, last.started_unix));
-            }
-        }
-        cell.status = CellStatus::Pending;
-        pending.push(index);
-    }
+    let (outcome, mut pending) = settle_cells(dir, &mut study, log_progress)?;
     // Seeds outermost, so a study stopped early has every objective on the same seeds.
     pending.sort_by_key(|&i| {
         let c = &study.cells[i];
@@ -526,6 +471,74 @@ pub fn run_study_with(
         return Err(e);
     }
     Ok(shared.outcome)
+}
+
+/// Sets each cell's status from its run directory before a session trains:
+/// finished (in its folder or the study's pack) cells are skipped, a damaged
+/// run is cleared, an attempt the stopped study left running gets the
+/// outcome it really had. Returns the skipped count and the cells to train.
+fn settle_cells(
+    dir: &Path,
+    study: &mut Study,
+    log_progress: bool,
+) -> anyhow::Result<(RunOutcome, Vec<usize>)> {
+    let mut outcome = RunOutcome::default();
+    let mut pending = Vec::new();
+    let packed = packed_ids(dir)?;
+    for (index, cell) in study.cells.iter_mut().enumerate() {
+        let run_dir = dir.join(cell.rel_dir());
+        match run_state(&run_dir) {
+            RunState::Finished(summary) => {
+                if cell.status == CellStatus::Running
+                    && let Some(last) = cell.attempts.last_mut()
+                    && last.outcome == AttemptOutcome::Running
+                {
+                    // A trainer the stopped study left running finished
+                    // the cell: its attempt did finish, its end unseen.
+                    last.outcome = AttemptOutcome::Finished;
+                    last.exit = Some("finished after its study process stopped".to_string());
+                    last.wall_s = last
+                        .wall_s
+                        .or_else(|| seconds_to_last_write(&run_dir, last.started_unix))
+                        .or(summary.wall_time_s);
+                }
+                cell.status = CellStatus::Finished;
+                outcome.skipped += 1;
+                continue;
+            }
+            // Committed in the study's pack (a study resumed from the
+            // repository): finished, though no run directory holds it.
+            _ if packed.contains(&cell.id) => {
+                cell.status = CellStatus::Finished;
+                outcome.skipped += 1;
+                continue;
+            }
+            RunState::Damaged(why) => {
+                // Its metrics are not what its summary says: no part of the
+                // run can be trusted, so it trains again from the start.
+                if log_progress {
+                    eprintln!("{}: {why}; training it again from the start", cell.id);
+                }
+                clear_run(&run_dir)?;
+            }
+            RunState::Unfinished => {}
+        }
+        if cell.status == CellStatus::Running {
+            // The study process stopped while this cell trained.
+            if let Some(last) = cell.attempts.last_mut() {
+                last.outcome = AttemptOutcome::Interrupted;
+                last.stderr_tail =
+                    log_tail(&dir.join(LOGS_DIR).join(format!("{}.stderr", cell.id)), 20);
+                // Nobody saw it end: its time is until its last metrics write.
+                last.wall_s = last
+                    .wall_s
+                    .or_else(|| seconds_to_last_write(&run_dir, last.started_unix));
+            }
+        }
+        cell.status = CellStatus::Pending;
+        pending.push(index);
+    }
+    Ok((outcome, pending))
 }
 
 /// Refuses to start while any live process holds the lock of one of the
@@ -725,7 +738,7 @@ fn claim(
         c.attempts.push(Attempt {
             started_unix: unix_now(),
             wall_s: None,
-            outcome: "running".to_string(),
+            outcome: AttemptOutcome::Running,
             exit: None,
             stderr_tail: String::new(),
             command: command.clone(),
@@ -767,7 +780,11 @@ fn record_end(
         if let Some(a) = c.attempts.last_mut() {
             a.wall_s = Some(wall_s);
             a.exit = Some(exit_text.to_string());
-            a.outcome = if finished { "finished" } else { "crashed" }.to_string();
+            a.outcome = if finished {
+                AttemptOutcome::Finished
+            } else {
+                AttemptOutcome::Crashed
+            };
             if !finished {
                 a.stderr_tail = log_tail(stderr_log, 20);
             }

@@ -64,6 +64,7 @@ pub fn total_wall(accounts: &[SessionAccount]) -> (f64, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::compare::study::AttemptOutcome;
 
     fn session(started_unix: f64, wall_s: Option<f64>) -> Session {
         Session {
@@ -76,11 +77,11 @@ mod tests {
         }
     }
 
-    fn attempt(started_unix: f64, wall_s: Option<f64>, outcome: &str) -> Attempt {
+    fn attempt(started_unix: f64, wall_s: Option<f64>, outcome: AttemptOutcome) -> Attempt {
         Attempt {
             started_unix,
             wall_s,
-            outcome: outcome.into(),
+            outcome,
             exit: None,
             stderr_tail: String::new(),
             command: vec![],
@@ -100,13 +101,13 @@ mod tests {
             // Session 1: two cells ended (the later at 1400 + 900 = 2300,
             // 1300 s after the start), one was still training when it was
             // stopped.
-            attempt(1100.0, Some(800.0), "finished"),
-            attempt(1400.0, Some(900.0), "crashed"),
-            attempt(2400.0, None, "interrupted"),
+            attempt(1100.0, Some(800.0), AttemptOutcome::Finished),
+            attempt(1400.0, Some(900.0), AttemptOutcome::Crashed),
+            attempt(2400.0, None, AttemptOutcome::Interrupted),
             // Session 2 ended normally: its recorded wall time is kept.
-            attempt(5000.0, Some(300.0), "finished"),
+            attempt(5000.0, Some(300.0), AttemptOutcome::Finished),
             // Session 3: stopped before any cell ended.
-            attempt(6000.0, None, "running"),
+            attempt(6000.0, None, AttemptOutcome::Running),
         ];
         let refs: Vec<&Attempt> = attempts.iter().collect();
         let accounts = accounts_of(&sessions, &refs);

@@ -331,6 +331,52 @@ pub enum CellStatus {
     Crashed,
 }
 
+/// How an attempt at a cell ended, stored as its lowercase word in
+/// study.json and in `run-cell`'s attempt records.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AttemptOutcome {
+    /// Still training, as far as its writer knows (`host compare` while
+    /// the trainer runs; a `run-cell` task until it records its end).
+    Running,
+    Finished,
+    /// Stopped before the end: by a signal with a checkpoint saved
+    /// (`run-cell`), or the study process itself stopped while the cell
+    /// ran (found on resume). The next attempt resumes it.
+    Interrupted,
+    /// The trainer ended without finishing the cell.
+    Crashed,
+    /// A `run-cell` task died without recording an exit (SIGKILL, OOM, a
+    /// lost node): `collect`'s word for a `running` record nobody holds.
+    Killed,
+}
+
+impl AttemptOutcome {
+    /// The word study.json stores.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AttemptOutcome::Running => "running",
+            AttemptOutcome::Finished => "finished",
+            AttemptOutcome::Interrupted => "interrupted",
+            AttemptOutcome::Crashed => "crashed",
+            AttemptOutcome::Killed => "killed",
+        }
+    }
+}
+
+impl std::fmt::Display for AttemptOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// An outcome equals the word study.json stores for it.
+impl PartialEq<&str> for AttemptOutcome {
+    fn eq(&self, word: &&str) -> bool {
+        self.as_str() == *word
+    }
+}
+
 /// One try at training a cell.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Attempt {
@@ -340,9 +386,7 @@ pub struct Attempt {
     /// gone before it ended).
     #[serde(default)]
     pub wall_s: Option<f64>,
-    /// `finished`, `crashed`, or `interrupted` (the study process itself
-    /// stopped while the cell ran; found on resume).
-    pub outcome: String,
+    pub outcome: AttemptOutcome,
     #[serde(default)]
     pub exit: Option<String>,
     /// Last lines of the trainer's stderr (the full log is in `logs/`).

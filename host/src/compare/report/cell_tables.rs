@@ -5,7 +5,7 @@ use super::view::{View, ViewCell};
 use crate::compare::analysis::PistonStats;
 use crate::compare::doc::Block;
 use crate::compare::report_format::DIGITS;
-use crate::compare::study::format_utc;
+use crate::compare::study::{AttemptOutcome, format_utc};
 
 /// `## Per-seed results`: one row per finished cell.
 pub(super) fn per_seed_results(stats: &[PistonStats]) -> Vec<Block> {
@@ -98,7 +98,12 @@ pub(super) fn cells_section(view: &View) -> Vec<Block> {
         .cells
         .iter()
         .flat_map(|c| c.cell.attempts.iter().map(move |a| (c.cell, a)))
-        .filter(|(_, a)| a.outcome == "crashed" || a.outcome == "interrupted")
+        .filter(|(_, a)| {
+            matches!(
+                a.outcome,
+                AttemptOutcome::Crashed | AttemptOutcome::Interrupted
+            )
+        })
         .map(|(c, a)| {
             let tail = a.stderr_tail.lines().last().unwrap_or("(no stderr)");
             format!(

@@ -273,26 +273,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         args.threads
     };
     if !args.json {
-        println!(
-            "host bench backend: {} threads, {} timed repeats (+1 warm-up) per workload and backend, medians in ms",
-            threads, args.repeats
-        );
-        if !Backend::Ndarray.is_compiled() {
-            println!(
-                "(ndarray is not compiled in: build with `cargo build --release -p host --features ndarray` to compare it)"
-            );
-        }
-        let head: String = backends
-            .iter()
-            .map(|b| format!(" {} |", b.name()))
-            .collect();
-        let others = backends.iter().filter(|&&b| b != Backend::Flex);
-        let ratios: String = others
-            .clone()
-            .map(|b| format!(" {} / flex |", b.name()))
-            .collect();
-        println!("\n| workload |{head}{ratios}");
-        println!("|---|{}", "---|".repeat(backends.len() + others.count()));
+        print_table_head(&backends, threads, args.repeats);
     }
     // Every workload's subjects first, then the repeats with the workloads
     // interleaved too (A1 B1 C1 ..., A2 B2 C2 ...): two workloads that are
@@ -337,22 +318,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let mut report = Vec::new();
     for Bench { w, times, .. } in &benches {
         let medians: Vec<f64> = times.iter().map(|t| median(t)).collect();
-        let flex = backends
-            .iter()
-            .position(|&b| b == Backend::Flex)
-            .map(|k| medians[k]);
         if !args.json {
-            let cells: String = medians
-                .iter()
-                .map(|m| format!(" {:.3} |", m * 1e3))
-                .collect();
-            let ratio_cells: String = backends
-                .iter()
-                .zip(&medians)
-                .filter(|(b, _)| **b != Backend::Flex)
-                .map(|(_, m)| flex.map_or(" - |".into(), |f| format!(" {:.2}x |", m / f)))
-                .collect();
-            println!("| {} |{cells}{ratio_cells}", w.label);
+            print_row(&w.label, &backends, &medians);
         }
         report.push(serde_json::json!({
             "workload": w.label,
@@ -369,4 +336,48 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The table's title line and header: a column per backend, then each
+/// backend's time over flex's.
+fn print_table_head(backends: &[Backend], threads: usize, repeats: usize) {
+    println!(
+        "host bench backend: {} threads, {} timed repeats (+1 warm-up) per workload and backend, medians in ms",
+        threads, repeats
+    );
+    if !Backend::Ndarray.is_compiled() {
+        println!(
+            "(ndarray is not compiled in: build with `cargo build --release -p host --features ndarray` to compare it)"
+        );
+    }
+    let head: String = backends
+        .iter()
+        .map(|b| format!(" {} |", b.name()))
+        .collect();
+    let others = backends.iter().filter(|&&b| b != Backend::Flex);
+    let ratios: String = others
+        .clone()
+        .map(|b| format!(" {} / flex |", b.name()))
+        .collect();
+    println!("\n| workload |{head}{ratios}");
+    println!("|---|{}", "---|".repeat(backends.len() + others.count()));
+}
+
+/// One workload's row: each backend's median in ms, then its ratio to flex.
+fn print_row(label: &str, backends: &[Backend], medians: &[f64]) {
+    let flex = backends
+        .iter()
+        .position(|&b| b == Backend::Flex)
+        .map(|k| medians[k]);
+    let cells: String = medians
+        .iter()
+        .map(|m| format!(" {:.3} |", m * 1e3))
+        .collect();
+    let ratio_cells: String = backends
+        .iter()
+        .zip(medians)
+        .filter(|(b, _)| **b != Backend::Flex)
+        .map(|(_, m)| flex.map_or(" - |".into(), |f| format!(" {:.2}x |", m / f)))
+        .collect();
+    println!("| {} |{cells}{ratio_cells}", label);
 }

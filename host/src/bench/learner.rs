@@ -285,6 +285,20 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(ExitCode::SUCCESS);
     }
+    print_table(&args, &path, mb, flop_per_step, limit, &rows);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The text report: the setup, the machine's gemm rate, then one line per
+/// learner and group size with its speed-up over burn at that size.
+fn print_table(
+    args: &BenchArgs,
+    path: &std::path::Path,
+    mb: usize,
+    flop_per_step: f64,
+    limit: f64,
+    rows: &[(String, usize, f64)],
+) {
     println!(
         "learner step of {} (minibatch {mb}, {} minibatches per update, objective {}), one thread, median of {} rounds",
         args.preset.name(),
@@ -300,7 +314,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         "{:<8} {:>3} {:>16} {:>9} {:>14}",
         "learner", "S", "us/seed/step", "GFLOP/s", "vs burn (S)"
     );
-    for (l, s, t) in &rows {
+    for (l, s, t) in rows {
         let burn = rows
             .iter()
             .find(|(l2, s2, _)| l2 == "burn" && s2 == s)
@@ -312,5 +326,4 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             flop_per_step / t / 1e9
         );
     }
-    Ok(ExitCode::SUCCESS)
 }

@@ -281,17 +281,28 @@ fn measure_mode(
     drop((pool1_env, pool2_env));
     eprintln!("[{name}] Unix socket ...");
     let uds = measure_uds(args, config, exe, &seeds, false)?;
-    let ratio = |t: &Timings| t.median_ratio_to(&local, args.n_envs);
     let payload_mb = layout.total_len() as f64 / 1e6;
-    let iox_over = quantile(&pool1.overhead, 0.5);
-    let uds_over = quantile(&uds.overhead, 0.5);
+    let transport = transport_row(name, payload_mb, &pure_iox, &pure_uds, &woken);
+    let step = step_row(name, args.n_envs, &local, &pool1, pool2.as_ref(), &uds);
+    Ok((transport, step))
+}
+
+/// The transport-only table's row: round trips through iceoryx2 and a Unix
+/// socket with no environment work, then the wake-up overheads.
+fn transport_row(
+    name: &str,
+    payload_mb: f64,
+    pure_iox: &Timings,
+    pure_uds: &Timings,
+    woken: &[Timings],
+) -> String {
     let pure_iox_p50 = quantile(&pure_iox.round_trip, 0.5);
     let pure_uds_p50 = quantile(&pure_uds.round_trip, 0.5);
     let woken_cells: String = woken
         .iter()
         .map(|t| format!(" {} |", us(quantile(&t.overhead, 0.5))))
         .collect();
-    let transport = format!(
+    format!(
         "| {name} | {payload_mb:.2} MB | {} / {} | {} / {} | {:.0}x | {} |{woken_cells}",
         us(pure_iox_p50),
         us(quantile(&pure_iox.round_trip, 0.99)),
@@ -299,8 +310,23 @@ fn measure_mode(
         us(quantile(&pure_uds.round_trip, 0.99)),
         pure_uds_p50.as_secs_f64() / pure_iox_p50.as_secs_f64().max(1e-9),
         us(quantile(&pure_iox.overhead, 0.5)),
-    );
-    let step = format!(
+    )
+}
+
+/// The full-step table's row: the pool's and the socket's step times and
+/// overheads, and the env steps per second in process and in the pools.
+fn step_row(
+    name: &str,
+    n_envs: usize,
+    local: &Timings,
+    pool1: &Timings,
+    pool2: Option<&Timings>,
+    uds: &Timings,
+) -> String {
+    let ratio = |t: &Timings| t.median_ratio_to(local, n_envs);
+    let iox_over = quantile(&pool1.overhead, 0.5);
+    let uds_over = quantile(&uds.overhead, 0.5);
+    format!(
         "| {name} | {} / {} | {} / {} | {} / {} | {} | {:.0}x | {:.0} | {:.0} ({:.0}%) | {} |",
         ms(quantile(&pool1.round_trip, 0.5)),
         ms(quantile(&pool1.round_trip, 0.99)),
@@ -310,16 +336,15 @@ fn measure_mode(
         us(quantile(&pool1.overhead, 0.99)),
         us(uds_over),
         uds_over.as_secs_f64() / iox_over.as_secs_f64().max(1e-9),
-        local.env_steps_per_s(args.n_envs),
-        pool1.env_steps_per_s(args.n_envs),
-        100.0 * ratio(&pool1),
+        local.env_steps_per_s(n_envs),
+        pool1.env_steps_per_s(n_envs),
+        100.0 * ratio(pool1),
         pool2.map_or("-".to_string(), |t| format!(
             "{:.0} ({:.0}%)",
-            t.env_steps_per_s(args.n_envs),
-            100.0 * ratio(&t)
+            t.env_steps_per_s(n_envs),
+            100.0 * ratio(t)
         )),
-    );
-    Ok((transport, step))
+    )
 }
 
 /// Resets `env` and steps it `--warmup` steps, unmeasured.

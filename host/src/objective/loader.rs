@@ -113,6 +113,39 @@ impl std::fmt::Debug for Objective {
     }
 }
 
+/// dlopens the plugin (eagerly bound, kept loaded for the process's life),
+/// with dlerror()'s reason as the error.
+fn open_library(shown: &Path, load_path: &Path) -> Result<&'static libloading::Library, LoadError> {
+    // SAFETY: loading runs the library's initialisers, arbitrary foreign
+    // code; that is what loading a plugin means. The user chose the file.
+    // Eager binding (RTLD_NOW): an unresolved symbol is this error, not
+    // a `symbol lookup error` that kills the process at its first call.
+    let library = unsafe {
+        libloading::os::unix::Library::open(
+            Some(load_path),
+            libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_LOCAL,
+        )
+    }
+    .map(libloading::Library::from)
+    .map_err(|e| {
+        // libloading puts dlerror()'s text (which names the missing
+        // symbol) in the error's source.
+        let mut reason = e.to_string();
+        let mut cause = std::error::Error::source(&e);
+        while let Some(c) = cause {
+            reason = format!("{reason}: {c}");
+            cause = c.source();
+        }
+        let path = shown.to_path_buf();
+        if reason.contains("undefined symbol") {
+            LoadError::UnresolvedSymbol { path, reason }
+        } else {
+            LoadError::NotALibrary { path, reason }
+        }
+    })?;
+    Ok(Box::leak(Box::new(library)))
+}
+
 impl Objective {
     /// Finds the plugin `given` names (a name on the plugin search path or
     /// a path, see [`super::search`]) and loads it from its absolute path.
@@ -137,34 +170,7 @@ impl Objective {
         // instead of the current folder: always give it a path.
         let load_path = std::fs::canonicalize(path).unwrap_or_else(|_| Path::new(".").join(path));
 
-        // SAFETY: loading runs the library's initialisers, arbitrary foreign
-        // code; that is what loading a plugin means. The user chose the file.
-        // Eager binding (RTLD_NOW): an unresolved symbol is this error, not
-        // a `symbol lookup error` that kills the process at its first call.
-        let library = unsafe {
-            libloading::os::unix::Library::open(
-                Some(&load_path),
-                libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_LOCAL,
-            )
-        }
-        .map(libloading::Library::from)
-        .map_err(|e| {
-            // libloading puts dlerror()'s text (which names the missing
-            // symbol) in the error's source.
-            let mut reason = e.to_string();
-            let mut cause = std::error::Error::source(&e);
-            while let Some(c) = cause {
-                reason = format!("{reason}: {c}");
-                cause = c.source();
-            }
-            let path = shown.clone();
-            if reason.contains("undefined symbol") {
-                LoadError::UnresolvedSymbol { path, reason }
-            } else {
-                LoadError::NotALibrary { path, reason }
-            }
-        })?;
-        let library: &'static libloading::Library = Box::leak(Box::new(library));
+        let library = open_library(&shown, &load_path)?;
         // SAFETY: the ABI fixes the entry symbol's type as EntryFn.
         let entry: EntryFn = unsafe { library.get::<EntryFn>(ffi::ENTRY_SYMBOL) }
             .map(|symbol| *symbol)

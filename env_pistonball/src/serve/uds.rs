@@ -12,7 +12,7 @@ use abi::wire::{self, ReplyHeader, ReplyKind, RequestHeader, RequestKind};
 use anyhow::{Context, bail};
 use tracing::info;
 
-use super::{Stepper, identity};
+use super::stepper::{Stepper, identity};
 use crate::config::Config;
 
 /// Accepts one connection on `path` and serves it until it closes or asks to

@@ -17,11 +17,38 @@ from collections import defaultdict
 csv.field_size_limit(1 << 30)
 updates = defaultdict(list)  # cell -> [(episodes, entropy)]
 episodes = {}
+
+
+def read_v2(records):
+    """A format 2 file (host/src/compare/pack.rs): per cell a `cell,ID,E,U`
+    record, then one record per column, `episodes` as steps from the
+    previous update's count."""
+    cell, columns = None, {}
+    for rec in records:
+        if rec[0] == "cell":
+            cell = rec[1]
+            episodes[cell] = int(rec[2])
+        elif rec[0] == "entropy":
+            done, rows = 0, []
+            for step, h in zip(columns["episodes"], rec[1:]):
+                done += int(step)
+                if h:
+                    rows.append((done, float(h)))
+            updates[cell] = rows
+        columns[rec[0]] = rec[1:]
+
+
 for name in sorted(os.listdir(sys.argv[1])):
     if not name.endswith(".csv.gz"):
         continue
     with gzip.open(os.path.join(sys.argv[1], name), "rt", newline="") as f:
-        for rec in csv.DictReader(f):
+        records = csv.reader(f)
+        first = next(records)
+        if first[0] == "format":
+            read_v2(records)
+            continue
+        # Format 1: one long table, a header row, then a row per record.
+        for rec in csv.DictReader(f, fieldnames=first):
             if rec["row"] == "update" and rec["entropy"]:
                 updates[rec["cell"]].append((int(rec["episodes"]), float(rec["entropy"])))
             elif rec["row"] == "cell":

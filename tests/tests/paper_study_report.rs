@@ -5,12 +5,24 @@
 //! RNG seed), so no figure in docs/study-paper.md or the README can drift
 //! from the data.
 //!
+//! Each committed cell file is also held to its size: under 2 MB, and at
+//! most 3 KB plus 6.5 bytes per episode and update row (format 2 packs the
+//! paper study's cells in 5.3 to 5.6 bytes a row plus their texts, format 1
+//! took about 20), so a change that packs more digits fails here first.
+//!
 //! Needs the release build of the workspace.
 
 #[path = "train_support.rs"]
 mod support;
 
 use std::fs;
+
+use host::compare::pack::read_pack;
+
+/// The most bytes a packed cell of `rows` episode and update rows may take.
+fn size_bound(rows: usize) -> u64 {
+    3_000 + (rows as u64 * 13).div_ceil(2)
+}
 
 /// Restores `docs/results/<name>` into a scratch folder of the same name
 /// (the report's title is the folder's), reports it, and compares.
@@ -28,6 +40,17 @@ fn rebuilds_its_committed_report(name: &str) {
         let size = fs::metadata(&from).expect("stat").len();
         // One file per cell keeps each small enough to commit.
         assert!(size < 2_000_000, "{} is {size} bytes", from.display());
+        let cells = read_pack(&from).unwrap_or_else(|e| panic!("{e:#}"));
+        let rows: usize = cells
+            .iter()
+            .map(|c| c.rows.episodes.len() + c.rows.updates.len())
+            .sum();
+        assert!(
+            size <= size_bound(rows),
+            "{} is {size} bytes for {rows} rows, more than the {} the pack's format takes",
+            from.display(),
+            size_bound(rows)
+        );
         fs::copy(&from, study.join("packed").join(from.file_name().unwrap())).expect("copy");
     }
 

@@ -4,6 +4,13 @@
 //!
 //! Parsing is tolerant of extra fields and of row types it does not know, so
 //! the trainer can log more without breaking reports.
+//!
+//! The per-update diagnostics are read through [`UpdateRow::quantised`]
+//! (a stated number of significant digits, [`CLIP_DIGITS`], [`LOSS_DIGITS`],
+//! [`ENTROPY_DIGITS`]): the digits beyond them are noise of a mean over a
+//! few thousand samples, and dropping them is what lets a study's pack
+//! (super::pack) stay small. Every reader applies the same quantiser, so a
+//! report from run directories and one from the pack are the same bytes.
 
 use std::path::Path;
 
@@ -40,6 +47,54 @@ pub struct UpdateRow {
     pub value_loss: Option<f64>,
     #[serde(default)]
     pub entropy: Option<f64>,
+}
+
+/// Significant digits kept of an update's clip fraction and active clip
+/// fraction. The report prints their late means to 3 decimals, and the
+/// values lie in 0.001-0.2: 3 digits keep a step of at most 0.0005 (0.0001
+/// below 0.1), whose errors average out over a 100-episode window (one
+/// printed digit of 130 paper cells' late clip fractions moved).
+pub const CLIP_DIGITS: usize = 3;
+/// Significant digits kept of an update's policy objective and value loss,
+/// which the report only plots (as trailing means over 100 episodes).
+pub const LOSS_DIGITS: usize = 3;
+/// Significant digits kept of an update's entropy: it sits near ln 3 =
+/// 1.099 nats, where 3 digits would leave a step of 0.01, coarser than the
+/// 3 decimals its late mean is printed to; 4 digits leave 0.001 (0.0001
+/// below 1).
+pub const ENTROPY_DIGITS: usize = 4;
+
+/// `x` rounded to `digits` significant decimal digits (ties to even), as
+/// the `f64` nearest that decimal. Idempotent: the nearest `f64` to a short
+/// decimal rounds back to it (and a subnormal too far from it for that is
+/// its own rounding). Not finite, zero, or within a rounding step of the
+/// `f64` range's end (where the decimal would overflow): `x` itself.
+pub fn quantise(x: f64, digits: usize) -> f64 {
+    if !x.is_finite() || x == 0.0 || digits == 0 {
+        return x;
+    }
+    let text = format!("{:.*e}", digits - 1, x);
+    match text.parse::<f64>() {
+        Ok(q) if q.is_finite() => q,
+        _ => x,
+    }
+}
+
+impl UpdateRow {
+    /// The row with its diagnostics at the precision every reader keeps
+    /// ([`CLIP_DIGITS`], [`LOSS_DIGITS`], [`ENTROPY_DIGITS`]); the counters
+    /// as they are.
+    pub fn quantised(self) -> UpdateRow {
+        let q = |x: Option<f64>, digits| x.map(|x| quantise(x, digits));
+        UpdateRow {
+            clip_fraction: quantise(self.clip_fraction, CLIP_DIGITS),
+            active_clip_fraction: q(self.active_clip_fraction, CLIP_DIGITS),
+            policy_objective: q(self.policy_objective, LOSS_DIGITS),
+            value_loss: q(self.value_loss, LOSS_DIGITS),
+            entropy: q(self.entropy, ENTROPY_DIGITS),
+            ..self
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -118,6 +173,7 @@ pub fn loss_weights(config_toml: &str) -> Option<(f64, f64)> {
 }
 
 /// Parses `metrics.jsonl` text. Episode rows must be numbered 1, 2, 3, ...
+/// Update rows are [quantised](UpdateRow::quantised).
 pub fn parse_metrics(text: &str, origin: &str) -> anyhow::Result<RunMetrics> {
     let mut metrics = RunMetrics::default();
     for (i, line) in text.lines().enumerate() {
@@ -139,7 +195,7 @@ pub fn parse_metrics(text: &str, origin: &str) -> anyhow::Result<RunMetrics> {
                 }
                 metrics.episodes.push(e);
             }
-            Row::Update(u) => metrics.updates.push(u),
+            Row::Update(u) => metrics.updates.push(u.quantised()),
             Row::Other => {}
         }
     }
@@ -247,6 +303,67 @@ mod tests {
         assert_eq!(m.clip_fraction_per_episode(), vec![Some(0.25), Some(0.25)]);
         assert_eq!(m.updates[0].entropy, Some(1.0));
         assert_eq!(m.total_loss(&m.updates[0]), None, "no weights, no total");
+    }
+
+    #[test]
+    fn update_diagnostics_read_at_the_stated_digits_and_episodes_exactly() {
+        let text = r#"{"type":"episode","episode":1,"length":125,"return":-0.6632659435272217,"success":false}
+{"type":"update","episodes":1,"clip_fraction":0.04888888888888889,"active_clip_fraction":0.0012349,"policy_objective":-0.0049451917891287145,"value_loss":1.28118258611891,"entropy":1.0936393218782212}
+"#;
+        let m = parse_metrics(text, "t").unwrap();
+        assert_eq!(m.episodes[0].ret, -0.6632659435272217, "returns stay exact");
+        let u = &m.updates[0];
+        assert_eq!(u.clip_fraction, 0.0489);
+        assert_eq!(u.active_clip_fraction, Some(0.00123));
+        assert_eq!(u.policy_objective, Some(-0.00495));
+        assert_eq!(u.value_loss, Some(1.28));
+        assert_eq!(u.entropy, Some(1.094));
+    }
+
+    #[test]
+    fn the_quantiser_is_idempotent_and_rounds_at_each_boundary() {
+        // Decade edges, ties (exact in binary), signs, zeros, the ends of the range.
+        let cases: [(f64, usize, f64); 12] = [
+            (0.9995, 3, 1.0),
+            (0.99949, 3, 0.999),
+            (9.9951, 3, 10.0),
+            (0.125, 2, 0.12),
+            (0.375, 2, 0.38),
+            (-0.0001234567, 3, -0.000123),
+            (123456.0, 3, 123000.0),
+            (0.0, 3, 0.0),
+            (5e-324, 3, 5e-324),
+            (1.2345e-320, 3, 1.23e-320),
+            (f64::MAX, 3, f64::MAX),
+            (f64::MIN_POSITIVE, 3, 2.23e-308),
+        ];
+        for (x, digits, want) in cases {
+            let q = quantise(x, digits);
+            assert_eq!(
+                q.to_bits(),
+                want.to_bits(),
+                "{x:e} at {digits} digits: {q:e}"
+            );
+        }
+        assert_eq!(quantise(-0.0, 3).to_bits(), (-0.0f64).to_bits());
+        assert!(quantise(f64::NAN, 3).is_nan());
+        assert_eq!(quantise(f64::INFINITY, 3), f64::INFINITY);
+        // Idempotent over every magnitude and sign, subnormals included.
+        let mut bits: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..20_000 {
+            bits = bits
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = f64::from_bits(bits);
+            for digits in 1..=6 {
+                let q = quantise(x, digits);
+                assert_eq!(
+                    quantise(q, digits).to_bits(),
+                    q.to_bits(),
+                    "{x:e} at {digits}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -3,49 +3,131 @@
 //! its `config.toml` and `summary.json`), without checkpoints or run
 //! directories, so a study can be committed and reported from a clone.
 //!
-//! The format is one gzip-compressed CSV table in long form, one row per
-//! record, with a `row` column saying which columns it fills:
+//! # Format 2
 //!
-//! - `format`: the first row; `episode_rows` holds the format version
-//!   ([`FORMAT`]).
-//! - `cell`: one per cell, before any episode or update row; `config_toml`
-//!   and `summary_json` hold those files verbatim, `episode_rows` and
-//!   `update_rows` the number of its rows of each kind (so a lost row is
-//!   noticed).
-//! - `episode`: `length`, `return`, `success`, episodes in order (episode 1
-//!   first).
-//! - `update`: in order; `episodes` completed when it ran, `clip_fraction`,
-//!   `active_clip_fraction`, `policy_objective`, `value_loss`, `entropy`
-//!   (empty where the run did not log it).
+//! A file is gzip members one after another, which `zcat` (and Python's
+//! `gzip`) read as one text: CSV records of varying length, the first field
+//! naming the record. Columnar: each column's values are one record, in
+//! row order.
 //!
-//! CSV and gzip rather than Parquet: `zcat packed/<cell>.csv.gz | head` or pandas'
-//! `read_csv` read it with no Parquet reader, and the `csv` and `flate2`
-//! crates are small and already in the build (flate2 through png), where a
-//! Parquet writer brings arrow's dependency tree. Floats are written as the
-//! shortest decimal that parses back to the same `f64` (ryu), so a report
-//! from the pack is byte for byte the report from the run directories; that
-//! is also why the size is what it is: the loss and entropy columns are
-//! full-precision means whose digits are noise to a compressor.
+//! - `format,2`: the first record ([`FORMAT`]).
+//! - Per cell (one per file as `host pack` writes them): `cell,ID,E,U` (its
+//!   id and its numbers of episode and update rows, so a lost value is
+//!   noticed), `config_toml,TEXT` and `summary_json,TEXT` (those files
+//!   verbatim), then the columns:
+//!   - `length`, `return` (E values each), exact: a decimal of at most 9
+//!     significant digits is an `f32`'s shortest decimal, read as that
+//!     `f32` and widened; a longer one is an `f64`'s. The writer gives an
+//!     `f64` that is exactly an `f32` (lengths, and most returns) as
+//!     the `f32`'s digits (`-0.66326594` for `-0.6632659435272217`) and any
+//!     other as the `f64`'s shortest, padded to 17 digits where it would
+//!     read as an `f32` (`125.3` is `1.2530000000000000e2`).
+//!   - `success`: `0` or `1`.
+//!   - `episodes` (U values): episodes completed when each update ran, as
+//!     the step from the update before's count (the first from 0): a run
+//!     of `1`s where there is an update per episode.
+//!   - `clip_fraction`, `active_clip_fraction`, `policy_objective`,
+//!     `value_loss`, `entropy` (U values): rounded to the significant
+//!     digits of [`super::metrics::UpdateRow::quantised`] (3, 3, 3, 3, 4)
+//!     and written as the rounded `f64`'s shortest decimal (positional,
+//!     unless that is much longer: below); empty where
+//!     the run did not log one (the clip fraction is always there).
 //!
-//! The packed numbers are the `f64`s the report reads from `metrics.jsonl`
-//! ([`super::metrics::parse_metrics`]), not a re-parse of its text:
-//! serde_json's default float parsing can land one unit in the last place
-//! off the decimal written (`95.19999694824219` reads as
-//! `95.1999969482422`), and the pack keeps what the report computed with.
+//! Each record after `format` is a gzip member of its own: a column
+//! compresses best beside its own values and apart from the others.
+//!
+//! Rounding the diagnostics is what makes the pack small, and every
+//! reader rounds the same way ([`super::metrics::parse_metrics`] for a run
+//! directory's `metrics.jsonl`, this module for a pack), so a report from
+//! the pack is byte for byte the report from the run directories. Episode
+//! rows are never rounded: the claims are decided on them. Returns are the
+//! `f64`s the report reads from `metrics.jsonl`, not a re-parse of its
+//! text: serde_json's default float parsing can land one unit in the last
+//! place off the decimal written (`95.19999694824219` reads as
+//! `95.1999969482422`, which is then no `f32` and packs as 15 digits), and
+//! the pack keeps what the report computes with.
 //!
 //! What the report does not read stays in the run directories: episode
 //! and update numbers (the rows' order gives them), `env_steps`,
 //! `approx_kl`, gradient norms, timings.
+//!
+//! # Why this layout: measured
+//!
+//! On the paper study (docs/results/paper, 130 cells of 5000 episodes and
+//! 4,307 to 4,915 updates), 2026-12-24 on the project's 2-vCPU x86-64 VM.
+//! Format 1 (below) took 180 to 207 KB a cell, 25,421,197 bytes in all
+//! (`git ls-tree -r -l 151b0fa docs/results/paper/packed | awk '{s+=$4}
+//! END {print s}'`); format 2 takes 53 to 60 KB a cell, 7,299,089 bytes
+//! (`cat docs/results/paper/packed/*.csv.gz | wc -c`). For ppo-n15-s0
+//! (189,416 bytes in format 1, 55,454 in format 2), the gzip -9 bytes of
+//! each column alone at each precision (`git show
+//! 151b0fa:docs/results/paper/packed/ppo-n15-s0.csv.gz | python3
+//! scripts/pack_digits.py`):
+//!
+//! | column | 2 digits | 3 | 4 | 5 | unrounded |
+//! |---|---|---|---|---|---|
+//! | clip_fraction | 5,270 | **7,740** | 9,081 | 9,513 | 10,788 |
+//! | active_clip_fraction | 4,901 | **7,388** | 8,485 | 8,702 | 9,951 |
+//! | policy_objective | 5,729 | **8,445** | 11,008 | 13,816 | 40,463 |
+//! | value_loss | 5,941 | **8,577** | 11,094 | 13,829 | 40,627 |
+//! | entropy | 580 | 2,150 | **4,998** | 7,847 | 36,624 |
+//!
+//! and exact: return 12,171, length 3,371, success 914, episodes 537
+//! (config and summary about 1,100). The digits follow what the report
+//! prints (late clip fraction and late entropy to 3 decimals, the rest as
+//! curves of 100-episode means): 3 digits leave the clip fractions a step of
+//! at most 0.0005 around their 0.01-0.2, and the entropy, which sits near
+//! ln 3 = 1.099, needs 4 for a step of 0.001 (3 would leave 0.01). Against
+//! the unrounded reports, 3 of the paper's 260 printed per-seed late values
+//! and 2 of the learners study's 20 moved by one in the last digit (two
+//! entropies 1.018 to 1.017 and 1.031 to 1.030, a clip fraction 0.085 to
+//! 0.084; the learners' 1.068 to 1.067); no row mean, claim or p-value did.
+//! One gzip stream for the whole text instead of a member per record:
+//! 57,374 bytes (`zcat docs/results/paper/packed/ppo-n15-s0.csv.gz | gzip
+//! -9 | wc -c`). xz -9e would give 51,132 and zstd -19 52,050 (`| xz -9e |
+//! wc -c`, `| zstd -19 -c | wc -c`): 6 to 8% less, not worth a crate and
+//! the loss of `zcat`. Positional decimals (`0.000627`) rather than the
+//! shorter exponent form (`6.27e-4`) where that is at most 3 characters
+//! shorter: 220 bytes less on the policy objective.
+//!
+//! A cell of the `paper-faithful-mlp` preset (an update per episode: 5000
+//! episode and 5000 update rows) packs in 59,273 bytes (alr) and 59,958
+//! (ppo), 15 pistons, seed 0 (`host compare --objectives ppo,alr --preset
+//! paper-faithful-mlp --seeds 0..1 --n-pistons 15 --episodes 5000 --out
+//! runs/fs && host pack runs/fs && ls -l runs/fs/packed`). So the planned
+//! 300-cell faithful study and 80-cell ablation would take about 22.7 MB
+//! beside the paper study's 7.3: about 30 MB, not the 20 MB hoped for (39
+//! KB a cell). Rounding cannot get there at the precision the report
+//! prints: at 2 digits (the entropy 3) a faithful cell would still take
+//! about 44 KB (`python3 scripts/pack_digits.py
+//! runs/fs/cells/ppo-n15-s0/metrics.jsonl`: 42,700 bytes of columns, plus
+//! 1.3 KB of config and summary), with clip fractions above 0.1 at a step
+//! of 0.01, coarser than the 3 decimals their late mean is printed to. The
+//! exact episode columns alone take 15 to 17 KB a cell.
+//!
+//! # Format 1
+//!
+//! Packs written before format 2: one gzip-compressed CSV table in long
+//! form, a row per record, its kind in a `row` column, and every float at
+//! full precision. They still read (module `v1`), their diagnostics through
+//! the same rounding, so a committed study of that format reports as its
+//! run directories would; `host pack STUDY` rewrites them as format 2. The
+//! reader stays because it costs little and is what converts them.
+//!
+//! CSV and gzip rather than Parquet: `zcat packed/<cell>.csv.gz | head`
+//! reads it with no Parquet reader, and the `csv` and `flate2` crates are
+//! small and already in the build (flate2 through png), where a Parquet
+//! writer brings arrow's dependency tree.
 
 use std::collections::BTreeSet;
-use std::io::BufReader;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use flate2::Compression;
-use flate2::read::GzDecoder;
+use flate2::read::MultiGzDecoder;
 use flate2::write::GzEncoder;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 use super::metrics::{EpisodeRow, RunMetrics, RunSummary, UpdateRow, loss_weights};
 
@@ -53,8 +135,21 @@ use super::metrics::{EpisodeRow, RunMetrics, RunSummary, UpdateRow, loss_weights
 pub const PACK_DIR: &str = "packed";
 /// The end of a cell file's name.
 const CELL_SUFFIX: &str = ".csv.gz";
-/// The version written in the `format` row.
-pub const FORMAT: u64 = 1;
+/// The version written in the `format` record.
+pub const FORMAT: u64 = 2;
+
+/// The columns of a cell, in the order a FORMAT 2 file holds them: the
+/// episode columns (one value per episode), then the update columns (one
+/// value per update).
+const EPISODE_COLUMNS: [&str; 3] = ["length", "return", "success"];
+const UPDATE_COLUMNS: [&str; 6] = [
+    "episodes",
+    "clip_fraction",
+    "active_clip_fraction",
+    "policy_objective",
+    "value_loss",
+    "entropy",
+];
 
 /// One finished cell as the pack holds it.
 #[derive(Clone, Debug)]
@@ -84,56 +179,6 @@ impl PackedCell {
             .with_context(|| format!("cell {}: its packed summary.json does not parse", self.id))
     }
 }
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-enum RowKind {
-    #[default]
-    Format,
-    Cell,
-    Episode,
-    Update,
-}
-
-/// One CSV row; the columns a row kind does not use are empty.
-#[derive(Debug, Default, Serialize, Deserialize)]
-struct Record {
-    cell: String,
-    row: RowKind,
-    length: Option<f64>,
-    #[serde(rename = "return")]
-    ret: Option<f64>,
-    success: Option<bool>,
-    episodes: Option<u64>,
-    clip_fraction: Option<f64>,
-    active_clip_fraction: Option<f64>,
-    policy_objective: Option<f64>,
-    value_loss: Option<f64>,
-    entropy: Option<f64>,
-    episode_rows: Option<u64>,
-    update_rows: Option<u64>,
-    config_toml: Option<String>,
-    summary_json: Option<String>,
-}
-
-/// The pack's column names, in order (the CSV header).
-const COLUMNS: [&str; 15] = [
-    "cell",
-    "row",
-    "length",
-    "return",
-    "success",
-    "episodes",
-    "clip_fraction",
-    "active_clip_fraction",
-    "policy_objective",
-    "value_loss",
-    "entropy",
-    "episode_rows",
-    "update_rows",
-    "config_toml",
-    "summary_json",
-];
 
 /// The pack folder of the study in `dir`: one file per cell.
 pub fn pack_path(dir: &Path) -> PathBuf {
@@ -165,56 +210,174 @@ fn cell_files(pack: &Path) -> anyhow::Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// The gzip-compressed CSV of `cells`, in their order. The gzip header
-/// carries no time, so packing the same cells gives the same bytes.
-pub fn encode(cells: &[PackedCell]) -> anyhow::Result<Vec<u8>> {
-    let gz = GzEncoder::new(Vec::new(), Compression::best());
-    let mut w = csv::Writer::from_writer(gz);
-    w.serialize(Record {
-        row: RowKind::Format,
-        episode_rows: Some(FORMAT),
-        ..Record::default()
-    })?;
-    for c in cells {
-        w.serialize(Record {
-            cell: c.id.clone(),
-            row: RowKind::Cell,
-            episode_rows: Some(c.rows.episodes.len() as u64),
-            update_rows: Some(c.rows.updates.len() as u64),
-            config_toml: Some(c.config_toml.clone()),
-            summary_json: Some(c.summary_json.clone()),
-            ..Record::default()
-        })?;
+/// A decimal that parses back to `x`'s bits: Rust's shortest round-trip
+/// digits, positional unless the exponent form is more than 3 characters
+/// shorter (tiny and huge magnitudes). Positional is what a column's
+/// neighbours mostly are, and compresses a little better beside them (0.2
+/// KB less per paper cell than always the shorter form).
+fn decimal<T: std::fmt::Display + std::fmt::LowerExp>(x: T) -> String {
+    let (plain, exp) = (format!("{x}"), format!("{x:e}"));
+    if exp.len() + 3 < plain.len() {
+        exp
+    } else {
+        plain
     }
-    for c in cells {
-        for e in &c.rows.episodes {
-            w.serialize(Record {
-                cell: c.id.clone(),
-                row: RowKind::Episode,
-                length: Some(e.length),
-                ret: Some(e.ret),
-                success: Some(e.success),
-                ..Record::default()
-            })?;
-        }
-        for u in &c.rows.updates {
-            w.serialize(Record {
-                cell: c.id.clone(),
-                row: RowKind::Update,
-                episodes: Some(u.episodes),
-                clip_fraction: Some(u.clip_fraction),
-                active_clip_fraction: u.active_clip_fraction,
-                policy_objective: u.policy_objective,
-                value_loss: u.value_loss,
-                entropy: u.entropy,
-                ..Record::default()
-            })?;
-        }
+}
+
+/// Significant digits of a decimal's mantissa: its digits before any
+/// exponent, leading zeros not counted, trailing zeros counted.
+fn significant_digits(text: &str) -> usize {
+    let mantissa = text.split(['e', 'E']).next().unwrap_or("");
+    mantissa
+        .bytes()
+        .filter(u8::is_ascii_digit)
+        .skip_while(|&b| b == b'0')
+        .count()
+}
+
+/// Reads an exact column's value ([`write_exact`]): a decimal of at most 9
+/// significant digits is an `f32`'s shortest decimal (widened), a longer
+/// one an `f64`'s.
+fn read_exact(text: &str) -> Option<f64> {
+    if significant_digits(text) <= 9 {
+        text.parse::<f32>().ok().map(f64::from)
+    } else {
+        text.parse::<f64>().ok()
     }
-    let gz = w
-        .into_inner()
-        .map_err(|e| anyhow::anyhow!("cannot write the pack: {}", e.error()))?;
+}
+
+/// The shortest decimal [`read_exact`] reads back to `x`'s bits: the
+/// `f32`'s shortest decimal where `x` is exactly an `f32` (an episode's
+/// return is a mean of the trainer's `f32` rewards, up to 9 digits where
+/// the `f64`'s needs 17), else the `f64`'s, padded to 17 significant
+/// digits where it would read as an `f32`.
+fn write_exact(x: f64) -> anyhow::Result<String> {
+    if !x.is_finite() {
+        bail!("cannot pack {x}: episode lengths and returns must be finite numbers");
+    }
+    let narrow = x as f32;
+    let mut candidates = Vec::with_capacity(5);
+    if f64::from(narrow).to_bits() == x.to_bits() {
+        candidates.extend([format!("{narrow}"), format!("{narrow:e}")]);
+    }
+    candidates.extend([format!("{x}"), format!("{x:e}")]);
+    // Stable: of two as short, the f32's, then the positional one.
+    candidates.sort_by_key(String::len);
+    candidates.push(format!("{x:.16e}"));
+    candidates
+        .into_iter()
+        .find(|text| read_exact(text).map(f64::to_bits) == Some(x.to_bits()))
+        .with_context(|| format!("no decimal reads back to {x:e} (a bug in the pack's writer)"))
+}
+
+/// One CSV record of `fields` (quoted where they need it).
+fn record<I, S>(w: &mut csv::Writer<Vec<u8>>, fields: I) -> anyhow::Result<()>
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<[u8]>,
+{
+    w.write_record(fields)
+        .context("cannot write a record of the pack")
+}
+
+/// `text` gzip-compressed as one member (no time in its header, so the same
+/// text gives the same bytes).
+fn gzip_member(text: &[u8]) -> anyhow::Result<Vec<u8>> {
+    let mut gz = GzEncoder::new(Vec::new(), Compression::best());
+    gz.write_all(text)?;
     Ok(gz.finish()?)
+}
+
+/// A cell's records, each column of the file as a member of its own (a
+/// column's values compress best beside each other and apart from the
+/// other columns: 2 KB less per paper cell than one member for all).
+fn cell_members(c: &PackedCell) -> anyhow::Result<Vec<Vec<u8>>> {
+    let writer = || {
+        csv::WriterBuilder::new()
+            .flexible(true)
+            .from_writer(Vec::new())
+    };
+    let finish = |w: csv::Writer<Vec<u8>>| -> anyhow::Result<Vec<u8>> {
+        let text = w
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("cannot write the pack: {}", e.error()))?;
+        gzip_member(&text)
+    };
+    let mut members = Vec::new();
+    let mut w = writer();
+    let (episodes, updates) = (c.rows.episodes.len(), c.rows.updates.len());
+    record(
+        &mut w,
+        [
+            "cell",
+            c.id.as_str(),
+            episodes.to_string().as_str(),
+            updates.to_string().as_str(),
+        ],
+    )?;
+    record(&mut w, ["config_toml", c.config_toml.as_str()])?;
+    record(&mut w, ["summary_json", c.summary_json.as_str()])?;
+    members.push(finish(w)?);
+    let mut column = |name: &str, values: Vec<String>| -> anyhow::Result<()> {
+        let mut w = writer();
+        record(&mut w, std::iter::once(name.to_string()).chain(values))?;
+        members.push(finish(w)?);
+        Ok(())
+    };
+    let eps = &c.rows.episodes;
+    let exact = |f: fn(&EpisodeRow) -> f64| -> anyhow::Result<Vec<String>> {
+        eps.iter().map(|e| write_exact(f(e))).collect()
+    };
+    column(EPISODE_COLUMNS[0], exact(|e| e.length)?)?;
+    column(EPISODE_COLUMNS[1], exact(|e| e.ret)?)?;
+    column(
+        EPISODE_COLUMNS[2],
+        eps.iter()
+            .map(|e| u8::from(e.success).to_string())
+            .collect(),
+    )?;
+    // The rows as every reader holds them (UpdateRow::quantised).
+    let ups: Vec<UpdateRow> = c
+        .rows
+        .updates
+        .iter()
+        .cloned()
+        .map(UpdateRow::quantised)
+        .collect();
+    let mut before = 0i128;
+    let deltas = ups.iter().map(|u| {
+        let delta = i128::from(u.episodes) - before;
+        before = i128::from(u.episodes);
+        delta.to_string()
+    });
+    column(UPDATE_COLUMNS[0], deltas.collect())?;
+    let optional = |x: Option<f64>| x.map(decimal).unwrap_or_default();
+    column(
+        UPDATE_COLUMNS[1],
+        ups.iter().map(|u| decimal(u.clip_fraction)).collect(),
+    )?;
+    let columns: [fn(&UpdateRow) -> Option<f64>; 4] = [
+        |u| u.active_clip_fraction,
+        |u| u.policy_objective,
+        |u| u.value_loss,
+        |u| u.entropy,
+    ];
+    for (name, value) in UPDATE_COLUMNS[2..].iter().zip(columns) {
+        column(name, ups.iter().map(|u| optional(value(u))).collect())?;
+    }
+    Ok(members)
+}
+
+/// The pack file of `cells`, in their order: a `format` record, then each
+/// cell's records. Packing the same cells gives the same bytes.
+pub fn encode(cells: &[PackedCell]) -> anyhow::Result<Vec<u8>> {
+    let mut out = gzip_member(format!("format,{FORMAT}\n").as_bytes())?;
+    for c in cells {
+        for member in cell_members(c)? {
+            out.extend(member);
+        }
+    }
+    Ok(out)
 }
 
 /// Writes each of `cells` to its own file in the pack folder `pack`
@@ -239,155 +402,189 @@ fn damaged(path: &Path) -> String {
     )
 }
 
-/// Hands each record after the format row of the pack at `path` to `each`
-/// with its line, until `each` returns true (done early) or the file ends.
-fn read_records(
-    path: &Path,
-    mut each: impl FnMut(Record, u64) -> anyhow::Result<bool>,
-) -> anyhow::Result<()> {
+/// Every cell of the pack at `path`, checked: each cell has the number of
+/// rows its `cell` record says. Episodes and updates are numbered 1, 2, 3,
+/// ... in row order; update diagnostics are read at the precision of
+/// [`UpdateRow::quantised`]. Reads FORMAT 2 and the FORMAT 1 files written
+/// before it (module `v1`).
+pub fn read_pack(path: &Path) -> anyhow::Result<Vec<PackedCell>> {
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut r = csv::Reader::from_reader(GzDecoder::new(BufReader::new(file)));
-    let header = r.headers().with_context(|| damaged(path))?.clone();
-    let expected = csv::StringRecord::from(COLUMNS.to_vec());
-    if header != expected {
+    let mut text = Vec::new();
+    MultiGzDecoder::new(std::io::BufReader::new(file))
+        .read_to_end(&mut text)
+        .with_context(|| damaged(path))?;
+    if text.starts_with(b"format,") {
+        read_v2(path, &text)
+    } else if text.starts_with(v1::HEADER_START.as_bytes()) {
+        v1::read(path, &text)
+    } else if text.is_empty() {
+        bail!("{}", damaged(path))
+    } else {
         bail!(
-            "{} is not a cliplab cells pack: its columns are {:?}, a pack's are {:?}",
-            path.display(),
-            header.iter().collect::<Vec<_>>(),
-            COLUMNS
-        );
+            "{} is not a cliplab cells pack: it starts neither with a `format` record nor \
+             with the columns of a format 1 pack",
+            path.display()
+        )
     }
-    let mut first = true;
-    let mut raw = csv::StringRecord::new();
-    while r.read_record(&mut raw).with_context(|| damaged(path))? {
-        let line = raw.position().map_or(0, |p| p.line());
-        let record: Record = raw
-            .deserialize(Some(&header))
-            .with_context(|| format!("{}: line {line}: not a pack row", path.display()))?;
-        if first {
-            first = false;
-            if record.row != RowKind::Format || record.episode_rows != Some(FORMAT) {
-                bail!(
-                    "{}: the first row is not `format` with version {FORMAT}; this cliplab reads \
-                     pack format {FORMAT}",
-                    path.display()
-                );
-            }
-            continue;
-        }
-        if each(record, line)? {
-            return Ok(());
-        }
-    }
-    if first {
-        bail!("{}", damaged(path));
-    }
-    Ok(())
 }
 
-/// Every cell of the pack at `path`, checked: each row names a cell listed
-/// before the rows, and each cell has the number of rows its `cell` row
-/// records. Episodes and updates are numbered 1, 2, 3, ... in row order.
-pub fn read_pack(path: &Path) -> anyhow::Result<Vec<PackedCell>> {
+/// Reads a FORMAT 2 file's text.
+fn read_v2(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text);
+    let mut records = r.records();
+    let mut next = |what: &str| -> anyhow::Result<Option<csv::StringRecord>> {
+        match records.next() {
+            None => Ok(None),
+            Some(rec) => rec
+                .with_context(|| format!("{}: the record {what} does not read", path.display()))
+                .map(Some),
+        }
+    };
+    let format = next("`format`")?.context("empty pack")?;
+    if format.get(1) != Some(FORMAT.to_string().as_str()) {
+        bail!(
+            "{}: pack format {}; this cliplab reads pack formats 1 and {FORMAT} (pack the \
+             study with the cliplab that reads it, or update this one)",
+            path.display(),
+            format.get(1).unwrap_or("(none)")
+        );
+    }
     let mut cells: Vec<PackedCell> = Vec::new();
-    let mut counts: Vec<(u64, u64)> = Vec::new();
-    let mut at: Option<usize> = None;
-    read_records(path, |rec, line| {
-        let here = || format!("{}: line {line}", path.display());
-        let kind = rec.row;
-        if kind == RowKind::Cell {
-            if at.is_some() {
-                bail!("{}: a cell row after the episode and update rows", here());
-            }
-            if cells.iter().any(|c| c.id == rec.cell) {
-                bail!("{}: cell {} is listed twice", here(), rec.cell);
-            }
-            let (Some(episodes), Some(updates)) = (rec.episode_rows, rec.update_rows) else {
-                bail!("{}: cell {} lacks its row counts", here(), rec.cell);
-            };
-            counts.push((episodes, updates));
-            cells.push(PackedCell {
-                id: rec.cell,
-                config_toml: rec.config_toml.unwrap_or_default(),
-                summary_json: rec.summary_json.unwrap_or_default(),
-                rows: RunMetrics::default(),
-            });
-            return Ok(false);
-        }
-        let i = match at {
-            Some(i) if cells[i].id == rec.cell => i,
-            _ => cells
-                .iter()
-                .position(|c| c.id == rec.cell)
-                .with_context(|| {
-                    format!(
-                        "{}: rows of cell {:?}, which no cell row lists",
-                        here(),
-                        rec.cell
-                    )
-                })?,
-        };
-        at = Some(i);
-        let rows = &mut cells[i].rows;
-        match kind {
-            RowKind::Episode => {
-                let missing = |what| format!("{}: episode row without {what}", here());
-                rows.episodes.push(EpisodeRow {
-                    episode: rows.episodes.len() as u64 + 1,
-                    env_steps: 0,
-                    length: rec.length.with_context(|| missing("length"))?,
-                    ret: rec.ret.with_context(|| missing("return"))?,
-                    success: rec.success.with_context(|| missing("success"))?,
-                });
-            }
-            RowKind::Update => {
-                let missing = |what| format!("{}: update row without {what}", here());
-                rows.updates.push(UpdateRow {
-                    update: rows.updates.len() as u64 + 1,
-                    episodes: rec.episodes.with_context(|| missing("episodes"))?,
-                    clip_fraction: rec
-                        .clip_fraction
-                        .with_context(|| missing("clip_fraction"))?,
-                    active_clip_fraction: rec.active_clip_fraction,
-                    policy_objective: rec.policy_objective,
-                    value_loss: rec.value_loss,
-                    entropy: rec.entropy,
-                });
-            }
-            RowKind::Format | RowKind::Cell => bail!("{}: a second format row", here()),
-        }
-        Ok(false)
-    })?;
-    for (c, &(episodes, updates)) in cells.iter().zip(&counts) {
-        let have = (c.rows.episodes.len() as u64, c.rows.updates.len() as u64);
-        if have != (episodes, updates) {
+    while let Some(head) = next("`cell`")? {
+        let (Some("cell"), Some(id), Some(episodes), Some(updates), None) = (
+            head.get(0),
+            head.get(1),
+            head.get(2),
+            head.get(3),
+            head.get(4),
+        ) else {
             bail!(
-                "{}: cell {} has {} episode and {} update rows where its cell row records {episodes} \
-                 and {updates}; {}",
+                "{}: a `cell,ID,EPISODES,UPDATES` record was expected, not {:?}",
                 path.display(),
-                c.id,
-                have.0,
-                have.1,
-                damaged(path)
+                head.iter().take(4).collect::<Vec<_>>()
             );
+        };
+        let count = |n: &str| {
+            n.parse::<usize>()
+                .with_context(|| format!("{}: cell {id}: {n:?} is not a row count", path.display()))
+        };
+        let (episodes, updates) = (count(episodes)?, count(updates)?);
+        if cells.iter().any(|c| c.id == id) {
+            bail!("{}: cell {id} is listed twice", path.display());
         }
+        let id = id.to_string();
+        let cell = |what: &str| format!("{}: cell {id}: {what}", path.display());
+        let mut field = |name: &str, n: usize| -> anyhow::Result<csv::StringRecord> {
+            let rec = next(name)?.with_context(|| {
+                cell(&format!(
+                    "its `{name}` record is missing; {}",
+                    damaged(path)
+                ))
+            })?;
+            if rec.get(0) != Some(name) {
+                bail!(
+                    "{}",
+                    cell(&format!(
+                        "`{}` where its `{name}` record was expected",
+                        rec.get(0).unwrap_or("")
+                    ))
+                );
+            }
+            if rec.len() != n + 1 {
+                bail!(
+                    "{}",
+                    cell(&format!(
+                        "its `{name}` record has {} values where {n} were expected; {}",
+                        rec.len() - 1,
+                        damaged(path)
+                    ))
+                );
+            }
+            Ok(rec)
+        };
+        let config_toml = field("config_toml", 1)?[1].to_string();
+        let summary_json = field("summary_json", 1)?[1].to_string();
+        let mut columns = Vec::new();
+        for name in EPISODE_COLUMNS {
+            columns.push(field(name, episodes)?);
+        }
+        for name in UPDATE_COLUMNS {
+            columns.push(field(name, updates)?);
+        }
+        let value = |col: usize, i: usize, what: &str| {
+            cell(&format!(
+                "value {} of `{}`: {:?} is not {what}",
+                i + 1,
+                &columns[col][0],
+                &columns[col][i + 1]
+            ))
+        };
+        let exact = |col: usize, i: usize| {
+            read_exact(&columns[col][i + 1]).with_context(|| value(col, i, "a number"))
+        };
+        let mut rows = RunMetrics::default();
+        for i in 0..episodes {
+            let success = match &columns[2][i + 1] {
+                "0" => false,
+                "1" => true,
+                _ => bail!("{}", value(2, i, "0 or 1")),
+            };
+            rows.episodes.push(EpisodeRow {
+                episode: i as u64 + 1,
+                env_steps: 0,
+                length: exact(0, i)?,
+                ret: exact(1, i)?,
+                success,
+            });
+        }
+        let number = |col: usize, i: usize| -> anyhow::Result<Option<f64>> {
+            let text = &columns[3 + col][i + 1];
+            if text.is_empty() {
+                return Ok(None);
+            }
+            text.parse::<f64>()
+                .map(Some)
+                .with_context(|| value(3 + col, i, "a number"))
+        };
+        let mut completed = 0u64;
+        for i in 0..updates {
+            let delta: i64 = columns[3][i + 1]
+                .parse()
+                .with_context(|| value(3, i, "a whole number"))?;
+            completed = completed
+                .checked_add_signed(delta)
+                .with_context(|| value(3, i, "a step to a count of episodes"))?;
+            let row = UpdateRow {
+                update: i as u64 + 1,
+                episodes: completed,
+                clip_fraction: number(1, i)?.with_context(|| value(4, i, "a number"))?,
+                active_clip_fraction: number(2, i)?,
+                policy_objective: number(3, i)?,
+                value_loss: number(4, i)?,
+                entropy: number(5, i)?,
+            };
+            rows.updates.push(row.quantised());
+        }
+        cells.push(PackedCell {
+            id,
+            config_toml,
+            summary_json,
+            rows,
+        });
     }
     Ok(cells)
 }
 
 /// The ids of the cells packed in the study folder `dir` (none without a
-/// pack). Reads only the cell rows at the file's start.
+/// pack).
 pub fn packed_ids(dir: &Path) -> anyhow::Result<BTreeSet<String>> {
     let mut ids = BTreeSet::new();
     for path in cell_files(&pack_path(dir))? {
-        read_records(&path, |rec, _| {
-            if rec.row != RowKind::Cell {
-                return Ok(true);
-            }
-            ids.insert(rec.cell);
-            Ok(false)
-        })?;
+        ids.extend(read_pack(&path)?.into_iter().map(|c| c.id));
     }
     Ok(ids)
 }
@@ -401,15 +598,197 @@ pub fn read_study_pack(dir: &Path) -> anyhow::Result<Vec<PackedCell>> {
     Ok(cells)
 }
 
-#[cfg(test)]
-mod tests {
-    use std::io::Write;
-
+/// FORMAT 1 (packs written before FORMAT 2): one gzip-compressed CSV table
+/// in long form, a row per record with a `row` column naming its kind
+/// (`format`, `cell`, `episode`, `update`) and full-precision floats. Read
+/// so that a committed study of that format still reports (its update
+/// diagnostics through the same quantiser as every other reader, so the
+/// report is the one from its run directories) and so that `host pack`
+/// rewrites it as FORMAT 2; never written.
+mod v1 {
     use super::*;
 
-    /// Two cells whose rows hold what a pack must carry exactly: floats with
-    /// no short decimal, tiny and huge magnitudes, missing optional values,
-    /// and text with commas, quotes and newlines.
+    /// How a FORMAT 1 file's text starts (its header's first columns).
+    pub(super) const HEADER_START: &str = "cell,row,";
+
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+    #[serde(rename_all = "lowercase")]
+    enum RowKind {
+        #[default]
+        Format,
+        Cell,
+        Episode,
+        Update,
+    }
+
+    /// One CSV row; the columns a row kind does not use are empty.
+    #[derive(Debug, Default, Deserialize)]
+    struct Record {
+        cell: String,
+        row: RowKind,
+        length: Option<f64>,
+        #[serde(rename = "return")]
+        ret: Option<f64>,
+        success: Option<bool>,
+        episodes: Option<u64>,
+        clip_fraction: Option<f64>,
+        active_clip_fraction: Option<f64>,
+        policy_objective: Option<f64>,
+        value_loss: Option<f64>,
+        entropy: Option<f64>,
+        episode_rows: Option<u64>,
+        update_rows: Option<u64>,
+        config_toml: Option<String>,
+        summary_json: Option<String>,
+    }
+
+    /// The format's column names, in order (the CSV header).
+    pub(super) const COLUMNS: [&str; 15] = [
+        "cell",
+        "row",
+        "length",
+        "return",
+        "success",
+        "episodes",
+        "clip_fraction",
+        "active_clip_fraction",
+        "policy_objective",
+        "value_loss",
+        "entropy",
+        "episode_rows",
+        "update_rows",
+        "config_toml",
+        "summary_json",
+    ];
+
+    /// The cells of a FORMAT 1 file's text, checked as FORMAT 2's are.
+    pub(super) fn read(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
+        let mut r = csv::Reader::from_reader(text);
+        let header = r.headers().with_context(|| damaged(path))?.clone();
+        let expected = csv::StringRecord::from(COLUMNS.to_vec());
+        if header != expected {
+            bail!(
+                "{} is not a cliplab cells pack: its columns are {:?}, a format 1 pack's are {:?}",
+                path.display(),
+                header.iter().collect::<Vec<_>>(),
+                COLUMNS
+            );
+        }
+        let mut cells: Vec<PackedCell> = Vec::new();
+        let mut counts: Vec<(u64, u64)> = Vec::new();
+        let mut at: Option<usize> = None;
+        let mut first = true;
+        let mut raw = csv::StringRecord::new();
+        while r.read_record(&mut raw).with_context(|| damaged(path))? {
+            let line = raw.position().map_or(0, |p| p.line());
+            let here = || format!("{}: line {line}", path.display());
+            let rec: Record = raw
+                .deserialize(Some(&header))
+                .with_context(|| format!("{}: not a pack row", here()))?;
+            if first {
+                first = false;
+                if rec.row != RowKind::Format || rec.episode_rows != Some(1) {
+                    bail!(
+                        "{}: the first row is not `format` with version 1; this cliplab reads \
+                         pack formats 1 and {FORMAT}",
+                        path.display()
+                    );
+                }
+                continue;
+            }
+            let kind = rec.row;
+            if kind == RowKind::Cell {
+                if at.is_some() {
+                    bail!("{}: a cell row after the episode and update rows", here());
+                }
+                if cells.iter().any(|c| c.id == rec.cell) {
+                    bail!("{}: cell {} is listed twice", here(), rec.cell);
+                }
+                let (Some(episodes), Some(updates)) = (rec.episode_rows, rec.update_rows) else {
+                    bail!("{}: cell {} lacks its row counts", here(), rec.cell);
+                };
+                counts.push((episodes, updates));
+                cells.push(PackedCell {
+                    id: rec.cell,
+                    config_toml: rec.config_toml.unwrap_or_default(),
+                    summary_json: rec.summary_json.unwrap_or_default(),
+                    rows: RunMetrics::default(),
+                });
+                continue;
+            }
+            let i = match at {
+                Some(i) if cells[i].id == rec.cell => i,
+                _ => cells
+                    .iter()
+                    .position(|c| c.id == rec.cell)
+                    .with_context(|| {
+                        format!(
+                            "{}: rows of cell {:?}, which no cell row lists",
+                            here(),
+                            rec.cell
+                        )
+                    })?,
+            };
+            at = Some(i);
+            let rows = &mut cells[i].rows;
+            match kind {
+                RowKind::Episode => {
+                    let missing = |what| format!("{}: episode row without {what}", here());
+                    rows.episodes.push(EpisodeRow {
+                        episode: rows.episodes.len() as u64 + 1,
+                        env_steps: 0,
+                        length: rec.length.with_context(|| missing("length"))?,
+                        ret: rec.ret.with_context(|| missing("return"))?,
+                        success: rec.success.with_context(|| missing("success"))?,
+                    });
+                }
+                RowKind::Update => {
+                    let missing = |what| format!("{}: update row without {what}", here());
+                    let row = UpdateRow {
+                        update: rows.updates.len() as u64 + 1,
+                        episodes: rec.episodes.with_context(|| missing("episodes"))?,
+                        clip_fraction: rec
+                            .clip_fraction
+                            .with_context(|| missing("clip_fraction"))?,
+                        active_clip_fraction: rec.active_clip_fraction,
+                        policy_objective: rec.policy_objective,
+                        value_loss: rec.value_loss,
+                        entropy: rec.entropy,
+                    };
+                    rows.updates.push(row.quantised());
+                }
+                RowKind::Format | RowKind::Cell => bail!("{}: a second format row", here()),
+            }
+        }
+        if first {
+            bail!("{}", damaged(path));
+        }
+        for (c, &(episodes, updates)) in cells.iter().zip(&counts) {
+            let have = (c.rows.episodes.len() as u64, c.rows.updates.len() as u64);
+            if have != (episodes, updates) {
+                bail!(
+                    "{}: cell {} has {} episode and {} update rows where its cell row records \
+                     {episodes} and {updates}; {}",
+                    path.display(),
+                    c.id,
+                    have.0,
+                    have.1,
+                    damaged(path)
+                );
+            }
+        }
+        Ok(cells)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two cells whose rows hold what a pack must carry: returns that are
+    /// and are not `f32`s, tiny and huge magnitudes, diagnostics with more
+    /// digits than a pack keeps, missing optional values, and text with
+    /// commas, quotes and newlines.
     fn cells() -> Vec<PackedCell> {
         let episode = |episode, length, ret, success| EpisodeRow {
             episode,
@@ -437,6 +816,7 @@ mod tests {
                     episodes: vec![
                         episode(1, 125.0, 0.1 + 0.2, false),
                         episode(2, 61.0, -0.6632659435272217, true),
+                        episode(3, 61.5, 95.1999969482422, true),
                     ],
                     updates: vec![update(1, 1, 1.0 / 3.0, Some(1.0936393218782212))],
                     loss_weights: None,
@@ -448,7 +828,11 @@ mod tests {
                 summary_json: "{}".into(),
                 rows: RunMetrics {
                     episodes: vec![episode(1, 3.0, 2.0, true)],
-                    updates: vec![update(1, 0, 0.0, None), update(2, 1, 0.25, Some(0.5))],
+                    updates: vec![
+                        update(1, 0, 0.0, None),
+                        update(2, 3, 0.25, Some(0.5)),
+                        update(3, 2, 0.125, Some(0.5)),
+                    ],
                     loss_weights: None,
                 },
             },
@@ -461,6 +845,8 @@ mod tests {
         path
     }
 
+    /// `b` holds `a`'s cell exactly: its texts, every episode bit, and its
+    /// update rows as a reader of `a`'s run directory holds them.
     fn same(a: &PackedCell, b: &PackedCell) {
         assert_eq!(
             (&a.id, &a.config_toml, &a.summary_json),
@@ -474,10 +860,12 @@ mod tests {
                 .collect()
         };
         assert_eq!(eps(a), eps(b), "{}", a.id);
-        let ups = |c: &PackedCell| -> Vec<[Option<u64>; 7]> {
+        let ups = |c: &PackedCell, quantise: bool| -> Vec<[Option<u64>; 7]> {
             c.rows
                 .updates
                 .iter()
+                .cloned()
+                .map(|u| if quantise { u.quantised() } else { u })
                 .map(|u| {
                     [
                         Some(u.update),
@@ -491,7 +879,16 @@ mod tests {
                 })
                 .collect()
         };
-        assert_eq!(ups(a), ups(b), "{}", a.id);
+        assert_eq!(ups(a, true), ups(b, false), "{}", a.id);
+    }
+
+    /// The text of a pack file.
+    fn unzip(bytes: &[u8]) -> String {
+        let mut text = String::new();
+        MultiGzDecoder::new(bytes)
+            .read_to_string(&mut text)
+            .unwrap();
+        text
     }
 
     #[test]
@@ -509,9 +906,37 @@ mod tests {
         for (a, b) in cells().iter().zip(&back) {
             same(a, b);
         }
+        // Packed again, the read cells give the same bytes: nothing is lost twice.
+        assert_eq!(encode(&back).unwrap(), bytes);
+        assert_eq!(back[0].rows.updates[0].clip_fraction, 0.333);
+        assert_eq!(back[0].rows.updates[0].entropy, Some(1.094));
+        assert_eq!(
+            back[1]
+                .rows
+                .updates
+                .iter()
+                .map(|u| u.episodes)
+                .collect::<Vec<_>>(),
+            [0, 3, 2],
+            "the episodes counter, even where it steps back"
+        );
         assert_eq!(back[0].metrics().loss_weights, Some((0.5, 0.01)));
         assert_eq!(back[1].metrics().loss_weights, None);
         assert!(back[0].summary().unwrap().completed);
+        // Columnar, each column's values on one record; returns that are
+        // f32s as the f32's shortest decimal.
+        let text = unzip(&bytes);
+        assert!(
+            text.starts_with("format,2\ncell,\"ppo,odd-n15-s0\",3,1\n"),
+            "{text}"
+        );
+        assert!(text.contains("\nlength,125,61,61.5\n"), "{text}");
+        assert!(
+            text.contains("\nreturn,0.30000000000000004,-0.66326594,95.1999969482422\n"),
+            "{text}"
+        );
+        assert!(text.contains("\nepisodes,0,3,-1\n"), "{text}");
+        assert!(text.contains("\nsuccess,0,1,1\n"), "{text}");
         // A study's pack folder: a file per cell, read back whole.
         write_pack(&pack_path(dir.path()), &cells()).unwrap();
         let ids: Vec<String> = packed_ids(dir.path()).unwrap().into_iter().collect();
@@ -525,29 +950,171 @@ mod tests {
     }
 
     #[test]
-    fn a_cut_short_pack_is_refused_naming_the_file_and_the_fix() {
-        let dir = tempfile::tempdir().unwrap();
-        let bytes = encode(&cells()).unwrap();
-        let path = write(dir.path(), &bytes[..bytes.len() - 9]);
-        let err = format!("{:#}", read_pack(&path).unwrap_err());
-        assert!(
-            err.contains("damaged or cut short") && err.contains("git checkout"),
-            "{err}"
-        );
-        assert!(err.contains("cell.csv.gz"), "{err}");
-    }
-
-    /// `text` as a pack's bytes: the header, then the given lines.
-    fn gz(text: &str) -> Vec<u8> {
-        let mut e = GzEncoder::new(Vec::new(), Compression::fast());
-        e.write_all(COLUMNS.join(",").as_bytes()).unwrap();
-        e.write_all(b"\n").unwrap();
-        e.write_all(text.as_bytes()).unwrap();
-        e.finish().unwrap()
+    fn an_exact_column_reads_back_every_bit_in_the_fewest_digits() {
+        let f32s = [
+            -0.6632659435272217,
+            125.0,
+            0.0,
+            -0.0,
+            f64::from(f32::from_bits(1)),
+            f64::from(f32::MAX),
+            1.5e20_f32 as f64,
+        ];
+        for x in f32s {
+            let text = write_exact(x).unwrap();
+            assert!(significant_digits(&text) <= 9, "{x:e} as {text}");
+            assert_eq!(
+                read_exact(&text).map(f64::to_bits),
+                Some(x.to_bits()),
+                "{text}"
+            );
+        }
+        // Not f32s: one unit in the last place beside one, short decimals
+        // an f32 would misread, the ends of the f64 range.
+        let f64s = [
+            95.1999969482422,
+            0.1 + 0.2,
+            125.3,
+            0.5 + f64::EPSILON,
+            1e300,
+            -5e-324,
+            f64::MAX,
+            // An f32 whose positional decimal has 10 digits.
+            1234567808.0,
+        ];
+        for x in f64s {
+            let text = write_exact(x).unwrap();
+            assert_eq!(
+                read_exact(&text).map(f64::to_bits),
+                Some(x.to_bits()),
+                "{x:e} as {text}"
+            );
+        }
+        assert_eq!(write_exact(125.3).unwrap(), "1.2530000000000000e2");
+        assert_eq!(write_exact(-0.6632659435272217).unwrap(), "-0.66326594");
+        assert_eq!(write_exact(1.5e20_f32 as f64).unwrap(), "1.5e20");
+        assert!(write_exact(f64::NAN).is_err());
+        assert_eq!(significant_digits("-0.000120e5"), 3);
     }
 
     #[test]
-    fn a_lost_row_a_bad_number_or_another_file_is_refused() {
+    fn a_cut_short_pack_is_refused_naming_the_file_and_the_fix() {
+        let dir = tempfile::tempdir().unwrap();
+        let bytes = encode(&cells()).unwrap();
+        // Inside a member, and at the end of one (a whole but shorter gzip file).
+        let entropy = cell_members(&cells()[0]).unwrap().pop().unwrap().len();
+        let second: usize = cell_members(&cells()[1])
+            .unwrap()
+            .iter()
+            .map(Vec::len)
+            .sum();
+        let boundary = bytes.len() - second - entropy;
+        for cut in [bytes.len() - 9, boundary] {
+            let path = write(dir.path(), &bytes[..cut]);
+            let err = format!("{:#}", read_pack(&path).unwrap_err());
+            assert!(
+                err.contains("damaged or cut short") && err.contains("git checkout"),
+                "{cut}: {err}"
+            );
+            assert!(err.contains("cell.csv.gz"), "{err}");
+        }
+    }
+
+    /// Asserts that a pack file of `bytes` is refused saying `why`.
+    fn refused(dir: &Path, bytes: &[u8], why: &str) {
+        let path = write(dir, bytes);
+        let err = format!("{:#}", read_pack(&path).unwrap_err());
+        assert!(err.contains(why), "{why}: {err}");
+    }
+
+    /// `text` gzip-compressed, as a pack file's bytes.
+    fn gz(text: &str) -> Vec<u8> {
+        gzip_member(text.as_bytes()).unwrap()
+    }
+
+    #[test]
+    fn a_format_2_file_with_a_lost_value_or_a_bad_number_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let head = "format,2\ncell,a,2,1\nconfig_toml,\nsummary_json,{}\n";
+        let columns = |length: &str, success: &str, clip: &str| {
+            format!(
+                "{head}length,{length}\nreturn,1.5,2\nsuccess,{success}\nepisodes,1\n\
+                 clip_fraction,{clip}\nactive_clip_fraction,\npolicy_objective,\n\
+                 value_loss,\nentropy,0.5\n"
+            )
+        };
+        let path = write(dir.path(), &gz(&columns("125,61", "0,1", "0.1")));
+        let back = read_pack(&path).unwrap();
+        assert_eq!(back[0].rows.updates[0].entropy, Some(0.5));
+        assert_eq!(back[0].rows.updates[0].value_loss, None);
+        let cases = [
+            (
+                columns("125", "0,1", "0.1"),
+                "`length` record has 1 values where 2",
+            ),
+            (
+                columns("125,x", "0,1", "0.1"),
+                "value 2 of `length`: \"x\" is not a number",
+            ),
+            (columns("125,61", "0,yes", "0.1"), "\"yes\" is not 0 or 1"),
+            (columns("125,61", "0,1", ""), "value 1 of `clip_fraction`"),
+            (
+                format!("{head}return,1,2\n"),
+                "`return` where its `length` record",
+            ),
+            (
+                format!("{head}length,1,2\n"),
+                "its `return` record is missing",
+            ),
+            ("format,3\ncell,a,0,0\n".to_string(), "pack format 3"),
+            (
+                "format,2\nepisode,1\n".to_string(),
+                "`cell,ID,EPISODES,UPDATES` record",
+            ),
+            (
+                columns("125,61", "0,1", "0.1").replace("episodes,1", "episodes,-1"),
+                "a step to a count of episodes",
+            ),
+        ];
+        for (text, why) in cases {
+            refused(dir.path(), &gz(&text), why);
+        }
+        refused(dir.path(), &gz("a,b\n1,2\n"), "not a cliplab cells pack");
+        refused(dir.path(), b"not gzip at all", "damaged or cut short");
+    }
+
+    /// A FORMAT 1 file's bytes: its header, then the given lines.
+    fn v1_file(text: &str) -> Vec<u8> {
+        gz(&format!("{}\n{text}", v1::COLUMNS.join(",")))
+    }
+
+    #[test]
+    fn a_format_1_pack_reads_through_the_same_quantiser_and_repacks_as_format_2() {
+        let dir = tempfile::tempdir().unwrap();
+        let text = ",format,,,,,,,,,,1,,,\n\
+            a,cell,,,,,,,,,,2,2,\"[ppo]\nvalue_coef = 0.1\nentropy_coef = 0.1\n\",{}\n\
+            a,episode,125.0,-0.6632659435272217,false,,,,,,,,,,\n\
+            a,episode,61.0,95.1999969482422,true,,,,,,,,,,\n\
+            a,update,,,,1,0.04888888888888889,0.022222222222222223,0.0049451917891287145,\
+            0.9632407256974116,1.0936393218782212,,,,\n\
+            a,update,,,,2,0.0368,,,,,,,,\n";
+        let path = write(dir.path(), &v1_file(text));
+        let old = read_pack(&path).unwrap();
+        let u = &old[0].rows.updates[0];
+        assert_eq!(
+            (u.clip_fraction, u.active_clip_fraction, u.policy_objective),
+            (0.0489, Some(0.0222), Some(0.00495))
+        );
+        assert_eq!((u.value_loss, u.entropy), (Some(0.963), Some(1.094)));
+        assert_eq!(old[0].rows.episodes[1].ret, 95.1999969482422);
+        assert_eq!(old[0].metrics().loss_weights, Some((0.1, 0.1)));
+        let path = write(dir.path(), &encode(&old).unwrap());
+        assert!(unzip(&std::fs::read(&path).unwrap()).starts_with("format,2\n"));
+        same(&old[0], &read_pack(&path).unwrap()[0]);
+    }
+
+    #[test]
+    fn a_format_1_file_with_a_lost_row_or_a_bad_number_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let format = ",format,,,,,,,,,,1,,,\n";
         let cell = "a,cell,,,,,,,,,,2,0,,{}\n";
@@ -565,24 +1132,22 @@ mod tests {
                 format!("{format}{cell}b,episode,1,1,true,,,,,,,,,,\n"),
                 "which no cell row lists",
             ),
-            (format!(",format,,,,,,,,,,9,,,\n{cell}"), "pack format 1"),
+            (
+                format!(",format,,,,,,,,,,9,,,\n{cell}"),
+                "pack formats 1 and 2",
+            ),
             (
                 format!("{format}{cell}a,episode,125,1.5,,,,,,,,,,,\n"),
                 "episode row without success",
             ),
         ];
         for (text, why) in cases {
-            let path = write(dir.path(), &gz(&text));
-            let err = format!("{:#}", read_pack(&path).unwrap_err());
-            assert!(err.contains(why), "{why}: {err}");
+            refused(dir.path(), &v1_file(&text), why);
         }
-        let mut e = GzEncoder::new(Vec::new(), Compression::fast());
-        e.write_all(b"a,b\n1,2\n").unwrap();
-        let path = write(dir.path(), &e.finish().unwrap());
-        let err = format!("{:#}", read_pack(&path).unwrap_err());
-        assert!(err.contains("not a cliplab cells pack"), "{err}");
-        let path = write(dir.path(), b"not gzip at all");
-        let err = format!("{:#}", read_pack(&path).unwrap_err());
-        assert!(err.contains("damaged or cut short"), "{err}");
+        refused(
+            dir.path(),
+            &gz("cell,row,other\n"),
+            "not a cliplab cells pack",
+        );
     }
 }

@@ -120,7 +120,7 @@ impl Collector {
         };
         for (g, envs) in groups.iter().enumerate() {
             let actions = self.choose(envs.clone(), buf, &mut ctx)?;
-            group_steps.begin(env, g, actions)?;
+            group_steps.begin(env, g, actions, ctx.timing)?;
         }
         Ok(r)
     }
@@ -174,7 +174,7 @@ impl Collector {
             until_episode_end && (!outcome.episodes.is_empty() || outcome.interrupted > 0);
         if t + 1 < steps && !episode_over {
             let actions = self.choose(groups[g].clone(), buf, &mut ctx)?;
-            group_steps.begin(env, g, actions)?;
+            group_steps.begin(env, g, actions, ctx.timing)?;
         }
         r.episode_over = episode_over;
         r.next += 1;
@@ -251,9 +251,13 @@ impl GroupSteps {
         env: &mut dyn VecEnv,
         group: usize,
         actions: Vec<f32>,
+        timing: &mut CollectTiming,
     ) -> anyhow::Result<()> {
         if self.background {
+            // Sending is part of the environments' round trip.
+            let sent = Instant::now();
             env.begin_step(group, &actions)?;
+            timing.env_s += sent.elapsed().as_secs_f64();
         }
         self.pending[group] = Some(actions);
         Ok(())

@@ -51,9 +51,9 @@ pub struct UpdateRow {
 
 /// Significant digits kept of an update's clip fraction and active clip
 /// fraction. The report prints their late means to 3 decimals, and the
-/// values lie in 0.001-0.2: 3 digits keep a step of at most 0.0005 (0.0001
-/// below 0.1), whose errors average out over a 100-episode window (one
-/// printed digit of 130 paper cells' late clip fractions moved).
+/// values lie in 0.001-0.2: 3 digits round each by at most 0.0005 (0.00005
+/// below 0.1), errors that average out over a 100-episode window (one
+/// printed late clip fraction of the paper study's 130 cells moved).
 pub const CLIP_DIGITS: usize = 3;
 /// Significant digits kept of an update's policy objective and value loss,
 /// which the report only plots (as trailing means over 100 episodes).

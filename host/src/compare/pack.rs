@@ -33,8 +33,9 @@
 //!     unless that is much longer: below); empty where
 //!     the run did not log one (the clip fraction is always there).
 //!
-//! Each record after `format` is a gzip member of its own: a column
-//! compresses best beside its own values and apart from the others.
+//! The `format` record, each cell's three leading records, and each column
+//! are gzip members of their own: a column compresses best beside its own
+//! values and apart from the others.
 //!
 //! Rounding the diagnostics is what makes the pack small, and every
 //! reader rounds the same way ([`super::metrics::parse_metrics`] for a run
@@ -75,20 +76,20 @@
 //! and exact: return 12,171, length 3,371, success 914, episodes 537
 //! (config and summary about 1,100). The digits follow what the report
 //! prints (late clip fraction and late entropy to 3 decimals, the rest as
-//! curves of 100-episode means): 3 digits leave the clip fractions a step of
-//! at most 0.0005 around their 0.01-0.2, and the entropy, which sits near
+//! curves of 100-episode means): 3 digits round the clip fractions by at most
+//! 0.0005 around their 0.01-0.2, and the entropy, which sits near
 //! ln 3 = 1.099, needs 4 for a step of 0.001 (3 would leave 0.01). Against
 //! the unrounded reports, 3 of the paper's 260 printed per-seed late values
 //! and 2 of the learners study's 20 moved by one in the last digit (two
 //! entropies 1.018 to 1.017 and 1.031 to 1.030, a clip fraction 0.085 to
 //! 0.084; the learners' 1.068 to 1.067); no row mean, claim or p-value did.
-//! One gzip stream for the whole text instead of a member per record:
+//! One gzip stream for the whole text instead of a member per column:
 //! 57,374 bytes (`zcat docs/results/paper/packed/ppo-n15-s0.csv.gz | gzip
 //! -9 | wc -c`). xz -9e would give 51,132 and zstd -19 52,050 (`| xz -9e |
 //! wc -c`, `| zstd -19 -c | wc -c`): 6 to 8% less, not worth a crate and
 //! the loss of `zcat`. Positional decimals (`0.000627`) rather than the
 //! shorter exponent form (`6.27e-4`) where that is at most 3 characters
-//! shorter: 220 bytes less on the policy objective.
+//! shorter: they compress a little better beside their neighbours.
 //!
 //! A cell of the `paper-faithful-mlp` preset (an update per episode: 5000
 //! episode and 5000 update rows) packs in 59,273 bytes (alr) and 59,958
@@ -213,8 +214,8 @@ fn cell_files(pack: &Path) -> anyhow::Result<Vec<PathBuf>> {
 /// A decimal that parses back to `x`'s bits: Rust's shortest round-trip
 /// digits, positional unless the exponent form is more than 3 characters
 /// shorter (tiny and huge magnitudes). Positional is what a column's
-/// neighbours mostly are, and compresses a little better beside them (0.2
-/// KB less per paper cell than always the shorter form).
+/// neighbours mostly are, and compresses a little better beside them than
+/// a mix of the two forms.
 fn decimal<T: std::fmt::Display + std::fmt::LowerExp>(x: T) -> String {
     let (plain, exp) = (format!("{x}"), format!("{x:e}"));
     if exp.len() + 3 < plain.len() {

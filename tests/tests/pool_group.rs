@@ -31,12 +31,12 @@ fn each_seed_steps_its_own_part_and_a_killed_worker_costs_only_its_seed() {
         .collect();
     let env_obs = local[0].spec().n_agents * local[0].spec().obs_bytes();
     let n_act = 2 * cfg.n_pistons;
-    for k in 0..2 {
+    for (k, own) in local.iter_mut().enumerate() {
         let mut part = group.seed_env(k);
         assert_eq!(part.spec().n_envs, 2);
         assert!(part.steps_in_background() && part.n_groups() == 1);
         let got = Owned::from_view(&part.reset().unwrap(), env_obs);
-        assert_eq!(got, Owned::from_view(&local[k].reset().unwrap(), env_obs));
+        assert_eq!(got, Owned::from_view(&own.reset().unwrap(), env_obs));
     }
     // Both seeds step in the background, then seed 0 alone: seed 1's
     // environments wait where they were.
@@ -91,10 +91,10 @@ fn each_seed_steps_its_own_part_and_a_killed_worker_costs_only_its_seed() {
     // restarted on the reported seeds; seed 0's as before.
     local[1].restart(&restarts).unwrap();
     for t in 10..16 {
-        for k in 0..2 {
+        for (k, own) in local.iter_mut().enumerate() {
             let mut part = group.seed_env(k);
             let got = Owned::from_view(&part.step(&actions(n_act, t)).unwrap(), env_obs);
-            let want = Owned::from_view(&local[k].step(&actions(n_act, t)).unwrap(), env_obs);
+            let want = Owned::from_view(&own.step(&actions(n_act, t)).unwrap(), env_obs);
             assert_eq!(got, want, "seed {k}, step {t} after the crash");
         }
     }

@@ -11,7 +11,7 @@ const README_MAX_LINES: usize = 300;
 
 /// Command 1 of the README, pinned: users copy it from there, and `.ci/run` names the
 /// README's commands. Change it here and in the README together.
-const COMMAND_1: &str = "cargo build --workspace --release && target/release/host install-plugins && target/release/host --objective plugins/libalr.so";
+const COMMAND_1: &str = "cargo build --workspace --release --all-targets --locked && target/release/host install-plugins && target/release/host --objective plugins/libalr.so";
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -1,6 +1,8 @@
 //! A study's compact file (`host pack`, host/src/compare/pack.rs) through
 //! the real binary: a tiny trained study packed and reported from the pack
-//! alone gives the same report files byte for byte; `host compare` on a
+//! alone gives the same report files byte for byte, its packed rows being
+//! the run directories' as the report reads them (episodes exact, update
+//! diagnostics at the stated digits); `host compare` on a
 //! folder restored from the pack trains only the cells the pack lacks, and
 //! packing again keeps the packed ones, and `host compare collect` counts
 //! them finished; packing never drops committed cells; a damaged pack is
@@ -17,6 +19,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
+use host::compare::metrics::{ENTROPY_DIGITS, RunMetrics, read_metrics};
+use host::compare::pack::read_pack;
 use host::compare::study::{CellStatus, Study};
 use support::{synthetic_episodes, synthetic_grid, write_run};
 use train_support::{host, tiny_study_args};
@@ -105,6 +109,7 @@ fn a_packed_tiny_study_reports_byte_for_byte_and_resumes_only_its_unfinished_cel
         ["alr-n15-s0.csv.gz", "ppo-n15-s0.csv.gz"],
         "one file per cell"
     );
+    same_rows_as_the_run(&trained, &clone, "ppo-n15-s0");
     ok(report(&clone), "host report on the pack");
     let files = report_files(&trained);
     assert!(files.len() > 10, "too few report files: {files:?}");
@@ -162,6 +167,53 @@ fn a_packed_tiny_study_reports_byte_for_byte_and_resumes_only_its_unfinished_cel
         .map(|r| r["seeds"].as_array().map_or(0, Vec::len))
         .collect();
     assert_eq!(seeds, [2, 2], "every row reports both seeds");
+}
+
+/// The packed cell `id` of `clone` holds the rows the report reads from its
+/// run directory in `trained`, bit for bit: the episodes exact, the
+/// updates at the rounding every reader applies.
+fn same_rows_as_the_run(trained: &Path, clone: &Path, id: &str) {
+    let run = read_metrics(&trained.join("cells").join(id)).expect("the run's metrics");
+    let file = clone.join("packed").join(format!("{id}.csv.gz"));
+    let packed = read_pack(&file).unwrap_or_else(|e| panic!("{e:#}"));
+    let rows = &packed[0].rows;
+    let episodes = |m: &RunMetrics| -> Vec<(u64, u64, bool)> {
+        m.episodes
+            .iter()
+            .map(|e| (e.length.to_bits(), e.ret.to_bits(), e.success))
+            .collect()
+    };
+    assert_eq!(episodes(&run), episodes(rows), "{id}: episode rows");
+    let updates = |m: &RunMetrics| -> Vec<[Option<u64>; 6]> {
+        m.updates
+            .iter()
+            .map(|u| {
+                [
+                    Some(u.episodes),
+                    Some(u.clip_fraction.to_bits()),
+                    u.active_clip_fraction.map(f64::to_bits),
+                    u.policy_objective.map(f64::to_bits),
+                    u.value_loss.map(f64::to_bits),
+                    u.entropy.map(f64::to_bits),
+                ]
+            })
+            .collect()
+    };
+    assert_eq!(updates(&run), updates(rows), "{id}: update rows");
+    // The trainer's entropy is a mean with a full f64's digits; packed, it has the stated few.
+    let entropy = rows.updates[0]
+        .entropy
+        .expect("the trainer logs the entropy");
+    let text = format!("{entropy:e}");
+    let mantissa = text
+        .split('e')
+        .next()
+        .unwrap_or_default()
+        .replace(['.', '-'], "");
+    assert!(
+        mantissa.trim_start_matches('0').len() <= ENTROPY_DIGITS,
+        "{id}: the packed entropy {text} has more than {ENTROPY_DIGITS} significant digits"
+    );
 }
 
 /// A synthetic study with every cell finished, in `dir`.

@@ -19,7 +19,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use host::compare::metrics::{ENTROPY_DIGITS, RunMetrics, read_metrics};
+use host::compare::metrics::{ENTROPY_DIGITS, RunMetrics, UpdateRow, read_metrics};
 use host::compare::pack::read_pack;
 use host::compare::study::{CellStatus, Study};
 use support::{synthetic_episodes, synthetic_grid, write_run};
@@ -184,20 +184,8 @@ fn same_rows_as_the_run(trained: &Path, clone: &Path, id: &str) {
             .collect()
     };
     assert_eq!(episodes(&run), episodes(rows), "{id}: episode rows");
-    let updates = |m: &RunMetrics| -> Vec<[Option<u64>; 6]> {
-        m.updates
-            .iter()
-            .map(|u| {
-                [
-                    Some(u.episodes),
-                    Some(u.clip_fraction.to_bits()),
-                    u.active_clip_fraction.map(f64::to_bits),
-                    u.policy_objective.map(f64::to_bits),
-                    u.value_loss.map(f64::to_bits),
-                    u.entropy.map(f64::to_bits),
-                ]
-            })
-            .collect()
+    let updates = |m: &RunMetrics| -> Vec<[Option<u64>; 7]> {
+        m.updates.iter().map(UpdateRow::bits).collect()
     };
     assert_eq!(updates(&run), updates(rows), "{id}: update rows");
     // The trainer's entropy is a mean with a full f64's digits; packed, it has the stated few.

@@ -95,6 +95,20 @@ impl UpdateRow {
             ..self
         }
     }
+
+    /// The row's numbers, floats as their bits: what two readings of a run
+    /// must agree on exactly.
+    pub fn bits(&self) -> [Option<u64>; 7] {
+        [
+            Some(self.update),
+            Some(self.episodes),
+            Some(self.clip_fraction.to_bits()),
+            self.active_clip_fraction.map(f64::to_bits),
+            self.policy_objective.map(f64::to_bits),
+            self.value_loss.map(f64::to_bits),
+            self.entropy.map(f64::to_bits),
+        ]
+    }
 }
 
 #[derive(Deserialize)]

@@ -867,17 +867,7 @@ mod tests {
                 .iter()
                 .cloned()
                 .map(|u| if quantise { u.quantised() } else { u })
-                .map(|u| {
-                    [
-                        Some(u.update),
-                        Some(u.episodes),
-                        Some(u.clip_fraction.to_bits()),
-                        u.active_clip_fraction.map(f64::to_bits),
-                        u.policy_objective.map(f64::to_bits),
-                        u.value_loss.map(f64::to_bits),
-                        u.entropy.map(f64::to_bits),
-                    ]
-                })
+                .map(|u| u.bits())
                 .collect()
         };
         assert_eq!(ups(a, true), ups(b, false), "{}", a.id);

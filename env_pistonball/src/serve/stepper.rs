@@ -2,7 +2,7 @@
 //! statuses: the part of a worker that both transports (iceoryx2 and the
 //! socket baseline) share.
 
-use abi::wire::{self, ReplyHeader, StepLayout};
+use abi::wire::{self, ReplyHeader, StepLayout, StepPartsMut};
 use anyhow::{Context, bail};
 
 use crate::batch::{BatchEnv, EpisodeStats, StepBuffers};
@@ -73,15 +73,9 @@ impl Stepper {
             self.seeds = seeds.to_vec();
         }
         let layout = self.layout();
-        let parts = layout.split_mut(payload)?;
+        let mut parts = layout.split_mut(payload)?;
         let batch = self.batch.as_mut().context("batch missing after build")?;
-        batch.reset(StepBuffers {
-            obs: parts.obs,
-            final_obs: parts.final_obs,
-            rewards: parts.rewards,
-            terminated: parts.terminated,
-            truncated: parts.truncated,
-        });
+        batch.reset(buffers(&mut parts));
         self.running.fill(Running::default());
         self.fill_statuses(header, &[]);
         Ok(())
@@ -107,19 +101,9 @@ impl Stepper {
             bail!("step before the first reset");
         };
         let layout = step_layout(&self.config, self.n_envs);
-        let parts = layout.split_mut(payload)?;
+        let mut parts = layout.split_mut(payload)?;
         self.finished.clear();
-        batch.step(
-            actions,
-            StepBuffers {
-                obs: parts.obs,
-                final_obs: parts.final_obs,
-                rewards: parts.rewards,
-                terminated: parts.terminated,
-                truncated: parts.truncated,
-            },
-            &mut self.finished,
-        );
+        batch.step(actions, buffers(&mut parts), &mut self.finished);
         for env in 0..self.n_envs {
             let rewards = &parts.rewards[env * n_agents..(env + 1) * n_agents];
             let running = &mut self.running[env];
@@ -151,6 +135,17 @@ impl Stepper {
             status.ended_ret = done.ret;
             status.ended_success = u32::from(done.success);
         }
+    }
+}
+
+/// The batch's view of a reply payload's parts, borrowed for one call.
+fn buffers<'b>(parts: &'b mut StepPartsMut<'_>) -> StepBuffers<'b> {
+    StepBuffers {
+        obs: parts.obs,
+        final_obs: parts.final_obs,
+        rewards: parts.rewards,
+        terminated: parts.terminated,
+        truncated: parts.truncated,
     }
 }
 

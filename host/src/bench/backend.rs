@@ -20,6 +20,7 @@ use burn::tensor::Device;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
+use crate::train::action::Actions;
 use crate::train::config::{ModelKind, Preset, TanhImpl, TrainConfig};
 use crate::train::device::{self, Backend};
 use crate::train::model::{ActorCritic, PoolOrder};
@@ -127,7 +128,7 @@ fn workloads(with_cnn: bool) -> Vec<Workload> {
 pub(crate) struct Samples {
     pub obs: Vec<f32>,
     pub obs_len: usize,
-    pub actions: Vec<i64>,
+    pub actions: Actions,
     pub logp: Vec<f32>,
     pub adv: Vec<f32>,
     pub values: Vec<f32>,
@@ -164,7 +165,7 @@ impl Samples {
         Samples {
             obs,
             obs_len,
-            actions: (0..n).map(|i| (i % 3) as i64).collect(),
+            actions: Actions::Discrete((0..n).map(|i| (i % 3) as i64).collect()),
             logp: vec![(1.0f32 / 3.0).ln(); n],
             adv,
             values,

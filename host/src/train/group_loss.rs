@@ -63,8 +63,19 @@ pub fn group_loss(
     let (s, n, d) = (mbs.len(), mbs[0].len(), mbs[0].obs_len);
     let dev = args.dev;
     let obs = Tensor::<3>::from_data(TensorData::new(flat(mbs, |m| &m.obs), [s, n, d]), dev);
-    let actions =
-        Tensor::<3, Int>::from_data(TensorData::new(flat(mbs, |m| &m.actions), [s, n, 1]), dev);
+    // A seed group's stacked network has a categorical head only
+    // (`group::check_config` refuses continuous actions).
+    let Some(actions) = mbs
+        .iter()
+        .map(|m| m.actions.discrete())
+        .collect::<Option<Vec<_>>>()
+    else {
+        return Err(GroupError::Failed(anyhow::anyhow!(
+            "internal: continuous actions in a seed group's batched update"
+        )));
+    };
+    let actions: Vec<i64> = actions.concat();
+    let actions = Tensor::<3, Int>::from_data(TensorData::new(actions, [s, n, 1]), dev);
     let old_logp = Tensor::<2>::from_data(TensorData::new(flat(mbs, |m| &m.old_logp), [s, n]), dev);
     let (logits, values) = model.forward(obs);
     let logp_all = log_softmax(logits.clone(), 2);

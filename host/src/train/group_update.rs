@@ -228,6 +228,7 @@ fn clip_per_seed(model: &GroupMlp, grads: &mut GradientsParams, norms: &[f64], m
 
 #[cfg(test)]
 mod tests {
+    use super::super::action::Actions;
     use super::super::config::TrainConfig;
     use super::super::group_model::{self, param_ids};
     use super::super::group_optim;
@@ -245,7 +246,7 @@ mod tests {
     /// A seed's samples; `adv_scale` sets how large its gradient is.
     struct Data {
         obs: Vec<f32>,
-        actions: Vec<i64>,
+        actions: Actions,
         logp: Vec<f32>,
         adv: Vec<f32>,
         values: Vec<f32>,
@@ -262,7 +263,7 @@ mod tests {
         let values = v(N, -0.01, 0.01);
         let targets = values.iter().map(|x| x * adv_scale).collect();
         let logp = vec![(1.0f32 / 3.0).ln(); N];
-        let actions = (0..N as i64).map(|i| i % 3).collect();
+        let actions = Actions::Discrete((0..N as i64).map(|i| i % 3).collect());
         Data {
             obs,
             actions,

@@ -6,6 +6,7 @@
 //! continuous actions (not wired into training yet). The run directory it
 //! writes is `crate::rundir`.
 
+pub mod action;
 pub mod cli;
 pub mod config;
 pub mod device;

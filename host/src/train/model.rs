@@ -17,20 +17,25 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_pcg::Pcg64;
 
+use super::action::ActionSpace;
 use super::config::{ModelConfig, ModelKind, TanhImpl, Torso};
+use super::gaussian::LogStd;
 
 /// Actions of discrete Pistonball: down, hold, up.
 pub const N_ACTIONS: usize = 3;
 
 /// An actor head and a critic head over `layers` tanh layers: separate
 /// actor and critic torsos, or (`Torso::Shared`) one torso that feeds both
-/// heads, whose layers are then the actor's and `critic` is empty.
+/// heads, whose layers are then the actor's and `critic` is empty. For
+/// continuous actions the actor head gives the Gaussian's means and
+/// `log_std` its state-independent log standard deviations.
 #[derive(Module, Debug)]
 pub struct Mlp {
     actor: Vec<Linear>,
     actor_head: Linear,
     critic: Vec<Linear>,
     critic_head: Linear,
+    log_std: Option<LogStd>,
     #[module(skip)]
     tanh: TanhImpl,
     #[module(skip)]
@@ -62,6 +67,7 @@ pub struct Cnn {
     fc: Linear,
     actor: Linear,
     critic: Linear,
+    log_std: Option<LogStd>,
     #[module(skip)]
     order: PoolOrder,
 }
@@ -94,11 +100,29 @@ pub enum ActorCritic {
 pub const CNN_INPUT: [usize; 3] = [4, 64, 64];
 
 impl ActorCritic {
-    /// A new network for observations of `obs_len` elements.
+    /// A new network for observations of `obs_len` elements and discrete
+    /// Pistonball's three actions.
     pub fn new(
         kind: ModelKind,
         cfg: &ModelConfig,
         obs_len: usize,
+        rng: &mut Pcg64,
+        dev: &Device,
+    ) -> Self {
+        let space = ActionSpace::Discrete { n: N_ACTIONS };
+        Self::for_actions(kind, cfg, obs_len, &space, rng, dev)
+    }
+
+    /// A new network for observations of `obs_len` elements acting in
+    /// `space`: a categorical head of its logits, or a Gaussian head of
+    /// means with learned log standard deviations (initially 0, std 1).
+    /// The log standard deviations draw nothing from `rng`, so a continuous
+    /// network's layers are those of the discrete one of its head's size.
+    pub fn for_actions(
+        kind: ModelKind,
+        cfg: &ModelConfig,
+        obs_len: usize,
+        space: &ActionSpace,
         rng: &mut Pcg64,
         dev: &Device,
     ) -> Self {
@@ -108,18 +132,44 @@ impl ActorCritic {
             actor_head_gain: cfg.actor_head_gain,
             dev,
         };
+        let head = space.head_outputs();
+        let log_std = match space {
+            ActionSpace::Discrete { .. } => None,
+            ActionSpace::Continuous(bounds) => Some(LogStd::zeros(bounds.dim(), dev)),
+        };
         match kind {
-            ModelKind::Cnn => ActorCritic::Cnn(Cnn::new(cfg.cnn_hidden, &mut init)),
-            ModelKind::Mlp | ModelKind::Auto => ActorCritic::Mlp(Mlp::new(obs_len, cfg, &mut init)),
+            ModelKind::Cnn => ActorCritic::Cnn(Cnn::new(cfg.cnn_hidden, head, log_std, &mut init)),
+            ModelKind::Mlp | ModelKind::Auto => {
+                ActorCritic::Mlp(Mlp::new(obs_len, cfg, head, log_std, &mut init))
+            }
         }
     }
 
     /// `obs` is `[B, obs_len]` (pixels already scaled to [0, 1]); returns
-    /// action logits `[B, 3]` and values `[B]`.
+    /// the actor head's outputs `[B, k]` (logits of the k actions, or the
+    /// Gaussian's k means) and values `[B]`.
     pub fn forward(&self, obs: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
         match self {
             ActorCritic::Mlp(m) => m.forward(obs),
             ActorCritic::Cnn(c) => c.forward(obs),
+        }
+    }
+
+    /// The Gaussian head's log standard deviations `[k]`; None for a
+    /// categorical head.
+    pub fn log_std(&self) -> Option<Tensor<1>> {
+        let log_std = match self {
+            ActorCritic::Mlp(m) => &m.log_std,
+            ActorCritic::Cnn(c) => &c.log_std,
+        };
+        log_std.as_ref().map(|l| l.log_std.val())
+    }
+
+    /// Whether the policy is a Gaussian over continuous actions.
+    pub fn is_continuous(&self) -> bool {
+        match self {
+            ActorCritic::Mlp(m) => m.log_std.is_some(),
+            ActorCritic::Cnn(c) => c.log_std.is_some(),
         }
     }
 }
@@ -128,7 +178,13 @@ const SQRT_2: f64 = std::f64::consts::SQRT_2;
 const CRITIC_HEAD_GAIN: f64 = 1.0;
 
 impl Mlp {
-    fn new(obs_len: usize, cfg: &ModelConfig, init: &mut Init) -> Self {
+    fn new(
+        obs_len: usize,
+        cfg: &ModelConfig,
+        head: usize,
+        log_std: Option<LogStd>,
+        init: &mut Init,
+    ) -> Self {
         let (hidden, layers) = (cfg.hidden, cfg.layers);
         let torso = |init: &mut Init| {
             (0..layers)
@@ -136,7 +192,7 @@ impl Mlp {
                 .collect::<Vec<_>>()
         };
         let actor = torso(init);
-        let actor_head = init.linear(hidden, N_ACTIONS, init.actor_head_gain);
+        let actor_head = init.linear(hidden, head, init.actor_head_gain);
         let critic = match cfg.torso {
             Torso::Separate => torso(init),
             Torso::Shared => Vec::new(),
@@ -147,6 +203,7 @@ impl Mlp {
             actor_head,
             critic,
             critic_head,
+            log_std,
             tanh: cfg.tanh,
             torso: cfg.torso,
         }
@@ -258,6 +315,7 @@ impl Mlp {
             actor_head,
             critic,
             critic_head,
+            log_std: self.log_std.clone(),
             tanh: self.tanh,
             torso: self.torso,
         }
@@ -276,15 +334,26 @@ impl Mlp {
     pub(crate) fn torso(&self) -> Torso {
         self.torso
     }
+
+    /// Sets a Gaussian head's log standard deviations (tests start them
+    /// off their initial 0 so that nothing passes by being at 0).
+    #[cfg(test)]
+    pub(crate) fn set_log_std_for_tests(&mut self, values: &[f32], dev: &Device) {
+        let log_std = self.log_std.as_mut().expect("a Gaussian head");
+        log_std.log_std = Param::from_tensor(Tensor::from_data(
+            TensorData::new(values.to_vec(), [values.len()]),
+            dev,
+        ));
+    }
 }
 
 impl Cnn {
-    fn new(hidden: usize, init: &mut Init) -> Self {
+    fn new(hidden: usize, head: usize, log_std: Option<LogStd>, init: &mut Init) -> Self {
         let c1 = init.conv(CNN_INPUT[0], 32);
         let c2 = init.conv(32, 64);
         let c3 = init.conv(64, 128);
         let fc = init.linear(128 * 8 * 8, hidden, SQRT_2);
-        let actor = init.linear(hidden, N_ACTIONS, init.actor_head_gain);
+        let actor = init.linear(hidden, head, init.actor_head_gain);
         let critic = init.linear(hidden, 1, CRITIC_HEAD_GAIN);
         Cnn {
             c1,
@@ -294,6 +363,7 @@ impl Cnn {
             fc,
             actor,
             critic,
+            log_std,
             order: PoolOrder::default(),
         }
     }

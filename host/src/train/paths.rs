@@ -137,8 +137,12 @@ pub fn evaluate(
             buf.actions.len()
         ));
     }
-    let logp = buf
-        .actions
+    let Some(actions) = buf.actions.discrete() else {
+        return Err(anyhow!(
+            "internal: MP-MAPPO's paths are scored on discrete actions only"
+        ));
+    };
+    let logp = actions
         .iter()
         .enumerate()
         .map(|(i, &a)| log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS])[a as usize] as f32)

@@ -10,6 +10,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_pcg::Pcg64;
 
+use super::action::Actions;
 use super::fused::policy::Policy;
 use super::model::{ActorCritic, N_ACTIONS};
 use super::returns::ValueNorm;
@@ -206,7 +207,7 @@ pub struct RolloutBuffer {
     pub streams: usize,
     pub obs_len: usize,
     pub obs: ObsRows,
-    pub actions: Vec<i64>,
+    pub actions: Actions,
     pub logp: Vec<f32>,
     /// Network outputs at collection time (normalised units).
     pub values_norm: Vec<f32>,
@@ -226,7 +227,7 @@ impl RolloutBuffer {
             streams,
             obs_len,
             obs: ObsRows::new(dtype),
-            actions: Vec::with_capacity(n),
+            actions: Actions::Discrete(Vec::with_capacity(n)),
             logp: Vec::with_capacity(n),
             values_norm: Vec::with_capacity(n),
             rewards: Vec::with_capacity(n),
@@ -423,7 +424,9 @@ impl Collector {
             let lp = log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]);
             let a = choose(&lp, false, ctx.rng);
             actions.push(a as f32);
-            buf.actions.push(a as i64);
+            if let Actions::Discrete(chosen) = &mut buf.actions {
+                chosen.push(a as i64);
+            }
             buf.logp.push(lp[a] as f32);
         }
         buf.values_norm.extend_from_slice(&values);

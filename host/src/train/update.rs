@@ -21,9 +21,11 @@ use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand_pcg::Pcg64;
 
+use super::action::Actions;
 use super::config::PpoConfig;
 use super::error::StepError;
 use super::fault_injection;
+use super::gaussian;
 use super::model::ActorCritic;
 use super::objective::ClipObjective;
 use super::returns::normalize_in_place;
@@ -33,7 +35,7 @@ use super::returns::normalize_in_place;
 pub struct Minibatch {
     pub obs: Vec<f32>,
     pub obs_len: usize,
-    pub actions: Vec<i64>,
+    pub actions: Actions,
     pub old_logp: Vec<f32>,
     pub adv: Vec<f32>,
     pub old_values: Vec<f32>,
@@ -130,12 +132,9 @@ pub fn minibatch_loss(
 ) -> Result<(Tensor<1>, MinibatchStats), StepError> {
     let n = mb.len();
     let obs = Tensor::<2>::from_data(TensorData::new(mb.obs.clone(), [n, mb.obs_len]), dev);
-    let actions = Tensor::<2, Int>::from_data(TensorData::new(mb.actions.clone(), [n, 1]), dev);
     let old_logp = Tensor::<1>::from_data(TensorData::new(mb.old_logp.clone(), [n]), dev);
-    let (logits, values) = model.forward(obs);
-    let logp_all = log_softmax(logits.clone(), 1);
-    let logp: Tensor<1> = logp_all.clone().gather(1, actions).reshape([n]);
-    let entropy = (softmax(logits, 1) * logp_all).sum_dim(1).neg().mean();
+    let (head, values) = model.forward(obs);
+    let (logp, entropy) = policy_terms(head, model.log_std(), &mb.actions, dev)?;
     let ratio = (logp - old_logp).exp();
 
     // The objective runs on the host, outside the graph: one call per minibatch.
@@ -158,6 +157,49 @@ pub fn minibatch_loss(
         }
     }
     Ok((loss, stats))
+}
+
+/// The log-probabilities `[n]` of the minibatch's actions under the policy
+/// whose actor head gave `head` (`[n, k]`), and the policy's mean entropy
+/// (`[1]`): a categorical over k logits, or (with `log_std`) a diagonal
+/// Gaussian of k means. Either way the ratio built from them is all the
+/// objective sees.
+pub(crate) fn policy_terms(
+    head: Tensor<2>,
+    log_std: Option<Tensor<1>>,
+    actions: &Actions,
+    dev: &Device,
+) -> Result<(Tensor<1>, Tensor<1>), StepError> {
+    let n = actions.len();
+    match (actions, log_std) {
+        (Actions::Discrete(a), None) => {
+            let a = Tensor::<2, Int>::from_data(TensorData::new(a.clone(), [n, 1]), dev);
+            let logp_all = log_softmax(head.clone(), 1);
+            let logp: Tensor<1> = logp_all.clone().gather(1, a).reshape([n]);
+            let entropy = (softmax(head, 1) * logp_all).sum_dim(1).neg().mean();
+            Ok((logp, entropy))
+        }
+        (Actions::Continuous { values, dim }, Some(log_std)) => {
+            let a = Tensor::<2>::from_data(TensorData::new(values.clone(), [n, *dim]), dev);
+            let logp = gaussian::log_prob_tensor(head, log_std.clone(), a);
+            Ok((logp, gaussian::entropy_tensor(log_std)))
+        }
+        (Actions::Discrete(_), Some(_)) | (Actions::Continuous { .. }, None) => {
+            Err(StepError::Failed(anyhow!(
+                "internal: {} actions for a {} policy",
+                if actions.discrete().is_some() {
+                    "discrete"
+                } else {
+                    "continuous"
+                },
+                if actions.discrete().is_some() {
+                    "Gaussian"
+                } else {
+                    "categorical"
+                }
+            )))
+        }
+    }
 }
 
 /// The objective's call on a minibatch's ratios and advantages, between the
@@ -340,7 +382,7 @@ pub struct Batch<'a> {
     /// Returns sample i's observation, scaled, appended to `out`.
     pub obs: &'a dyn Fn(usize, &mut Vec<f32>),
     pub obs_len: usize,
-    pub actions: &'a [i64],
+    pub actions: &'a Actions,
     pub logp: &'a [f32],
     pub adv: &'a [f32],
     pub values: &'a [f32],
@@ -552,7 +594,7 @@ pub fn gather(batch: &Batch, idx: &[usize], normalize_advantages: bool) -> Minib
     Minibatch {
         obs,
         obs_len: batch.obs_len,
-        actions: idx.iter().map(|&i| batch.actions[i]).collect(),
+        actions: batch.actions.pick(idx),
         old_logp: pick_f(batch.logp),
         adv,
         old_values: pick_f(batch.values),
@@ -620,7 +662,7 @@ pub(crate) mod tests {
             Minibatch {
                 obs,
                 obs_len,
-                actions,
+                actions: Actions::Discrete(actions),
                 old_logp,
                 adv,
                 old_values,
@@ -630,24 +672,109 @@ pub(crate) mod tests {
         )
     }
 
-    /// The PPO clip loss written directly in burn (autodiff through min/clamp).
+    /// As [`setup`], for a Gaussian policy over `dim` continuous actions in
+    /// [-1, 1]: actions drawn around the means (some outside the bounds,
+    /// as unclipped draws are), log standard deviations moved off 0 so
+    /// their gradient is not a special case.
+    pub(crate) fn setup_continuous(
+        n: usize,
+        dim: usize,
+        seed: u64,
+    ) -> (ActorCritic, Minibatch, Device) {
+        use super::super::action::ActionSpace;
+        use super::super::gaussian::ActionBounds;
+        let dev = Device::flex().autodiff();
+        let cfg = TrainConfig::default();
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let obs_len = 15;
+        let bounds = ActionBounds::new(vec![-1.0; dim], vec![1.0; dim]).unwrap();
+        let space = ActionSpace::Continuous(bounds);
+        let mut model =
+            ActorCritic::for_actions(ModelKind::Mlp, &cfg.model, obs_len, &space, &mut rng, &dev);
+        let ActorCritic::Mlp(mlp) = &mut model else {
+            unreachable!("asked for the MLP")
+        };
+        let shifted: Vec<f32> = (0..dim).map(|k| -0.3 + 0.2 * k as f32).collect();
+        mlp.set_log_std_for_tests(&shifted, &dev);
+        let obs: Vec<f32> = (0..n * obs_len)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let actions: Vec<f32> = (0..n * dim).map(|_| rng.random_range(-1.5..1.5)).collect();
+        let obs_t = Tensor::<2>::from_data(
+            TensorData::new(obs.clone(), [n, obs_len]),
+            &dev.clone().inner(),
+        );
+        let valid = model.valid();
+        let (mean, _) = valid.forward(obs_t);
+        let mean = mean.into_data().try_into_vec::<f32>().unwrap();
+        let old_logp = (0..n)
+            .map(|i| {
+                let lp = gaussian::log_prob(
+                    &mean[i * dim..(i + 1) * dim],
+                    &shifted,
+                    &actions[i * dim..(i + 1) * dim],
+                );
+                lp as f32 + rng.random_range(-0.5..0.5)
+            })
+            .collect();
+        let adv = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let old_values = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let targets = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        (
+            model,
+            Minibatch {
+                obs,
+                obs_len,
+                actions: Actions::Continuous {
+                    values: actions,
+                    dim,
+                },
+                old_logp,
+                adv,
+                old_values,
+                targets,
+            },
+            dev,
+        )
+    }
+
+    /// The PPO clip loss written directly in burn (autodiff through
+    /// min/clamp), the log-probability written out for either head.
     fn direct_ppo_loss(model: &ActorCritic, mb: &Minibatch, eps: f32, dev: &Device) -> Tensor<1> {
         let n = mb.len();
         let obs = Tensor::<2>::from_data(TensorData::new(mb.obs.clone(), [n, mb.obs_len]), dev);
-        let actions = Tensor::<2, Int>::from_data(TensorData::new(mb.actions.clone(), [n, 1]), dev);
         let old = Tensor::<1>::from_data(TensorData::new(mb.old_logp.clone(), [n]), dev);
         let adv = Tensor::<1>::from_data(TensorData::new(mb.adv.clone(), [n]), dev);
-        let (logits, _) = model.forward(obs);
-        let logp: Tensor<1> = log_softmax(logits, 1).gather(1, actions).reshape([n]);
+        let (head, _) = model.forward(obs);
+        let logp: Tensor<1> = match (&mb.actions, model.log_std()) {
+            (Actions::Discrete(a), None) => {
+                let a = Tensor::<2, Int>::from_data(TensorData::new(a.clone(), [n, 1]), dev);
+                log_softmax(head, 1).gather(1, a).reshape([n])
+            }
+            (Actions::Continuous { values, dim }, Some(log_std)) => {
+                // sum_k -((a_k - m_k) / sigma_k)^2 / 2 - ln sigma_k - ln(2 pi) / 2
+                let d = *dim;
+                let a = Tensor::<2>::from_data(TensorData::new(values.clone(), [n, d]), dev);
+                let ln_sigma = log_std.unsqueeze::<2>().expand([n, d]);
+                let z = (a - head) / ln_sigma.clone().exp();
+                let per_dim = (z.clone() * z).mul_scalar(-0.5) - ln_sigma;
+                per_dim
+                    .sum_dim(1)
+                    .reshape([n])
+                    .sub_scalar(d as f64 * 0.5 * (2.0 * std::f64::consts::PI).ln())
+            }
+            _ => panic!("actions and head disagree"),
+        };
         let ratio = (logp - old).exp();
         let unclipped = ratio.clone() * adv.clone();
         let clipped = ratio.clamp(1.0 - eps, 1.0 + eps) * adv;
         unclipped.min_pair(clipped).mean().neg()
     }
 
-    #[test]
-    fn injected_gradient_equals_the_direct_ppo_gradient() {
-        let (model, mb, dev) = setup(512, 11);
+    /// The loss with the objective's gradient injected has the gradient of
+    /// the PPO clip loss written directly, parameter by parameter; returns
+    /// how many parameters got a gradient from both.
+    fn assert_injected_matches_direct(model: &ActorCritic, mb: &Minibatch, dev: &Device) -> usize {
         let eps = 0.2;
         let objective = InlinePpoClip { eps };
         // Policy term only: value and entropy weights 0.
@@ -656,17 +783,14 @@ pub(crate) mod tests {
             entropy_coef: 0.0,
             ..TrainConfig::default().ppo
         };
-        let (loss, stats) = minibatch_loss(&model, &mb, &objective, &cfg, &dev).unwrap();
+        let (loss, stats) = minibatch_loss(model, mb, &objective, &cfg, dev).unwrap();
         assert!(
             stats.active_clip_fraction > 0.05,
             "the test must exercise clipped samples: {stats:?}"
         );
         assert!(stats.clip_fraction > stats.active_clip_fraction);
-        let injected = collect_grads(
-            &model,
-            &GradientsParams::from_grads(loss.backward(), &model),
-        );
-        let direct_loss = direct_ppo_loss(&model, &mb, eps, &dev);
+        let injected = collect_grads(model, &GradientsParams::from_grads(loss.backward(), model));
+        let direct_loss = direct_ppo_loss(model, mb, eps, dev);
         // The objective value agrees too.
         let direct_value = f64::from(direct_loss.clone().into_scalar::<f32>());
         assert!(
@@ -675,8 +799,8 @@ pub(crate) mod tests {
             stats.policy_objective
         );
         let direct = collect_grads(
-            &model,
-            &GradientsParams::from_grads(direct_loss.backward(), &model),
+            model,
+            &GradientsParams::from_grads(direct_loss.backward(), model),
         );
         // Same parameters in the same order; the critic gets no gradient from
         // the direct loss and an exactly zero one from the injected loss
@@ -705,12 +829,75 @@ pub(crate) mod tests {
                 (None, None) => {}
             }
         }
-        assert_eq!(
-            compared, 6,
-            "the actor torso (2 layers) and head: 3 weights + 3 biases"
-        );
         assert!(max_abs > 1e-3, "gradients must be non-trivial: {max_abs}");
         assert!(max_diff <= 1e-5, "max abs difference {max_diff}");
+        compared
+    }
+
+    #[test]
+    fn injected_gradient_equals_the_direct_ppo_gradient() {
+        let (model, mb, dev) = setup(512, 11);
+        assert_eq!(
+            assert_injected_matches_direct(&model, &mb, &dev),
+            6,
+            "the actor torso (2 layers) and head: 3 weights + 3 biases"
+        );
+    }
+
+    #[test]
+    fn injected_gradient_equals_the_direct_ppo_gradient_for_a_gaussian_policy() {
+        for dim in [1, 3] {
+            let (model, mb, dev) = setup_continuous(512, dim, 12);
+            assert_eq!(
+                assert_injected_matches_direct(&model, &mb, &dev),
+                7,
+                "dim {dim}: the actor torso and head (3 weights + 3 biases) and the log std"
+            );
+        }
+    }
+
+    #[test]
+    fn a_gaussian_policys_entropy_bonus_is_its_closed_form_and_moves_only_the_log_std() {
+        let (model, mb, dev) = setup_continuous(64, 2, 3);
+        // Entropy term only.
+        let cfg = PpoConfig {
+            value_coef: 0.0,
+            entropy_coef: 1.0,
+            ..TrainConfig::default().ppo
+        };
+        let zero_adv = Minibatch {
+            adv: vec![0.0; mb.len()],
+            ..mb
+        };
+        let (loss, stats) =
+            minibatch_loss(&model, &zero_adv, &InlinePpoClip { eps: 0.2 }, &cfg, &dev).unwrap();
+        let log_std = [-0.3f64, -0.1];
+        let closed: f64 = log_std
+            .iter()
+            .map(|ls| ls + 0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln())
+            .sum();
+        assert!(
+            (stats.entropy - closed).abs() < 1e-6,
+            "{} vs {closed}",
+            stats.entropy
+        );
+        let grads = collect_grads(
+            &model,
+            &GradientsParams::from_grads(loss.backward(), &model),
+        );
+        let log_std_grad = grads
+            .last()
+            .cloned()
+            .flatten()
+            .expect("the log std's gradient");
+        // d(-entropy)/d log_std_k = -1 for every k.
+        assert_eq!(log_std_grad, vec![-1.0, -1.0]);
+        for g in grads[..grads.len() - 1].iter().flatten() {
+            assert!(
+                g.iter().all(|&x| x == 0.0),
+                "a layer moved with the entropy alone"
+            );
+        }
     }
 
     #[test]

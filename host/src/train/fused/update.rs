@@ -87,6 +87,13 @@ impl FusedLearner {
     ) -> Result<(f64, MinibatchStats), StepError> {
         let n = mb.len();
         let a_n = self.net.n_actions();
+        // Configuration refuses the fused learner for continuous actions
+        // (`TrainConfig::fused_learner`); its head is a categorical one.
+        let actions = mb.actions.discrete().ok_or_else(|| {
+            StepError::Failed(anyhow::anyhow!(
+                "internal: the fused learner was given continuous actions"
+            ))
+        })?;
         self.net.forward(&mb.obs, n, &mut self.ws);
         let logits = &self.ws.out[0];
         let values = &self.ws.out[1];
@@ -105,11 +112,11 @@ impl FusedLearner {
                 *o = x - max - log_sum;
             }
             entropy_i[i] = -lpi.iter().map(|&l| l.exp() * l).sum::<f32>();
-            let a = usize::try_from(mb.actions[i]).unwrap_or(usize::MAX);
+            let a = usize::try_from(actions[i]).unwrap_or(usize::MAX);
             let logp = lpi.get(a).copied().ok_or_else(|| {
                 StepError::Failed(anyhow::anyhow!(
                     "internal: action {} outside the {a_n} actions",
-                    mb.actions[i]
+                    actions[i]
                 ))
             })?;
             ratio[i] = (logp - mb.old_logp[i]).exp();
@@ -132,7 +139,7 @@ impl FusedLearner {
             let gr = out.g[i] * ratio[i];
             policy_sum += gr;
             let d_logp = -gr / nf;
-            let a = mb.actions[i] as usize;
+            let a = actions[i] as usize;
             for j in 0..a_n {
                 let l = lp[i * a_n + j];
                 let p = l.exp();

@@ -1,0 +1,171 @@
+//! What a policy acts in: a discrete set of actions (a categorical head over
+//! its logits) or a box of continuous ones (a diagonal Gaussian head,
+//! [`super::gaussian`]), and the actions a rollout records in either.
+//!
+//! The objective plugins never see the action space: they get ratios
+//! r = exp(logp_new - logp_old) and advantages, whatever distribution the
+//! log-probabilities come from.
+
+use super::gaussian::ActionBounds;
+
+/// The action space of one agent.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ActionSpace {
+    /// One of `n` actions (discrete Pistonball: down, hold, up).
+    Discrete { n: usize },
+    /// A vector in a box, one Gaussian dimension per coordinate.
+    Continuous(ActionBounds),
+}
+
+impl ActionSpace {
+    /// Pistonball's: 3 discrete actions, or one value in [-1, 1].
+    pub fn pistonball(continuous: bool) -> ActionSpace {
+        if continuous {
+            ActionSpace::Continuous(
+                ActionBounds::new(vec![-1.0], vec![1.0]).expect("[-1, 1] is a box"),
+            )
+        } else {
+            ActionSpace::Discrete { n: 3 }
+        }
+    }
+
+    /// Outputs of the actor head: the logits, or the Gaussian's means.
+    pub fn head_outputs(&self) -> usize {
+        match self {
+            ActionSpace::Discrete { n } => *n,
+            ActionSpace::Continuous(b) => b.dim(),
+        }
+    }
+
+    pub fn is_continuous(&self) -> bool {
+        matches!(self, ActionSpace::Continuous(_))
+    }
+
+    /// Actions of this space with no samples yet.
+    pub fn empty_actions(&self) -> Actions {
+        match self {
+            ActionSpace::Discrete { .. } => Actions::Discrete(Vec::new()),
+            ActionSpace::Continuous(b) => Actions::Continuous {
+                values: Vec::new(),
+                dim: b.dim(),
+            },
+        }
+    }
+
+    /// As the rollout's [`ActionSpace::empty_actions`], with room for `n`.
+    pub fn actions_with_capacity(&self, n: usize) -> Actions {
+        match self {
+            ActionSpace::Discrete { .. } => Actions::Discrete(Vec::with_capacity(n)),
+            ActionSpace::Continuous(b) => Actions::Continuous {
+                values: Vec::with_capacity(n * b.dim()),
+                dim: b.dim(),
+            },
+        }
+    }
+}
+
+/// The actions of a rollout or a minibatch, one per sample: indices, or the
+/// Gaussian's draws (unclipped: what the policy's log-probability is of),
+/// `dim` floats per sample, sample-major.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Actions {
+    Discrete(Vec<i64>),
+    Continuous { values: Vec<f32>, dim: usize },
+}
+
+impl Actions {
+    /// Samples held.
+    pub fn len(&self) -> usize {
+        match self {
+            Actions::Discrete(a) => a.len(),
+            Actions::Continuous { values, dim } => values.len() / (*dim).max(1),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The indices, for the learners that handle discrete actions only.
+    pub fn discrete(&self) -> Option<&[i64]> {
+        match self {
+            Actions::Discrete(a) => Some(a),
+            Actions::Continuous { .. } => None,
+        }
+    }
+
+    /// The samples `idx`, in that order.
+    pub fn pick(&self, idx: &[usize]) -> Actions {
+        match self {
+            Actions::Discrete(a) => Actions::Discrete(idx.iter().map(|&i| a[i]).collect()),
+            Actions::Continuous { values, dim } => Actions::Continuous {
+                values: idx
+                    .iter()
+                    .flat_map(|&i| &values[i * dim..(i + 1) * dim])
+                    .copied()
+                    .collect(),
+                dim: *dim,
+            },
+        }
+    }
+
+    /// Keeps the first `n` samples.
+    pub fn truncate(&mut self, n: usize) {
+        match self {
+            Actions::Discrete(a) => a.truncate(n),
+            Actions::Continuous { values, dim } => values.truncate(n * *dim),
+        }
+    }
+
+    /// Sample i as the environment's action floats before any clipping
+    /// (an index as a float: Pistonball's wire form).
+    pub fn sample_floats(&self, i: usize, out: &mut Vec<f32>) {
+        match self {
+            Actions::Discrete(a) => out.push(a[i] as f32),
+            Actions::Continuous { values, dim } => {
+                out.extend_from_slice(&values[i * dim..(i + 1) * dim])
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn picking_and_truncating_keep_each_samples_floats_together() {
+        let cont = Actions::Continuous {
+            values: vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5],
+            dim: 2,
+        };
+        assert_eq!(cont.len(), 3);
+        assert_eq!(
+            cont.pick(&[2, 0]),
+            Actions::Continuous {
+                values: vec![2.0, 2.5, 0.0, 0.5],
+                dim: 2
+            }
+        );
+        let mut cut = cont.clone();
+        cut.truncate(1);
+        assert_eq!(cut.len(), 1);
+        let mut floats = Vec::new();
+        cont.sample_floats(1, &mut floats);
+        assert_eq!(floats, [1.0, 1.5]);
+
+        let disc = Actions::Discrete(vec![2, 0, 1]);
+        assert_eq!(disc.pick(&[1, 2]), Actions::Discrete(vec![0, 1]));
+        assert_eq!(disc.discrete(), Some(&[2, 0, 1][..]));
+        assert_eq!(cont.discrete(), None);
+    }
+
+    #[test]
+    fn pistonballs_spaces() {
+        assert_eq!(ActionSpace::pistonball(false).head_outputs(), 3);
+        let c = ActionSpace::pistonball(true);
+        assert!(c.is_continuous());
+        assert_eq!(c.head_outputs(), 1);
+        assert_eq!(c.empty_actions().len(), 0);
+    }
+}

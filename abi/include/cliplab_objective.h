@@ -13,6 +13,14 @@
  * points to `eval`, which computes the per-sample surrogate L(r, A) (a quantity
  * the trainer MAXIMISES; the training loss is -mean(L)) and dL/dr.
  *
+ * The ABI is indifferent to the action space. The host computes each
+ * sample's likelihood ratio r = exp(log pi_new(a|s) - log pi_old(a|s))
+ * itself, from a categorical policy over discrete actions or from a
+ * diagonal Gaussian over continuous ones (the log-density of the sampled,
+ * unclipped action, summed over its dimensions), and passes only r and the
+ * advantage A. The same plugin binary serves both; nothing in it may assume
+ * r's distribution (a Gaussian's ratios spread wider than a softmax's).
+ *
  * A minimal plugin (PPO's clip, one parameter) looks like this:
  *
  *     #include "cliplab_objective.h"

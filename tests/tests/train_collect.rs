@@ -30,7 +30,7 @@ fn collect(norm: &ValueNorm) -> RolloutBuffer {
     let dev = Backend::Flex.inference_device().unwrap();
     let (model, _) = fresh_model(&cfg, obs_len(&cfg), &dev);
     let mut env = LocalVecEnv::new(&cfg.env, &[11, 12]).unwrap();
-    let mut collector = Collector::start(&mut env).unwrap();
+    let mut collector = Collector::start(&mut env, &cfg.action_space()).unwrap();
     let mut rng = rng_for(cfg.seed, 1, 0);
     let (buf, stopped) = collector
         .collect(

@@ -99,7 +99,15 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
     let idev = dev.clone().inner();
     let obs_len = cfg.env.obs_layout().shape.iter().product();
     let mut rng = Pcg64::seed_from_u64(3);
-    let model = ActorCritic::new(cfg.model_kind(), &cfg.model, obs_len, &mut rng, &dev);
+    let space = cfg.action_space();
+    let model = ActorCritic::for_actions(
+        cfg.model_kind(),
+        &cfg.model,
+        obs_len,
+        &space,
+        &mut rng,
+        &dev,
+    );
     let seeds: Vec<u64> = (0..cfg.rollout.n_envs as u64).collect();
     let run = format!("bench-db-{}-{}", std::process::id(), preset.name());
     let mut pool = Pool::start(PoolConfig::new(
@@ -108,7 +116,7 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
         seeds,
         cfg.rollout.n_workers,
     ))?;
-    let mut collector = Collector::start(&mut pool)?;
+    let mut collector = Collector::start(&mut pool, &space)?;
     let mut go = |double: bool, rng: &mut Pcg64| {
         let fused = cfg.fused_learner();
         rollout(

@@ -6,7 +6,14 @@
 //! r = exp(logp_new - logp_old) and advantages, whatever distribution the
 //! log-probabilities come from.
 
-use super::gaussian::ActionBounds;
+use std::ops::Range;
+
+use anyhow::{anyhow, bail};
+use rand_pcg::Pcg64;
+
+use super::categorical;
+use super::gaussian::{self, ActionBounds};
+use super::model::{ActorCritic, N_ACTIONS};
 
 /// The action space of one agent.
 #[derive(Clone, Debug, PartialEq)]
@@ -124,6 +131,117 @@ impl Actions {
             Actions::Discrete(a) => out.push(a[i] as f32),
             Actions::Continuous { values, dim } => {
                 out.extend_from_slice(&values[i * dim..(i + 1) * dim])
+            }
+        }
+    }
+}
+
+/// A policy's head on the host, for choosing actions from the actor's
+/// outputs (the rollout's and the evaluation's inference).
+pub struct ActionHead {
+    space: ActionSpace,
+    /// The Gaussian's log standard deviations (empty for a categorical
+    /// head): a parameter, read once per rollout since no update runs
+    /// during one.
+    log_std: Vec<f32>,
+}
+
+impl ActionHead {
+    /// The head of `model` acting in `space`; refuses a network whose head
+    /// is of the other kind or size.
+    pub fn of(model: &ActorCritic, space: &ActionSpace) -> anyhow::Result<ActionHead> {
+        let log_std = match model.log_std() {
+            Some(t) => t
+                .into_data()
+                .convert::<f32>()
+                .try_into_vec::<f32>()
+                .map_err(|e| anyhow!("reading the log standard deviations: {e:?}"))?,
+            None => Vec::new(),
+        };
+        match space {
+            ActionSpace::Discrete { n } => {
+                if model.is_continuous() {
+                    bail!("a Gaussian policy cannot act in a discrete action space");
+                }
+                if *n != N_ACTIONS {
+                    bail!("the categorical head has {N_ACTIONS} actions, the environment {n}");
+                }
+            }
+            ActionSpace::Continuous(bounds) => {
+                if log_std.len() != bounds.dim() {
+                    bail!(
+                        "the policy acts in {} continuous dimensions, the environment's box has {}",
+                        log_std.len(),
+                        bounds.dim()
+                    );
+                }
+            }
+        }
+        Ok(ActionHead {
+            space: space.clone(),
+            log_std,
+        })
+    }
+
+    /// The actor's outputs per agent.
+    pub fn outputs(&self) -> usize {
+        self.space.head_outputs()
+    }
+
+    /// The environment's floats for the recorded actions `samples` (of
+    /// this head's space), appended to `out`: an index as a float, or the
+    /// draw clipped to the box, as [`ActionHead::choose`] sent them.
+    pub fn executed(&self, actions: &Actions, samples: Range<usize>, out: &mut Vec<f32>) {
+        match (&self.space, actions) {
+            (ActionSpace::Discrete { .. }, Actions::Discrete(chosen)) => {
+                out.extend(chosen[samples].iter().map(|&a| a as f32))
+            }
+            (ActionSpace::Continuous(bounds), Actions::Continuous { values, dim }) => {
+                for i in samples {
+                    out.extend(bounds.clip(&values[i * dim..(i + 1) * dim]));
+                }
+            }
+            _ => unreachable!("internal: recorded actions of another action space"),
+        }
+    }
+
+    /// One agent's action from its row of actor outputs: a draw (or, when
+    /// `greedy`, the most likely action: the mode, or the Gaussian's mean).
+    /// Appends what the environment executes to `env_actions` (an index
+    /// as a float, or the draw clipped to the box) and, when given, what
+    /// the update learns from to `recorded` (the index, or the unclipped
+    /// draw); returns the log-probability of the recorded action.
+    pub fn choose(
+        &self,
+        row: &[f32],
+        greedy: bool,
+        rng: &mut Pcg64,
+        env_actions: &mut Vec<f32>,
+        recorded: Option<&mut Actions>,
+    ) -> f64 {
+        match &self.space {
+            ActionSpace::Discrete { .. } => {
+                let lp = categorical::log_probs(row);
+                let a = categorical::choose(&lp, greedy, rng);
+                env_actions.push(a as f32);
+                match recorded {
+                    Some(Actions::Discrete(chosen)) => chosen.push(a as i64),
+                    Some(other) => unreachable!("internal: a discrete choice into {other:?}"),
+                    None => {}
+                }
+                lp[a]
+            }
+            ActionSpace::Continuous(bounds) => {
+                let act = gaussian::act(row, &self.log_std, bounds, greedy, rng);
+                env_actions.extend_from_slice(&act.executed);
+                match recorded {
+                    Some(Actions::Continuous { values, .. }) => {
+                        values.extend_from_slice(&act.sampled)
+                    }
+                    Some(other) => unreachable!("internal: a continuous choice into {other:?}"),
+                    None => {}
+                }
+                act.logp
             }
         }
     }

@@ -15,9 +15,11 @@ use anyhow::{Context, anyhow, bail};
 use env_pistonball::config::{Config as EnvConfig, ObsMode};
 use serde::{Deserialize, Serialize};
 
+use super::action::ActionSpace;
 use super::device::Backend;
 use super::keys::KEYS;
 pub use super::paths::MpConfig;
+use crate::rundir::actions::ActionCodec;
 
 /// Named starting points; `--config` files and `--set` apply on top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -552,7 +554,21 @@ impl TrainConfig {
         match self.model.learner {
             LearnerKind::Fused => true,
             LearnerKind::Burn => false,
-            LearnerKind::Auto => self.model_kind() == ModelKind::Mlp,
+            LearnerKind::Auto => self.model_kind() == ModelKind::Mlp && !self.env.continuous,
+        }
+    }
+
+    /// What the policy acts in: Pistonball's three discrete actions, or with
+    /// `env.continuous` one value in [-1, 1] per piston.
+    pub fn action_space(&self) -> ActionSpace {
+        ActionSpace::pistonball(self.env.continuous)
+    }
+
+    /// How the run directory records the actions the environments executed.
+    pub fn action_codec(&self) -> ActionCodec {
+        match self.action_space() {
+            ActionSpace::Discrete { .. } => ActionCodec::Index,
+            ActionSpace::Continuous(bounds) => ActionCodec::Floats { dim: bounds.dim() },
         }
     }
 
@@ -578,12 +594,6 @@ impl TrainConfig {
     pub fn validate(&self) -> anyhow::Result<()> {
         self.device.check_compiled()?;
         self.env.validate().map_err(|e| anyhow!("env: {e}"))?;
-        if self.env.continuous {
-            bail!(
-                "`env.continuous = true` is not supported by this trainer (its policy is categorical \
-                 over down/hold/up); set env.continuous=false"
-            );
-        }
         if self.env.obs_mode == ObsMode::Pixels {
             bail!(
                 "`env.obs_mode = pixels` (457x120x3 crops) has no model; use `vector` or `local` \
@@ -617,6 +627,24 @@ impl TrainConfig {
                 self.rollout.n_workers,
                 &format!("an integer in 1..=rollout.n_envs ({})", self.rollout.n_envs),
             ));
+        }
+        if self.env.continuous {
+            // The Gaussian head trains on burn's autodiff; the fused
+            // learner's backward pass is written out for the categorical
+            // head only.
+            if self.model.learner == LearnerKind::Fused {
+                bail!(
+                    "`model.learner = fused` trains discrete actions only; set model.learner=burn \
+                     (or auto) for env.continuous=true"
+                );
+            }
+            if self.mp.paths > 1 {
+                bail!(
+                    "MP-MAPPO (mp.paths = {}) scores its paths on discrete actions only; set \
+                     mp.paths=1 for env.continuous=true",
+                    self.mp.paths
+                );
+            }
         }
         if self.rollout.unit == RolloutUnit::Episode && self.rollout.n_envs != 1 {
             bail!(

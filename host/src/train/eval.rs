@@ -9,9 +9,9 @@ use abi::stats::{mean_ci95, wilson95};
 use anyhow::{Context, bail};
 use burn::module::Module;
 
-use super::model::N_ACTIONS;
+use super::action::ActionHead;
 use super::paths::fresh_paths;
-use super::rollout::{ObsRows, choose, infer, log_probs};
+use super::rollout::{ObsRows, infer};
 use super::setup::{RNG_ROLLOUT, env_seeds, obs_len, rng_for};
 use crate::pool::local::LocalVecEnv;
 use crate::rundir::summary::MetricsDigest;
@@ -210,15 +210,14 @@ fn evaluate(
         successes: 0,
     };
     let mut rng = rng_for(args.seed, RNG_ROLLOUT, u64::MAX);
-    let mut actions = vec![0.0f32; n_envs * spec.n_agents];
+    let head = ActionHead::of(model, &cfg.action_space())?;
+    let k = head.outputs();
+    let mut actions = Vec::new();
     while done.iter().zip(&quota).any(|(d, q)| d < q) {
-        let (logits, _) = infer(model, &obs, len, &idev)?;
-        for (i, a) in actions.iter_mut().enumerate() {
-            *a = choose(
-                &log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]),
-                args.greedy,
-                &mut rng,
-            ) as f32;
+        let (outputs, _) = infer(model, &obs, len, &idev)?;
+        actions.clear();
+        for row in outputs.chunks_exact(k) {
+            head.choose(row, args.greedy, &mut rng, &mut actions, None);
         }
         let view = env.step(&actions)?;
         for ep in &view.episodes {
@@ -289,17 +288,16 @@ fn record_episode(
     let len = obs_len(cfg);
     let mut rng = rng_for(seed, RNG_ROLLOUT, u64::MAX - 1);
     let mut finished = Vec::new();
-    let mut actions = vec![0.0f32; n];
+    let head = ActionHead::of(model, &cfg.action_space())?;
+    let k = head.outputs();
+    let mut actions = Vec::with_capacity(n);
     for _ in 0..cfg.env.max_cycles {
         let mut obs = ObsRows::new(dtype);
         obs.push_bytes(&bufs.obs);
-        let (logits, _) = infer(model, &obs, len, dev)?;
-        for (i, a) in actions.iter_mut().enumerate() {
-            *a = choose(
-                &log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]),
-                greedy,
-                &mut rng,
-            ) as f32;
+        let (outputs, _) = infer(model, &obs, len, dev)?;
+        actions.clear();
+        for row in outputs.chunks_exact(k) {
+            head.choose(row, greedy, &mut rng, &mut actions, None);
         }
         finished.clear();
         batch.step(&actions, bufs.view(), &mut finished);

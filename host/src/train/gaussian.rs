@@ -12,9 +12,8 @@
 //! update is the Gaussian's own.
 //!
 //! Two forms of the same formulas: host-side functions for the rollout's
-//! inference (f32 network outputs, f64 arithmetic, as `rollout::log_probs`),
-//! and burn tensors for the update's loss (`update::minibatch_loss`'s
-//! style). Not wired into training yet (issue #31).
+//! inference (f32 network outputs, f64 arithmetic, as `categorical::log_probs`),
+//! and burn tensors for the update's loss (`update::policy_terms`).
 
 use burn::module::{Module, Param};
 use burn::tensor::{Device, Tensor, TensorData};

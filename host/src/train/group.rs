@@ -129,6 +129,11 @@ pub fn check_config(cfg: &TrainConfig) -> anyhow::Result<()> {
             "seed groups do not train with ppo.anneal_lr or ppo.target_kl (a seed's learning rate follows its own episodes and its passes stop on its own KL, and a group updates its seeds in lock step): run these seeds one per process (without --seeds; in host compare, --group-seeds 1)"
         );
     }
+    if cfg.env.continuous {
+        bail!(
+            "seed groups train discrete actions only (the batched update has a categorical head; this config has env.continuous = true): train these seeds one per process (without --seeds; host compare trains them alone)"
+        );
+    }
     if cfg.model_kind() == ModelKind::Cnn {
         bail!(
             "seed groups train the MLP only (this config uses the CNN): use env.obs_mode=vector, or train CNN seeds one per process (without --seeds)"

@@ -127,7 +127,7 @@ pub const KEYS: &[Key] = &[
     key(
         "env.continuous",
         Bool,
-        "continuous actions; this trainer needs false (its policy is categorical over down/hold/up)",
+        "continuous actions: each piston's move in [-1, 1] from a Gaussian policy (learned log std; burn's learner, single runs); false: down/hold/up from a categorical one",
     ),
     key(
         "env.random_drop",

@@ -7,6 +7,7 @@
 //! writes is `crate::rundir`.
 
 pub mod action;
+pub mod categorical;
 pub mod cli;
 pub mod config;
 pub mod device;

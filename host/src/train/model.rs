@@ -724,6 +724,51 @@ mod tests {
     }
 
     #[test]
+    fn a_continuous_head_gives_means_and_learned_log_stds_in_both_networks() {
+        use super::super::gaussian::ActionBounds;
+        let dev = Device::flex();
+        let cfg = ModelConfig {
+            cnn_hidden: 16,
+            ..super::super::config::TrainConfig::default().model
+        };
+        let space =
+            ActionSpace::Continuous(ActionBounds::new(vec![-1.0; 2], vec![1.0; 2]).unwrap());
+        for (kind, obs_len) in [(ModelKind::Mlp, 15), (ModelKind::Cnn, 4 * 64 * 64)] {
+            let build = |space: &ActionSpace| {
+                ActorCritic::for_actions(
+                    kind,
+                    &cfg,
+                    obs_len,
+                    space,
+                    &mut Pcg64::seed_from_u64(4),
+                    &dev,
+                )
+            };
+            let net = build(&space);
+            assert!(net.is_continuous());
+            let obs = Tensor::<2>::from_data(
+                TensorData::new(vec![0.5f32; 3 * obs_len], [3, obs_len]),
+                &dev,
+            );
+            let (means, v) = net.forward(obs);
+            assert_eq!(means.dims(), [3, 2], "{kind:?}");
+            assert_eq!(v.dims(), [3]);
+            let log_std = net
+                .log_std()
+                .unwrap()
+                .into_data()
+                .try_into_vec::<f32>()
+                .unwrap();
+            assert_eq!(log_std, [0.0, 0.0], "{kind:?}: CleanRL's initial log std");
+            // A learned parameter: 2 more than the discrete network with a
+            // head of the same size.
+            let discrete = build(&ActionSpace::Discrete { n: 2 });
+            assert!(!discrete.is_continuous() && discrete.log_std().is_none());
+            assert_eq!(net.num_params(), discrete.num_params() + 2, "{kind:?}");
+        }
+    }
+
+    #[test]
     fn cnn_shapes() {
         let dev = Device::flex();
         let cfg = ModelConfig {

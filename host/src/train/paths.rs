@@ -15,13 +15,14 @@ use burn::optim::ModuleOptimizer;
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
+use super::categorical::log_probs;
 use super::config::TrainConfig;
 use super::model::ActorCritic;
 use super::model::N_ACTIONS;
 use super::objective::ClipObjective;
 use super::picker::PickerState;
 use super::returns::ValueNorm;
-use super::rollout::{RolloutBuffer, infer, log_probs};
+use super::rollout::{RolloutBuffer, infer};
 use super::setup::{RNG_INIT, fresh_model_from, rng_for};
 
 /// `[mp]` of the config.

@@ -7,13 +7,13 @@ use std::ops::Range;
 
 use anyhow::{Context, anyhow, bail};
 use burn::tensor::{Device, Tensor, TensorData};
-use rand::Rng;
 use rand_pcg::Pcg64;
 
-use super::action::Actions;
+use super::action::{ActionHead, ActionSpace, Actions};
 use super::fused::policy::Policy;
-use super::model::{ActorCritic, N_ACTIONS};
+use super::model::ActorCritic;
 use super::returns::ValueNorm;
+use crate::rundir::actions::ActionCodec;
 use crate::vecenv::{EpisodeEnd, ObsDtype, Restart, StepView, VecEnv};
 
 mod steps;
@@ -161,47 +161,6 @@ pub fn infer_rows(
     Ok((logits, values))
 }
 
-/// log-softmax of one row of logits, in f64.
-pub fn log_probs(logits: &[f32]) -> [f64; N_ACTIONS] {
-    let max = logits
-        .iter()
-        .fold(f64::NEG_INFINITY, |m, &x| m.max(f64::from(x)));
-    let lse = logits
-        .iter()
-        .map(|&x| (f64::from(x) - max).exp())
-        .sum::<f64>()
-        .ln()
-        + max;
-    let mut out = [0.0; N_ACTIONS];
-    for (o, &x) in out.iter_mut().zip(logits) {
-        *o = f64::from(x) - lse;
-    }
-    out
-}
-
-/// Samples an action from log-probabilities (inverse CDF), or takes the most
-/// likely one when `greedy`.
-pub fn choose(lp: &[f64; N_ACTIONS], greedy: bool, rng: &mut Pcg64) -> usize {
-    if greedy {
-        let mut best = 0;
-        for a in 1..N_ACTIONS {
-            if lp[a] > lp[best] {
-                best = a;
-            }
-        }
-        return best;
-    }
-    let u: f64 = rng.random();
-    let mut acc = 0.0;
-    for (a, l) in lp.iter().enumerate() {
-        acc += l.exp();
-        if u < acc {
-            return a;
-        }
-    }
-    N_ACTIONS - 1
-}
-
 /// One update's worth of samples, time-major (`t * streams + s`).
 pub struct RolloutBuffer {
     pub streams: usize,
@@ -221,13 +180,19 @@ pub struct RolloutBuffer {
 }
 
 impl RolloutBuffer {
-    fn with_capacity(streams: usize, obs_len: usize, dtype: ObsDtype, steps: usize) -> Self {
+    fn with_capacity(
+        streams: usize,
+        obs_len: usize,
+        dtype: ObsDtype,
+        space: &ActionSpace,
+        steps: usize,
+    ) -> Self {
         let n = steps * streams;
         RolloutBuffer {
             streams,
             obs_len,
             obs: ObsRows::new(dtype),
-            actions: Actions::Discrete(Vec::with_capacity(n)),
+            actions: space.actions_with_capacity(n),
             logp: Vec::with_capacity(n),
             values_norm: Vec::with_capacity(n),
             rewards: Vec::with_capacity(n),
@@ -264,6 +229,8 @@ pub struct Collector {
     pub obs_len: usize,
     obs_bytes: usize,
     current: ObsRows,
+    /// The policy's (and the environments') action space.
+    space: ActionSpace,
 }
 
 /// What one environment step produced, for the caller's logs.
@@ -278,16 +245,28 @@ pub struct StepOutcome {
 }
 
 impl Collector {
-    /// Resets the environments and reads the first observations.
-    pub fn start(env: &mut dyn VecEnv) -> anyhow::Result<Collector> {
+    /// Resets the environments and reads the first observations; refuses
+    /// environments whose actions are not of `space`, the policy's.
+    pub fn start(env: &mut dyn VecEnv, space: &ActionSpace) -> anyhow::Result<Collector> {
         let spec = env.spec().clone();
-        if spec.continuous || spec.n_actions != N_ACTIONS {
+        if spec.continuous != space.is_continuous() || spec.n_actions != space.head_outputs() {
+            let describe = |continuous: bool, n: usize| {
+                if continuous {
+                    format!("continuous actions of {n} dimension(s)")
+                } else {
+                    format!("{n} discrete actions")
+                }
+            };
             bail!(
-                "the trainer needs discrete Pistonball (3 actions); the environments report {} actions",
-                spec.n_actions
+                "the config's policy acts in {} (env.continuous = {}), but the environments \
+                 report {}; set env.continuous to match the environment",
+                describe(space.is_continuous(), space.head_outputs()),
+                space.is_continuous(),
+                describe(spec.continuous, spec.n_actions)
             );
         }
         let mut c = Collector {
+            space: space.clone(),
             n_envs: spec.n_envs,
             n_agents: spec.n_agents,
             obs_len: spec.obs_len(),
@@ -310,23 +289,35 @@ impl Collector {
         }
     }
 
+    /// How the run directory records this collector's actions.
+    pub fn action_codec(&self) -> ActionCodec {
+        match &self.space {
+            ActionSpace::Discrete { .. } => ActionCodec::Index,
+            ActionSpace::Continuous(bounds) => ActionCodec::Floats { dim: bounds.dim() },
+        }
+    }
+
+    /// Bytes of one step's record in the run directory's action log.
+    pub fn action_record_bytes(&self) -> usize {
+        self.action_codec().step_bytes(self.streams())
+    }
+
     /// Replays a recorded run (resume): steps the environments with the
-    /// recorded actions, without inference, and after step `i` restarts the
-    /// environments that a worker crash restarted then (`restarts` holds
-    /// `(i, restart)` pairs). This leaves them exactly where the recorded run
-    /// left them, crashes included.
+    /// recorded actions (records of [`Collector::action_record_bytes`]),
+    /// without inference, and after step `i` restarts the environments
+    /// that a worker crash restarted then (`restarts` holds `(i, restart)`
+    /// pairs). This leaves them exactly where the recorded run left them,
+    /// crashes included.
     pub fn replay(
         &mut self,
         env: &mut dyn VecEnv,
         actions: &[u8],
         restarts: &[(u64, Restart)],
     ) -> anyhow::Result<()> {
-        let s = self.streams();
-        let mut a = vec![0.0f32; s];
-        for (i, step) in actions.chunks_exact(s).enumerate() {
-            for (x, &b) in a.iter_mut().zip(step) {
-                *x = f32::from(b);
-            }
+        let codec = self.action_codec();
+        let mut a = Vec::new();
+        for (i, step) in actions.chunks_exact(self.action_record_bytes()).enumerate() {
+            codec.decode(step, &mut a);
             let view = env.step(&a).context("replaying recorded actions")?;
             self.read_obs(&view);
             let due: Vec<Restart> = restarts
@@ -364,7 +355,7 @@ impl Collector {
         &mut self,
         env: &mut dyn VecEnv,
         args: CollectArgs,
-        on_step: &mut dyn FnMut(&StepOutcome, &[u8]) -> anyhow::Result<bool>,
+        on_step: &mut dyn FnMut(&StepOutcome, &[f32]) -> anyhow::Result<bool>,
     ) -> anyhow::Result<(RolloutBuffer, bool)> {
         let CollectArgs {
             model,
@@ -404,30 +395,28 @@ impl Collector {
     ) -> anyhow::Result<Vec<f32>> {
         let started = std::time::Instant::now();
         let rows = envs.start * self.n_agents..envs.end * self.n_agents;
-        let (logits, values) =
+        let (outputs, values) =
             ctx.model
                 .infer(&self.current, rows.clone(), self.obs_len, ctx.dev)?;
-        if let Some(i) = logits.iter().chain(&values).position(|x| !x.is_finite()) {
-            // Index i runs over the logits (3 per row), then the values.
-            let row = if i < logits.len() {
-                i / N_ACTIONS
+        let k = ctx.head.outputs();
+        if let Some(i) = outputs.iter().chain(&values).position(|x| !x.is_finite()) {
+            // Index i runs over the actor's outputs (k per row), then the values.
+            let row = if i < outputs.len() {
+                i / k
             } else {
-                i - logits.len()
+                i - outputs.len()
             };
             bail!(
                 "non-finite network output during collection (agent {})",
                 (rows.start + row) % self.n_agents
             );
         }
-        let mut actions = Vec::with_capacity(rows.len());
-        for i in 0..rows.len() {
-            let lp = log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS]);
-            let a = choose(&lp, false, ctx.rng);
-            actions.push(a as f32);
-            if let Actions::Discrete(chosen) = &mut buf.actions {
-                chosen.push(a as i64);
-            }
-            buf.logp.push(lp[a] as f32);
+        let mut actions = Vec::with_capacity(rows.len() * k);
+        for row in outputs.chunks_exact(k) {
+            let logp = ctx
+                .head
+                .choose(row, false, ctx.rng, &mut actions, Some(&mut buf.actions));
+            buf.logp.push(logp as f32);
         }
         buf.values_norm.extend_from_slice(&values);
         buf.obs
@@ -528,6 +517,7 @@ pub struct CollectArgs<'a> {
 /// What choosing and absorbing need besides the collector.
 struct StepCtx<'a> {
     model: &'a Policy,
+    head: &'a ActionHead,
     norm: &'a ValueNorm,
     dev: &'a Device,
     rng: &'a mut Pcg64,
@@ -553,20 +543,31 @@ mod tests {
     use crate::vecenv::EnvSpec;
 
     #[test]
-    fn sampling_follows_the_probabilities_and_greedy_takes_the_mode() {
-        let lp = log_probs(&[0.0, (7.0f32).ln(), (2.0f32).ln()]);
-        let total: f64 = lp.iter().map(|l| l.exp()).sum();
-        assert!((total - 1.0).abs() < 1e-12);
-        let mut rng = Pcg64::seed_from_u64(1);
-        let mut counts = [0usize; 3];
-        for _ in 0..20000 {
-            counts[choose(&lp, false, &mut rng)] += 1;
+    fn environments_of_another_action_space_are_refused_naming_both() {
+        use crate::pool::LocalVecEnv;
+        for continuous in [false, true] {
+            let env_cfg = env_pistonball::config::Config {
+                continuous,
+                n_pistons: 4,
+                ..env_pistonball::config::Config::default()
+            };
+            let mut env = LocalVecEnv::new(&env_cfg, &[1]).unwrap();
+            let policy = ActionSpace::pistonball(!continuous);
+            let err = Collector::start(&mut env, &policy)
+                .err()
+                .unwrap()
+                .to_string();
+            let (wants, has) = if continuous {
+                ("3 discrete actions", "continuous actions of 1 dimension(s)")
+            } else {
+                ("continuous actions of 1 dimension(s)", "3 discrete actions")
+            };
+            assert!(
+                err.contains(&format!("acts in {wants}")) && err.contains(&format!("report {has}")),
+                "{err}"
+            );
+            assert!(Collector::start(&mut env, &ActionSpace::pistonball(continuous)).is_ok());
         }
-        let freq: Vec<f64> = counts.iter().map(|&c| c as f64 / 20000.0).collect();
-        for (f, p) in freq.iter().zip([0.1, 0.7, 0.2]) {
-            assert!((f - p).abs() < 0.015, "{freq:?}");
-        }
-        assert_eq!(choose(&lp, true, &mut rng), 1);
     }
 
     #[test]
@@ -616,7 +617,7 @@ mod tests {
             n_agents: 2,
             obs_shape: vec![3],
             obs_dtype: ObsDtype::F32,
-            n_actions: N_ACTIONS,
+            n_actions: crate::train::model::N_ACTIONS,
             continuous: false,
         }
     }
@@ -644,7 +645,7 @@ mod tests {
         go_on: &dyn Fn(&StepOutcome) -> bool,
     ) -> (RolloutBuffer, bool) {
         let norm = ValueNorm::identity();
-        let mut collector = Collector::start(env).unwrap();
+        let mut collector = Collector::start(env, &ActionSpace::pistonball(false)).unwrap();
         let mut rng = Pcg64::seed_from_u64(4);
         let mut timing = CollectTiming::default();
         let args = CollectArgs {

@@ -29,7 +29,7 @@ use super::setup::{
 use super::trainer::TrainRequest;
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming, update};
 use super::value_clip;
-use crate::rundir::actions::ActionLog;
+use crate::rundir::actions::{ActionCodec, ActionLog};
 use crate::rundir::checkpoint::{self, TrainState};
 use crate::rundir::metrics::{self, EpisodeRow, RunLog, UpdateRow};
 use crate::vecenv::VecEnv;
@@ -100,6 +100,10 @@ pub struct Journal {
     pub boundary: TrainState,
     log: RunLog,
     actions: ActionLog,
+    /// How a step's actions are written into `actions`, and the record
+    /// being written.
+    codec: ActionCodec,
+    record: Vec<u8>,
     bar: ProgressBar,
     target: u64,
     n_envs: u64,
@@ -139,13 +143,13 @@ impl Session {
         let obs_len = obs_len(cfg);
         let mut paths = fresh_paths(cfg, obs_len, &dev);
         let env = env_of(&mut own, shared)?;
-        let mut collector = Collector::start(env)?;
-        let streams = collector.n_envs * collector.n_agents;
+        let mut collector = Collector::start(env, &cfg.action_space())?;
+        let record_bytes = collector.action_record_bytes();
         let (state, log, actions) = if req.resume {
             let (dir, loaded, state) =
                 crate::resume_fallback::load_newest_intact(&req.run_dir, paths)?;
             paths = loaded;
-            let recorded = ActionLog::read(&req.run_dir, streams, state.batch_steps)?;
+            let recorded = ActionLog::read(&req.run_dir, record_bytes, state.batch_steps)?;
             collector
                 .replay(env, &recorded, &state.restarts)
                 .context("replaying to the checkpoint")?;
@@ -155,7 +159,7 @@ impl Session {
                 state.episode_rows.clone(),
                 state.clip_curve.clone(),
             )?;
-            let actions = ActionLog::open(&req.run_dir, streams, Some(state.batch_steps))?;
+            let actions = ActionLog::open(&req.run_dir, record_bytes, Some(state.batch_steps))?;
             tracing::info!(
                 "resumed {} at update {}, {} episodes, {} env steps",
                 dir.display(),
@@ -171,7 +175,7 @@ impl Session {
                 ValueNorm::identity()
             };
             let log = RunLog::create(&req.run_dir)?;
-            let actions = ActionLog::open(&req.run_dir, streams, None)?;
+            let actions = ActionLog::open(&req.run_dir, record_bytes, None)?;
             let state = TrainState {
                 mp: MpState::new(cfg),
                 ..TrainState::new(value_norm)
@@ -188,6 +192,8 @@ impl Session {
             state,
             log,
             actions,
+            codec: collector.action_codec(),
+            record: Vec::with_capacity(record_bytes),
             bar,
             target: cfg.episodes,
             n_envs: collector.n_envs as u64,
@@ -619,9 +625,11 @@ impl Session {
 impl Journal {
     /// Books one environment step: its actions, restarts and finished
     /// episodes. Returns whether collection goes on.
-    fn record_step(&mut self, step: &StepOutcome, taken: &[u8]) -> anyhow::Result<bool> {
+    fn record_step(&mut self, step: &StepOutcome, taken: &[f32]) -> anyhow::Result<bool> {
+        self.record.clear();
+        self.codec.encode(taken, &mut self.record);
+        self.actions.push(&self.record)?;
         let state = &mut self.state;
-        self.actions.push(taken)?;
         state
             .restarts
             .extend(step.restarts.iter().map(|r| (state.batch_steps, *r)));

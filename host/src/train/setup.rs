@@ -131,7 +131,8 @@ pub fn fresh_model_from(
     dev: &burn::tensor::Device,
     rng: &mut Pcg64,
 ) -> (ActorCritic, ModuleOptimizer) {
-    let model = ActorCritic::new(cfg.model_kind(), &cfg.model, obs_len, rng, dev);
+    let space = cfg.action_space();
+    let model = ActorCritic::for_actions(cfg.model_kind(), &cfg.model, obs_len, &space, rng, dev);
     (model, fresh_optim(cfg))
 }
 

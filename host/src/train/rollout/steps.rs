@@ -14,6 +14,7 @@ use burn::tensor::Device;
 use rand_pcg::Pcg64;
 
 use super::{CollectTiming, Collector, RolloutBuffer, StepCtx, StepOutcome};
+use crate::train::action::ActionHead;
 use crate::train::fused::policy::Policy;
 use crate::train::model::ActorCritic;
 use crate::train::returns::ValueNorm;
@@ -40,6 +41,7 @@ pub struct RolloutArgs<'a> {
 pub struct Rollout {
     buf: RolloutBuffer,
     policy: Policy,
+    head: ActionHead,
     norm: ValueNorm,
     rng: Pcg64,
     groups: Vec<Range<usize>>,
@@ -48,7 +50,8 @@ pub struct Rollout {
     until_episode_end: bool,
     trunc_values: Vec<f32>,
     outcome: StepOutcome,
-    taken: Vec<u8>,
+    /// The step's actions as the environments executed them.
+    taken: Vec<f32>,
     /// The step being taken in, and the next of its groups to finish.
     t: usize,
     next: usize,
@@ -77,8 +80,15 @@ impl Collector {
         let s = self.streams();
         let groups = step_groups(env, args.double_buffer, self.n_envs);
         let mut r = Rollout {
-            buf: RolloutBuffer::with_capacity(s, self.obs_len, self.current.dtype(), args.steps),
+            buf: RolloutBuffer::with_capacity(
+                s,
+                self.obs_len,
+                self.current.dtype(),
+                &self.space,
+                args.steps,
+            ),
             policy: Policy::new(args.model, args.fused)?,
+            head: ActionHead::of(args.model, &self.space)?,
             norm: args.norm,
             rng: args.rng,
             group_steps: GroupSteps {
@@ -90,7 +100,7 @@ impl Collector {
             until_episode_end: args.until_episode_end,
             trunc_values: vec![0.0; s],
             outcome: StepOutcome::default(),
-            taken: Vec::with_capacity(s),
+            taken: Vec::with_capacity(s * self.space.head_outputs()),
             t: 0,
             next: 0,
             episode_over: false,
@@ -105,6 +115,7 @@ impl Collector {
         let Rollout {
             buf,
             policy,
+            head,
             norm,
             rng,
             groups,
@@ -113,6 +124,7 @@ impl Collector {
         } = &mut r;
         let mut ctx = StepCtx {
             model: policy,
+            head,
             norm,
             dev,
             rng,
@@ -135,7 +147,7 @@ impl Collector {
         r: &mut Rollout,
         dev: &Device,
         timing: &mut CollectTiming,
-        on_step: &mut dyn FnMut(&StepOutcome, &[u8]) -> anyhow::Result<bool>,
+        on_step: &mut dyn FnMut(&StepOutcome, &[f32]) -> anyhow::Result<bool>,
     ) -> anyhow::Result<bool> {
         if r.is_over() {
             return Ok(true);
@@ -144,6 +156,7 @@ impl Collector {
         let Rollout {
             buf,
             policy,
+            head,
             norm,
             rng,
             groups,
@@ -160,6 +173,7 @@ impl Collector {
         timing.env_s += (absorbed - waited).as_secs_f64();
         let mut ctx = StepCtx {
             model: policy,
+            head,
             norm,
             dev,
             rng,
@@ -188,8 +202,8 @@ impl Collector {
         r.buf.truncated_values.extend_from_slice(&r.trunc_values);
         r.trunc_values.fill(0.0);
         r.taken.clear();
-        r.taken
-            .extend(r.buf.actions[t * s..(t + 1) * s].iter().map(|&a| a as u8));
+        r.head
+            .executed(&r.buf.actions, t * s..(t + 1) * s, &mut r.taken);
         let go_on = on_step(&std::mem::take(&mut r.outcome), &r.taken)?;
         if r.episode_over {
             // The episode is whole: it is learnt from even when the run

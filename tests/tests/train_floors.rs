@@ -13,6 +13,7 @@ mod support;
 use std::path::Path;
 use std::process::Command;
 
+use host::compare::metrics::{ENTROPY_DIGITS, quantise};
 use rsupport::update_rows;
 use support::{TINY_SETS, built, ok, train};
 
@@ -142,8 +143,11 @@ sets = ["ppo.learn=false"]
         .iter()
         .find(|r| r["label"] == "uniform random")
         .unwrap();
+    // Every update's entropy is ln 3 (a uniform policy over 3 actions),
+    // which the report reads at the packed precision (compare::metrics).
+    let uniform = quantise(3f64.ln(), ENTROPY_DIGITS);
     for seed in random["seeds"].as_array().unwrap() {
         let entropy = seed["late_entropy"].as_f64().unwrap();
-        assert!((entropy - 3f64.ln()).abs() < 1e-6, "{seed}");
+        assert!((entropy - uniform).abs() < 1e-12, "{seed}");
     }
 }

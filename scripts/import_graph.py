@@ -45,7 +45,7 @@ ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "host", "s
 LAYERS = [
     ["clock", "lock", "splitmix", "logging", "plotting"],
     ["vecenv", "rundir", "objective", "cleanup"],
-    ["pool", "pool_faults"],
+    ["pool"],
     ["train", "run_guard", "resume_fallback"],
     ["compare", "bench"],
     ["main"],

@@ -193,7 +193,7 @@ impl VecEnv for SeedEnv<'_> {
             })
             .cloned()
             .collect();
-        crate::pool_faults::count(&own)
+        super::faults::count(&own)
     }
 }
 

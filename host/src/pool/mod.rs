@@ -18,6 +18,7 @@
 //! [`LocalVecEnv`] is the in-process baseline with the same trait.
 
 mod config;
+mod faults;
 mod group;
 mod link;
 pub mod local;
@@ -229,7 +230,7 @@ impl VecEnv for Pool {
     }
 
     fn workers_lost(&self) -> (u64, u64) {
-        crate::pool_faults::count(&self.events)
+        faults::count(&self.events)
     }
 
     fn restart(&mut self, restarts: &[Restart]) -> anyhow::Result<StepView<'_>> {

@@ -19,7 +19,6 @@ use super::action::ActionSpace;
 use super::device::Backend;
 use super::keys::KEYS;
 pub use super::paths::MpConfig;
-use crate::rundir::actions::ActionCodec;
 
 /// Named starting points; `--config` files and `--set` apply on top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -562,14 +561,6 @@ impl TrainConfig {
     /// `env.continuous` one value in [-1, 1] per piston.
     pub fn action_space(&self) -> ActionSpace {
         ActionSpace::pistonball(self.env.continuous)
-    }
-
-    /// How the run directory records the actions the environments executed.
-    pub fn action_codec(&self) -> ActionCodec {
-        match self.action_space() {
-            ActionSpace::Discrete { .. } => ActionCodec::Index,
-            ActionSpace::Continuous(bounds) => ActionCodec::Floats { dim: bounds.dim() },
-        }
     }
 
     /// Steps per environment of one update: `rollout.steps`, or with

@@ -1,6 +1,6 @@
 //! Counting a pool's lost workers for the run's metrics.
 
-use crate::pool::PoolEvent;
+use super::PoolEvent;
 
 /// (crashed, timed out) workers among `events`.
 pub fn count(events: &[PoolEvent]) -> (u64, u64) {

@@ -12,7 +12,7 @@ mod support;
 use std::path::Path;
 use std::process::Output;
 
-use support::{host, metrics_without_timing, ok, train, train_cmd};
+use support::{host, metrics_without_timing, ok, ok_after_a_handled_crash, train, train_cmd};
 
 const CONTINUOUS: [&str; 2] = ["--set", "env.continuous=true"];
 
@@ -150,12 +150,7 @@ fn a_worker_crash_in_a_continuous_run_is_replayed_on_resume() {
     };
     let crashed = dir.path().join("crashed");
     let out = run(&crashed, "episodes=8");
-    ok(&out);
-    let log = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        log.contains("worker died") && log.contains("worker replaced"),
-        "the injected crash did not happen or was not handled:\n{log}"
-    );
+    ok_after_a_handled_crash(&out);
     let stopped = dir.path().join("stopped");
     ok(&run(&stopped, "episodes=4"));
     let resumed = host()

@@ -14,7 +14,7 @@ mod support;
 use std::path::Path;
 use std::process::Output;
 
-use support::{host, metrics_without_timing, ok, train, train_cmd};
+use support::{host, metrics_without_timing, ok, ok_after_a_handled_crash, train, train_cmd};
 
 const CRASH: (&str, &str) = ("CLIPLAB_INJECT_WORKER_CRASH", "1:12");
 
@@ -42,12 +42,7 @@ fn resume_after_a_worker_crash_matches_the_run_that_crashed() {
     let dir = tempfile::tempdir().unwrap();
     let crashed = dir.path().join("crashed");
     let out = train_with_crash(&crashed, 8);
-    ok(&out);
-    let log = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        log.contains("worker died") && log.contains("worker replaced"),
-        "the injected crash did not happen or was not handled:\n{log}"
-    );
+    ok_after_a_handled_crash(&out);
     // Worker 1 holds environment 1 (2 environments, 2 workers).
     let restarts = recorded_restarts(&crashed);
     assert_eq!(restarts.len(), 1, "{restarts:?}");

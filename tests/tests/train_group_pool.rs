@@ -13,7 +13,7 @@ mod support;
 use std::path::Path;
 use std::process::Output;
 
-use support::{host, metrics_without_timing, ok, train_cmd};
+use support::{host, metrics_without_timing, ok, ok_after_a_handled_crash, train_cmd};
 
 const CRASH_VAR: &str = "CLIPLAB_INJECT_WORKER_CRASH";
 
@@ -42,12 +42,7 @@ fn a_worker_crash_in_a_group_costs_no_seed_its_run() {
     let dir = tempfile::tempdir().unwrap();
     let g = dir.path().join("group");
     let out = group_with_crash(&g, 8);
-    ok(&out);
-    let log = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        log.contains("worker died") && log.contains("worker replaced"),
-        "the injected crash did not happen or was not handled:\n{log}"
-    );
+    ok_after_a_handled_crash(&out);
     let crashed_alone = dir.path().join("crashed-alone");
     ok(&single(&crashed_alone, 5, Some("1:12")));
     assert_eq!(

@@ -140,6 +140,17 @@ pub fn train(out: &Path, extra: &[&str]) -> Output {
     train_cmd(out, extra).output().unwrap()
 }
 
+/// A run with an injected worker crash succeeded, and its log shows the
+/// crash noticed and the worker replaced.
+pub fn ok_after_a_handled_crash(out: &Output) {
+    ok(out);
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        log.contains("worker died") && log.contains("worker replaced"),
+        "the injected crash did not happen or was not handled:\n{log}"
+    );
+}
+
 pub fn ok(out: &Output) {
     assert!(
         out.status.success(),

@@ -48,18 +48,7 @@ impl ActionSpace {
         matches!(self, ActionSpace::Continuous(_))
     }
 
-    /// Actions of this space with no samples yet.
-    pub fn empty_actions(&self) -> Actions {
-        match self {
-            ActionSpace::Discrete { .. } => Actions::Discrete(Vec::new()),
-            ActionSpace::Continuous(b) => Actions::Continuous {
-                values: Vec::new(),
-                dim: b.dim(),
-            },
-        }
-    }
-
-    /// As the rollout's [`ActionSpace::empty_actions`], with room for `n`.
+    /// Actions of this space with no samples yet, room for `n`.
     pub fn actions_with_capacity(&self, n: usize) -> Actions {
         match self {
             ActionSpace::Discrete { .. } => Actions::Discrete(Vec::with_capacity(n)),
@@ -121,17 +110,6 @@ impl Actions {
         match self {
             Actions::Discrete(a) => a.truncate(n),
             Actions::Continuous { values, dim } => values.truncate(n * *dim),
-        }
-    }
-
-    /// Sample i as the environment's action floats before any clipping
-    /// (an index as a float: Pistonball's wire form).
-    pub fn sample_floats(&self, i: usize, out: &mut Vec<f32>) {
-        match self {
-            Actions::Discrete(a) => out.push(a[i] as f32),
-            Actions::Continuous { values, dim } => {
-                out.extend_from_slice(&values[i * dim..(i + 1) * dim])
-            }
         }
     }
 }
@@ -268,9 +246,6 @@ mod tests {
         let mut cut = cont.clone();
         cut.truncate(1);
         assert_eq!(cut.len(), 1);
-        let mut floats = Vec::new();
-        cont.sample_floats(1, &mut floats);
-        assert_eq!(floats, [1.0, 1.5]);
 
         let disc = Actions::Discrete(vec![2, 0, 1]);
         assert_eq!(disc.pick(&[1, 2]), Actions::Discrete(vec![0, 1]));
@@ -284,6 +259,6 @@ mod tests {
         let c = ActionSpace::pistonball(true);
         assert!(c.is_continuous());
         assert_eq!(c.head_outputs(), 1);
-        assert_eq!(c.empty_actions().len(), 0);
+        assert_eq!(c.actions_with_capacity(4).len(), 0);
     }
 }

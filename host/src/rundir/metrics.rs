@@ -15,7 +15,6 @@ use serde_json::json;
 
 use super::tensorboard::{EventFile, scalars_of_row};
 use super::write_error::Writing;
-use crate::train::update::UpdateStats;
 
 pub const METRICS_JSONL: &str = "metrics.jsonl";
 pub const METRICS_CSV: &str = "metrics.csv";
@@ -52,6 +51,24 @@ pub struct EpisodeRow {
     pub length: u32,
     pub ret: f32,
     pub success: bool,
+}
+
+/// An update's statistics: sample-weighted means over its minibatches, the
+/// extremes of the ratio (the trainer computes them,
+/// `train::update::UpdateStats::from_sums`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateStats {
+    pub policy_objective: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_fraction: f64,
+    pub active_clip_fraction: f64,
+    pub ratio_min: f64,
+    pub ratio_max: f64,
+    /// Mean global gradient norm before clipping.
+    pub grad_norm: f64,
+    pub minibatches: usize,
 }
 
 /// One update's row.

@@ -92,22 +92,9 @@ pub struct MinibatchStats {
     pub objective_s: f64,
 }
 
-/// An update's statistics: sample-weighted means over its minibatches, the
-/// extremes of the ratio.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct UpdateStats {
-    pub policy_objective: f64,
-    pub value_loss: f64,
-    pub entropy: f64,
-    pub approx_kl: f64,
-    pub clip_fraction: f64,
-    pub active_clip_fraction: f64,
-    pub ratio_min: f64,
-    pub ratio_max: f64,
-    /// Mean global gradient norm before clipping.
-    pub grad_norm: f64,
-    pub minibatches: usize,
-}
+/// An update's statistics, as its metrics row records them (the run
+/// directory defines the row; [`UpdateStats::from_sums`] below fills it).
+pub use crate::rundir::metrics::UpdateStats;
 
 fn host_vec(t: Tensor<1>, what: &str) -> anyhow::Result<Vec<f32>> {
     t.into_data()

@@ -12,7 +12,9 @@ mod support;
 use std::path::Path;
 use std::process::Output;
 
-use support::{host, metrics_without_timing, ok, ok_after_a_handled_crash, train, train_cmd};
+use support::{
+    host, metrics_without_timing, ok, ok_after_a_handled_crash, resume_to, train, train_cmd,
+};
 
 const CONTINUOUS: [&str; 2] = ["--set", "env.continuous=true"];
 
@@ -116,12 +118,7 @@ fn a_resumed_continuous_run_equals_an_uninterrupted_one() {
     let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
     ok(&continuous(&whole, &["--set", "episodes=8"]));
     ok(&continuous(&cut, &["--set", "episodes=4"]));
-    let resumed = host()
-        .arg("--resume")
-        .arg(&cut)
-        .args(["--set", "episodes=8", "--quiet"])
-        .output()
-        .unwrap();
+    let resumed = resume_to(&cut, 8);
     ok(&resumed);
     assert_eq!(
         metrics_without_timing(&whole),
@@ -153,13 +150,7 @@ fn a_worker_crash_in_a_continuous_run_is_replayed_on_resume() {
     ok_after_a_handled_crash(&out);
     let stopped = dir.path().join("stopped");
     ok(&run(&stopped, "episodes=4"));
-    let resumed = host()
-        .env_remove(crash.0)
-        .arg("--resume")
-        .arg(&stopped)
-        .args(["--set", "episodes=8", "--quiet"])
-        .output()
-        .unwrap();
+    let resumed = resume_to(&stopped, 8);
     ok(&resumed);
     assert_eq!(
         metrics_without_timing(&crashed),

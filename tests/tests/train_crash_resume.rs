@@ -14,7 +14,7 @@ mod support;
 use std::path::Path;
 use std::process::Output;
 
-use support::{host, metrics_without_timing, ok, ok_after_a_handled_crash, train, train_cmd};
+use support::{metrics_without_timing, ok, ok_after_a_handled_crash, resume_to, train, train_cmd};
 
 const CRASH: (&str, &str) = ("CLIPLAB_INJECT_WORKER_CRASH", "1:12");
 
@@ -54,13 +54,7 @@ fn resume_after_a_worker_crash_matches_the_run_that_crashed() {
     let stopped = dir.path().join("stopped");
     ok(&train_with_crash(&stopped, 4));
     assert_eq!(recorded_restarts(&stopped), restarts);
-    let resumed = host()
-        .env_remove(CRASH.0)
-        .arg("--resume")
-        .arg(&stopped)
-        .args(["--set", "episodes=8", "--quiet"])
-        .output()
-        .unwrap();
+    let resumed = resume_to(&stopped, 8);
     ok(&resumed);
     assert_eq!(
         metrics_without_timing(&crashed),

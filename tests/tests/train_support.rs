@@ -151,6 +151,18 @@ pub fn ok_after_a_handled_crash(out: &Output) {
     );
 }
 
+/// `host --resume run --set episodes=N --quiet`, with no worker crash
+/// injected (a resume must replay a recorded crash by itself).
+pub fn resume_to(run: &Path, episodes: u32) -> Output {
+    host()
+        .env_remove("CLIPLAB_INJECT_WORKER_CRASH")
+        .arg("--resume")
+        .arg(run)
+        .args(["--set", &format!("episodes={episodes}"), "--quiet"])
+        .output()
+        .unwrap()
+}
+
 pub fn ok(out: &Output) {
     assert!(
         out.status.success(),

@@ -8,6 +8,7 @@ update. Prints the minimum of each over all cells, and the cells.
 
     python3 scripts/entropy_extremes.py docs/results/paper/packed
 """
+import bz2
 import csv
 import gzip
 import os
@@ -19,10 +20,10 @@ updates = defaultdict(list)  # cell -> [(episodes, entropy)]
 episodes = {}
 
 
-def read_v2(records):
-    """A format 2 file (host/src/compare/pack.rs): per cell a `cell,ID,E,U`
-    record, then one record per column, `episodes` as steps from the
-    previous update's count."""
+def read_columnar(records):
+    """A format 3 or 2 file (host/src/compare/pack.rs): per cell a
+    `cell,ID,E,U` record, then one record per column, `episodes` as steps
+    from the previous update's count."""
     cell, columns = None, {}
     for rec in records:
         if rec[0] == "cell":
@@ -39,13 +40,17 @@ def read_v2(records):
 
 
 for name in sorted(os.listdir(sys.argv[1])):
-    if not name.endswith(".csv.gz"):
+    if name.endswith(".csv.bz2"):
+        opener = bz2.open
+    elif name.endswith(".csv.gz"):
+        opener = gzip.open
+    else:
         continue
-    with gzip.open(os.path.join(sys.argv[1], name), "rt", newline="") as f:
+    with opener(os.path.join(sys.argv[1], name), "rt", newline="") as f:
         records = csv.reader(f)
         first = next(records)
         if first[0] == "format":
-            read_v2(records)
+            read_columnar(records)
             continue
         # Format 1: one long table, a header row, then a row per record.
         for rec in csv.DictReader(f, fieldnames=first):

@@ -1,31 +1,48 @@
 #!/usr/bin/env python3
-"""What each column of a packed cell costs at each precision: the measurement
-behind host pack's format 2 (host/src/compare/pack.rs).
+"""What each column of a packed cell costs at each precision and compressor:
+the measurement behind host pack's format 3 (host/src/compare/pack.rs).
 
-Reads a format 1 cell file on stdin (full-precision diagnostics: the
-committed packs before format 2), or a run directory's metrics.jsonl named
-as the argument, and prints, per column, the gzip -9 size of its values one
-per line written as format 2 writes them: lengths and returns exactly (an
-f32's shortest decimal where the return is an f32), success as 0/1, the
-update's episodes as steps, and each diagnostic rounded to 2, 3, 4 and 5
-significant digits; then the columns' total at each precision (the
-diagnostics at those digits, the entropy at one digit more). Python parses
-metrics.jsonl exactly where the report's serde_json can land a return one
-unit in the last place off (no f32 then): from metrics.jsonl the return
-column comes out a few hundred bytes smaller than host pack's.
+Reads a run directory's metrics.jsonl (named as the argument) and prints,
+per column, the compressed bytes of its values comma-separated, as
+host pack writes a column (one stream each), under gzip -9 and bzip2 -9:
+lengths and returns exactly (an f32's shortest decimal where the value is an
+f32), success as 0/1, the update's episodes as steps, and each update
+diagnostic rounded to 2 and 3 significant digits and to 3 and 4 decimal
+places. Then format 3's choice (clip fractions and entropy to 3 decimals,
+policy objective, value loss and approx_kl to 2 significant digits) summed,
+under each compressor, beside format 2's (3 significant digits, the
+entropy 4, no approx_kl, gzip). Config and summary texts (about 1.2 KB a cell)
+are not counted.
 
-    git show 151b0fa:docs/results/paper/packed/ppo-n15-s0.csv.gz | python3 scripts/pack_digits.py
-    python3 scripts/pack_digits.py runs/fs/cells/ppo-n15-s0/metrics.jsonl
+Python parses metrics.jsonl exactly where the report's serde_json can land
+a return one unit in the last place off (no f32 then), so the return
+column can come out a little smaller here than in host pack.
+
+    python3 scripts/pack_digits.py runs/paper-faithful/cells/ppo-n20-s0/metrics.jsonl
 """
-import csv
-import gzip
-import io
+import bz2
 import json
 import struct
 import sys
+import zlib
 
-csv.field_size_limit(1 << 30)
-DIAGNOSTICS = ["clip_fraction", "active_clip_fraction", "policy_objective", "value_loss", "entropy"]
+DIAGNOSTICS = ["clip_fraction", "active_clip_fraction", "policy_objective", "value_loss", "approx_kl", "entropy"]
+FORMAT_3 = {
+    "clip_fraction": ("decimals", 3),
+    "active_clip_fraction": ("decimals", 3),
+    "policy_objective": ("significant", 2),
+    "value_loss": ("significant", 2),
+    "approx_kl": ("significant", 2),
+    "entropy": ("decimals", 3),
+}
+FORMAT_2 = {
+    "clip_fraction": ("significant", 3),
+    "active_clip_fraction": ("significant", 3),
+    "policy_objective": ("significant", 3),
+    "value_loss": ("significant", 3),
+    "entropy": ("significant", 4),
+}
+PRECISIONS = [("significant", 2), ("significant", 3), ("decimals", 3), ("decimals", 4)]
 
 
 def f32_text(x):
@@ -40,62 +57,49 @@ def f32_text(x):
 
 
 def exact(x):
-    return f32_text(x) or repr(x)
+    text = f32_text(x) or repr(x)
+    return text[:-2] if text.endswith(".0") else text
 
 
-def rounded(text, digits):
-    if not text:
+def rounded(x, precision):
+    """x at a precision, written as its shortest decimal (as host pack does)."""
+    if x is None:
         return ""
-    return repr(float(f"{float(text):.{digits - 1}e}"))
+    kind, n = precision
+    q = float(f"{x:.{n - 1}e}") if kind == "significant" else float(f"{x:.{n}f}")
+    text = repr(q)
+    return text[:-2] if text.endswith(".0") else text
 
 
-def size(values):
-    return len(gzip.compress(("\n".join(values) + "\n").encode(), 9))
+def sizes(values):
+    data = ",".join(values).encode()
+    return len(zlib.compress(data, 9)), len(bz2.compress(data, 9))
 
 
-def text(value):
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(float(value))
-
-
-if len(sys.argv) > 1:
-    rows = []
-    with open(sys.argv[1]) as f:
-        for line in f:
-            rec = json.loads(line)
-            if rec.get("type") in ("episode", "update"):
-                names = ["length", "return", "success", "episodes"] + DIAGNOSTICS
-                row = {name: text(rec.get(name)) for name in names}
-                row["episodes"] = str(rec.get("episodes", ""))
-                rows.append(dict(row, row=rec["type"]))
-else:
-    rows = list(csv.DictReader(io.TextIOWrapper(gzip.GzipFile(fileobj=sys.stdin.buffer), newline="")))
-eps = [r for r in rows if r["row"] == "episode"]
-ups = [r for r in rows if r["row"] == "update"]
-print(f"{len(eps)} episodes, {len(ups)} updates; gzip -9 bytes of each column alone")
+rows = [json.loads(line) for line in open(sys.argv[1]) if line.strip()]
+eps = [r for r in rows if r.get("type") == "episode"]
+ups = [r for r in rows if r.get("type") == "update"]
+print(f"{len(eps)} episodes, {len(ups)} updates; bytes of each column alone, gzip -9 / bzip2 -9")
 exact_sizes = {
-    "length": size([exact(float(r["length"])) for r in eps]),
-    "return": size([exact(float(r["return"])) for r in eps]),
-    "success": size(["1" if r["success"] == "true" else "0" for r in eps]),
+    "length": sizes([exact(float(r["length"])) for r in eps]),
+    "return": sizes([exact(float(r["return"])) for r in eps]),
+    "success": sizes(["1" if r["success"] else "0" for r in eps]),
 }
 steps, before = [], 0
 for r in ups:
-    steps.append(str(int(r["episodes"]) - before))
-    before = int(r["episodes"])
-exact_sizes["episodes"] = size(steps)
-for name, bytes_ in exact_sizes.items():
-    print(name, bytes_)
-DIGITS = [2, 3, 4, 5, 6]
-print("digits " + " ".join(f"{d:>6}" for d in DIGITS) + "   full")
+    steps.append(str(r["episodes"] - before))
+    before = r["episodes"]
+exact_sizes["episodes"] = sizes(steps)
+for name, (gz, bz) in exact_sizes.items():
+    print(f"{name:>22} {gz:>6} / {bz:<6} exact")
+header = " ".join(f"{kind[:3]} {n}".rjust(15) for kind, n in PRECISIONS)
+print(f"{'':>22} {header}")
 table = {}
 for name in DIAGNOSTICS:
-    table[name] = [size([rounded(r[name], d) for r in ups]) for d in DIGITS]
-    full = size([r[name] for r in ups])
-    print(f"{name} " + " ".join(f"{c:>6}" for c in table[name][:-1]) + f" {'':>6} {full:>6}")
-base = sum(exact_sizes.values())
-for i, d in enumerate(DIGITS[:-1]):
-    total = base + sum(table[n][i] for n in DIAGNOSTICS[:-1]) + table["entropy"][i + 1]
-    print(f"total at {d} digits (entropy {d + 1}): {total}")
+    table[name] = {p: sizes([rounded(r.get(name), p) for r in ups]) for p in PRECISIONS}
+    cells = " ".join(f"{gz:>7}/{bz:<7}" for gz, bz in table[name].values())
+    print(f"{name:>22} {cells}")
+base = [sum(s[i] for s in exact_sizes.values()) for i in (0, 1)]
+for label, chosen in (("format 3", FORMAT_3), ("format 2", FORMAT_2)):
+    total = [base[i] + sum(sizes([rounded(r.get(n), p) for r in ups])[i] for n, p in chosen.items()) for i in (0, 1)]
+    print(f"{label} columns: gzip {total[0]}, bzip2 {total[1]}")

@@ -6,9 +6,10 @@
 //! from the data.
 //!
 //! Each committed cell file is also held to its size: under 2 MB, and at
-//! most 3 KB plus 6.5 bytes per episode and update row (format 2 packs the
-//! paper study's cells in 5.3 to 5.6 bytes a row plus their texts, format 1
-//! took about 20), so a change that packs more digits fails here first.
+//! most 3 KB plus 4.25 bytes per episode and update row (format 3 packs the
+//! paper study's cells in 3.5 to 3.8 bytes a row plus their texts, format 2
+//! took 5.3 to 5.6, format 1 about 20), so a change that packs more digits
+//! fails here first.
 //!
 //! Needs the release build of the workspace.
 
@@ -21,7 +22,7 @@ use host::compare::pack::read_pack;
 
 /// The most bytes a packed cell of `rows` episode and update rows may take.
 fn size_bound(rows: usize) -> u64 {
-    3_000 + (rows as u64 * 13).div_ceil(2)
+    3_000 + (rows as u64 * 17).div_ceil(4)
 }
 
 /// Restores `docs/results/<name>` into a scratch folder of the same name

@@ -19,7 +19,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use host::compare::metrics::{ENTROPY_DIGITS, RunMetrics, UpdateRow, read_metrics};
+use host::compare::metrics::{ENTROPY_PRECISION, RunMetrics, UpdateRow, read_metrics};
 use host::compare::pack::read_pack;
 use host::compare::study::{CellStatus, Study};
 use support::{synthetic_episodes, synthetic_grid, write_run};
@@ -106,7 +106,7 @@ fn a_packed_tiny_study_reports_byte_for_byte_and_resumes_only_its_unfinished_cel
     assert_eq!(names(&clone), ["packed", "study.json"]);
     assert_eq!(
         names(&clone.join("packed")),
-        ["alr-n15-s0.csv.gz", "ppo-n15-s0.csv.gz"],
+        ["alr-n15-s0.csv.bz2", "ppo-n15-s0.csv.bz2"],
         "one file per cell"
     );
     same_rows_as_the_run(&trained, &clone, "ppo-n15-s0");
@@ -174,7 +174,7 @@ fn a_packed_tiny_study_reports_byte_for_byte_and_resumes_only_its_unfinished_cel
 /// updates at the rounding every reader applies.
 fn same_rows_as_the_run(trained: &Path, clone: &Path, id: &str) {
     let run = read_metrics(&trained.join("cells").join(id)).expect("the run's metrics");
-    let file = clone.join("packed").join(format!("{id}.csv.gz"));
+    let file = clone.join("packed").join(format!("{id}.csv.bz2"));
     let packed = read_pack(&file).unwrap_or_else(|e| panic!("{e:#}"));
     let rows = &packed[0].rows;
     let episodes = |m: &RunMetrics| -> Vec<(u64, u64, bool)> {
@@ -184,23 +184,25 @@ fn same_rows_as_the_run(trained: &Path, clone: &Path, id: &str) {
             .collect()
     };
     assert_eq!(episodes(&run), episodes(rows), "{id}: episode rows");
-    let updates = |m: &RunMetrics| -> Vec<[Option<u64>; 7]> {
+    let updates = |m: &RunMetrics| -> Vec<[Option<u64>; 8]> {
         m.updates.iter().map(UpdateRow::bits).collect()
     };
     assert_eq!(updates(&run), updates(rows), "{id}: update rows");
-    // The trainer's entropy is a mean with a full f64's digits; packed, it has the stated few.
+    // The trainer's entropy is a mean with a full f64's digits; packed, it
+    // is a decimal of the stated places.
     let entropy = rows.updates[0]
         .entropy
         .expect("the trainer logs the entropy");
-    let text = format!("{entropy:e}");
-    let mantissa = text
-        .split('e')
-        .next()
-        .unwrap_or_default()
-        .replace(['.', '-'], "");
+    assert_eq!(
+        ENTROPY_PRECISION.round(entropy).to_bits(),
+        entropy.to_bits(),
+        "{id}: the packed entropy {entropy:e} is not at {ENTROPY_PRECISION:?}"
+    );
+    let text = format!("{entropy}");
+    let places = text.split('.').nth(1).map_or(0, str::len);
     assert!(
-        mantissa.trim_start_matches('0').len() <= ENTROPY_DIGITS,
-        "{id}: the packed entropy {text} has more than {ENTROPY_DIGITS} significant digits"
+        places <= 3,
+        "{id}: the packed entropy {text} has more than 3 decimals"
     );
 }
 

@@ -13,7 +13,7 @@ mod support;
 use std::path::Path;
 use std::process::Command;
 
-use host::compare::metrics::{ENTROPY_DIGITS, quantise};
+use host::compare::metrics::ENTROPY_PRECISION;
 use rsupport::update_rows;
 use support::{TINY_SETS, built, ok, train};
 
@@ -145,7 +145,7 @@ sets = ["ppo.learn=false"]
         .unwrap();
     // Every update's entropy is ln 3 (a uniform policy over 3 actions),
     // which the report reads at the packed precision (compare::metrics).
-    let uniform = quantise(3f64.ln(), ENTROPY_DIGITS);
+    let uniform = ENTROPY_PRECISION.round(3f64.ln());
     for seed in random["seeds"].as_array().unwrap() {
         let entropy = seed["late_entropy"].as_f64().unwrap();
         assert!((entropy - uniform).abs() < 1e-12, "{seed}");

@@ -6,8 +6,8 @@
 //! the trainer can log more without breaking reports.
 //!
 //! The per-update diagnostics are read through [`UpdateRow::quantised`]
-//! (a stated number of significant digits, [`CLIP_DIGITS`], [`LOSS_DIGITS`],
-//! [`ENTROPY_DIGITS`]): the digits beyond them are noise of a mean over a
+//! (a stated precision, [`CLIP_PRECISION`], [`LOSS_PRECISION`],
+//! [`ENTROPY_PRECISION`]): the digits beyond them are noise of a mean over a
 //! few thousand samples, and dropping them is what lets a study's pack
 //! (super::pack) stay small. Every reader applies the same quantiser, so a
 //! report from run directories and one from the pack are the same bytes.
@@ -45,24 +45,54 @@ pub struct UpdateRow {
     pub policy_objective: Option<f64>,
     #[serde(default)]
     pub value_loss: Option<f64>,
+    /// The approximate KL of the new policy from the old (CleanRL's
+    /// `approx_kl`); the report does not read it, the pack keeps it.
+    #[serde(default)]
+    pub approx_kl: Option<f64>,
     #[serde(default)]
     pub entropy: Option<f64>,
 }
 
-/// Significant digits kept of an update's clip fraction and active clip
-/// fraction. The report prints their late means to 3 decimals, and the
-/// values lie in 0.001-0.2: 3 digits round each by at most 0.0005 (0.00005
-/// below 0.1), errors that average out over a 100-episode window (one
-/// printed late clip fraction of the paper study's 130 cells moved).
-pub const CLIP_DIGITS: usize = 3;
-/// Significant digits kept of an update's policy objective and value loss,
-/// which the report only plots (as trailing means over 100 episodes).
-pub const LOSS_DIGITS: usize = 3;
-/// Significant digits kept of an update's entropy: it sits near ln 3 =
-/// 1.099 nats, where 3 digits would leave a step of 0.01, coarser than the
-/// 3 decimals its late mean is printed to; 4 digits leave 0.001 (0.0001
-/// below 1).
-pub const ENTROPY_DIGITS: usize = 4;
+/// How finely an update diagnostic is kept: to a number of decimal places
+/// (a fixed step, for values of known scale) or of significant digits (for
+/// values whose scale is not known in advance).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    Decimals(usize),
+    Significant(usize),
+}
+
+impl Precision {
+    /// `x` at this precision (see [`quantise`], [`quantise_decimals`]).
+    pub fn round(self, x: f64) -> f64 {
+        match self {
+            Precision::Decimals(places) => quantise_decimals(x, places),
+            Precision::Significant(digits) => quantise(x, digits),
+        }
+    }
+}
+
+/// An update's clip fraction and active clip fraction, fractions in 0-1
+/// that the report prints (as late means) to 3 decimals: a step of 0.001.
+pub const CLIP_PRECISION: Precision = Precision::Decimals(3);
+/// An update's policy objective, value loss and approximate KL, which the
+/// report only plots (as trailing means over 100 episodes) and whose scale
+/// varies over decades: 2 significant digits, a relative step of 1 to 10%
+/// per update that a 100-update mean shrinks tenfold.
+pub const LOSS_PRECISION: Precision = Precision::Significant(2);
+/// An update's entropy in nats (at most ln 3 = 1.099 for Pistonball's three
+/// actions), printed as late means to 3 decimals: a step of 0.001.
+pub const ENTROPY_PRECISION: Precision = Precision::Decimals(3);
+
+/// `x` rounded to `places` decimal places (ties to even on `x`'s exact
+/// binary value), as the `f64` nearest that decimal; idempotent. Not
+/// finite: `x` itself. A value that rounds to zero keeps its sign (`-0`).
+pub fn quantise_decimals(x: f64, places: usize) -> f64 {
+    if !x.is_finite() {
+        return x;
+    }
+    format!("{x:.places$}").parse::<f64>().unwrap_or(x)
+}
 
 /// `x` rounded to `digits` significant decimal digits (ties to even), as
 /// the `f64` nearest that decimal. Idempotent: the nearest `f64` to a short
@@ -82,23 +112,24 @@ pub fn quantise(x: f64, digits: usize) -> f64 {
 
 impl UpdateRow {
     /// The row with its diagnostics at the precision every reader keeps
-    /// ([`CLIP_DIGITS`], [`LOSS_DIGITS`], [`ENTROPY_DIGITS`]); the counters
+    /// ([`CLIP_PRECISION`], [`LOSS_PRECISION`], [`ENTROPY_PRECISION`]); the counters
     /// as they are.
     pub fn quantised(self) -> UpdateRow {
-        let q = |x: Option<f64>, digits| x.map(|x| quantise(x, digits));
+        let q = |x: Option<f64>, precision: Precision| x.map(|x| precision.round(x));
         UpdateRow {
-            clip_fraction: quantise(self.clip_fraction, CLIP_DIGITS),
-            active_clip_fraction: q(self.active_clip_fraction, CLIP_DIGITS),
-            policy_objective: q(self.policy_objective, LOSS_DIGITS),
-            value_loss: q(self.value_loss, LOSS_DIGITS),
-            entropy: q(self.entropy, ENTROPY_DIGITS),
+            clip_fraction: CLIP_PRECISION.round(self.clip_fraction),
+            active_clip_fraction: q(self.active_clip_fraction, CLIP_PRECISION),
+            policy_objective: q(self.policy_objective, LOSS_PRECISION),
+            value_loss: q(self.value_loss, LOSS_PRECISION),
+            approx_kl: q(self.approx_kl, LOSS_PRECISION),
+            entropy: q(self.entropy, ENTROPY_PRECISION),
             ..self
         }
     }
 
     /// The row's numbers, floats as their bits: what two readings of a run
     /// must agree on exactly.
-    pub fn bits(&self) -> [Option<u64>; 7] {
+    pub fn bits(&self) -> [Option<u64>; 8] {
         [
             Some(self.update),
             Some(self.episodes),
@@ -106,6 +137,7 @@ impl UpdateRow {
             self.active_clip_fraction.map(f64::to_bits),
             self.policy_objective.map(f64::to_bits),
             self.value_loss.map(f64::to_bits),
+            self.approx_kl.map(f64::to_bits),
             self.entropy.map(f64::to_bits),
         ]
     }
@@ -322,16 +354,61 @@ mod tests {
     #[test]
     fn update_diagnostics_read_at_the_stated_digits_and_episodes_exactly() {
         let text = r#"{"type":"episode","episode":1,"length":125,"return":-0.6632659435272217,"success":false}
-{"type":"update","episodes":1,"clip_fraction":0.04888888888888889,"active_clip_fraction":0.0012349,"policy_objective":-0.0049451917891287145,"value_loss":1.28118258611891,"entropy":1.0936393218782212}
+{"type":"update","episodes":1,"clip_fraction":0.04888888888888889,"active_clip_fraction":0.0012349,"policy_objective":-0.0049451917891287145,"value_loss":1.28118258611891,"approx_kl":0.003724318072094,"entropy":1.0936393218782212}
 "#;
         let m = parse_metrics(text, "t").unwrap();
         assert_eq!(m.episodes[0].ret, -0.6632659435272217, "returns stay exact");
         let u = &m.updates[0];
-        assert_eq!(u.clip_fraction, 0.0489);
-        assert_eq!(u.active_clip_fraction, Some(0.00123));
-        assert_eq!(u.policy_objective, Some(-0.00495));
-        assert_eq!(u.value_loss, Some(1.28));
-        assert_eq!(u.entropy, Some(1.094));
+        assert_eq!(u.clip_fraction, 0.049, "3 decimals");
+        assert_eq!(u.active_clip_fraction, Some(0.001), "3 decimals");
+        assert_eq!(u.policy_objective, Some(-0.0049), "2 significant digits");
+        assert_eq!(u.value_loss, Some(1.3), "2 significant digits");
+        assert_eq!(u.approx_kl, Some(0.0037), "2 significant digits");
+        assert_eq!(u.entropy, Some(1.094), "3 decimals");
+    }
+
+    #[test]
+    fn decimal_places_round_ties_to_even_keep_the_sign_and_are_idempotent() {
+        // 0.0625 and 0.1875 are exact in binary: true ties.
+        let cases: [(f64, usize, f64); 7] = [
+            (0.0625, 3, 0.062),
+            (0.1875, 3, 0.188),
+            (0.99951, 3, 1.0),
+            (1.0986122886681098, 3, 1.099),
+            (123.4567, 1, 123.5),
+            (0.0004, 3, 0.0),
+            (f64::INFINITY, 3, f64::INFINITY),
+        ];
+        for (x, places, want) in cases {
+            let q = quantise_decimals(x, places);
+            assert_eq!(
+                q.to_bits(),
+                want.to_bits(),
+                "{x:e} at {places} places: {q:e}"
+            );
+        }
+        assert_eq!(quantise_decimals(-0.0004, 3).to_bits(), (-0.0f64).to_bits());
+        assert!(quantise_decimals(f64::NAN, 3).is_nan());
+        let mut bits: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..20_000 {
+            bits = bits
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            // Magnitudes a diagnostic has: up to about 1e6.
+            let x = (bits >> 11) as f64 / (1u64 << 53) as f64 * 2e6 - 1e6;
+            for places in 0..=5 {
+                let q = quantise_decimals(x, places);
+                assert_eq!(
+                    quantise_decimals(q, places).to_bits(),
+                    q.to_bits(),
+                    "{x:e} at {places}"
+                );
+                assert!(
+                    (q - x).abs() <= 0.5 * 10f64.powi(-(places as i32)) * (1.0 + 1e-9),
+                    "{x} {q}"
+                );
+            }
+        }
     }
 
     #[test]

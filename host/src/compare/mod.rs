@@ -10,7 +10,7 @@
 //! ```text
 //! runs/<study>/study.json        grid, commands, per-cell status and attempts
 //! runs/<study>/cells/<cell id>/  one ordinary training run per cell
-//! runs/<study>/packed/<cell>.csv.gz finished cells packed for committing (`host pack`, pack.rs)
+//! runs/<study>/packed/<cell>.csv.bz2 finished cells packed for committing (`host pack`, pack.rs)
 //! runs/<study>/logs/<cell id>.stderr
 //! runs/<study>/report.md, report.html (self-contained), report.json
 //! runs/<study>/report/           figures (SVG and PNG)

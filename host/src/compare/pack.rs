@@ -1,16 +1,16 @@
-//! A study's finished cells in compact files, `<study>/packed/<cell>.csv.gz`:
+//! A study's finished cells in compact files, `<study>/packed/<cell>.csv.bz2`:
 //! what `host report` reads from a cell (its episode rows, its update rows,
 //! its `config.toml` and `summary.json`), without checkpoints or run
 //! directories, so a study can be committed and reported from a clone.
 //!
-//! # Format 2
+//! # Format 3
 //!
-//! A file is gzip members one after another, which `zcat` (and Python's
-//! `gzip`) read as one text: CSV records of varying length, the first field
-//! naming the record. Columnar: each column's values are one record, in
-//! row order.
+//! A file is bzip2 streams one after another, which `bzcat` (and Python's
+//! `bz2`, and pandas) read as one text: CSV records of varying length, the
+//! first field naming the record. Columnar: each column's values are one
+//! record, in row order.
 //!
-//! - `format,2`: the first record ([`FORMAT`]).
+//! - `format,3`: the first record ([`FORMAT`]).
 //! - Per cell (one per file as `host pack` writes them): `cell,ID,E,U` (its
 //!   id and its numbers of episode and update rows, so a lost value is
 //!   noticed), `config_toml,TEXT` and `summary_json,TEXT` (those files
@@ -27,14 +27,15 @@
 //!     the step from the update before's count (the first from 0): a run
 //!     of `1`s where there is an update per episode.
 //!   - `clip_fraction`, `active_clip_fraction`, `policy_objective`,
-//!     `value_loss`, `entropy` (U values): rounded to the significant
-//!     digits of [`super::metrics::UpdateRow::quantised`] (3, 3, 3, 3, 4)
-//!     and written as the rounded `f64`'s shortest decimal (positional,
-//!     unless that is much longer: below); empty where
-//!     the run did not log one (the clip fraction is always there).
+//!     `value_loss`, `approx_kl`, `entropy` (U values): at the precision of
+//!     [`super::metrics::UpdateRow::quantised`] (the clip fractions and the
+//!     entropy to 3 decimal places, the losses and the KL to 2 significant
+//!     digits) and written as the rounded `f64`'s shortest decimal
+//!     (positional, unless that is much longer: below); empty where the run
+//!     did not log one (the clip fraction is always there).
 //!
 //! The `format` record, each cell's three leading records, and each column
-//! are gzip members of their own: a column compresses best beside its own
+//! are bzip2 streams of their own: a column compresses best beside its own
 //! values and apart from the others.
 //!
 //! Rounding the diagnostics is what makes the pack small, and every
@@ -48,63 +49,65 @@
 //! `95.1999969482422`, which is then no `f32` and packs as 15 digits), and
 //! the pack keeps what the report computes with.
 //!
-//! What the report does not read stays in the run directories: episode
-//! and update numbers (the rows' order gives them), `env_steps`,
-//! `approx_kl`, gradient norms, timings.
+//! What the report does not read and the pack does not keep stays in the
+//! run directories: episode and update numbers (the rows' order gives
+//! them), `env_steps`, gradient norms, ratio extremes, timings.
 //!
 //! # Why this layout: measured
 //!
-//! On the paper study (docs/results/paper, 130 cells of 5000 episodes and
-//! 4,307 to 4,915 updates), 2026-12-24 on the project's 2-vCPU x86-64 VM.
-//! Format 1 (below) took 180 to 207 KB a cell, 25,421,197 bytes in all
-//! (`git ls-tree -r -l 151b0fa docs/results/paper/packed | awk '{s+=$4}
-//! END {print s}'`); format 2 takes 53 to 60 KB a cell, 7,299,089 bytes
-//! (`cat docs/results/paper/packed/*.csv.gz | wc -c`). For ppo-n15-s0
-//! (189,416 bytes in format 1, 55,454 in format 2), the gzip -9 bytes of
-//! each column alone at each precision (`git show
-//! 151b0fa:docs/results/paper/packed/ppo-n15-s0.csv.gz | python3
-//! scripts/pack_digits.py`):
+//! Measured 2026-12-24 on the project's 2-vCPU x86-64 VM. The bytes of each
+//! column of the faithful study's ppo-n20-s0 (5000 episodes, 5000 updates)
+//! alone, gzip -9 / bzip2 -9 (`python3 scripts/pack_digits.py
+//! runs/paper-faithful/cells/ppo-n20-s0/metrics.jsonl`; exact: length 1,464
+//! / 1,184, return 12,285 / 9,224, success 541 / 510):
 //!
-//! | column | 2 digits | 3 | 4 | 5 | unrounded |
-//! |---|---|---|---|---|---|
-//! | clip_fraction | 5,270 | **7,740** | 9,081 | 9,513 | 10,788 |
-//! | active_clip_fraction | 4,901 | **7,388** | 8,485 | 8,702 | 9,951 |
-//! | policy_objective | 5,729 | **8,445** | 11,008 | 13,816 | 40,463 |
-//! | value_loss | 5,941 | **8,577** | 11,094 | 13,829 | 40,627 |
-//! | entropy | 580 | 2,150 | **4,998** | 7,847 | 36,624 |
+//! | column | 2 significant | 3 significant | 3 decimals | 4 decimals |
+//! |---|---|---|---|---|
+//! | clip_fraction | 5,778 / 4,195 | 8,740 / 6,559 | **6,176 / 4,499** | 9,108 / 7,025 |
+//! | active_clip_fraction | 5,331 / 3,954 | 8,337 / 6,284 | **5,312 / 3,903** | 8,326 / 6,259 |
+//! | policy_objective | **6,412 / 4,652** | 9,488 / 7,136 | 3,364 / 2,283 | 6,334 / 4,593 |
+//! | value_loss | **6,775 / 5,035** | 9,834 / 7,661 | 9,748 / 7,472 | 12,612 / 10,493 |
+//! | approx_kl | **5,474 / 3,884** | 8,597 / 6,354 | 2,406 / 1,704 | 5,486 / 3,908 |
+//! | entropy | 562 / 498 | 2,300 / 1,577 | **5,401 / 3,763** | 8,577 / 6,447 |
 //!
-//! and exact: return 12,171, length 3,371, success 914, episodes 537
-//! (config and summary about 1,100). The digits follow what the report
-//! prints (late clip fraction and late entropy to 3 decimals, the rest as
-//! curves of 100-episode means): 3 digits round the clip fractions by at most
-//! 0.0005 around their 0.01-0.2, and the entropy, which sits near
-//! ln 3 = 1.099, needs 4 for a step of 0.001 (3 would leave 0.01). Against
-//! the unrounded reports, 3 of the paper's 260 printed per-seed late values
-//! and 2 of the learners study's 20 moved by one in the last digit (two
-//! entropies 1.018 to 1.017 and 1.031 to 1.030, a clip fraction 0.085 to
-//! 0.084; the learners' 1.068 to 1.067); no row mean, claim or p-value did.
-//! One gzip stream for the whole text instead of a member per column:
-//! 57,374 bytes (`zcat docs/results/paper/packed/ppo-n15-s0.csv.gz | gzip
-//! -9 | wc -c`). xz -9e would give 51,132 and zstd -19 52,050 (`| xz -9e |
-//! wc -c`, `| zstd -19 -c | wc -c`): 6 to 8% less, not worth a crate and
-//! the loss of `zcat`. Positional decimals (`0.000627`) rather than the
-//! shorter exponent form (`6.27e-4`) where that is at most 3 characters
-//! shorter: they compress a little better beside their neighbours.
+//! Format 3's choice (bold) is 36,698 bytes of columns under bzip2 and
+//! 49,876 under gzip; format 2's (3 significant digits, the entropy 4, no
+//! approx_kl, gzip) 56,155. The precision follows what each value is and
+//! what the report prints: clip fractions are fractions of samples, printed
+//! as late means to 3 decimals, so a fixed step of 0.001; the entropy, at
+//! most ln 3 = 1.099 nats, also printed to 3 decimals, the same step (4
+//! significant digits near ln 3, 3 below 1); the losses and the KL are only
+//! plotted, as 100-episode means, and range over decades (a policy
+//! objective of 1e-6 to 1e-2), so 2 significant digits, a relative step of
+//! 1 to 10% per update that the mean shrinks tenfold. Against the reports
+//! of format 2's precision, 6 of the paper study's 260 printed per-seed
+//! late values moved by one in the last digit (late clip fractions 0.029 to
+//! 0.028, 0.085 to 0.084, 0.030 to 0.031, 0.084 to 0.085; late entropies
+//! 1.030 to 1.031, 0.985 to 0.984); no row mean, claim or p-value did, and
+//! the learners study's report.md is the same.
 //!
-//! A cell of the `paper-faithful-mlp` preset (an update per episode: 5000
-//! episode and 5000 update rows) packs in 59,273 bytes (alr) and 59,958
-//! (ppo), 15 pistons, seed 0 (`host compare --objectives ppo,alr --preset
-//! paper-faithful-mlp --seeds 0..1 --n-pistons 15 --episodes 5000 --out
-//! runs/fs && host pack runs/fs && ls -l runs/fs/packed`). So the planned
-//! 300-cell faithful study and 80-cell ablation would take about 22.7 MB
-//! beside the paper study's 7.3: about 30 MB, not the 20 MB hoped for (39
-//! KB a cell). Rounding cannot get there at the precision the report
-//! prints: at 2 digits (the entropy 3) a faithful cell would still take
-//! about 44 KB (`python3 scripts/pack_digits.py
-//! runs/fs/cells/ppo-n15-s0/metrics.jsonl`: 42,700 bytes of columns, plus
-//! 1.3 KB of config and summary), with clip fractions above 0.1 at a step
-//! of 0.01, coarser than the 3 decimals their late mean is printed to. The
-//! exact episode columns alone take 15 to 17 KB a cell.
+//! bzip2 rather than gzip: 27% fewer bytes on these columns, and what takes
+//! the committed data of the paper study (130 cells, docs/results/paper),
+//! the faithful study (300 cells) and its ablation (80) together under 20
+//! MB. Packed, the paper study takes 4,801,419 bytes (7,299,089 in format
+//! 2; `cat docs/results/paper/packed/* | wc -c`) and the faithful study's
+//! cells 37 to 40 KB each (22 to 23 KB for a floor, whose diagnostics are
+//! constant), so its 300 cells and the ablation's 80 come to about 14 MB.
+//! xz -9e takes 20 to 37% more than bzip2 on each column (the numbers
+//! are a few digits of noise, where the Burrows-Wheeler transform beats
+//! LZ77 windows). The `bzip2` crate is pure Rust (libbz2-rs-sys).
+//! Positional decimals (`0.000627`) rather than the shorter exponent form
+//! (`6.27e-4`) where that is at most 3 characters shorter: they compress a
+//! little better beside their neighbours.
+//!
+//! # Format 2
+//!
+//! Packs of format 2 (gzip members, `<cell>.csv.gz`) hold the same
+//! records without `approx_kl`, their diagnostics at 3 significant digits
+//! (the entropy 4). They still read, through format 3's rounding (rounded
+//! twice, a value can land one step off its direct rounding); `host pack`
+//! on the study's run directories rewrites them as format 3 and removes
+//! the `.csv.gz` of each cell it writes.
 //!
 //! # Format 1
 //!
@@ -112,44 +115,55 @@
 //! form, a row per record, its kind in a `row` column, and every float at
 //! full precision. They still read (module `v1`), their diagnostics through
 //! the same rounding, so a committed study of that format reports as its
-//! run directories would; `host pack STUDY` rewrites them as format 2. The
+//! run directories would; `host pack STUDY` rewrites them as format 3. The
 //! reader stays because it costs little and is what converts them.
 //!
-//! CSV and gzip rather than Parquet: `zcat packed/<cell>.csv.gz | head`
-//! reads it with no Parquet reader, and the `csv` and `flate2` crates are
-//! small and already in the build (flate2 through png), where a Parquet
-//! writer brings arrow's dependency tree.
+//! CSV and bzip2 rather than Parquet: `bzcat packed/<cell>.csv.bz2 | head`
+//! reads it with no Parquet reader, and the `csv` and `bzip2` crates are
+//! small, where a Parquet writer brings arrow's dependency tree.
 
 use std::collections::BTreeSet;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
-use flate2::Compression;
 use flate2::read::MultiGzDecoder;
-use flate2::write::GzEncoder;
 use serde::Deserialize;
 
 use super::metrics::{EpisodeRow, RunMetrics, RunSummary, UpdateRow, loss_weights};
 
-/// The pack's folder inside a study folder: `packed/<cell>.csv.gz`.
+/// The pack's folder inside a study folder: `packed/<cell>.csv.bz2`.
 pub const PACK_DIR: &str = "packed";
 /// The end of a cell file's name.
-const CELL_SUFFIX: &str = ".csv.gz";
+const CELL_SUFFIX: &str = ".csv.bz2";
+/// The end of the name of a cell file of formats 1 and 2 (gzip).
+const GZIP_CELL_SUFFIX: &str = ".csv.gz";
 /// The version written in the `format` record.
-pub const FORMAT: u64 = 2;
+pub const FORMAT: u64 = 3;
 
-/// The columns of a cell, in the order a FORMAT 2 file holds them: the
+/// The columns of a cell, in the order a FORMAT 3 file holds them: the
 /// episode columns (one value per episode), then the update columns (one
-/// value per update).
+/// value per update). FORMAT 2 has the same without `approx_kl`.
 const EPISODE_COLUMNS: [&str; 3] = ["length", "return", "success"];
-const UPDATE_COLUMNS: [&str; 6] = [
+const UPDATE_COLUMNS: [&str; 7] = [
     "episodes",
     "clip_fraction",
     "active_clip_fraction",
     "policy_objective",
     "value_loss",
+    "approx_kl",
     "entropy",
+];
+
+/// An update's diagnostics in the order of [`UPDATE_COLUMNS`] after
+/// `episodes`, as their accessors.
+const DIAGNOSTICS: [fn(&UpdateRow) -> Option<f64>; 6] = [
+    |u| Some(u.clip_fraction),
+    |u| u.active_clip_fraction,
+    |u| u.policy_objective,
+    |u| u.value_loss,
+    |u| u.approx_kl,
+    |u| u.entropy,
 ];
 
 /// One finished cell as the pack holds it.
@@ -203,7 +217,8 @@ fn cell_files(pack: &Path) -> anyhow::Result<Vec<PathBuf>> {
         let path = entry
             .with_context(|| format!("cannot read {}", pack.display()))?
             .path();
-        if path.to_string_lossy().ends_with(CELL_SUFFIX) {
+        let name = path.to_string_lossy();
+        if name.ends_with(CELL_SUFFIX) || name.ends_with(GZIP_CELL_SUFFIX) {
             files.push(path);
         }
     }
@@ -281,17 +296,17 @@ where
         .context("cannot write a record of the pack")
 }
 
-/// `text` gzip-compressed as one member (no time in its header, so the same
-/// text gives the same bytes).
-fn gzip_member(text: &[u8]) -> anyhow::Result<Vec<u8>> {
-    let mut gz = GzEncoder::new(Vec::new(), Compression::best());
-    gz.write_all(text)?;
-    Ok(gz.finish()?)
+/// `text` bzip2-compressed as one stream (bzip2 records no time or name, so
+/// the same text gives the same bytes).
+fn bzip2_stream(text: &[u8]) -> anyhow::Result<Vec<u8>> {
+    let mut bz = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::best());
+    bz.write_all(text)?;
+    Ok(bz.finish()?)
 }
 
-/// A cell's records, each column of the file as a member of its own (a
+/// A cell's records, each column of the file as a stream of its own (a
 /// column's values compress best beside each other and apart from the
-/// other columns: 2 KB less per paper cell than one member for all).
+/// other columns).
 fn cell_members(c: &PackedCell) -> anyhow::Result<Vec<Vec<u8>>> {
     let writer = || {
         csv::WriterBuilder::new()
@@ -302,7 +317,7 @@ fn cell_members(c: &PackedCell) -> anyhow::Result<Vec<Vec<u8>>> {
         let text = w
             .into_inner()
             .map_err(|e| anyhow::anyhow!("cannot write the pack: {}", e.error()))?;
-        gzip_member(&text)
+        bzip2_stream(&text)
     };
     let mut members = Vec::new();
     let mut w = writer();
@@ -353,17 +368,7 @@ fn cell_members(c: &PackedCell) -> anyhow::Result<Vec<Vec<u8>>> {
     });
     column(UPDATE_COLUMNS[0], deltas.collect())?;
     let optional = |x: Option<f64>| x.map(decimal).unwrap_or_default();
-    column(
-        UPDATE_COLUMNS[1],
-        ups.iter().map(|u| decimal(u.clip_fraction)).collect(),
-    )?;
-    let columns: [fn(&UpdateRow) -> Option<f64>; 4] = [
-        |u| u.active_clip_fraction,
-        |u| u.policy_objective,
-        |u| u.value_loss,
-        |u| u.entropy,
-    ];
-    for (name, value) in UPDATE_COLUMNS[2..].iter().zip(columns) {
+    for (name, value) in UPDATE_COLUMNS[1..].iter().zip(DIAGNOSTICS) {
         column(name, ups.iter().map(|u| optional(value(u))).collect())?;
     }
     Ok(members)
@@ -372,7 +377,7 @@ fn cell_members(c: &PackedCell) -> anyhow::Result<Vec<Vec<u8>>> {
 /// The pack file of `cells`, in their order: a `format` record, then each
 /// cell's records. Packing the same cells gives the same bytes.
 pub fn encode(cells: &[PackedCell]) -> anyhow::Result<Vec<u8>> {
-    let mut out = gzip_member(format!("format,{FORMAT}\n").as_bytes())?;
+    let mut out = bzip2_stream(format!("format,{FORMAT}\n").as_bytes())?;
     for c in cells {
         for member in cell_members(c)? {
             out.extend(member);
@@ -384,11 +389,18 @@ pub fn encode(cells: &[PackedCell]) -> anyhow::Result<Vec<u8>> {
 /// Writes each of `cells` to its own file in the pack folder `pack`
 /// (through a temporary file: an interrupted write leaves the earlier one).
 /// A file per cell keeps every file small and makes a commit of newly
-/// finished cells add files rather than rewrite one large one.
+/// finished cells add files rather than rewrite one large one. A cell's
+/// file of an older format (`<cell>.csv.gz`) is removed once the new one
+/// is written, so the cell is not packed twice.
 pub fn write_pack(pack: &Path, cells: &[PackedCell]) -> anyhow::Result<()> {
     std::fs::create_dir_all(pack).with_context(|| format!("cannot create {}", pack.display()))?;
     for c in cells {
         crate::rundir::write_atomic(&cell_file(pack, &c.id), &encode(std::slice::from_ref(c))?)?;
+        let older = pack.join(format!("{}{GZIP_CELL_SUFFIX}", c.id));
+        if older.exists() {
+            std::fs::remove_file(&older)
+                .with_context(|| format!("cannot remove {}", older.display()))?;
+        }
     }
     Ok(())
 }
@@ -406,17 +418,20 @@ fn damaged(path: &Path) -> String {
 /// Every cell of the pack at `path`, checked: each cell has the number of
 /// rows its `cell` record says. Episodes and updates are numbered 1, 2, 3,
 /// ... in row order; update diagnostics are read at the precision of
-/// [`UpdateRow::quantised`]. Reads FORMAT 2 and the FORMAT 1 files written
+/// [`UpdateRow::quantised`]. Reads FORMATS 3 and 2, and the FORMAT 1 files written
 /// before it (module `v1`).
 pub fn read_pack(path: &Path) -> anyhow::Result<Vec<PackedCell>> {
-    let file =
-        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut text = Vec::new();
-    MultiGzDecoder::new(std::io::BufReader::new(file))
-        .read_to_end(&mut text)
-        .with_context(|| damaged(path))?;
+    // bzip2 streams start "BZh"; gzip members 0x1f 0x8b (formats 1 and 2).
+    let unpacked = if bytes.starts_with(b"BZh") {
+        bzip2::read::MultiBzDecoder::new(bytes.as_slice()).read_to_end(&mut text)
+    } else {
+        MultiGzDecoder::new(bytes.as_slice()).read_to_end(&mut text)
+    };
+    unpacked.with_context(|| damaged(path))?;
     if text.starts_with(b"format,") {
-        read_v2(path, &text)
+        read_columnar(path, &text)
     } else if text.starts_with(v1::HEADER_START.as_bytes()) {
         v1::read(path, &text)
     } else if text.is_empty() {
@@ -430,8 +445,8 @@ pub fn read_pack(path: &Path) -> anyhow::Result<Vec<PackedCell>> {
     }
 }
 
-/// Reads a FORMAT 2 file's text.
-fn read_v2(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
+/// Reads a FORMAT 3 or FORMAT 2 file's text.
+fn read_columnar(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
     let mut r = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -446,14 +461,19 @@ fn read_v2(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
         }
     };
     let format = next("`format`")?.context("empty pack")?;
-    if format.get(1) != Some(FORMAT.to_string().as_str()) {
-        bail!(
-            "{}: pack format {}; this cliplab reads pack formats 1 and {FORMAT} (pack the \
+    let update_columns: Vec<&str> = match format.get(1) {
+        Some("3") => UPDATE_COLUMNS.to_vec(),
+        Some("2") => UPDATE_COLUMNS
+            .into_iter()
+            .filter(|&c| c != "approx_kl")
+            .collect(),
+        other => bail!(
+            "{}: pack format {}; this cliplab reads pack formats 1 to {FORMAT} (pack the \
              study with the cliplab that reads it, or update this one)",
             path.display(),
-            format.get(1).unwrap_or("(none)")
-        );
-    }
+            other.unwrap_or("(none)")
+        ),
+    };
     let mut cells: Vec<PackedCell> = Vec::new();
     while let Some(head) = next("`cell`")? {
         let (Some("cell"), Some(id), Some(episodes), Some(updates), None) = (
@@ -513,7 +533,7 @@ fn read_v2(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
         for name in EPISODE_COLUMNS {
             columns.push(field(name, episodes)?);
         }
-        for name in UPDATE_COLUMNS {
+        for &name in &update_columns {
             columns.push(field(name, updates)?);
         }
         let value = |col: usize, i: usize, what: &str| {
@@ -559,14 +579,22 @@ fn read_v2(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
             completed = completed
                 .checked_add_signed(delta)
                 .with_context(|| value(3, i, "a step to a count of episodes"))?;
+            // A diagnostic by name: `None` where this format has no such column.
+            let diagnostic = |name: &str| -> anyhow::Result<Option<f64>> {
+                match update_columns.iter().position(|&c| c == name) {
+                    Some(col) => number(col, i),
+                    None => Ok(None),
+                }
+            };
             let row = UpdateRow {
                 update: i as u64 + 1,
                 episodes: completed,
                 clip_fraction: number(1, i)?.with_context(|| value(4, i, "a number"))?,
-                active_clip_fraction: number(2, i)?,
-                policy_objective: number(3, i)?,
-                value_loss: number(4, i)?,
-                entropy: number(5, i)?,
+                active_clip_fraction: diagnostic("active_clip_fraction")?,
+                policy_objective: diagnostic("policy_objective")?,
+                value_loss: diagnostic("value_loss")?,
+                approx_kl: diagnostic("approx_kl")?,
+                entropy: diagnostic("entropy")?,
             };
             rows.updates.push(row.quantised());
         }
@@ -605,7 +633,7 @@ pub fn read_study_pack(dir: &Path) -> anyhow::Result<Vec<PackedCell>> {
 /// so that a committed study of that format still reports (its update
 /// diagnostics through the same quantiser as every other reader, so the
 /// report is the one from its run directories) and so that `host pack`
-/// rewrites it as FORMAT 2; never written.
+/// rewrites it as FORMAT 3; never written.
 mod v1 {
     use super::*;
 
@@ -691,7 +719,7 @@ mod v1 {
                 if rec.row != RowKind::Format || rec.episode_rows != Some(1) {
                     bail!(
                         "{}: the first row is not `format` with version 1; this cliplab reads \
-                         pack formats 1 and {FORMAT}",
+                         pack formats 1 to {FORMAT}",
                         path.display()
                     );
                 }
@@ -754,6 +782,7 @@ mod v1 {
                         active_clip_fraction: rec.active_clip_fraction,
                         policy_objective: rec.policy_objective,
                         value_loss: rec.value_loss,
+                        approx_kl: None,
                         entropy: rec.entropy,
                     };
                     rows.updates.push(row.quantised());
@@ -805,6 +834,7 @@ mod tests {
             active_clip_fraction: Some(clip_fraction / 3.0),
             policy_objective: Some(-1e-300),
             value_loss: Some(1.0e300),
+            approx_kl: Some(clip_fraction / 7.0),
             entropy,
         };
         vec![
@@ -841,7 +871,7 @@ mod tests {
     }
 
     fn write(dir: &Path, bytes: &[u8]) -> PathBuf {
-        let path = dir.join("cell.csv.gz");
+        let path = dir.join("cell.csv.bz2");
         std::fs::write(&path, bytes).unwrap();
         path
     }
@@ -861,7 +891,7 @@ mod tests {
                 .collect()
         };
         assert_eq!(eps(a), eps(b), "{}", a.id);
-        let ups = |c: &PackedCell, quantise: bool| -> Vec<[Option<u64>; 7]> {
+        let ups = |c: &PackedCell, quantise: bool| -> Vec<[Option<u64>; 8]> {
             c.rows
                 .updates
                 .iter()
@@ -876,7 +906,7 @@ mod tests {
     /// The text of a pack file.
     fn unzip(bytes: &[u8]) -> String {
         let mut text = String::new();
-        MultiGzDecoder::new(bytes)
+        bzip2::read::MultiBzDecoder::new(bytes)
             .read_to_string(&mut text)
             .unwrap();
         text
@@ -918,7 +948,7 @@ mod tests {
         // f32s as the f32's shortest decimal.
         let text = unzip(&bytes);
         assert!(
-            text.starts_with("format,2\ncell,\"ppo,odd-n15-s0\",3,1\n"),
+            text.starts_with("format,3\ncell,\"ppo,odd-n15-s0\",3,1\n"),
             "{text}"
         );
         assert!(text.contains("\nlength,125,61,61.5\n"), "{text}");
@@ -928,6 +958,10 @@ mod tests {
         );
         assert!(text.contains("\nepisodes,0,3,-1\n"), "{text}");
         assert!(text.contains("\nsuccess,0,1,1\n"), "{text}");
+        // Diagnostics at their precision: 3 decimals, 2 significant digits.
+        assert!(text.contains("\nclip_fraction,0,0.25,0.125\n"), "{text}");
+        assert!(text.contains("\napprox_kl,0,0.036,0.018\n"), "{text}");
+        assert!(text.contains("\nentropy,,0.5,0.5\n"), "{text}");
         // A study's pack folder: a file per cell, read back whole.
         write_pack(&pack_path(dir.path()), &cells()).unwrap();
         let ids: Vec<String> = packed_ids(dir.path()).unwrap().into_iter().collect();
@@ -989,6 +1023,33 @@ mod tests {
     }
 
     #[test]
+    fn packing_a_cell_again_replaces_its_file_of_an_older_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let pack = pack_path(dir.path());
+        std::fs::create_dir_all(&pack).unwrap();
+        // rb-n20-s1 packed before (format 2, gzip), ppo,odd-n15-s0 not yet.
+        let head = "format,2\ncell,rb-n20-s1,0,0\nconfig_toml,\nsummary_json,{}\n";
+        let empty = "length\nreturn\nsuccess\nepisodes\nclip_fraction\n\
+                     active_clip_fraction\npolicy_objective\nvalue_loss\nentropy\n";
+        let older = pack.join("rb-n20-s1.csv.gz");
+        std::fs::write(&older, gz(&format!("{head}{empty}"))).unwrap();
+        assert_eq!(
+            read_study_pack(dir.path()).unwrap()[0].rows.episodes.len(),
+            0
+        );
+        write_pack(&pack, &cells()).unwrap();
+        assert!(
+            !older.exists(),
+            "the format 2 file of a repacked cell stays"
+        );
+        let study = read_study_pack(dir.path()).unwrap();
+        assert_eq!(study.len(), 2);
+        for (a, b) in cells().iter().zip(&study) {
+            same(a, b);
+        }
+    }
+
+    #[test]
     fn a_cut_short_pack_is_refused_naming_the_file_and_the_fix() {
         let dir = tempfile::tempdir().unwrap();
         let bytes = encode(&cells()).unwrap();
@@ -1007,7 +1068,7 @@ mod tests {
                 err.contains("damaged or cut short") && err.contains("git checkout"),
                 "{cut}: {err}"
             );
-            assert!(err.contains("cell.csv.gz"), "{err}");
+            assert!(err.contains("cell.csv.bz2"), "{err}");
         }
     }
 
@@ -1018,9 +1079,11 @@ mod tests {
         assert!(err.contains(why), "{why}: {err}");
     }
 
-    /// `text` gzip-compressed, as a pack file's bytes.
+    /// `text` gzip-compressed, as a pack file's bytes of formats 1 and 2.
     fn gz(text: &str) -> Vec<u8> {
-        gzip_member(text.as_bytes()).unwrap()
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        gz.write_all(text.as_bytes()).unwrap();
+        gz.finish().unwrap()
     }
 
     #[test]
@@ -1038,6 +1101,16 @@ mod tests {
         let back = read_pack(&path).unwrap();
         assert_eq!(back[0].rows.updates[0].entropy, Some(0.5));
         assert_eq!(back[0].rows.updates[0].value_loss, None);
+        assert_eq!(back[0].rows.updates[0].approx_kl, None, "format 2 has none");
+        // The same records with an approx_kl column are format 3 (bzip2).
+        let v3 = columns("125,61", "0,1", "0.1")
+            .replace("format,2", "format,3")
+            .replace("value_loss,\n", "value_loss,\napprox_kl,0.0123\n");
+        let path = write(dir.path(), &bzip2_stream(v3.as_bytes()).unwrap());
+        assert_eq!(
+            read_pack(&path).unwrap()[0].rows.updates[0].approx_kl,
+            Some(0.012)
+        );
         let cases = [
             (
                 columns("125", "0,1", "0.1"),
@@ -1057,7 +1130,7 @@ mod tests {
                 format!("{head}length,1,2\n"),
                 "its `return` record is missing",
             ),
-            ("format,3\ncell,a,0,0\n".to_string(), "pack format 3"),
+            ("format,9\ncell,a,0,0\n".to_string(), "pack format 9"),
             (
                 "format,2\nepisode,1\n".to_string(),
                 "`cell,ID,EPISODES,UPDATES` record",
@@ -1072,6 +1145,7 @@ mod tests {
         }
         refused(dir.path(), &gz("a,b\n1,2\n"), "not a cliplab cells pack");
         refused(dir.path(), b"not gzip at all", "damaged or cut short");
+        refused(dir.path(), b"BZh9 not bzip2", "damaged or cut short");
     }
 
     /// A FORMAT 1 file's bytes: its header, then the given lines.
@@ -1080,7 +1154,7 @@ mod tests {
     }
 
     #[test]
-    fn a_format_1_pack_reads_through_the_same_quantiser_and_repacks_as_format_2() {
+    fn a_format_1_pack_reads_through_the_same_quantiser_and_repacks_as_format_3() {
         let dir = tempfile::tempdir().unwrap();
         let text = ",format,,,,,,,,,,1,,,\n\
             a,cell,,,,,,,,,,2,2,\"[ppo]\nvalue_coef = 0.1\nentropy_coef = 0.1\n\",{}\n\
@@ -1094,13 +1168,13 @@ mod tests {
         let u = &old[0].rows.updates[0];
         assert_eq!(
             (u.clip_fraction, u.active_clip_fraction, u.policy_objective),
-            (0.0489, Some(0.0222), Some(0.00495))
+            (0.049, Some(0.022), Some(0.0049))
         );
-        assert_eq!((u.value_loss, u.entropy), (Some(0.963), Some(1.094)));
+        assert_eq!((u.value_loss, u.entropy), (Some(0.96), Some(1.094)));
         assert_eq!(old[0].rows.episodes[1].ret, 95.1999969482422);
         assert_eq!(old[0].metrics().loss_weights, Some((0.1, 0.1)));
         let path = write(dir.path(), &encode(&old).unwrap());
-        assert!(unzip(&std::fs::read(&path).unwrap()).starts_with("format,2\n"));
+        assert!(unzip(&std::fs::read(&path).unwrap()).starts_with("format,3\n"));
         same(&old[0], &read_pack(&path).unwrap()[0]);
     }
 
@@ -1125,7 +1199,7 @@ mod tests {
             ),
             (
                 format!(",format,,,,,,,,,,9,,,\n{cell}"),
-                "pack formats 1 and 2",
+                "pack formats 1 to 3",
             ),
             (
                 format!("{format}{cell}a,episode,125,1.5,,,,,,,,,,,\n"),

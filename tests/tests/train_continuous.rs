@@ -1,8 +1,10 @@
 //! Continuous Pistonball (`env.continuous = true`) through the real `host`
 //! binary: a Gaussian policy trains, the run directory records the executed
-//! (clipped) actions as floats, a resumed run equals an uninterrupted one
-//! and a worker crash is replayed on resume, as for discrete runs; the
-//! settings that train discrete actions only refuse clearly.
+//! (clipped) actions as floats, on every observation mode and both
+//! networks (the MLP on `vector` and `local`, the CNN on `pixels64`), a
+//! resumed run equals an uninterrupted one (the CNN's too) and a worker
+//! crash is replayed on resume, as for discrete runs; the settings that
+//! train discrete actions only refuse clearly.
 //!
 //! Needs the release build of the workspace: `cargo build --release --workspace` first.
 
@@ -17,6 +19,8 @@ use support::{
 };
 
 const CONTINUOUS: [&str; 2] = ["--set", "env.continuous=true"];
+/// Fewer pistons than the default, so the CNN's runs take seconds.
+const FEW_PISTONS: [&str; 2] = ["--set", "env.n_pistons=5"];
 
 /// 0.5 ln(2 pi e): a unit Gaussian's entropy, the policy's at the start
 /// (one action dimension, log standard deviation 0).
@@ -40,6 +44,82 @@ fn latest_state(run: &Path) -> serde_json::Value {
         &std::fs::read_to_string(checkpoints.join(latest.trim()).join("state.json")).unwrap(),
     )
     .unwrap()
+}
+
+/// The executed actions of a run's `checkpoints/actions.bin`: one `f32` per
+/// piston per environment per step.
+fn recorded_actions(run: &Path) -> Vec<f32> {
+    let bytes = std::fs::read(run.join("checkpoints/actions.bin")).unwrap();
+    assert_eq!(bytes.len() % 4, 0, "{} bytes", bytes.len());
+    bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+#[test]
+fn every_observation_mode_and_both_networks_train_a_gaussian_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    for (mode, network) in [("vector", "mlp"), ("local", "mlp"), ("pixels64", "cnn")] {
+        let run = dir.path().join(mode);
+        let (obs_mode, kind) = (
+            format!("env.obs_mode={mode}"),
+            format!("model.kind={network}"),
+        );
+        ok(&continuous(
+            &run,
+            &[
+                &FEW_PISTONS[..],
+                &["--set", &obs_mode, "--set", &kind, "--set", "episodes=2"],
+            ]
+            .concat(),
+        ));
+        let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+        assert!(
+            config.contains(&format!("obs_mode = \"{mode}\"")),
+            "{config}"
+        );
+        assert!(
+            config.contains(&format!("kind = \"{network}\"")),
+            "{config}"
+        );
+        let updates = rows_of(&metrics_without_timing(&run), "update");
+        let first = updates[0]["entropy"].as_f64().unwrap();
+        assert!(
+            (first - UNIT_GAUSSIAN_ENTROPY).abs() < 0.02,
+            "{mode}: the first update's entropy {first} is not a unit Gaussian's"
+        );
+        let actions = recorded_actions(&run);
+        assert!(actions.iter().all(|a| (-1.0..=1.0).contains(a)), "{mode}");
+        let distinct: std::collections::BTreeSet<u32> =
+            actions.iter().map(|a| a.to_bits()).collect();
+        assert!(
+            distinct.len() > 50,
+            "{mode}: {} distinct actions",
+            distinct.len()
+        );
+    }
+}
+
+#[test]
+fn a_resumed_continuous_cnn_run_equals_an_uninterrupted_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, cut) = (dir.path().join("whole"), dir.path().join("cut"));
+    let pixels = [&FEW_PISTONS[..], &["--set", "env.obs_mode=pixels64"]].concat();
+    ok(&continuous(
+        &whole,
+        &[&pixels[..], &["--set", "episodes=4"]].concat(),
+    ));
+    ok(&continuous(
+        &cut,
+        &[&pixels[..], &["--set", "episodes=2"]].concat(),
+    ));
+    ok(&resume_to(&cut, 4));
+    assert_eq!(
+        metrics_without_timing(&whole),
+        metrics_without_timing(&cut),
+        "the resumed continuous CNN run differs from the uninterrupted one"
+    );
 }
 
 #[test]

@@ -33,7 +33,7 @@ enum Command {
     Train(host::train::cli::TrainArgs),
     /// The training settings (`host config keys`: every --set key).
     #[command(subcommand)]
-    Config(host::train::keys::ConfigCmd),
+    Config(host::train::config::keys::ConfigCmd),
     /// Evaluate a trained run's policy.
     Eval(host::train::eval::EvalArgs),
     /// Inspect, check, evaluate and plot clip-objective plugins.
@@ -77,7 +77,7 @@ fn main() -> ExitCode {
         None => host::train::cli::run_train(cli.train),
         Some(Command::Train(args)) => host::train::cli::run_train(args),
         Some(Command::Eval(args)) => host::train::eval::run(args),
-        Some(Command::Config(cmd)) => host::train::keys::run(cmd),
+        Some(Command::Config(cmd)) => host::train::config::keys::run(cmd),
         Some(Command::Objective(cmd)) => host::objective::cli::run(cmd),
         Some(Command::Compare(cmd)) => host::compare::cluster_cli::run(cmd),
         Some(Command::Report(args)) => host::compare::cli::run_report(args),

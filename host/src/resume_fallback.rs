@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::bail;
 
 use crate::rundir::checkpoint::{self, CHECKPOINTS, TrainState};
-use crate::train::paths::Learner;
+use crate::train::setup::Learner;
 
 /// Complete checkpoint folders (`update-NNNNNN`), newest first.
 fn candidates(run_dir: &Path) -> Vec<PathBuf> {

@@ -13,7 +13,7 @@ use std::sync::Mutex;
 
 use host::compare::runner::{CellExit, CellJob, CellRunner, GroupJob, RunOptions, run_study_with};
 use host::compare::study::{CellStatus, Study};
-use host::train::group_cli::seed_dir;
+use host::train::group::cli::seed_dir;
 use support::*;
 
 /// Records each process it is asked to run: (cell ids, resume); finishes

@@ -17,7 +17,7 @@ use anyhow::Context;
 use super::study::{Cell, Grid, Study, trainer_config};
 use crate::train::config::TrainConfig;
 use crate::train::group::check_config;
-use crate::train::group_cli::SEED_PLACEHOLDER;
+use crate::train::group::cli::SEED_PLACEHOLDER;
 
 /// One training process of a study session.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -84,7 +84,7 @@ impl AttemptRecord {
 
 pub fn run_cell(args: RunCellArgs) -> anyhow::Result<ExitCode> {
     // A SIGTERM from here on saves and stops instead of killing the task.
-    crate::train::setup::install_interrupt_handler();
+    crate::train::interrupt::install_interrupt_handler();
     let dir = &args.study;
     let study = Study::load_existing(dir)?;
     let cell = planned_cell(&study, dir, args.index)?;

@@ -23,8 +23,9 @@ use serde::{Deserialize, Serialize};
 use super::metrics::{EpisodeRow, LogOffsets};
 use super::write_atomic;
 use super::write_error::Writing;
-use crate::train::paths::{Learner, MpState};
+use crate::train::mp::paths::MpState;
 use crate::train::returns::ValueNorm;
+use crate::train::setup::Learner;
 use crate::vecenv::Restart;
 
 pub const CHECKPOINTS: &str = "checkpoints";

@@ -11,9 +11,10 @@ use std::ops::Range;
 use anyhow::{anyhow, bail};
 use rand_pcg::Pcg64;
 
-use super::categorical;
+use burn::tensor::Tensor;
+
+use super::categorical::{self, N_ACTIONS};
 use super::gaussian::{self, ActionBounds};
-use super::model::{ActorCritic, N_ACTIONS};
 
 /// The action space of one agent.
 #[derive(Clone, Debug, PartialEq)]
@@ -125,10 +126,12 @@ pub struct ActionHead {
 }
 
 impl ActionHead {
-    /// The head of `model` acting in `space`; refuses a network whose head
-    /// is of the other kind or size.
-    pub fn of(model: &ActorCritic, space: &ActionSpace) -> anyhow::Result<ActionHead> {
-        let log_std = match model.log_std() {
+    /// The head acting in `space` of a network whose Gaussian head has
+    /// these log standard deviations (`ActorCritic::log_std`; None for a
+    /// categorical head); refuses a head of the other kind or size.
+    pub fn of(log_std: Option<Tensor<1>>, space: &ActionSpace) -> anyhow::Result<ActionHead> {
+        let gaussian = log_std.is_some();
+        let log_std = match log_std {
             Some(t) => t
                 .into_data()
                 .convert::<f32>()
@@ -138,7 +141,7 @@ impl ActionHead {
         };
         match space {
             ActionSpace::Discrete { n } => {
-                if model.is_continuous() {
+                if gaussian {
                     bail!("a Gaussian policy cannot act in a discrete action space");
                 }
                 if *n != N_ACTIONS {

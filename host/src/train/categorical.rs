@@ -6,7 +6,8 @@
 use rand::Rng;
 use rand_pcg::Pcg64;
 
-use super::model::N_ACTIONS;
+/// Actions of discrete Pistonball: down, hold, up.
+pub const N_ACTIONS: usize = 3;
 
 /// log-softmax of one row of logits, in f64.
 pub fn log_probs(logits: &[f32]) -> [f64; N_ACTIONS] {

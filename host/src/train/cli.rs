@@ -7,9 +7,9 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 
 use super::config::{Preset, TrainConfig, split_assignment, split_assignments};
+use super::interrupt::install_interrupt_handler;
 use super::plugin::PluginObjective;
 use super::resume_plugin::resume_plugin;
-use super::setup::install_interrupt_handler;
 use super::trainer::{self, Outcome, TrainRequest, TrainResult};
 use crate::rundir::{self, config_file, metrics, summary};
 
@@ -280,12 +280,12 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         || args
             .resume
             .as_deref()
-            .is_some_and(super::group_cli::is_group_dir)
+            .is_some_and(super::group::cli::is_group_dir)
     {
         // A group's seeds write as a single run does: a full disk gets the
         // same hint (`--resume <out>` continues the whole group).
         let dir = args.resume.clone().or_else(|| args.out.clone());
-        return super::group_cli::run_group(args).map_err(|e| match &dir {
+        return super::group::cli::run_group(args).map_err(|e| match &dir {
             Some(dir) => crate::run_guard::full_disk_hint(e, dir),
             None => e,
         });

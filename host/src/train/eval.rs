@@ -10,9 +10,8 @@ use anyhow::{Context, bail};
 use burn::module::Module;
 
 use super::action::ActionHead;
-use super::paths::fresh_paths;
 use super::rollout::{ObsRows, infer};
-use super::setup::{RNG_ROLLOUT, env_seeds, obs_len, rng_for};
+use super::setup::{RNG_ROLLOUT, env_seeds, fresh_paths, obs_len, rng_for};
 use crate::pool::local::LocalVecEnv;
 use crate::rundir::summary::MetricsDigest;
 use crate::rundir::{checkpoint, config_file};
@@ -210,7 +209,7 @@ fn evaluate(
         successes: 0,
     };
     let mut rng = rng_for(args.seed, RNG_ROLLOUT, u64::MAX);
-    let head = ActionHead::of(model, &cfg.action_space())?;
+    let head = ActionHead::of(model.log_std(), &cfg.action_space())?;
     let k = head.outputs();
     let mut actions = Vec::new();
     while done.iter().zip(&quota).any(|(d, q)| d < q) {
@@ -288,7 +287,7 @@ fn record_episode(
     let len = obs_len(cfg);
     let mut rng = rng_for(seed, RNG_ROLLOUT, u64::MAX - 1);
     let mut finished = Vec::new();
-    let head = ActionHead::of(model, &cfg.action_space())?;
+    let head = ActionHead::of(model.log_std(), &cfg.action_space())?;
     let k = head.outputs();
     let mut actions = Vec::with_capacity(n);
     for _ in 0..cfg.env.max_cycles {

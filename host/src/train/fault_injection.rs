@@ -134,7 +134,7 @@ pub fn interrupt_before_collect(seed: u64, update: u64) {
         && s.update == update
         && s.seed.is_none_or(|want| want == seed)
     {
-        super::setup::request_interrupt();
+        super::interrupt::request_interrupt();
     }
 }
 

@@ -17,15 +17,21 @@
 
 use burn::module::{Module, Param};
 use burn::tensor::{Device, Tensor, TensorData};
+use rand::Rng;
 use rand_pcg::Pcg64;
-
-use super::model::normal;
 
 /// 0.5 ln(2 pi): the normalising constant of each dimension's log-density.
 const HALF_LN_2PI: f64 = 0.918_938_533_204_672_8;
 
 /// 0.5 ln(2 pi e): the entropy of a unit normal, per dimension.
 const UNIT_NORMAL_ENTROPY: f64 = HALF_LN_2PI + 0.5;
+
+/// A standard normal draw (Box-Muller; rand_distr is not a dependency).
+pub(crate) fn normal(rng: &mut Pcg64) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
 
 /// log N(action; mean, exp(log_std)^2), summed over the dimensions.
 pub fn log_prob(mean: &[f32], log_std: &[f32], action: &[f32]) -> f64 {

@@ -17,17 +17,11 @@ pub mod fault_injection;
 pub mod fused;
 pub mod gaussian;
 pub mod group;
-pub mod group_cli;
-pub mod group_loss;
-pub mod group_model;
-pub mod group_optim;
-pub mod group_update;
-pub mod keys;
+pub mod interrupt;
 pub mod model;
-pub mod mp_record;
+pub mod mp;
 pub mod objective;
-pub mod paths;
-pub mod picker;
+pub mod optim_record;
 pub mod plugin;
 pub mod progress;
 pub mod resume_plugin;
@@ -38,6 +32,3 @@ pub mod setup;
 pub mod trainer;
 pub mod update;
 pub mod value_clip;
-
-#[cfg(test)]
-mod mp_tests;

@@ -18,11 +18,9 @@ use rand::Rng;
 use rand_pcg::Pcg64;
 
 use super::action::ActionSpace;
+use super::categorical::N_ACTIONS;
 use super::config::{ModelConfig, ModelKind, TanhImpl, Torso};
-use super::gaussian::LogStd;
-
-/// Actions of discrete Pistonball: down, hold, up.
-pub const N_ACTIONS: usize = 3;
+use super::gaussian::{LogStd, normal};
 
 /// An actor head and a critic head over `layers` tanh layers: separate
 /// actor and critic torsos, or (`Torso::Shared`) one torso that feeds both
@@ -218,7 +216,7 @@ impl Mlp {
 
 /// The layers of an MLP's actor and critic torsos and their heads, for any
 /// layer type: a seed's [`Linear`] on `[n, d]` or a seed group's batched
-/// layer on `[S, n, d]` (`super::group_model`), so both networks are one
+/// layer on `[S, n, d]` (`super::group::model`), so both networks are one
 /// function. With a shared torso `critic` is empty and the critic head
 /// reads the actor torso's output.
 pub(crate) struct Towers<'a, L> {
@@ -290,7 +288,7 @@ pub(crate) fn split_towers<L>(
 
 impl Mlp {
     /// The layers in visiting order (actor torso, actor head, critic torso,
-    /// critic head): what a seed group stacks (`super::group_model`).
+    /// critic head): what a seed group stacks (`super::group::model`).
     pub(crate) fn layers(&self) -> Vec<&Linear> {
         self.towers().layers()
     }
@@ -462,13 +460,6 @@ fn uniform(n: usize, bound: f64, rng: &mut Pcg64) -> Vec<f32> {
     (0..n)
         .map(|_| rng.random_range(-bound..bound) as f32)
         .collect()
-}
-
-/// A standard normal draw (Box-Muller; rand_distr is not a dependency).
-pub(crate) fn normal(rng: &mut Pcg64) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 /// A `rows x cols` row-major matrix with orthonormal columns (rows >= cols)

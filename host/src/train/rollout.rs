@@ -10,12 +10,14 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand_pcg::Pcg64;
 
 use super::action::{ActionHead, ActionSpace, Actions};
-use super::fused::policy::Policy;
+use super::categorical::{N_ACTIONS, log_probs};
 use super::model::ActorCritic;
 use super::returns::ValueNorm;
 use crate::rundir::actions::ActionCodec;
 use crate::vecenv::{EpisodeEnd, ObsDtype, Restart, StepView, VecEnv};
+use policy::Policy;
 
+pub mod policy;
 mod steps;
 pub use steps::{Rollout, RolloutArgs};
 
@@ -131,6 +133,35 @@ pub fn infer(
     dev: &Device,
 ) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
     infer_rows(model, obs, 0..obs.rows(obs_len), obs_len, dev)
+}
+
+/// Per sample of a collected batch: log pi(a | s) of `model` for the
+/// recorded (discrete) actions, and its (normalised) values, on the
+/// inference device; no gradients (MP-MAPPO scores its paths with it).
+pub fn evaluate(
+    model: &ActorCritic,
+    buf: &RolloutBuffer,
+    idev: &Device,
+) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
+    let (logits, values) = infer(model, &buf.obs, buf.obs_len, idev)?;
+    if logits.len() != buf.actions.len() * N_ACTIONS {
+        return Err(anyhow!(
+            "internal: {} logits for {} samples",
+            logits.len(),
+            buf.actions.len()
+        ));
+    }
+    let Some(actions) = buf.actions.discrete() else {
+        return Err(anyhow!(
+            "internal: MP-MAPPO's paths are scored on discrete actions only"
+        ));
+    };
+    let logp = actions
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS])[a as usize] as f32)
+        .collect();
+    Ok((logp, values))
 }
 
 /// As [`infer`], for the rows `rows` of `obs` only.
@@ -617,7 +648,7 @@ mod tests {
             n_agents: 2,
             obs_shape: vec![3],
             obs_dtype: ObsDtype::F32,
-            n_actions: crate::train::model::N_ACTIONS,
+            n_actions: crate::train::categorical::N_ACTIONS,
             continuous: false,
         }
     }

@@ -15,16 +15,18 @@ use indicatif::ProgressBar;
 use super::config::{PpoConfig, RolloutUnit};
 use super::error::StepError;
 use super::fused;
-use super::mp_record::{MpLog, MpRow, add_to_summary};
+use super::interrupt::interrupted;
+use super::mp::paths::{MpState, MpUpdate, norm_mut, score, update_stream};
+use super::mp::record::{MpLog, MpRow, add_to_summary};
 use super::objective::ClipObjective;
-use super::paths::{
-    Learner, MpState, MpUpdate, evaluate, fresh_paths, norm_mut, score, update_stream,
-};
 use super::progress;
 use super::returns::ValueNorm;
-use super::rollout::{CollectTiming, Collector, Rollout, RolloutArgs, RolloutBuffer, StepOutcome};
+use super::rollout::{
+    CollectTiming, Collector, Rollout, RolloutArgs, RolloutBuffer, StepOutcome, evaluate,
+};
 use super::setup::{
-    RNG_ROLLOUT, RNG_UPDATE, env_seeds, fresh_optim, interrupted, make_env, obs_len, rng_for,
+    Learner, RNG_ROLLOUT, RNG_UPDATE, env_seeds, fresh_optim, fresh_paths, make_env, obs_len,
+    rng_for,
 };
 use super::trainer::TrainRequest;
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming, update};
@@ -177,7 +179,7 @@ impl Session {
             let log = RunLog::create(&req.run_dir)?;
             let actions = ActionLog::open(&req.run_dir, record_bytes, None)?;
             let state = TrainState {
-                mp: MpState::new(cfg),
+                mp: MpState::new(&cfg.mp, cfg.ppo.value_norm),
                 ..TrainState::new(value_norm)
             };
             (state, log, actions)

@@ -1,11 +1,10 @@
 //! What a run is built from: its seeded RNG streams, its environments (the
-//! pool of worker processes or in-process), a fresh network and optimiser,
-//! and the Ctrl-C flag the loop watches.
-
-use std::sync::atomic::{AtomicBool, Ordering};
+//! pool of worker processes or in-process), and fresh networks and
+//! optimisers: one per policy path.
 
 use anyhow::{Context, bail};
 use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::tensor::Device;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
@@ -15,33 +14,6 @@ use crate::pool::local::LocalVecEnv;
 use crate::pool::{InjectedCrash, Pool, PoolConfig};
 use crate::splitmix::splitmix64;
 use crate::vecenv::VecEnv;
-
-/// Set by SIGINT/SIGTERM; checked after every environment step.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-/// Routes Ctrl-C (and SIGTERM) to a flag so the loop can save and exit.
-pub fn install_interrupt_handler() {
-    // SAFETY: `on_signal` only stores to an atomic, which is async-signal-safe;
-    // `signal` is called with valid signal numbers and a valid handler.
-    unsafe {
-        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
-        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
-    }
-}
-
-/// What a Ctrl-C does, without the signal (the tests' injected interrupt).
-pub fn request_interrupt() {
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-/// True once Ctrl-C (or SIGTERM) arrived.
-pub fn interrupted() -> bool {
-    INTERRUPTED.load(Ordering::SeqCst)
-}
 
 /// Independent, reproducible RNG streams: (seed, purpose, index) -> Pcg64.
 pub fn rng_for(seed: u64, purpose: u64, index: u64) -> Pcg64 {
@@ -141,6 +113,25 @@ pub fn fresh_optim(cfg: &TrainConfig) -> ModuleOptimizer {
     AdamConfig::new()
         .with_epsilon(cfg.ppo.adam_eps as f32)
         .init()
+}
+
+/// One policy path: a network and its optimiser (a plain run has one;
+/// MP-MAPPO `mp.paths`, [`crate::train::mp`]).
+pub struct Learner {
+    pub model: ActorCritic,
+    pub optim: ModuleOptimizer,
+}
+
+/// Fresh paths for `cfg`: path k from the initialisation stream k (path
+/// 0's is a plain run's).
+pub fn fresh_paths(cfg: &TrainConfig, obs_len: usize, dev: &Device) -> Vec<Learner> {
+    (0..cfg.mp.paths.max(1) as u64)
+        .map(|k| {
+            let (model, optim) =
+                fresh_model_from(cfg, obs_len, dev, &mut rng_for(cfg.seed, RNG_INIT, k));
+            Learner { model, optim }
+        })
+        .collect()
 }
 
 /// Observation elements per agent of a config.

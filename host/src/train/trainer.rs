@@ -9,11 +9,11 @@ use std::time::Instant;
 
 use super::config::{PpoConfig, TrainConfig};
 use super::error::StepError;
+use super::interrupt::interrupted;
 use super::objective::ClipObjective;
 use super::returns::{Rollout, ValueNorm, gae};
 use super::rollout::{CollectTiming, RolloutBuffer};
 use super::session::Session;
-use super::setup::interrupted;
 use super::update::UpdateTiming;
 use crate::rundir::checkpoint::TrainState;
 use crate::rundir::config_file::ObjectiveInfo;

@@ -6,9 +6,8 @@
 use burn::optim::ModuleOptimizer;
 
 use super::kernels::adam_step;
-use crate::train::group_model::param_ids;
-use crate::train::group_optim::{self, Moments};
 use crate::train::model::ActorCritic;
+use crate::train::optim_record::{self, Moments, param_ids};
 
 /// Adam's state for every parameter, laid out as the flat parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,7 +46,7 @@ impl FlatAdam {
             moment_2: vec![0.0; len],
             paths: Vec::new(),
         };
-        if let Some(m) = group_optim::read_moments(optim, &param_ids(model))? {
+        if let Some(m) = optim_record::read_moments(optim, &param_ids(model))? {
             anyhow::ensure!(
                 m.moment_1.len() == len && m.moment_2.len() == len,
                 "internal: the optimiser's state has {} elements for {len} parameters",
@@ -71,7 +70,7 @@ impl FlatAdam {
         if self.time == 0 {
             return Ok(fresh);
         }
-        group_optim::write_moments(
+        optim_record::write_moments(
             &param_ids(model),
             Moments {
                 time: self.time,

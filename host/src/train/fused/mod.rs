@@ -15,7 +15,6 @@
 pub mod adam;
 pub mod kernels;
 pub mod net;
-pub mod policy;
 pub mod update;
 
 #[cfg(test)]

@@ -9,15 +9,14 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use super::net::FlatMlp;
-use super::policy::Policy;
 use super::update::{self as fused_update, FusedLearner};
 use crate::train::config::Torso;
 use crate::train::config::{PpoConfig, TrainConfig};
 use crate::train::error::StepError;
-use crate::train::group_model::param_ids;
-use crate::train::group_optim::read_moments;
 use crate::train::model::ActorCritic;
 use crate::train::objective::InlinePpoClip;
+use crate::train::optim_record::{param_ids, read_moments};
+use crate::train::rollout::policy::Policy;
 use crate::train::rollout::{ObsRows, infer};
 use crate::train::setup::fresh_optim;
 use crate::train::update::tests::{NanObjective, setup, setup_with};

@@ -13,9 +13,9 @@ use anyhow::Context;
 use burn::tensor::Device;
 use rand_pcg::Pcg64;
 
+use super::policy::Policy;
 use super::{CollectTiming, Collector, RolloutBuffer, StepCtx, StepOutcome};
 use crate::train::action::ActionHead;
-use crate::train::fused::policy::Policy;
 use crate::train::model::ActorCritic;
 use crate::train::returns::ValueNorm;
 use crate::vecenv::{StepView, VecEnv};
@@ -88,7 +88,7 @@ impl Collector {
                 args.steps,
             ),
             policy: Policy::new(args.model, args.fused)?,
-            head: ActionHead::of(args.model, &self.space)?,
+            head: ActionHead::of(args.model.log_std(), &self.space)?,
             norm: args.norm,
             rng: args.rng,
             group_steps: GroupSteps {

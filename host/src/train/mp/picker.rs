@@ -6,7 +6,17 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::paths::MpPick;
+/// Which path collects the next batch (`mp.pick`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MpPick {
+    /// The path with the best surrogate score on the batch just learnt from.
+    Surrogate,
+    /// 0, 1, ..., K - 1, 0, ...
+    RoundRobin,
+    /// Path 0 always (a test fixture and a sanity baseline).
+    Fixed,
+}
 
 /// The picker's state: a checkpoint holds it, so a resume picks as the
 /// uninterrupted run would.

@@ -6,9 +6,9 @@ use anyhow::bail;
 use burn::module::Module;
 use burn::tensor::Device;
 
-use super::net::{FlatMlp, Workspace};
+use super::{ObsRows, infer_rows};
+use crate::train::fused::net::{FlatMlp, Workspace};
 use crate::train::model::ActorCritic;
-use crate::train::rollout::{ObsRows, infer_rows};
 
 pub enum Policy {
     // Boxed: burn's module is far larger than the flat copy.

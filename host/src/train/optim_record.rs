@@ -1,29 +1,25 @@
-//! A seed group's Adam state, moved between the group's optimiser and the
-//! seeds' own. burn's Adam is per element (moments, and a step count per
-//! parameter that every seed of a lock-step group shares), so seed s's
-//! state is seed s's slice of each group moment: stacking the seeds'
-//! records along a leading axis, and slicing them back, is exact.
-//!
-//! Both sides go through burn's optimiser record (burnpack bytes: per
+//! burn's optimiser record as the learners read and write it: per
 //! parameter id, tensors `"{id}.<field>"` and scalars such as the step
-//! count), so nothing here depends on how Adam's state is laid out beyond
-//! "tensors of the parameter's shape, plus scalars".
+//! count (burnpack bytes), so nothing here depends on how Adam's state is
+//! laid out beyond "tensors of the parameter's shape, plus scalars". The
+//! fused learner reads Adam's moments out of it and writes them back; a
+//! seed group stacks and slices it (`super::group::optim`).
 
 use std::collections::BTreeMap;
 
 use anyhow::{Context, anyhow, bail};
-use burn::module::ParamId;
+use burn::module::{Module, Param, ParamId};
 use burn::optim::ModuleOptimizer;
-use burn::tensor::Bytes;
+use burn::tensor::{Bytes, Tensor};
 use burn_pack::{DType, Reader, Scalar, Writer};
 
 /// One parameter's optimiser state.
 #[derive(Default)]
-struct ParamState {
+pub(crate) struct ParamState {
     /// field -> (dtype, raw bytes).
-    tensors: BTreeMap<String, (DType, Vec<u8>)>,
-    scalars: BTreeMap<String, Scalar>,
-    path: Option<String>,
+    pub(crate) tensors: BTreeMap<String, (DType, Vec<u8>)>,
+    pub(crate) scalars: BTreeMap<String, Scalar>,
+    pub(crate) path: Option<String>,
 }
 
 /// burn's per-parameter scalar holding the rank of the state's tensors.
@@ -37,7 +33,9 @@ fn split_key(key: &str) -> Option<(u64, &str)> {
     Some((id.parse().ok()?, rest))
 }
 
-fn read(optim: &ModuleOptimizer) -> anyhow::Result<BTreeMap<u64, ParamState>> {
+/// Every parameter's state in `optim`, by parameter id (empty if it has
+/// not stepped).
+pub(crate) fn read(optim: &ModuleOptimizer) -> anyhow::Result<BTreeMap<u64, ParamState>> {
     let bytes = optim
         .into_bytes()
         .map_err(|e| anyhow!("reading an optimiser's state: {e:?}"))?;
@@ -74,7 +72,8 @@ fn read(optim: &ModuleOptimizer) -> anyhow::Result<BTreeMap<u64, ParamState>> {
     Ok(out)
 }
 
-fn write(
+/// `fresh` holding `states` (parameter id, shape, state) as its record.
+pub(crate) fn write(
     states: Vec<(ParamId, Vec<usize>, ParamState)>,
     fresh: ModuleOptimizer,
 ) -> anyhow::Result<ModuleOptimizer> {
@@ -216,74 +215,15 @@ pub fn write_moments(
     write(states, fresh)
 }
 
-/// The group optimiser whose state is the seeds' states stacked: `seeds`
-/// (seed order) with their models' ids, `group` the group model's ids in
-/// the same parameter order. Seeds that have not stepped yet give a fresh one.
-pub fn stack(
-    seeds: &[(&ModuleOptimizer, &Ids)],
-    group: &Ids,
-    fresh: ModuleOptimizer,
-) -> anyhow::Result<ModuleOptimizer> {
-    let mut read_all = seeds
-        .iter()
-        .map(|(o, _)| read(o))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    if read_all.iter().all(BTreeMap::is_empty) {
-        return Ok(fresh);
-    }
-    let mut states = Vec::with_capacity(group.len());
-    for (j, (gid, gshape)) in group.iter().enumerate() {
-        let mut merged = ParamState::default();
-        for (s, (_, ids)) in seeds.iter().enumerate() {
-            let own = ids
-                .get(j)
-                .ok_or_else(|| anyhow!("internal: parameter count"))?;
-            let st = read_all[s].remove(&own.0.val()).with_context(|| {
-                format!("seed {s} of the group has no optimiser state for parameter {j}")
-            })?;
-            if s == 0 {
-                merged.scalars = st.scalars;
-                merged.path = st.path;
-            } else if st.scalars != merged.scalars {
-                bail!("internal: the seeds of a group disagree on the optimiser's step count");
-            }
-            for (field, (dtype, data)) in st.tensors {
-                let e = merged
-                    .tensors
-                    .entry(field)
-                    .or_insert_with(|| (dtype, Vec::new()));
-                e.1.extend_from_slice(&data);
-            }
+/// The float parameter ids of a module in visiting order, with their shapes.
+pub fn param_ids<M: Module>(m: &M) -> Vec<(ParamId, Vec<usize>)> {
+    struct Ids(Vec<(ParamId, Vec<usize>)>);
+    impl burn::module::ModuleVisitor for Ids {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            self.0.push((param.id, param.dims().to_vec()));
         }
-        states.push((*gid, gshape.clone(), merged));
     }
-    write(states, fresh)
-}
-
-/// Seed `s`'s optimiser from the group's (see [`stack`]); `fresh` if the
-/// group has not stepped.
-pub fn unstack(
-    group_optim: &ModuleOptimizer,
-    group: &Ids,
-    s: usize,
-    seed_ids: &Ids,
-    fresh: ModuleOptimizer,
-) -> anyhow::Result<ModuleOptimizer> {
-    let mut all = read(group_optim)?;
-    if all.is_empty() {
-        return Ok(fresh);
-    }
-    let mut states = Vec::with_capacity(group.len());
-    for ((gid, gshape), (id, shape)) in group.iter().zip(seed_ids) {
-        let mut st = all
-            .remove(&gid.val())
-            .ok_or_else(|| anyhow!("internal: the group optimiser lacks a parameter"))?;
-        let seeds = gshape.first().copied().unwrap_or(1).max(1);
-        for (_, data) in st.tensors.values_mut() {
-            let chunk = data.len() / seeds;
-            *data = data[s * chunk..(s + 1) * chunk].to_vec();
-        }
-        states.push((*id, shape.clone(), st));
-    }
-    write(states, fresh)
+    let mut ids = Ids(Vec::new());
+    m.visit(&mut ids);
+    ids.0
 }

@@ -1,9 +1,9 @@
-//! MP-MAPPO's policy paths (after Pan, Cai and Huang, Multi-Path Policy
-//! Optimization, arXiv 1911.04207): `mp.paths` complete actor-critics, each
-//! with its own Adam state and value normaliser, initialised from its own
-//! stream of the run's seed. One path collects each batch ([`super::picker`]
-//! says which); the picked one, or every one, learns from it through the
-//! unchanged update and the loaded objective.
+//! MP-MAPPO's policy paths: their settings (`[mp]`), what a checkpoint
+//! keeps of them besides their tensors, each one's shuffling stream and
+//! value normaliser, and the surrogate score the picker compares. The paths
+//! themselves are [`Learner`](crate::train::setup::Learner)s, path k built
+//! from the initialisation stream k
+//! ([`fresh_paths`](crate::train::setup::fresh_paths)).
 //!
 //! Path 0 is built from the stream a plain run uses and updated with the
 //! plain run's shuffles, and its value normaliser is the run's own
@@ -11,19 +11,11 @@
 //! bit, and path 0 of `mp.pick = fixed` is a plain run.
 
 use anyhow::anyhow;
-use burn::optim::ModuleOptimizer;
-use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
-use super::categorical::log_probs;
-use super::config::TrainConfig;
-use super::model::ActorCritic;
-use super::model::N_ACTIONS;
-use super::objective::ClipObjective;
-use super::picker::PickerState;
-use super::returns::ValueNorm;
-use super::rollout::{RolloutBuffer, infer};
-use super::setup::{RNG_INIT, fresh_model_from, rng_for};
+use super::picker::{MpPick, PickerState};
+use crate::train::objective::ClipObjective;
+use crate::train::returns::ValueNorm;
 
 /// `[mp]` of the config.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,17 +45,6 @@ impl Default for MpConfig {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum MpPick {
-    /// The path with the best surrogate score on the batch just learnt from.
-    Surrogate,
-    /// 0, 1, ..., K - 1, 0, ...
-    RoundRobin,
-    /// Path 0 always (a test fixture and a sanity baseline).
-    Fixed,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
 pub enum MpUpdate {
     /// Only the path that collected the batch.
     Picked,
@@ -82,12 +63,14 @@ pub struct MpState {
 }
 
 impl MpState {
-    pub fn new(cfg: &TrainConfig) -> Option<MpState> {
-        let k = cfg.mp.paths;
+    /// The state of a run with `mp` that has not started; `value_norm`:
+    /// whether the paths normalise their values (`ppo.value_norm`).
+    pub fn new(mp: &MpConfig, value_norm: bool) -> Option<MpState> {
+        let k = mp.paths;
         (k > 1).then(|| MpState {
             norms: (1..k)
                 .map(|_| {
-                    if cfg.ppo.value_norm {
+                    if value_norm {
                         ValueNorm::default()
                     } else {
                         ValueNorm::identity()
@@ -100,55 +83,10 @@ impl MpState {
     }
 }
 
-/// One path: a network and its optimiser.
-pub struct Learner {
-    pub model: ActorCritic,
-    pub optim: ModuleOptimizer,
-}
-
-/// Fresh paths for `cfg`: path k from the initialisation stream k.
-pub fn fresh_paths(cfg: &TrainConfig, obs_len: usize, dev: &Device) -> Vec<Learner> {
-    (0..cfg.mp.paths.max(1) as u64)
-        .map(|k| {
-            let (model, optim) =
-                fresh_model_from(cfg, obs_len, dev, &mut rng_for(cfg.seed, RNG_INIT, k));
-            Learner { model, optim }
-        })
-        .collect()
-}
-
 /// The shuffling stream of path `path` in update `index`: path 0's is a
 /// plain run's.
 pub fn update_stream(path: usize, index: u64) -> u64 {
     index ^ ((path as u64) << 40)
-}
-
-/// Per sample of the batch: log pi(a | s) of `model` for the recorded
-/// actions, and its (normalised) values. No gradients.
-pub fn evaluate(
-    model: &ActorCritic,
-    buf: &RolloutBuffer,
-    idev: &Device,
-) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
-    let (logits, values) = infer(model, &buf.obs, buf.obs_len, idev)?;
-    if logits.len() != buf.actions.len() * N_ACTIONS {
-        return Err(anyhow!(
-            "internal: {} logits for {} samples",
-            logits.len(),
-            buf.actions.len()
-        ));
-    }
-    let Some(actions) = buf.actions.discrete() else {
-        return Err(anyhow!(
-            "internal: MP-MAPPO's paths are scored on discrete actions only"
-        ));
-    };
-    let logp = actions
-        .iter()
-        .enumerate()
-        .map(|(i, &a)| log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS])[a as usize] as f32)
-        .collect();
-    Ok((logp, values))
 }
 
 /// The surrogate score of a path on a batch: the mean over the batch of

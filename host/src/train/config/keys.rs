@@ -1,12 +1,12 @@
 //! Every `--set` key of the trainer: what values it takes and what it means.
-//! [`TrainConfig::validate`](super::config::TrainConfig::validate) checks
+//! [`TrainConfig::validate`](super::TrainConfig::validate) checks
 //! each key against this table, `config.toml` writes the `f32` keys from it,
 //! and `host config keys` prints it with the presets' values; a test keeps
 //! it complete.
 
 use std::process::ExitCode;
 
-use super::config::Preset;
+use super::Preset;
 
 /// The values a key takes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -349,7 +349,7 @@ pub fn listing() -> anyhow::Result<String> {
         .map(|p| p.config().to_table())
         .collect::<anyhow::Result<Vec<_>>>()?;
     let value = |table: &toml::Table, key: &str| {
-        super::config::leaf(table, key).map_or_else(String::new, |v| match v {
+        super::leaf(table, key).map_or_else(String::new, |v| match v {
             toml::Value::String(s) => s.clone(),
             other => other.to_string(),
         })
@@ -386,7 +386,7 @@ pub fn listing() -> anyhow::Result<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::config::TrainConfig;
+    use super::super::TrainConfig;
     use super::*;
 
     #[test]

@@ -1,6 +1,6 @@
 //! Training a seed group: S runs of one configuration that differ only in
 //! their seed, in one process, with one batched network update per
-//! minibatch for all of them ([`super::group_update`]).
+//! minibatch for all of them ([`update`]).
 //!
 //! Each seed is a complete run of its own: its [`Session`] (environments,
 //! collector, journal, run directory with today's files), its own RNG
@@ -20,7 +20,12 @@
 //! part the workers it would have alone, and the seeds collect their
 //! rollouts in lock step ([`rollouts`]): the group's step is one round trip.
 
+pub mod cli;
+pub mod loss;
+pub mod model;
+pub mod optim;
 mod rollouts;
+pub mod update;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -33,18 +38,19 @@ use burn::optim::ModuleOptimizer;
 use super::config::{ModelKind, RolloutUnit, TrainConfig};
 use super::error::StepError;
 use super::fused;
-use super::group_loss::GroupError;
-use super::group_model::{self, GroupMlp, param_ids};
-use super::group_optim;
-use super::group_update::{SeedBatch, group_update};
+use super::interrupt::interrupted;
 use super::model::ActorCritic;
-use super::paths::{Learner, MpUpdate, update_stream};
+use super::mp::paths::{MpUpdate, update_stream};
+use super::optim_record::param_ids;
 use super::rollout::RolloutBuffer;
 use super::session::{PathBatch, Session};
-use super::setup::{RNG_UPDATE, fresh_optim, interrupted, rng_for};
+use super::setup::{Learner, RNG_UPDATE, fresh_optim, rng_for};
 use super::trainer::{Outcome, RunTiming, TrainRequest, TrainResult, advantages};
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming};
 use crate::pool::GroupPool;
+use loss::GroupError;
+use model::GroupMlp;
+use update::{SeedBatch, group_update};
 
 /// How one seed of a group ended.
 pub struct MemberOutcome {
@@ -503,7 +509,7 @@ fn stack_learners(
     cfg: &TrainConfig,
 ) -> anyhow::Result<(GroupMlp, ModuleOptimizer, Ids)> {
     let models: Vec<&ActorCritic> = learners.iter().map(|l| &l.model).collect();
-    let group = group_model::stack(&models)?;
+    let group = model::stack(&models)?;
     let ids = Ids {
         group: param_ids(&group),
         seeds: models.iter().map(|m| param_ids(*m)).collect(),
@@ -513,7 +519,7 @@ fn stack_learners(
         .zip(&ids.seeds)
         .map(|(l, i)| (&l.optim, i.as_slice()))
         .collect();
-    let optim = group_optim::stack(&optims, &ids.group, fresh_optim(cfg))?;
+    let optim = optim::stack(&optims, &ids.group, fresh_optim(cfg))?;
     Ok((group, optim, ids))
 }
 
@@ -527,10 +533,10 @@ fn split_learners(
     cfg: &TrainConfig,
 ) -> anyhow::Result<Vec<Learner>> {
     let models: Vec<&ActorCritic> = own.iter().map(|l| &l.model).collect();
-    let new_models = group_model::unstack(group, &models)?;
+    let new_models = model::unstack(group, &models)?;
     let mut learners = Vec::with_capacity(own.len());
     for (s, (model, seed_ids)) in new_models.into_iter().zip(&ids.seeds).enumerate() {
-        let optim = group_optim::unstack(optim, &ids.group, s, seed_ids, fresh_optim(cfg))?;
+        let optim = optim::unstack(optim, &ids.group, s, seed_ids, fresh_optim(cfg))?;
         learners.push(Learner { model, optim });
     }
     Ok(learners)

@@ -6,15 +6,15 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use burn::tensor::{Tensor, TensorData};
 
-use super::config::TrainConfig;
-use super::error::StepError;
-use super::objective::{ClipObjective, InlinePpoClip};
-use super::paths::{fresh_paths, score};
-use super::setup::{RNG_INIT, fresh_model_from, obs_len, rng_for};
-use super::trainer::{TrainRequest, train};
+use super::paths::score;
+use crate::train::config::TrainConfig;
+use crate::train::error::StepError;
+use crate::train::objective::{ClipObjective, InlinePpoClip};
+use crate::train::setup::{RNG_INIT, fresh_model_from, fresh_paths, obs_len, rng_for};
+use crate::train::trainer::{TrainRequest, train};
 
 fn outputs(
-    model: &super::model::ActorCritic,
+    model: &crate::train::model::ActorCritic,
     n_obs: usize,
     dev: &burn::tensor::Device,
 ) -> Vec<f32> {
@@ -46,7 +46,7 @@ fn paths_start_different_and_each_is_the_initialiser_of_its_own_stream() {
     assert_ne!(outs[0], outs[1]);
     assert_ne!(outs[1], outs[2]);
     // Path 0 is a plain run's network.
-    let (plain, _) = super::setup::fresh_model(&cfg, n, &dev);
+    let (plain, _) = crate::train::setup::fresh_model(&cfg, n, &dev);
     assert_eq!(outs[0], outputs(&plain, n, &dev));
 }
 
@@ -164,9 +164,9 @@ struct AfterTwoUpdates {
     dev: burn::tensor::Device,
     n: usize,
     latest: std::path::PathBuf,
-    saved: Vec<super::paths::Learner>,
+    saved: Vec<crate::train::setup::Learner>,
     update: u64,
-    fresh: Vec<super::paths::Learner>,
+    fresh: Vec<crate::train::setup::Learner>,
     /// The run directory; the loaded tensors read their checkpoint files
     /// lazily, so it must outlive them.
     dir: tempfile::TempDir,
@@ -215,7 +215,7 @@ fn fixed_pick_leaves_path_1s_parameters_and_optimiser_state_untouched() {
         ..
     } = after_two_updates(&sets);
     assert_eq!(update, 2);
-    let optim_bytes = |l: &super::paths::Learner| l.optim.into_bytes().unwrap().to_vec();
+    let optim_bytes = |l: &crate::train::setup::Learner| l.optim.into_bytes().unwrap().to_vec();
 
     assert_eq!(
         outputs(&saved[1].model, n, &dev),

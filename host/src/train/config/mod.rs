@@ -9,6 +9,8 @@
 //! back into a config and validated. So a key that exists in the struct is
 //! settable, and an unknown one is refused with the list of valid keys.
 
+pub mod keys;
+
 use std::collections::BTreeSet;
 
 use anyhow::{Context, anyhow, bail};
@@ -17,8 +19,8 @@ use serde::{Deserialize, Serialize};
 
 use super::action::ActionSpace;
 use super::device::Backend;
-use super::keys::KEYS;
-pub use super::paths::MpConfig;
+use super::mp::paths::MpConfig;
+use keys::KEYS;
 
 /// Named starting points; `--config` files and `--set` apply on top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]

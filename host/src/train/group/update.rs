@@ -1,5 +1,5 @@
 //! A seed group's PPO update: the epochs and minibatches of
-//! [`super::update::update`] for every seed in lock step, each seed with its
+//! [`crate::train::update::update`] for every seed in lock step, each seed with its
 //! own shuffles (its own update stream), its own advantage normalisation
 //! per minibatch, its own global gradient-norm clipping, and Adam on the
 //! stacked parameters (per element, so per seed). One backward pass and one
@@ -11,11 +11,11 @@ use burn::tensor::{Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand_pcg::Pcg64;
 
-use super::error::StepError;
-use super::fault_injection;
-use super::group_loss::{GroupError, LossArgs, group_loss};
-use super::group_model::GroupMlp;
-use super::update::{
+use super::loss::{GroupError, LossArgs, group_loss};
+use super::model::GroupMlp;
+use crate::train::error::StepError;
+use crate::train::fault_injection;
+use crate::train::update::{
     Batch, MinibatchStats, UpdateArgs, UpdateStats, UpdateTiming, accumulate, gather,
 };
 
@@ -161,7 +161,7 @@ fn check_norms(mut norms: Vec<f64>, seeds: &[u64]) -> Result<Vec<f64>, GroupErro
 
 /// Each seed's global L2 gradient norm: per parameter, the f32 sum of
 /// squares of the seed's slice, summed in f64 in visiting order (as
-/// [`super::update::global_grad_norm`] does for one seed).
+/// [`crate::train::update::global_grad_norm`] does for one seed).
 pub fn seed_grad_norms(model: &GroupMlp, grads: &GradientsParams, seeds: usize) -> Vec<f64> {
     struct SumSquares<'a> {
         grads: &'a GradientsParams,
@@ -228,15 +228,15 @@ fn clip_per_seed(model: &GroupMlp, grads: &mut GradientsParams, norms: &[f64], m
 
 #[cfg(test)]
 mod tests {
-    use super::super::action::Actions;
-    use super::super::config::TrainConfig;
-    use super::super::group_model::{self, param_ids};
-    use super::super::group_optim;
-    use super::super::model::ActorCritic;
-    use super::super::objective::InlinePpoClip;
-    use super::super::setup::{RNG_INIT, RNG_UPDATE, fresh_model_from, fresh_optim, rng_for};
-    use super::super::update::update;
+    use super::super::{model as group_model, optim as group_optim};
     use super::*;
+    use crate::train::action::Actions;
+    use crate::train::config::TrainConfig;
+    use crate::train::model::ActorCritic;
+    use crate::train::objective::InlinePpoClip;
+    use crate::train::optim_record::param_ids;
+    use crate::train::setup::{RNG_INIT, RNG_UPDATE, fresh_model_from, fresh_optim, rng_for};
+    use crate::train::update::update;
     use burn::tensor::Device;
     use rand::{Rng, SeedableRng};
 
@@ -328,7 +328,7 @@ mod tests {
         let objective = InlinePpoClip { eps: 0.2 };
         (0..2u64)
             .map(|u| {
-                let args = super::super::update::UpdateArgs {
+                let args = crate::train::update::UpdateArgs {
                     objective: &objective,
                     cfg: &cfg.ppo,
                     dev: &dev,

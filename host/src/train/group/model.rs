@@ -15,8 +15,8 @@ use burn::module::{Module, Param, ParamId};
 use burn::nn::Linear;
 use burn::tensor::Tensor;
 
-use super::config::{TanhImpl, Torso};
-use super::model::{ActorCritic, Mlp, Towers, split_towers};
+use crate::train::config::{TanhImpl, Torso};
+use crate::train::model::{ActorCritic, Mlp, Towers, split_towers};
 
 /// A linear layer per seed: `weight` `[S, d_in, d_out]`, `bias` `[S, 1, d_out]`.
 #[derive(Module, Debug)]
@@ -178,23 +178,11 @@ pub fn unstack(group: &GroupMlp, own: &[&ActorCritic]) -> anyhow::Result<Vec<Act
         .collect()
 }
 
-/// The float parameter ids of a module in visiting order, with their shapes.
-pub fn param_ids<M: Module>(m: &M) -> Vec<(ParamId, Vec<usize>)> {
-    struct Ids(Vec<(ParamId, Vec<usize>)>);
-    impl burn::module::ModuleVisitor for Ids {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            self.0.push((param.id, param.dims().to_vec()));
-        }
-    }
-    let mut ids = Ids(Vec::new());
-    m.visit(&mut ids);
-    ids.0
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::train::config::{ModelKind, TrainConfig};
+    use crate::train::optim_record::param_ids;
     use burn::tensor::{Device, TensorData};
     use rand::SeedableRng;
     use rand_pcg::Pcg64;

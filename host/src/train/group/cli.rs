@@ -13,13 +13,13 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
-use super::cli::{TrainArgs, create_run_dir, done_line, prepare_resume, resolve_fresh};
-use super::config::{TrainConfig, split_assignment};
-use super::group::{check_config, train_group};
-use super::plugin::PluginObjective;
-use super::setup::install_interrupt_handler;
-use super::trainer::{Outcome, TrainRequest};
+use super::{check_config, train_group};
 use crate::rundir;
+use crate::train::cli::{TrainArgs, create_run_dir, done_line, prepare_resume, resolve_fresh};
+use crate::train::config::{TrainConfig, split_assignment};
+use crate::train::interrupt::install_interrupt_handler;
+use crate::train::plugin::PluginObjective;
+use crate::train::trainer::{Outcome, TrainRequest};
 
 /// The seeds of `--seeds`: `A..B` (A to B - 1), single numbers, and
 /// comma-separated combinations of both, in the order given.
@@ -225,7 +225,7 @@ pub fn run_group(args: TrainArgs) -> anyhow::Result<ExitCode> {
         (None, None) => bail!("internal: a group without --seeds or --resume"),
     };
     // SAFETY: nothing else runs yet: no workers, no pool, no tensor work.
-    unsafe { super::device::set_threads(group.runs[0].cfg.threads) };
+    unsafe { crate::train::device::set_threads(group.runs[0].cfg.threads) };
     install_interrupt_handler();
     let reqs = group
         .runs

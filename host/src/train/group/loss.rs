@@ -1,4 +1,4 @@
-//! A seed group's minibatch loss: the loss of [`super::update::minibatch_loss`]
+//! A seed group's minibatch loss: the loss of [`crate::train::update::minibatch_loss`]
 //! for every seed at once, as a `[S]` tensor (seed s's entry depends on seed
 //! s's parameters and samples only), with one objective call for the group.
 //! A non-finite value is charged to the seed whose samples produced it.
@@ -6,12 +6,12 @@
 use burn::tensor::activation::{log_softmax, softmax};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
-use super::config::PpoConfig;
-use super::error::StepError;
-use super::fault_injection;
-use super::group_model::GroupMlp;
-use super::objective::ClipObjective;
-use super::update::{Minibatch, MinibatchStats, ObjectiveOut, minibatch_stats};
+use super::model::GroupMlp;
+use crate::train::config::PpoConfig;
+use crate::train::error::StepError;
+use crate::train::fault_injection;
+use crate::train::objective::ClipObjective;
+use crate::train::update::{Minibatch, MinibatchStats, ObjectiveOut, minibatch_stats};
 
 /// Why a group step stopped: one seed's non-finite value, or a failure of
 /// the whole group (a plugin error, a device error).

@@ -11,8 +11,6 @@ pub mod logging;
 pub mod objective;
 pub mod plotting;
 pub mod pool;
-pub mod resume_fallback;
-pub mod run_guard;
 pub mod rundir;
 pub mod splitmix;
 pub mod train;

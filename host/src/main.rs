@@ -24,13 +24,13 @@ struct Cli {
     command: Option<Command>,
     /// Training arguments, used when no subcommand is given.
     #[command(flatten)]
-    train: host::train::cli::TrainArgs,
+    train: host::train::args::TrainArgs,
 }
 
 #[derive(Subcommand)]
 enum Command {
     /// Train a policy with one objective plugin (the default command).
-    Train(host::train::cli::TrainArgs),
+    Train(host::train::args::TrainArgs),
     /// The training settings (`host config keys`: every --set key).
     #[command(subcommand)]
     Config(host::train::config::keys::ConfigCmd),

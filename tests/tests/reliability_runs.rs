@@ -57,7 +57,7 @@ fn a_second_writer_of_a_training_run_directory_is_refused() {
     // The interrupted first run resumes to completion: its state is whole.
     // How far it got before the interrupt landed depends on the machine, so
     // the target is two episodes past what it logged.
-    let logged = host::run_guard::logged_episodes(&run).unwrap();
+    let logged = host::train::resume::guard::logged_episodes(&run).unwrap();
     let target = format!("episodes={}", logged + 2);
     ok(&host()
         .args(["train", "--quiet", "--set", &target, "--resume"])

@@ -16,7 +16,8 @@ use crate::train::config::{Preset, TrainConfig, split_assignments};
 use crate::train::device;
 use crate::train::group::{GroupResult, train_group};
 use crate::train::plugin::PluginObjective;
-use crate::train::trainer::{self, RunTiming, TrainRequest};
+use crate::train::request::{BenchStop, TrainRequest};
+use crate::train::trainer::{self, RunTiming};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {
@@ -93,8 +94,9 @@ fn measure(
         run_dir,
         quiet: true,
         resume: false,
-        finish_files: false,
-        max_updates: Some(updates),
+        bench: Some(BenchStop {
+            max_updates: updates,
+        }),
     };
     let result = if seeds <= 1 {
         trainer::train(request(cfg.seed, dir.clone())).map(|r| (r.state.env_steps, r.timing))

@@ -31,7 +31,7 @@ use super::runner::{CellJob, trainer_args};
 use super::study::{Attempt, AttemptOutcome, Cell, LOGS_DIR, Study, unix_now};
 use crate::lock::host_name;
 use crate::objective::Objective;
-use crate::train::cli::TrainArgs;
+use crate::train::args::TrainArgs;
 
 /// Folder of the attempt records inside the study folder.
 pub const ATTEMPTS_DIR: &str = "attempts";

@@ -1,5 +1,6 @@
-//! Checkpoints: model, optimiser state, value normaliser, counters and the
-//! metrics histories, written atomically.
+//! Checkpoint folders, written atomically and checked on load; what goes
+//! in them (the networks, the optimisers and the trainer's state) is the
+//! trainer's (`crate::train::checkpoint`).
 //!
 //! Layout under `RUN/checkpoints/`:
 //! - `update-NNNNNN/` with `model.bpk`, `optim.bpk` (burnpack), `state.json`
@@ -10,23 +11,13 @@
 //! - `actions.bin` (see [`super::actions`]): the actions a resume replays. A
 //!   worker crash restarts its environments on new seeds; `state.json`
 //!   records those restarts with their step, and the replay repeats them.
-//!
-//! There is no separate RNG state: the sampling and shuffling RNGs of update
-//! u are seeded from (seed, u), so the update counter is the RNG state.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow, bail};
-use burn::module::Module;
-use serde::{Deserialize, Serialize};
 
-use super::metrics::{EpisodeRow, LogOffsets};
 use super::write_atomic;
 use super::write_error::Writing;
-use crate::train::mp::paths::MpState;
-use crate::train::returns::ValueNorm;
-use crate::train::setup::Learner;
-use crate::vecenv::Restart;
 
 pub const CHECKPOINTS: &str = "checkpoints";
 const LATEST: &str = "latest";
@@ -36,60 +27,8 @@ const KEEP: usize = 2;
 /// A checkpoint's record of its files' SHA-256.
 pub const CHECKSUMS: &str = "checksums.json";
 
-/// Everything but the tensors.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrainState {
-    /// Updates done.
-    pub update: u64,
-    /// Episodes logged.
-    pub episodes: u64,
-    /// Environment steps (summed over environments).
-    pub env_steps: u64,
-    /// Steps of the whole batch (records in `actions.bin`).
-    pub batch_steps: u64,
-    pub value_norm: ValueNorm,
-    pub log_offsets: LogOffsets,
-    pub episode_rows: Vec<EpisodeRow>,
-    pub clip_curve: Vec<(u64, f64)>,
-    /// Wall time of the run so far (all sessions).
-    pub wall_time_s: f64,
-    /// Environments a worker crash restarted on new seeds, with the index
-    /// of the batch step after which it happened; a resume replays them
-    /// with the actions.
-    #[serde(default)]
-    pub restarts: Vec<(u64, Restart)>,
-    /// Workers that crashed, and that timed out, in the run so far.
-    #[serde(default)]
-    pub worker_crashes: u64,
-    #[serde(default)]
-    pub worker_timeouts: u64,
-    /// MP-MAPPO's paths beyond the first (absent with one path).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mp: Option<MpState>,
-}
-
-impl TrainState {
-    /// The state of a run that has not started.
-    pub fn new(value_norm: ValueNorm) -> TrainState {
-        TrainState {
-            update: 0,
-            episodes: 0,
-            env_steps: 0,
-            batch_steps: 0,
-            value_norm,
-            log_offsets: LogOffsets::default(),
-            episode_rows: Vec::new(),
-            clip_curve: Vec::new(),
-            wall_time_s: 0.0,
-            restarts: Vec::new(),
-            worker_crashes: 0,
-            worker_timeouts: 0,
-            mp: None,
-        }
-    }
-}
-
-fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) -> anyhow::Error {
+/// The error of a burn record operation `what` on `path`.
+pub fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) -> anyhow::Error {
     let msg = format!("{what} {}", path.display());
     move |e| anyhow!("{msg}: {e:?}")
 }
@@ -97,7 +36,7 @@ fn burn_err(what: &str, path: &Path) -> impl FnOnce(burn::store::RecordError) ->
 /// Writes a burnpack container `bytes` (burn makes the bytes, this writes
 /// them: burn's own file writer keeps only the text of an I/O error, and
 /// leaves a scratch file of its own beside `path` when the disk fills).
-fn write_record(
+pub fn write_record(
     path: &Path,
     bytes: Result<burn::tensor::Bytes, burn::store::RecordError>,
     what: &str,
@@ -106,18 +45,24 @@ fn write_record(
     Ok(std::fs::write(path, &bytes[..]).writing("write", path)?)
 }
 
-/// Saves a complete checkpoint and makes it the latest. On failure nothing
+/// Saves the checkpoint of update `update` and makes it the latest:
+/// `write` fills a fresh folder with its files, then their checksums are
+/// recorded and the folder is renamed into place. On failure nothing
 /// half-written stays behind (the temporary folder is removed) and the
 /// error names the file that could not be written.
-pub fn save(run_dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Result<PathBuf> {
+pub fn save(
+    run_dir: &Path,
+    update: u64,
+    write: impl FnOnce(&Path) -> anyhow::Result<()>,
+) -> anyhow::Result<PathBuf> {
     let root = run_dir.join(CHECKPOINTS);
     std::fs::create_dir_all(&root).writing("create", &root)?;
-    let name = format!("update-{:06}", state.update);
+    let name = format!("update-{update:06}");
     let tmp = root.join(format!(".tmp-{name}"));
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp).writing("remove the leftover", &tmp)?;
     }
-    if let Err(e) = write_files(&tmp, paths, state) {
+    if let Err(e) = write_files(&tmp, write) {
         // A full disk would otherwise keep a partial folder that holds
         // the space a retry needs.
         let _ = std::fs::remove_dir_all(&tmp);
@@ -133,25 +78,10 @@ pub fn save(run_dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Re
     Ok(dest)
 }
 
-/// A checkpoint's files, and last their checksums, into `dir`.
-fn write_files(dir: &Path, paths: &[Learner], state: &TrainState) -> anyhow::Result<()> {
+/// A checkpoint's files (`write`), and last their checksums, into `dir`.
+fn write_files(dir: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).writing("create", dir)?;
-    for (k, path) in paths.iter().enumerate() {
-        let model_path = dir.join(tensor_file("model", k));
-        write_record(
-            &model_path,
-            path.model.clone().into_record().into_bytes(),
-            "cannot pack the model for",
-        )?;
-        let optim_path = dir.join(tensor_file("optim", k));
-        write_record(
-            &optim_path,
-            path.optim.into_bytes(),
-            "cannot pack the optimiser for",
-        )?;
-    }
-    let state_path = dir.join("state.json");
-    std::fs::write(&state_path, serde_json::to_vec(state)?).writing("write", &state_path)?;
+    write(dir)?;
     write_checksums(dir)
 }
 
@@ -278,86 +208,11 @@ pub fn latest(run_dir: &Path) -> anyhow::Result<PathBuf> {
 
 /// Path 0's tensors are `model.bpk` and `optim.bpk` (a one-path run's
 /// checkpoint is the plain one); path k's `model-k.bpk`, `optim-k.bpk`.
-fn tensor_file(what: &str, path: usize) -> String {
+pub fn tensor_file(what: &str, path: usize) -> String {
     if path == 0 {
         format!("{what}.bpk")
     } else {
         format!("{what}-{path}.bpk")
-    }
-}
-
-/// Loads a checkpoint's tensors into `paths` (freshly built networks of
-/// the same shape, one per path).
-pub fn load(dir: &Path, paths: Vec<Learner>) -> anyhow::Result<(Vec<Learner>, TrainState)> {
-    // A flipped byte inside a tensor still parses: only the record tells.
-    verify(dir)?;
-    let mut loaded = Vec::with_capacity(paths.len());
-    for (k, path) in paths.into_iter().enumerate() {
-        loaded.push(load_path(dir, k, path)?);
-    }
-    let paths = loaded;
-    let state_path = dir.join("state.json");
-    let state: TrainState = serde_json::from_slice(
-        &std::fs::read(&state_path)
-            .with_context(|| format!("cannot read {}", state_path.display()))?,
-    )
-    .with_context(|| format!("cannot parse {}", state_path.display()))?;
-    let saved = state.mp.as_ref().map_or(1, |mp| mp.norms.len() + 1);
-    if saved != paths.len() {
-        bail!(
-            "{} holds {saved} policy paths but the config has mp.paths = {}; a run keeps its paths",
-            dir.display(),
-            paths.len()
-        );
-    }
-    Ok((paths, state))
-}
-
-fn load_path(dir: &Path, k: usize, path: Learner) -> anyhow::Result<Learner> {
-    let model_path = dir.join(tensor_file("model", k));
-    let model = path
-        .model
-        .try_load_file(&model_path)
-        .map_err(burn_err("cannot load the model from", &model_path))?;
-    // A checkpoint without a checksum record (or one saved from weights
-    // that had already diverged) can hold NaN or infinite weights: such a
-    // checkpoint cannot continue the run, an earlier one may.
-    let mut finite = FiniteWeights { ok: true };
-    model.visit(&mut finite);
-    if !finite.ok {
-        bail!(
-            "{} holds non-finite weights (NaN or infinity)",
-            model_path.display()
-        );
-    }
-    let optim_path = dir.join(tensor_file("optim", k));
-    let optim = path
-        .optim
-        .load(&optim_path)
-        .map_err(burn_err("cannot load the optimiser from", &optim_path))?;
-    Ok(Learner { model, optim })
-}
-
-/// Visits a network's float parameters; `ok` turns false at the first
-/// non-finite value.
-struct FiniteWeights {
-    ok: bool,
-}
-
-impl burn::module::ModuleVisitor for FiniteWeights {
-    fn visit_float<const D: usize>(
-        &mut self,
-        param: &burn::module::Param<burn::tensor::Tensor<D>>,
-    ) {
-        if !self.ok {
-            return;
-        }
-        let data = param.val().into_data().convert::<f32>();
-        self.ok = match data.as_slice::<f32>() {
-            Ok(values) => values.iter().all(|v| v.is_finite()),
-            // Not readable as f32: nothing to judge, the load succeeded.
-            Err(_) => true,
-        };
     }
 }
 

@@ -2,13 +2,13 @@
 //! (the plugin: absolute path, the name or path as given, name, version,
 //! sha256, outputs fingerprint and parameter values) and
 //! `[cliplab]` (version, git commit, preset). Written once when a run
-//! starts; a resume and `host eval` read it back.
+//! starts; a resume and `host eval` read it back. The settings are the
+//! trainer's: they come in as a TOML table and go out through the parser
+//! the reader passes.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
-
-use crate::train::config::TrainConfig;
 
 pub const CONFIG_TOML: &str = "config.toml";
 
@@ -28,10 +28,10 @@ pub struct ObjectiveInfo {
     pub params: Vec<(String, f64)>,
 }
 
-/// What a run's `config.toml` says.
+/// What a run's `config.toml` says; `C` its settings.
 #[derive(Clone, Debug)]
-pub struct RunConfig {
-    pub config: TrainConfig,
+pub struct RunConfig<C> {
+    pub config: C,
     /// `objective.path` (absolute since `objective.given` was recorded).
     pub plugin: PathBuf,
     /// `objective.given`, the plugin as the user named it; empty in runs
@@ -49,8 +49,12 @@ pub struct RunConfig {
     pub text: String,
 }
 
-/// Reads a run's `config.toml`.
-pub fn read(run: &Path) -> anyhow::Result<RunConfig> {
+/// Reads a run's `config.toml`, its settings through `settings` (given the
+/// file's text).
+pub fn read<C>(
+    run: &Path,
+    settings: impl FnOnce(&str) -> anyhow::Result<C>,
+) -> anyhow::Result<RunConfig<C>> {
     let path = run.join(CONFIG_TOML);
     let text = std::fs::read_to_string(&path).with_context(|| {
         format!(
@@ -60,8 +64,7 @@ pub fn read(run: &Path) -> anyhow::Result<RunConfig> {
         )
     })?;
     let in_file = || format!("in {}", path.display());
-    let mut config = TrainConfig::default();
-    config.apply_toml(&text).with_context(in_file)?;
+    let config = settings(&text).with_context(in_file)?;
     let table: toml::Table = text.parse().with_context(in_file)?;
     let obj = table
         .get("objective")
@@ -94,17 +97,17 @@ pub fn read(run: &Path) -> anyhow::Result<RunConfig> {
     })
 }
 
-/// The text of a run's `config.toml`.
+/// The text of a run's `config.toml`: the settings `table`, then the
+/// plugin's and cliplab's sections.
 /// `config_file` is the `--config` file applied on top of the preset, if
 /// any: recorded as `cliplab.config_file`, since its settings override the
 /// preset's and `preset` alone would misstate where they came from.
 pub fn resolved_toml(
-    cfg: &TrainConfig,
+    mut table: toml::Table,
     info: &ObjectiveInfo,
     preset: &str,
     config_file: Option<&Path>,
 ) -> anyhow::Result<String> {
-    let mut table = cfg.to_table()?;
     let mut obj = toml::Table::new();
     obj.insert("path".into(), info.path.clone().into());
     obj.insert("given".into(), info.given.clone().into());

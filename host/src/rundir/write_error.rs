@@ -1,6 +1,6 @@
 //! The one error every writer of a run's files returns: the file, what was
 //! being done to it, and the `std::io::Error` that stopped it. The full-disk
-//! hint ([`crate::run_guard::full_disk_hint`]) is keyed on this type and
+//! hint ([`crate::train::resume::guard::full_disk_hint`]) is keyed on this type and
 //! its error kind, so it fires the same for the checkpoint writer, the
 //! metrics and TensorBoard logs, the action journal and the curves.
 //!

@@ -10,11 +10,13 @@ use anyhow::{Context, bail};
 use burn::module::Module;
 
 use super::action::ActionHead;
+use super::checkpoint;
+use super::config::TrainConfig;
 use super::rollout::{ObsRows, infer};
 use super::setup::{RNG_ROLLOUT, env_seeds, fresh_paths, obs_len, rng_for};
 use crate::pool::local::LocalVecEnv;
 use crate::rundir::summary::MetricsDigest;
-use crate::rundir::{checkpoint, config_file};
+use crate::rundir::{self, config_file};
 use crate::vecenv::VecEnv;
 
 #[derive(clap::Args, Debug, Clone)]
@@ -74,7 +76,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let cfg = config_file::read(&args.run)?.config;
+    let cfg = config_file::read(&args.run, TrainConfig::from_toml)?.config;
     if let Some(gif) = &args.record {
         // As `--out` does: the folder is made, before any evaluation time
         // is spent, so a path that cannot be written fails at once.
@@ -89,7 +91,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         }
     }
     let dev = cfg.device.train_device()?;
-    let dir = checkpoint::latest(&args.run)?;
+    let dir = rundir::checkpoint::latest(&args.run)?;
     let (paths, state) = checkpoint::load(&dir, fresh_paths(&cfg, obs_len(&cfg), &dev))?;
     let current = state.mp.as_ref().map_or(0, |mp| mp.picker.current);
     let chosen: Vec<usize> = match args.path.unwrap_or(PathChoice::One(current)) {

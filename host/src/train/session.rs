@@ -12,6 +12,7 @@ use burn::module::Module;
 use burn::tensor::Device;
 use indicatif::ProgressBar;
 
+use super::checkpoint::{self, TrainState};
 use super::config::{PpoConfig, RolloutUnit};
 use super::error::StepError;
 use super::fused;
@@ -20,6 +21,7 @@ use super::mp::paths::{MpState, MpUpdate, norm_mut, score, update_stream};
 use super::mp::record::{MpLog, MpRow, add_to_summary};
 use super::objective::ClipObjective;
 use super::progress;
+use super::request::TrainRequest;
 use super::returns::ValueNorm;
 use super::rollout::{
     CollectTiming, Collector, Rollout, RolloutArgs, RolloutBuffer, StepOutcome, evaluate,
@@ -28,11 +30,9 @@ use super::setup::{
     Learner, RNG_ROLLOUT, RNG_UPDATE, env_seeds, fresh_optim, fresh_paths, make_env, obs_len,
     rng_for,
 };
-use super::trainer::TrainRequest;
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming, update};
 use super::value_clip;
 use crate::rundir::actions::{ActionCodec, ActionLog};
-use crate::rundir::checkpoint::{self, TrainState};
 use crate::rundir::metrics::{self, EpisodeRow, RunLog, UpdateRow};
 use crate::vecenv::VecEnv;
 
@@ -114,6 +114,18 @@ pub struct Journal {
     started: Instant,
 }
 
+/// An update just done, as a loop hands it to [`Session::end_update`].
+pub struct UpdateDone<'a> {
+    pub stats: UpdateStats,
+    /// The batch it learnt from, and the batch's advantages.
+    pub buf: &'a RolloutBuffer,
+    pub adv: &'a [f32],
+    /// Environment steps before its rollout, and when the rollout started.
+    pub env_steps_before: u64,
+    pub rollout_started: Instant,
+    pub update_time_s: f64,
+}
+
 impl Session {
     /// Builds the environments and a fresh network, then starts a new
     /// record in the run directory, or (`req.resume`) loads the latest
@@ -149,7 +161,7 @@ impl Session {
         let record_bytes = collector.action_record_bytes();
         let (state, log, actions) = if req.resume {
             let (dir, loaded, state) =
-                crate::resume_fallback::load_newest_intact(&req.run_dir, paths)?;
+                super::resume::fallback::load_newest_intact(&req.run_dir, paths)?;
             paths = loaded;
             let recorded = ActionLog::read(&req.run_dir, record_bytes, state.batch_steps)?;
             collector
@@ -555,6 +567,27 @@ impl Session {
     }
 
     /// Saves the state of the last update boundary; returns its folder.
+    /// The end of an update, the same in a single run and a seed group:
+    /// the update's row, MP-MAPPO's pick of the next collector, the
+    /// boundary a resume starts from, and the checkpoint when one is due.
+    /// Returns whether the run reached the benchmark's update limit.
+    pub fn end_update(&mut self, req: &TrainRequest, done: UpdateDone) -> anyhow::Result<bool> {
+        let cfg = &req.config;
+        self.journal.log_update(
+            done.stats,
+            done.env_steps_before,
+            done.rollout_started,
+            done.update_time_s,
+        )?;
+        self.pick_next(req, done.buf, done.adv)?;
+        self.journal.mark_boundary();
+        if cfg.checkpoint_every > 0 && self.journal.state.update % cfg.checkpoint_every == 0 {
+            self.save_checkpoint()?;
+            self.journal.report_checkpoint(req.quiet);
+        }
+        Ok(req.at_update_limit(self.journal.state.update))
+    }
+
     pub fn save_checkpoint(&mut self) -> anyhow::Result<PathBuf> {
         self.journal.flush()?;
         checkpoint::save(&self.journal.dir, &self.paths, &self.journal.boundary)
@@ -617,7 +650,7 @@ impl Session {
         j.boundary.wall_time_s = j.state.wall_time_s;
         self.save_checkpoint()?;
         self.journal.bar.finish();
-        if req.finish_files {
+        if req.finish_files() {
             self.journal.write_results(req)?;
         }
         Ok(self.journal.state)

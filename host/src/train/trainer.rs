@@ -4,19 +4,19 @@
 //! checkpoint; until `episodes` episodes have finished. What the loop holds
 //! between updates, and the run directory it writes, is [`Session`]'s.
 
-use std::path::PathBuf;
+use std::path::Path;
 use std::time::Instant;
 
-use super::config::{PpoConfig, TrainConfig};
+use super::checkpoint::TrainState;
+use super::config::PpoConfig;
 use super::error::StepError;
 use super::interrupt::interrupted;
-use super::objective::ClipObjective;
+use super::request::TrainRequest;
 use super::returns::{Rollout, ValueNorm, gae};
 use super::rollout::{CollectTiming, RolloutBuffer};
-use super::session::Session;
+use super::session::{Session, UpdateDone};
 use super::update::UpdateTiming;
-use crate::rundir::checkpoint::TrainState;
-use crate::rundir::config_file::ObjectiveInfo;
+use crate::rundir::{metrics, summary};
 
 /// How a training ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -35,24 +35,32 @@ pub struct RunTiming {
     pub total_s: f64,
 }
 
-pub struct TrainRequest<'a> {
-    pub config: TrainConfig,
-    pub objective: &'a dyn ClipObjective,
-    pub info: ObjectiveInfo,
-    pub run_dir: PathBuf,
-    pub quiet: bool,
-    /// Continue from the run directory's latest checkpoint.
-    pub resume: bool,
-    /// Write summary and curves at the end (the benchmark turns this off).
-    pub finish_files: bool,
-    /// Stop after this many updates (the benchmark); None: run to `episodes`.
-    pub max_updates: Option<u64>,
-}
-
 pub struct TrainResult {
     pub outcome: Outcome,
     pub state: TrainState,
     pub timing: RunTiming,
+}
+
+impl TrainResult {
+    /// The line a completed run prints.
+    pub fn done_line(&self, run_dir: &Path) -> String {
+        let e = &self.state.episode_rows;
+        let all = metrics::means(e);
+        let last = metrics::means(summary::last_window(e));
+        format!(
+            "done: {} episodes, {} env steps in {:.0} s; {}: success {:.2}, return {:.1}, length {:.1}; whole run: success {:.2}, return {:.1}; {}",
+            e.len(),
+            self.state.env_steps,
+            self.state.wall_time_s,
+            summary::last_window_phrase(e.len()),
+            last.success_rate,
+            last.return_mean,
+            last.length_mean,
+            all.success_rate,
+            all.return_mean,
+            run_dir.display()
+        )
+    }
 }
 
 /// Trains; the run directory must exist and hold `config.toml` already.
@@ -84,26 +92,21 @@ pub fn train(req: TrainRequest) -> anyhow::Result<TrainResult> {
             Err(e @ StepError::NonFinite { .. }) => return Err(run.stop_at_last_good(e)),
             Err(StepError::Failed(e)) => return Err(e),
         };
-        // Logging.
-        let update_time_s = t_update.elapsed().as_secs_f64();
-        run.journal
-            .log_update(stats, env_steps_before, t_rollout, update_time_s)?;
-        // MP-MAPPO: score the paths, pick the next collector.
-        run.pick_next(&req, &buf, &adv)?;
-        run.journal.mark_boundary();
-        // Checkpoint.
-        if cfg.checkpoint_every > 0 && run.journal.state.update % cfg.checkpoint_every == 0 {
-            run.save_checkpoint()?;
-            run.journal.report_checkpoint(req.quiet);
-        }
+        // Logging, MP-MAPPO's pick of the next collector, checkpoint.
+        let done = UpdateDone {
+            stats,
+            buf: &buf,
+            adv: &adv,
+            env_steps_before,
+            rollout_started: t_rollout,
+            update_time_s: t_update.elapsed().as_secs_f64(),
+        };
+        let at_update_limit = run.end_update(&req, done)?;
         if interrupted() {
             outcome = Outcome::Interrupted;
             break;
         }
-        if req
-            .max_updates
-            .is_some_and(|m| run.journal.state.update >= m)
-        {
+        if at_update_limit {
             break;
         }
     }

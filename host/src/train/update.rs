@@ -13,6 +13,8 @@
 //! clipped value loss of eq. 20. Gradients are clipped by their global L2
 //! norm (burn's own `GradientClipping::Norm` clips each tensor separately).
 
+use std::time::Instant;
+
 use anyhow::anyhow;
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{GradientsParams, ModuleOptimizer};
@@ -25,6 +27,7 @@ use super::action::Actions;
 use super::config::PpoConfig;
 use super::error::StepError;
 use super::fault_injection;
+use super::finite;
 use super::gaussian;
 use super::model::ActorCritic;
 use super::objective::ClipObjective;
@@ -135,14 +138,8 @@ pub fn minibatch_loss(
     let mut stats = minibatch_stats(&r_host, &out, objective.clip_range());
     stats.value_loss = scalar(value_loss.detach());
     stats.entropy = scalar(entropy.detach());
-    fault_injection::poison("value_loss", &mut stats.value_loss);
-    fault_injection::poison("entropy", &mut stats.entropy);
     stats.objective_s = objective_s;
-    for (what, v) in [("value loss", stats.value_loss), ("entropy", stats.entropy)] {
-        if !v.is_finite() {
-            return Err(StepError::non_finite(what));
-        }
-    }
+    finite::loss_terms(&mut stats.value_loss, &mut stats.entropy)?;
     Ok((loss, stats))
 }
 
@@ -199,26 +196,14 @@ pub(crate) fn checked_objective(
     adv: &[f32],
 ) -> Result<(ObjectiveOut, f64), StepError> {
     let n = ratio.len();
-    fault_injection::poison("ratio", &mut ratio[0]);
-    if let Some(i) = ratio.iter().position(|r| !r.is_finite()) {
-        return Err(StepError::non_finite(format!(
-            "ratio (sample {i} of the minibatch: {})",
-            ratio[i]
-        )));
-    }
+    finite::ratios(ratio)?;
     let mut out = ObjectiveOut::new(n);
     let t_objective = std::time::Instant::now();
     objective
         .eval(ratio, adv, &mut out.l, &mut out.g, &mut out.active)
         .map_err(|e| e.context(|| format!("objective `{}`", objective.name())))?;
     let objective_s = t_objective.elapsed().as_secs_f64();
-    fault_injection::poison("objective", &mut out.l[0]);
-    if let Some(i) = out.l.iter().chain(&out.g).position(|x| !x.is_finite()) {
-        return Err(StepError::non_finite(format!(
-            "objective output (sample {})",
-            i % n
-        )));
-    }
+    finite::objective_output(&mut out.l, &out.g)?;
     Ok((out, objective_s))
 }
 
@@ -385,6 +370,44 @@ pub struct UpdateTiming {
     pub optimizer_s: f64,
 }
 
+/// The clock of one gradient step: started before the forward pass,
+/// marked after it and after the backward pass (with clipping), booked
+/// into an [`UpdateTiming`] after the optimiser's step.
+pub(crate) struct StepClock {
+    started: Instant,
+    forward: Instant,
+    backward: Instant,
+}
+
+impl StepClock {
+    pub(crate) fn start() -> StepClock {
+        let now = Instant::now();
+        StepClock {
+            started: now,
+            forward: now,
+            backward: now,
+        }
+    }
+
+    pub(crate) fn forward_done(&mut self) {
+        self.forward = Instant::now();
+    }
+
+    pub(crate) fn backward_done(&mut self) {
+        self.backward = Instant::now();
+    }
+
+    /// Adds the step to `timing`; `objective_s` of its forward pass were
+    /// the objective's calls.
+    pub(crate) fn book(self, timing: &mut UpdateTiming, objective_s: f64) {
+        let applied = Instant::now();
+        timing.forward_s += (self.forward - self.started).as_secs_f64() - objective_s;
+        timing.objective_s += objective_s;
+        timing.backward_s += (self.backward - self.forward).as_secs_f64();
+        timing.optimizer_s += (applied - self.backward).as_secs_f64();
+    }
+}
+
 /// What an update learns with.
 pub struct UpdateArgs<'a> {
     pub objective: &'a dyn ClipObjective,
@@ -439,29 +462,19 @@ pub(crate) fn run_epochs(
         order.shuffle(rng);
         let mut pass = MinibatchStats::default();
         for idx in order.chunks(cfg.minibatch_size) {
-            let t0 = std::time::Instant::now();
+            let mut clock = StepClock::start();
             let mb = gather(batch, idx, cfg.normalize_advantages);
             let (mut loss, stats) = learner.loss(&mb).map_err(in_update)?;
-            let t1 = std::time::Instant::now();
-            fault_injection::poison("loss", &mut loss);
-            if !loss.is_finite() {
-                return Err(in_update(StepError::non_finite("loss")));
-            }
+            clock.forward_done();
+            finite::quantity("loss", &mut loss).map_err(in_update)?;
             let mut norm = learner.grad_norm().map_err(in_update)?;
-            fault_injection::poison("gradient", &mut norm);
-            if !norm.is_finite() {
-                return Err(in_update(StepError::non_finite("gradient")));
-            }
+            finite::quantity("gradient", &mut norm).map_err(in_update)?;
             if cfg.max_grad_norm > 0.0 && norm > cfg.max_grad_norm {
                 learner.scale_grads(cfg.max_grad_norm / (norm + 1e-6));
             }
-            let t2 = std::time::Instant::now();
+            clock.backward_done();
             learner.apply(args.lr).map_err(in_update)?;
-            let t3 = std::time::Instant::now();
-            timing.forward_s += (t1 - t0).as_secs_f64() - stats.objective_s;
-            timing.objective_s += stats.objective_s;
-            timing.backward_s += (t2 - t1).as_secs_f64();
-            timing.optimizer_s += (t3 - t2).as_secs_f64();
+            clock.book(timing, stats.objective_s);
             accumulate(&mut acc, &stats);
             accumulate(&mut pass, &stats);
             grad_norm_sum += norm;

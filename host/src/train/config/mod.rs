@@ -717,6 +717,14 @@ impl TrainConfig {
         Ok(())
     }
 
+    /// The defaults with a TOML document applied (a run's `config.toml`,
+    /// [`crate::rundir::config_file::read`]).
+    pub fn from_toml(text: &str) -> anyhow::Result<TrainConfig> {
+        let mut config = TrainConfig::default();
+        config.apply_toml(text)?;
+        Ok(config)
+    }
+
     /// Applies a TOML document (a `--config` file) on top of this config. Every
     /// key it names must exist; sections in [`RECORD_SECTIONS`] are ignored.
     pub fn apply_toml(&mut self, text: &str) -> anyhow::Result<()> {

@@ -23,7 +23,7 @@ use super::kernels::{scale, sum_of_squares};
 use super::net::{FlatMlp, Workspace};
 use crate::train::config::PpoConfig;
 use crate::train::error::StepError;
-use crate::train::fault_injection;
+use crate::train::finite;
 use crate::train::model::ActorCritic;
 use crate::train::objective::ClipObjective;
 use crate::train::update::{
@@ -95,93 +95,20 @@ impl FusedLearner {
             ))
         })?;
         self.net.forward(&mb.obs, n, &mut self.ws);
-        let logits = &self.ws.out[0];
-        let values = &self.ws.out[1];
-        // log-softmax, softmax, entropy and ratio per sample (burn's order
-        // of operations: x - max - ln sum exp(x - max)).
-        let mut lp = vec![0.0f32; n * a_n];
-        let mut entropy_i = vec![0.0f32; n];
-        let mut ratio = vec![0.0f32; n];
-        for i in 0..n {
-            let row = &logits[i * a_n..(i + 1) * a_n];
-            let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let sum: f32 = row.iter().map(|&x| (x - max).exp()).sum();
-            let log_sum = sum.ln();
-            let lpi = &mut lp[i * a_n..(i + 1) * a_n];
-            for (o, &x) in lpi.iter_mut().zip(row) {
-                *o = x - max - log_sum;
-            }
-            entropy_i[i] = -lpi.iter().map(|&l| l.exp() * l).sum::<f32>();
-            let a = usize::try_from(actions[i]).unwrap_or(usize::MAX);
-            let logp = lpi.get(a).copied().ok_or_else(|| {
-                StepError::Failed(anyhow::anyhow!(
-                    "internal: action {} outside the {a_n} actions",
-                    actions[i]
-                ))
-            })?;
-            ratio[i] = (logp - mb.old_logp[i]).exp();
-        }
+        let mut policy = policy_terms(&self.ws.out[0], a_n, actions, &mb.old_logp)?;
 
         // The objective, on the host, once per minibatch.
-        let (out, objective_s) = checked_objective(objective, &mut ratio, &mb.adv)?;
+        let (out, objective_s) = checked_objective(objective, &mut policy.ratio, &mb.adv)?;
 
-        // Loss terms and their gradients w.r.t. logits and values.
-        let nf = n as f32;
+        let terms = self.loss_gradients(mb, actions, &policy, &out.g, cfg);
         let (c1, c2) = (cfg.value_coef as f32, cfg.entropy_coef as f32);
-        let clip = cfg.value_clip as f32;
-        self.d_logits.clear();
-        self.d_logits.resize(n * a_n, 0.0);
-        self.d_values.clear();
-        self.d_values.resize(n, 0.0);
-        let mut policy_sum = 0.0f32;
-        let mut value_sum = 0.0f32;
-        for i in 0..n {
-            let gr = out.g[i] * ratio[i];
-            policy_sum += gr;
-            let d_logp = -gr / nf;
-            let a = actions[i] as usize;
-            for j in 0..a_n {
-                let l = lp[i * a_n + j];
-                let p = l.exp();
-                let onehot = if j == a { 1.0 } else { 0.0 };
-                self.d_logits[i * a_n + j] =
-                    d_logp * (onehot - p) + (c2 / nf) * p * (l + entropy_i[i]);
-            }
-            let (v, t) = (values[i], mb.targets[i]);
-            let plain = (v - t) * (v - t);
-            let (loss_i, d_v) = if clip > 0.0 {
-                let old = mb.old_values[i];
-                let clipped = old + (v - old).clamp(-clip, clip);
-                let clipped_loss = (clipped - t) * (clipped - t);
-                if plain >= clipped_loss {
-                    (plain, 2.0 * (v - t))
-                } else {
-                    // The clipped branch: flat in v where the clamp bites.
-                    let inside = (v - old).abs() < clip;
-                    (clipped_loss, if inside { 2.0 * (clipped - t) } else { 0.0 })
-                }
-            } else {
-                (plain, 2.0 * (v - t))
-            };
-            value_sum += loss_i;
-            self.d_values[i] = c1 * d_v / nf;
-        }
-        let policy_term = -policy_sum / nf;
-        let value_loss = value_sum / nf;
-        let entropy = entropy_i.iter().sum::<f32>() / nf;
-        let loss = policy_term + value_loss * c1 - entropy * c2;
+        let loss = terms.policy + terms.value_loss * c1 - terms.entropy * c2;
 
-        let mut stats = minibatch_stats(&ratio, &out, objective.clip_range());
-        stats.value_loss = f64::from(value_loss);
-        stats.entropy = f64::from(entropy);
-        fault_injection::poison("value_loss", &mut stats.value_loss);
-        fault_injection::poison("entropy", &mut stats.entropy);
+        let mut stats = minibatch_stats(&policy.ratio, &out, objective.clip_range());
+        stats.value_loss = f64::from(terms.value_loss);
+        stats.entropy = f64::from(terms.entropy);
         stats.objective_s = objective_s;
-        for (what, v) in [("value loss", stats.value_loss), ("entropy", stats.entropy)] {
-            if !v.is_finite() {
-                return Err(StepError::non_finite(what));
-            }
-        }
+        finite::loss_terms(&mut stats.value_loss, &mut stats.entropy)?;
 
         self.grads.fill(0.0);
         self.net.backward(
@@ -192,6 +119,53 @@ impl FusedLearner {
             &mut self.grads,
         );
         Ok((f64::from(loss), stats))
+    }
+
+    /// The loss terms of the minibatch and their gradients w.r.t. the
+    /// logits and the values (into `d_logits`, `d_values`), given the
+    /// objective's `g` = dL/dr.
+    fn loss_gradients(
+        &mut self,
+        mb: &Minibatch,
+        actions: &[i64],
+        policy: &PolicyTerms,
+        g: &[f32],
+        cfg: &PpoConfig,
+    ) -> LossTerms {
+        let n = mb.len();
+        let a_n = self.net.n_actions();
+        let values = &self.ws.out[1];
+        let nf = n as f32;
+        let (c1, c2) = (cfg.value_coef as f32, cfg.entropy_coef as f32);
+        let clip = cfg.value_clip as f32;
+        self.d_logits.clear();
+        self.d_logits.resize(n * a_n, 0.0);
+        self.d_values.clear();
+        self.d_values.resize(n, 0.0);
+        let mut policy_sum = 0.0f32;
+        let mut value_sum = 0.0f32;
+        for i in 0..n {
+            let gr = g[i] * policy.ratio[i];
+            policy_sum += gr;
+            let d_logp = -gr / nf;
+            let a = actions[i] as usize;
+            for j in 0..a_n {
+                let l = policy.lp[i * a_n + j];
+                let p = l.exp();
+                let onehot = if j == a { 1.0 } else { 0.0 };
+                self.d_logits[i * a_n + j] =
+                    d_logp * (onehot - p) + (c2 / nf) * p * (l + policy.entropy[i]);
+            }
+            let (loss_i, d_v) =
+                value_loss_and_grad(values[i], mb.targets[i], mb.old_values[i], clip);
+            value_sum += loss_i;
+            self.d_values[i] = c1 * d_v / nf;
+        }
+        LossTerms {
+            policy: -policy_sum / nf,
+            value_loss: value_sum / nf,
+            entropy: policy.entropy.iter().sum::<f32>() / nf,
+        }
     }
 
     /// The gradient of the last [`FusedLearner::loss_and_grads`], laid out
@@ -219,6 +193,75 @@ impl FusedLearner {
             args,
         };
         run_epochs(&mut step, batch, args, rng, timing)
+    }
+}
+
+/// Per sample of a minibatch: the log-softmax of its logits (`a_n` per
+/// row), the policy's entropy, and the ratio of the taken action's
+/// probability to the behaviour policy's (burn's order of operations:
+/// x - max - ln sum exp(x - max)).
+struct PolicyTerms {
+    lp: Vec<f32>,
+    entropy: Vec<f32>,
+    ratio: Vec<f32>,
+}
+
+fn policy_terms(
+    logits: &[f32],
+    a_n: usize,
+    actions: &[i64],
+    old_logp: &[f32],
+) -> Result<PolicyTerms, StepError> {
+    let n = actions.len();
+    let mut lp = vec![0.0f32; n * a_n];
+    let mut entropy = vec![0.0f32; n];
+    let mut ratio = vec![0.0f32; n];
+    for i in 0..n {
+        let row = &logits[i * a_n..(i + 1) * a_n];
+        let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let sum: f32 = row.iter().map(|&x| (x - max).exp()).sum();
+        let log_sum = sum.ln();
+        let lpi = &mut lp[i * a_n..(i + 1) * a_n];
+        for (o, &x) in lpi.iter_mut().zip(row) {
+            *o = x - max - log_sum;
+        }
+        entropy[i] = -lpi.iter().map(|&l| l.exp() * l).sum::<f32>();
+        let a = usize::try_from(actions[i]).unwrap_or(usize::MAX);
+        let logp = lpi.get(a).copied().ok_or_else(|| {
+            StepError::Failed(anyhow::anyhow!(
+                "internal: action {} outside the {a_n} actions",
+                actions[i]
+            ))
+        })?;
+        ratio[i] = (logp - old_logp[i]).exp();
+    }
+    Ok(PolicyTerms { lp, entropy, ratio })
+}
+
+/// A minibatch's policy term -mean(g r), value loss and mean entropy.
+struct LossTerms {
+    policy: f32,
+    value_loss: f32,
+    entropy: f32,
+}
+
+/// One sample's value loss (clipped around the value it was collected
+/// with when `clip` > 0, eq. 20) and its derivative in the value `v`.
+fn value_loss_and_grad(v: f32, target: f32, old: f32, clip: f32) -> (f32, f32) {
+    let t = target;
+    let plain = (v - t) * (v - t);
+    if clip > 0.0 {
+        let clipped = old + (v - old).clamp(-clip, clip);
+        let clipped_loss = (clipped - t) * (clipped - t);
+        if plain >= clipped_loss {
+            (plain, 2.0 * (v - t))
+        } else {
+            // The clipped branch: flat in v where the clamp bites.
+            let inside = (v - old).abs() < clip;
+            (clipped_loss, if inside { 2.0 * (clipped - t) } else { 0.0 })
+        }
+    } else {
+        (plain, 2.0 * (v - t))
     }
 }
 

@@ -15,11 +15,13 @@ use anyhow::{Context, bail};
 
 use super::{check_config, train_group};
 use crate::rundir;
-use crate::train::cli::{TrainArgs, create_run_dir, done_line, prepare_resume, resolve_fresh};
+use crate::train::args::TrainArgs;
 use crate::train::config::{TrainConfig, split_assignment};
 use crate::train::interrupt::install_interrupt_handler;
 use crate::train::plugin::PluginObjective;
-use crate::train::trainer::{Outcome, TrainRequest};
+use crate::train::prepare::{create_run_dir, prepare_resume, resolve_fresh};
+use crate::train::request::TrainRequest;
+use crate::train::trainer::Outcome;
 
 /// The seeds of `--seeds`: `A..B` (A to B - 1), single numbers, and
 /// comma-separated combinations of both, in the order given.
@@ -237,8 +239,7 @@ pub fn run_group(args: TrainArgs) -> anyhow::Result<ExitCode> {
             run_dir: r.run_dir.clone(),
             quiet: args.quiet,
             resume: r.resume,
-            finish_files: true,
-            max_updates: None,
+            bench: None,
         })
         .collect();
     let result = train_group(reqs)?;
@@ -246,7 +247,7 @@ pub fn run_group(args: TrainArgs) -> anyhow::Result<ExitCode> {
     for m in &result.members {
         match &m.result {
             Ok(r) if r.outcome == Outcome::Completed => {
-                println!("seed {}: {}", m.seed, done_line(r, &m.run_dir));
+                println!("seed {}: {}", m.seed, r.done_line(&m.run_dir));
             }
             Ok(_) => stopped += 1,
             Err(e) => {

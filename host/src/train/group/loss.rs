@@ -9,7 +9,7 @@ use burn::tensor::{Device, Int, Tensor, TensorData};
 use super::model::GroupMlp;
 use crate::train::config::PpoConfig;
 use crate::train::error::StepError;
-use crate::train::fault_injection;
+use crate::train::finite;
 use crate::train::objective::ClipObjective;
 use crate::train::update::{Minibatch, MinibatchStats, ObjectiveOut, minibatch_stats};
 
@@ -24,13 +24,6 @@ pub enum GroupError {
 impl From<anyhow::Error> for GroupError {
     fn from(e: anyhow::Error) -> Self {
         GroupError::Failed(e)
-    }
-}
-
-fn seed_fault(member: usize, what: impl Into<String>) -> GroupError {
-    GroupError::Seed {
-        member,
-        error: StepError::non_finite(what),
     }
 }
 
@@ -111,15 +104,11 @@ pub fn group_loss(
         );
         st.value_loss = f64::from(v_host[k]);
         st.entropy = f64::from(e_host[k]);
-        fault_injection::enter_seed(args.seeds[k]);
-        fault_injection::poison("value_loss", &mut st.value_loss);
-        fault_injection::poison("entropy", &mut st.entropy);
         st.objective_s = objective_s / s as f64;
-        for (what, v) in [("value loss", st.value_loss), ("entropy", st.entropy)] {
-            if !v.is_finite() {
-                return Err(seed_fault(k, what));
-            }
-        }
+        finite::for_seed(args.seeds[k], || {
+            finite::loss_terms(&mut st.value_loss, &mut st.entropy)
+        })
+        .map_err(|error| GroupError::Seed { member: k, error })?;
         stats.push(st);
     }
     Ok((loss.reshape([s]), stats))
@@ -129,15 +118,9 @@ pub fn group_loss(
 /// seed with a non-finite ratio is the error.
 fn checked_ratios(mut r: Vec<f32>, n: usize, seeds: &[u64]) -> Result<Vec<f32>, GroupError> {
     for (k, &seed) in seeds.iter().enumerate() {
-        fault_injection::enter_seed(seed);
-        fault_injection::poison("ratio", &mut r[k * n]);
-        let part = &r[k * n..(k + 1) * n];
-        if let Some(i) = part.iter().position(|x| !x.is_finite()) {
-            return Err(seed_fault(
-                k,
-                format!("ratio (sample {i} of the minibatch: {})", part[i]),
-            ));
-        }
+        let part = &mut r[k * n..(k + 1) * n];
+        finite::for_seed(seed, || finite::ratios(part))
+            .map_err(|error| GroupError::Seed { member: k, error })?;
     }
     Ok(r)
 }
@@ -163,19 +146,10 @@ fn evaluate(
         Err(StepError::NonFinite { .. }) => return Err(whose_output(r, adv, n, args)),
     }
     for (k, &seed) in args.seeds.iter().enumerate() {
-        fault_injection::enter_seed(seed);
-        fault_injection::poison("objective", &mut out.l[k * n]);
         let range = k * n..(k + 1) * n;
-        if let Some(i) = out.l[range.clone()]
-            .iter()
-            .chain(&out.g[range])
-            .position(|x| !x.is_finite())
-        {
-            return Err(seed_fault(
-                k,
-                format!("objective output (sample {})", i % n),
-            ));
-        }
+        let (l, g) = (&mut out.l[range.clone()], &out.g[range]);
+        finite::for_seed(seed, || finite::objective_output(l, g))
+            .map_err(|error| GroupError::Seed { member: k, error })?;
     }
     Ok((out, objective_s))
 }

@@ -42,10 +42,11 @@ use super::interrupt::interrupted;
 use super::model::ActorCritic;
 use super::mp::paths::{MpUpdate, update_stream};
 use super::optim_record::param_ids;
+use super::request::TrainRequest;
 use super::rollout::RolloutBuffer;
-use super::session::{PathBatch, Session};
+use super::session::{PathBatch, Session, UpdateDone};
 use super::setup::{Learner, RNG_UPDATE, fresh_optim, rng_for};
-use super::trainer::{Outcome, RunTiming, TrainRequest, TrainResult, advantages};
+use super::trainer::{Outcome, RunTiming, TrainResult, advantages};
 use super::update::{Batch, UpdateArgs, UpdateStats, UpdateTiming};
 use crate::pool::GroupPool;
 use loss::GroupError;
@@ -542,8 +543,8 @@ fn split_learners(
     Ok(learners)
 }
 
-/// After a seed's update: its row, its boundary, its checkpoint, and its
-/// end if it reached `max_updates`.
+/// After a seed's update: the loop's common end ([`Session::end_update`]),
+/// and the seed's end if it reached the benchmark's update limit.
 fn end_update(
     m: &mut Member,
     c: &Collected,
@@ -553,19 +554,15 @@ fn end_update(
     let Some(run) = m.run.as_mut() else {
         return Ok(());
     };
-    let cfg = &m.req.config;
-    run.journal
-        .log_update(stats, c.env_steps_before, c.started, update_time_s)?;
-    run.pick_next(&m.req, &c.buf, &c.adv)?;
-    run.journal.mark_boundary();
-    if cfg.checkpoint_every > 0 && run.journal.state.update % cfg.checkpoint_every == 0 {
-        run.save_checkpoint()?;
-        run.journal.report_checkpoint(m.req.quiet);
-    }
-    if m.req
-        .max_updates
-        .is_some_and(|max| run.journal.state.update >= max)
-    {
+    let done = UpdateDone {
+        stats,
+        buf: &c.buf,
+        adv: &c.adv,
+        env_steps_before: c.env_steps_before,
+        rollout_started: c.started,
+        update_time_s,
+    };
+    if run.end_update(&m.req, done)? {
         finish(m, false);
     }
     Ok(())

@@ -14,10 +14,10 @@ use anyhow::Context;
 use super::Member;
 use crate::pool::GroupPool;
 use crate::train::config::{EnvBackend, TrainConfig};
+use crate::train::request::TrainRequest;
 use crate::train::rollout::{CollectTiming, RolloutBuffer};
 use crate::train::session::SeedRollout;
 use crate::train::setup::{env_seeds, pool_config};
-use crate::train::trainer::TrainRequest;
 use crate::vecenv::VecEnv;
 
 /// The group's pool, when its environments are worker processes and the

@@ -13,10 +13,10 @@ use rand_pcg::Pcg64;
 
 use super::loss::{GroupError, LossArgs, group_loss};
 use super::model::GroupMlp;
-use crate::train::error::StepError;
 use crate::train::fault_injection;
+use crate::train::finite;
 use crate::train::update::{
-    Batch, MinibatchStats, UpdateArgs, UpdateStats, UpdateTiming, accumulate, gather,
+    Batch, MinibatchStats, StepClock, UpdateArgs, UpdateStats, UpdateTiming, accumulate, gather,
 };
 
 /// One seed's part of a group update.
@@ -69,7 +69,7 @@ pub fn group_update(
         }
         for start in (0..n).step_by(cfg.minibatch_size.max(1)) {
             let end = (start + cfg.minibatch_size).min(n);
-            let t0 = std::time::Instant::now();
+            let mut clock = StepClock::start();
             let mbs: Vec<_> = seeds
                 .iter()
                 .zip(&orders)
@@ -82,20 +82,15 @@ pub fn group_update(
                 seeds: &seed_ids,
             };
             let (losses, stats) = group_loss(&model, &mbs, &loss_args).map_err(in_update)?;
-            let t1 = std::time::Instant::now();
+            clock.forward_done();
             check_losses(&losses, &seed_ids).map_err(in_update)?;
             let mut grads = GradientsParams::from_grads(losses.sum().backward(), &model);
             let norms = seed_grad_norms(&model, &grads, seed_ids.len());
             let norms = check_norms(norms, &seed_ids).map_err(in_update)?;
             clip_per_seed(&model, &mut grads, &norms, cfg.max_grad_norm);
-            let t2 = std::time::Instant::now();
+            clock.backward_done();
             model = optim.step(args.lr, model, grads);
-            let t3 = std::time::Instant::now();
-            let objective_s: f64 = stats.iter().map(|s| s.objective_s).sum();
-            timing.forward_s += (t1 - t0).as_secs_f64() - objective_s;
-            timing.objective_s += objective_s;
-            timing.backward_s += (t2 - t1).as_secs_f64();
-            timing.optimizer_s += (t3 - t2).as_secs_f64();
+            clock.book(timing, stats.iter().map(|s| s.objective_s).sum());
             for ((a, st), norm) in accs.iter_mut().zip(&stats).zip(&norms) {
                 accumulate(&mut a.acc, st);
                 a.grad_norm_sum += norm;
@@ -133,28 +128,16 @@ fn check_losses(losses: &Tensor<1>, seeds: &[u64]) -> Result<(), GroupError> {
         .map_err(|e| anyhow::anyhow!("reading the losses back: {e:?}"))?;
     for (k, (&v, &seed)) in values.iter().zip(seeds).enumerate() {
         let mut v = f64::from(v);
-        fault_injection::enter_seed(seed);
-        fault_injection::poison("loss", &mut v);
-        if !v.is_finite() {
-            return Err(GroupError::Seed {
-                member: k,
-                error: StepError::non_finite("loss"),
-            });
-        }
+        finite::for_seed(seed, || finite::quantity("loss", &mut v))
+            .map_err(|error| GroupError::Seed { member: k, error })?;
     }
     Ok(())
 }
 
 fn check_norms(mut norms: Vec<f64>, seeds: &[u64]) -> Result<Vec<f64>, GroupError> {
     for (k, (norm, &seed)) in norms.iter_mut().zip(seeds).enumerate() {
-        fault_injection::enter_seed(seed);
-        fault_injection::poison("gradient", norm);
-        if !norm.is_finite() {
-            return Err(GroupError::Seed {
-                member: k,
-                error: StepError::non_finite("gradient"),
-            });
-        }
+        finite::for_seed(seed, || finite::quantity("gradient", norm))
+            .map_err(|error| GroupError::Seed { member: k, error })?;
     }
     Ok(norms)
 }

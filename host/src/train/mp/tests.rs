@@ -10,8 +10,9 @@ use super::paths::score;
 use crate::train::config::TrainConfig;
 use crate::train::error::StepError;
 use crate::train::objective::{ClipObjective, InlinePpoClip};
+use crate::train::request::{BenchStop, TrainRequest};
 use crate::train::setup::{RNG_INIT, fresh_model_from, fresh_paths, obs_len, rng_for};
-use crate::train::trainer::{TrainRequest, train};
+use crate::train::trainer::train;
 
 fn outputs(
     model: &crate::train::model::ActorCritic,
@@ -117,8 +118,7 @@ fn two_updates(sets: &[(&str, &str)], objective: &dyn ClipObjective, dir: &std::
         run_dir: dir.to_path_buf(),
         quiet: true,
         resume: false,
-        finish_files: false,
-        max_updates: Some(2),
+        bench: Some(BenchStop { max_updates: 2 }),
     })
     .unwrap();
     assert_eq!(result.state.update, 2);
@@ -180,7 +180,7 @@ fn after_two_updates(sets: &[(&str, &str)]) -> AfterTwoUpdates {
     let n = obs_len(&cfg);
     let latest = crate::rundir::checkpoint::latest(dir.path()).unwrap();
     let (saved, state) =
-        crate::rundir::checkpoint::load(&latest, fresh_paths(&cfg, n, &dev)).unwrap();
+        crate::train::checkpoint::load(&latest, fresh_paths(&cfg, n, &dev)).unwrap();
     let fresh = fresh_paths(&cfg, n, &dev);
     AfterTwoUpdates {
         cfg,

@@ -13,16 +13,17 @@ use std::path::Path;
 
 use anyhow::bail;
 
-use super::plugin::PluginObjective;
 use crate::objective::{Objective, behaviour_sha256, locate};
 use crate::rundir::config_file::RunConfig;
+use crate::train::config::TrainConfig;
+use crate::train::plugin::PluginObjective;
 
 /// The plugin to continue `run` with, its recorded parameter values
 /// applied. `objective` is `--objective`; `given_outputs` stands in for an
 /// outputs fingerprint the run's config.toml lacks (`--recorded-outputs`).
 pub fn resume_plugin(
     run: &Path,
-    recorded: &RunConfig,
+    recorded: &RunConfig<TrainConfig>,
     objective: Option<&Path>,
     given_outputs: Option<&str>,
 ) -> anyhow::Result<PluginObjective> {
@@ -77,7 +78,7 @@ fn relative_note(path: &Path) -> &'static str {
 fn check_same_objective(
     plugin: &Objective,
     candidate: &str,
-    recorded: &RunConfig,
+    recorded: &RunConfig<TrainConfig>,
     given_outputs: Option<&str>,
 ) -> anyhow::Result<()> {
     let (sha, trained) = (&recorded.sha256, recorded.plugin.display());

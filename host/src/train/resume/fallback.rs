@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 
-use crate::rundir::checkpoint::{self, CHECKPOINTS, TrainState};
+use crate::rundir::checkpoint::{CHECKPOINTS, latest};
+use crate::train::checkpoint::{TrainState, load};
 use crate::train::setup::Learner;
 
 /// Complete checkpoint folders (`update-NNNNNN`), newest first.
@@ -35,7 +36,7 @@ pub fn load_newest_intact(
     run_dir: &Path,
     paths: Vec<Learner>,
 ) -> anyhow::Result<(PathBuf, Vec<Learner>, TrainState)> {
-    let named = checkpoint::latest(run_dir);
+    let named = latest(run_dir);
     let mut order = candidates(run_dir);
     if let Ok(dir) = &named {
         // `latest` first; only older ones after it.
@@ -55,7 +56,7 @@ pub fn load_newest_intact(
                 optim: p.optim.clone(),
             })
             .collect();
-        match checkpoint::load(&dir, fresh) {
+        match load(&dir, fresh) {
             Ok((loaded, state)) => {
                 if !damaged.is_empty() {
                     let msg = format!(

@@ -46,7 +46,7 @@ LAYERS = [
     ["clock", "lock", "splitmix", "logging", "plotting"],
     ["vecenv", "rundir", "objective", "cleanup"],
     ["pool"],
-    ["train", "run_guard", "resume_fallback"],
+    ["train"],
     ["compare", "bench"],
     ["main"],
 ]

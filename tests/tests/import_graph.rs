@@ -1,0 +1,92 @@
+//! scripts/import_graph.py, the check CI runs on the host crate's imports:
+//! the crate passes it, and it fails a tree with a circle or an arrow from
+//! a lower room to a higher one (so a passing check means something).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is inside the repository")
+        .to_path_buf()
+}
+
+/// `import_graph.py --check` on the crate source `root`.
+fn check(root: &Path) -> Output {
+    Command::new("python3")
+        .arg(repo_root().join("scripts/import_graph.py"))
+        .arg("--check")
+        .arg("--root")
+        .arg(root)
+        .output()
+        .expect("python3 runs scripts/import_graph.py")
+}
+
+/// A crate source tree of `files` (path, text) in a fresh folder.
+fn tree(files: &[(&str, &str)]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for (path, text) in files {
+        let path = dir.path().join(path);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, text).unwrap();
+    }
+    dir
+}
+
+fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn the_host_crate_has_no_circle_and_no_upward_arrow() {
+    let out = check(&repo_root().join("host/src"));
+    assert!(out.status.success(), "{}", stdout(&out));
+    assert!(stdout(&out).contains("circles: 0"), "{}", stdout(&out));
+}
+
+#[test]
+fn a_circle_between_two_files_fails_the_check_and_names_its_arrows() {
+    let src = tree(&[
+        ("lib.rs", "pub mod train;\n"),
+        ("train/mod.rs", "pub mod a;\npub mod b;\n"),
+        ("train/a.rs", "use super::b::B;\npub struct A;\n"),
+        ("train/b.rs", "use super::a::A;\npub struct B;\n"),
+    ]);
+    let out = check(src.path());
+    assert_eq!(out.status.code(), Some(1), "{}", stdout(&out));
+    let text = stdout(&out);
+    assert!(text.contains("circles: 1"), "{text}");
+    assert!(text.contains("train::a -> train::b"), "{text}");
+    assert!(text.contains("train::b -> train::a"), "{text}");
+}
+
+#[test]
+fn a_lower_room_importing_a_higher_one_fails_the_check() {
+    let src = tree(&[
+        ("lib.rs", "pub mod rundir;\npub mod train;\n"),
+        ("rundir/mod.rs", "use crate::train::State;\n"),
+        ("train/mod.rs", "pub struct State;\n"),
+    ]);
+    let out = check(src.path());
+    assert_eq!(out.status.code(), Some(1), "{}", stdout(&out));
+    assert!(
+        stdout(&out).contains("upward arrows: 1"),
+        "{}",
+        stdout(&out)
+    );
+}
+
+#[test]
+fn test_only_imports_do_not_count() {
+    let src = tree(&[
+        ("lib.rs", "pub mod rundir;\npub mod train;\n"),
+        (
+            "rundir/mod.rs",
+            "#[cfg(test)]\nmod tests {\n    use crate::train::State;\n}\n",
+        ),
+        ("train/mod.rs", "use crate::rundir;\npub struct State;\n"),
+    ]);
+    let out = check(src.path());
+    assert!(out.status.success(), "{}", stdout(&out));
+}

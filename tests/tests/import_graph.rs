@@ -2,15 +2,11 @@
 //! the crate passes it, and it fails a tree with a circle or an arrow from
 //! a lower room to a higher one (so a passing check means something).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tests/ is inside the repository")
-        .to_path_buf()
-}
+mod train_support;
+use train_support::repo_root;
 
 /// `import_graph.py --check` on the crate source `root`.
 fn check(root: &Path) -> Output {

@@ -581,7 +581,13 @@ impl Session {
         )?;
         self.pick_next(req, done.buf, done.adv)?;
         self.journal.mark_boundary();
-        if cfg.checkpoint_every > 0 && self.journal.state.update % cfg.checkpoint_every == 0 {
+        if cfg.checkpoint_every > 0
+            && self
+                .journal
+                .state
+                .update
+                .is_multiple_of(cfg.checkpoint_every)
+        {
             self.save_checkpoint()?;
             self.journal.report_checkpoint(req.quiet);
         }

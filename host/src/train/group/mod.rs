@@ -19,6 +19,10 @@
 //! The seeds' environments are one pool of worker processes, each seed's
 //! part the workers it would have alone, and the seeds collect their
 //! rollouts in lock step ([`rollouts`]): the group's step is one round trip.
+//!
+//! The room: [`cli`] is `host train --seeds`; [`model`] and [`optim`] stack
+//! the seeds' networks and Adam states and split them back; [`loss`] and
+//! [`update`] are the batched update.
 
 pub mod cli;
 pub mod loss;

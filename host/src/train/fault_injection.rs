@@ -7,10 +7,11 @@
 //! ```
 //!
 //! `point` is one of `ratio`, `objective`, `value_loss`, `entropy`, `loss`,
-//! `gradient` (the checks in `update.rs`, in the order they run); `update`
-//! the 1-based update whose every minibatch sees it; `value` is `nan`
-//! (default), `inf` or `-inf`. The value replaces the checked quantity (the
-//! first sample where it is per-sample) right before its check.
+//! `gradient` (the checks of [`super::finite`], in the order an update runs
+//! them); `update` the 1-based update whose every minibatch sees it;
+//! `value` is `nan` (default), `inf` or `-inf`. The value replaces the
+//! checked quantity (the first sample where it is per-sample) right before
+//! its check.
 //!
 //! `<point>@<update>[:<value>]#<seed>` limits it to the run with that seed:
 //! in a seed group (`host train --seeds`) only that seed sees it.

@@ -16,12 +16,14 @@ It prints
 * upward arrows: a room importing from a room that LAYERS below puts above it
   (a lower room must not know a higher one).
 
-`--check` exits 1 when either list is non-empty, so CI can hold the line;
-without it the script only reports. `--long N` also lists functions longer
+`--check` exits 1 when either list is non-empty (with `--long N`, also when
+a function is over N lines), so CI can hold the line; without it the script
+only reports. `--long N` also lists functions longer
 than N lines (default off), the other half of keeping rooms readable.
 
     python3 scripts/import_graph.py            # report
     python3 scripts/import_graph.py --check    # fail on circles/upward arrows
+    python3 scripts/import_graph.py --check --long 100   # and on functions over 100 lines (CI)
     python3 scripts/import_graph.py --long 100 # plus functions over 100 lines
 
 Why: a circle means two files can only be understood (and changed) together;
@@ -357,7 +359,9 @@ def long_functions(root: str, limit: int) -> list[tuple[int, str, int, str]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--check", action="store_true", help="exit 1 on any circle or upward arrow")
+    parser.add_argument(
+        "--check", action="store_true", help="exit 1 on any circle or upward arrow (and, with --long, long function)"
+    )
     parser.add_argument("--long", type=int, metavar="N", help="also list functions over N lines")
     parser.add_argument("--root", default=ROOT, help="the crate's src folder (default host/src)")
     args = parser.parse_args()
@@ -386,13 +390,14 @@ def main() -> int:
     for src, dst, example in upward:
         print(f"  {src} -> {dst}  ({example})")
 
+    longs = []
     if args.long is not None:
         longs = long_functions(crate.root, args.long)
         print(f"functions over {args.long} lines: {len(longs)}")
         for length, rel, line, name in longs:
             print(f"  {length:4d}  {rel}:{line}  {name}")
 
-    if args.check and (circles or upward):
+    if args.check and (circles or upward or longs):
         return 1
     return 0
 

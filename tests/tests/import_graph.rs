@@ -1,6 +1,7 @@
-//! scripts/import_graph.py, the check CI runs on the host crate's imports:
-//! the crate passes it, and it fails a tree with a circle or an arrow from
-//! a lower room to a higher one (so a passing check means something).
+//! scripts/import_graph.py, the check CI runs on the host crate's imports
+//! and function lengths: the crate passes it, and it fails a tree with a
+//! circle, an arrow from a lower room to a higher one, or a function over
+//! 100 lines (so a passing check means something).
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -8,11 +9,11 @@ use std::process::{Command, Output};
 mod train_support;
 use train_support::repo_root;
 
-/// `import_graph.py --check` on the crate source `root`.
+/// `import_graph.py --check --long 100` (what CI runs) on the crate source `root`.
 fn check(root: &Path) -> Output {
     Command::new("python3")
         .arg(repo_root().join("scripts/import_graph.py"))
-        .arg("--check")
+        .args(["--check", "--long", "100"])
         .arg("--root")
         .arg(root)
         .output()
@@ -55,6 +56,26 @@ fn a_circle_between_two_files_fails_the_check_and_names_its_arrows() {
     assert!(text.contains("circles: 1"), "{text}");
     assert!(text.contains("train::a -> train::b"), "{text}");
     assert!(text.contains("train::b -> train::a"), "{text}");
+}
+
+#[test]
+fn a_function_over_100_lines_fails_the_check() {
+    let body = "    let x = 1;\n".repeat(101);
+    let long = format!("pub fn long() {{\n{body}}}\n");
+    let short = tree(&[("lib.rs", "pub fn short() {\n    let x = 1;\n}\n")]);
+    assert!(
+        check(short.path()).status.success(),
+        "{}",
+        stdout(&check(short.path()))
+    );
+    let src = tree(&[("lib.rs", long.as_str())]);
+    let out = check(src.path());
+    assert_eq!(out.status.code(), Some(1), "{}", stdout(&out));
+    assert!(
+        stdout(&out).contains("functions over 100 lines: 1"),
+        "{}",
+        stdout(&out)
+    );
 }
 
 #[test]

@@ -447,157 +447,42 @@ pub fn read_pack(path: &Path) -> anyhow::Result<Vec<PackedCell>> {
 
 /// Reads a FORMAT 3 or FORMAT 2 file's text.
 fn read_columnar(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
-    let mut r = csv::ReaderBuilder::new()
+    let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .from_reader(text);
-    let mut records = r.records();
-    let mut next = |what: &str| -> anyhow::Result<Option<csv::StringRecord>> {
-        match records.next() {
-            None => Ok(None),
-            Some(rec) => rec
-                .with_context(|| format!("{}: the record {what} does not read", path.display()))
-                .map(Some),
-        }
+    let mut records = Records {
+        path,
+        records: reader.records(),
     };
-    let format = next("`format`")?.context("empty pack")?;
-    let update_columns: Vec<&str> = match format.get(1) {
-        Some("3") => UPDATE_COLUMNS.to_vec(),
-        Some("2") => UPDATE_COLUMNS
-            .into_iter()
-            .filter(|&c| c != "approx_kl")
-            .collect(),
-        other => bail!(
-            "{}: pack format {}; this cliplab reads pack formats 1 to {FORMAT} (pack the \
-             study with the cliplab that reads it, or update this one)",
-            path.display(),
-            other.unwrap_or("(none)")
-        ),
-    };
+    let format = records.next("`format`")?.context("empty pack")?;
+    let update_columns = update_columns_of(path, &format)?;
     let mut cells: Vec<PackedCell> = Vec::new();
-    while let Some(head) = next("`cell`")? {
-        let (Some("cell"), Some(id), Some(episodes), Some(updates), None) = (
-            head.get(0),
-            head.get(1),
-            head.get(2),
-            head.get(3),
-            head.get(4),
-        ) else {
-            bail!(
-                "{}: a `cell,ID,EPISODES,UPDATES` record was expected, not {:?}",
-                path.display(),
-                head.iter().take(4).collect::<Vec<_>>()
-            );
-        };
-        let count = |n: &str| {
-            n.parse::<usize>()
-                .with_context(|| format!("{}: cell {id}: {n:?} is not a row count", path.display()))
-        };
-        let (episodes, updates) = (count(episodes)?, count(updates)?);
+    while let Some(head) = records.next("`cell`")? {
+        let (id, episodes, updates) = cell_head(path, &head)?;
         if cells.iter().any(|c| c.id == id) {
             bail!("{}: cell {id} is listed twice", path.display());
         }
-        let id = id.to_string();
-        let cell = |what: &str| format!("{}: cell {id}: {what}", path.display());
-        let mut field = |name: &str, n: usize| -> anyhow::Result<csv::StringRecord> {
-            let rec = next(name)?.with_context(|| {
-                cell(&format!(
-                    "its `{name}` record is missing; {}",
-                    damaged(path)
-                ))
-            })?;
-            if rec.get(0) != Some(name) {
-                bail!(
-                    "{}",
-                    cell(&format!(
-                        "`{}` where its `{name}` record was expected",
-                        rec.get(0).unwrap_or("")
-                    ))
-                );
-            }
-            if rec.len() != n + 1 {
-                bail!(
-                    "{}",
-                    cell(&format!(
-                        "its `{name}` record has {} values where {n} were expected; {}",
-                        rec.len() - 1,
-                        damaged(path)
-                    ))
-                );
-            }
-            Ok(rec)
-        };
-        let config_toml = field("config_toml", 1)?[1].to_string();
-        let summary_json = field("summary_json", 1)?[1].to_string();
+        let config_toml = records.field(&id, "config_toml", 1)?[1].to_string();
+        let summary_json = records.field(&id, "summary_json", 1)?[1].to_string();
         let mut columns = Vec::new();
         for name in EPISODE_COLUMNS {
-            columns.push(field(name, episodes)?);
+            columns.push(records.field(&id, name, episodes)?);
         }
         for &name in &update_columns {
-            columns.push(field(name, updates)?);
+            columns.push(records.field(&id, name, updates)?);
         }
-        let value = |col: usize, i: usize, what: &str| {
-            cell(&format!(
-                "value {} of `{}`: {:?} is not {what}",
-                i + 1,
-                &columns[col][0],
-                &columns[col][i + 1]
-            ))
+        let cell = CellColumns {
+            path,
+            id: &id,
+            columns,
+            update_columns: &update_columns,
         };
-        let exact = |col: usize, i: usize| {
-            read_exact(&columns[col][i + 1]).with_context(|| value(col, i, "a number"))
+        let rows = RunMetrics {
+            episodes: cell.episode_rows(episodes)?,
+            updates: cell.update_rows(updates)?,
+            loss_weights: None,
         };
-        let mut rows = RunMetrics::default();
-        for i in 0..episodes {
-            let success = match &columns[2][i + 1] {
-                "0" => false,
-                "1" => true,
-                _ => bail!("{}", value(2, i, "0 or 1")),
-            };
-            rows.episodes.push(EpisodeRow {
-                episode: i as u64 + 1,
-                env_steps: 0,
-                length: exact(0, i)?,
-                ret: exact(1, i)?,
-                success,
-            });
-        }
-        let number = |col: usize, i: usize| -> anyhow::Result<Option<f64>> {
-            let text = &columns[3 + col][i + 1];
-            if text.is_empty() {
-                return Ok(None);
-            }
-            text.parse::<f64>()
-                .map(Some)
-                .with_context(|| value(3 + col, i, "a number"))
-        };
-        let mut completed = 0u64;
-        for i in 0..updates {
-            let delta: i64 = columns[3][i + 1]
-                .parse()
-                .with_context(|| value(3, i, "a whole number"))?;
-            completed = completed
-                .checked_add_signed(delta)
-                .with_context(|| value(3, i, "a step to a count of episodes"))?;
-            // A diagnostic by name: `None` where this format has no such column.
-            let diagnostic = |name: &str| -> anyhow::Result<Option<f64>> {
-                match update_columns.iter().position(|&c| c == name) {
-                    Some(col) => number(col, i),
-                    None => Ok(None),
-                }
-            };
-            let row = UpdateRow {
-                update: i as u64 + 1,
-                episodes: completed,
-                clip_fraction: number(1, i)?.with_context(|| value(4, i, "a number"))?,
-                active_clip_fraction: diagnostic("active_clip_fraction")?,
-                policy_objective: diagnostic("policy_objective")?,
-                value_loss: diagnostic("value_loss")?,
-                approx_kl: diagnostic("approx_kl")?,
-                entropy: diagnostic("entropy")?,
-            };
-            rows.updates.push(row.quantised());
-        }
         cells.push(PackedCell {
             id,
             config_toml,
@@ -606,6 +491,182 @@ fn read_columnar(path: &Path, text: &[u8]) -> anyhow::Result<Vec<PackedCell>> {
         });
     }
     Ok(cells)
+}
+
+/// The update columns a columnar file of the `format` record's version holds.
+fn update_columns_of(path: &Path, format: &csv::StringRecord) -> anyhow::Result<Vec<&'static str>> {
+    match format.get(1) {
+        Some("3") => Ok(UPDATE_COLUMNS.to_vec()),
+        Some("2") => Ok(UPDATE_COLUMNS
+            .into_iter()
+            .filter(|&c| c != "approx_kl")
+            .collect()),
+        other => bail!(
+            "{}: pack format {}; this cliplab reads pack formats 1 to {FORMAT} (pack the \
+             study with the cliplab that reads it, or update this one)",
+            path.display(),
+            other.unwrap_or("(none)")
+        ),
+    }
+}
+
+/// A `cell,ID,EPISODES,UPDATES` record's id and row counts.
+fn cell_head(path: &Path, head: &csv::StringRecord) -> anyhow::Result<(String, usize, usize)> {
+    let (Some("cell"), Some(id), Some(episodes), Some(updates), None) = (
+        head.get(0),
+        head.get(1),
+        head.get(2),
+        head.get(3),
+        head.get(4),
+    ) else {
+        bail!(
+            "{}: a `cell,ID,EPISODES,UPDATES` record was expected, not {:?}",
+            path.display(),
+            head.iter().take(4).collect::<Vec<_>>()
+        );
+    };
+    let count = |n: &str| {
+        n.parse::<usize>()
+            .with_context(|| format!("{}: cell {id}: {n:?} is not a row count", path.display()))
+    };
+    Ok((id.to_string(), count(episodes)?, count(updates)?))
+}
+
+/// A columnar file's records, read one at a time; errors name the file.
+struct Records<'a> {
+    path: &'a Path,
+    records: csv::StringRecordsIter<'a, &'a [u8]>,
+}
+
+impl Records<'_> {
+    /// The next record (`what` names it in an error), `None` at the end.
+    fn next(&mut self, what: &str) -> anyhow::Result<Option<csv::StringRecord>> {
+        match self.records.next() {
+            None => Ok(None),
+            Some(rec) => rec
+                .with_context(|| {
+                    format!("{}: the record {what} does not read", self.path.display())
+                })
+                .map(Some),
+        }
+    }
+
+    /// Cell `id`'s next record, which must be `name` with `n` values.
+    fn field(&mut self, id: &str, name: &str, n: usize) -> anyhow::Result<csv::StringRecord> {
+        let path = self.path;
+        let cell = |what: String| format!("{}: cell {id}: {what}", path.display());
+        let rec = self
+            .next(name)?
+            .with_context(|| cell(format!("its `{name}` record is missing; {}", damaged(path))))?;
+        if rec.get(0) != Some(name) {
+            bail!(
+                "{}",
+                cell(format!(
+                    "`{}` where its `{name}` record was expected",
+                    rec.get(0).unwrap_or("")
+                ))
+            );
+        }
+        if rec.len() != n + 1 {
+            bail!(
+                "{}",
+                cell(format!(
+                    "its `{name}` record has {} values where {n} were expected; {}",
+                    rec.len() - 1,
+                    damaged(path)
+                ))
+            );
+        }
+        Ok(rec)
+    }
+}
+
+/// One cell's column records (the episode columns, then `update_columns`),
+/// each checked to hold its number of values.
+struct CellColumns<'a> {
+    path: &'a Path,
+    id: &'a str,
+    columns: Vec<csv::StringRecord>,
+    update_columns: &'a [&'static str],
+}
+
+impl CellColumns<'_> {
+    /// Why value `i` of column `col` does not read as `what`.
+    fn bad_value(&self, col: usize, i: usize, what: &str) -> String {
+        format!(
+            "{}: cell {}: value {} of `{}`: {:?} is not {what}",
+            self.path.display(),
+            self.id,
+            i + 1,
+            &self.columns[col][0],
+            &self.columns[col][i + 1]
+        )
+    }
+
+    fn episode_rows(&self, episodes: usize) -> anyhow::Result<Vec<EpisodeRow>> {
+        let exact = |col: usize, i: usize| {
+            read_exact(&self.columns[col][i + 1])
+                .with_context(|| self.bad_value(col, i, "a number"))
+        };
+        (0..episodes)
+            .map(|i| {
+                let success = match &self.columns[2][i + 1] {
+                    "0" => false,
+                    "1" => true,
+                    _ => bail!("{}", self.bad_value(2, i, "0 or 1")),
+                };
+                Ok(EpisodeRow {
+                    episode: i as u64 + 1,
+                    env_steps: 0,
+                    length: exact(0, i)?,
+                    ret: exact(1, i)?,
+                    success,
+                })
+            })
+            .collect()
+    }
+
+    /// The update rows, at the precision every reader keeps.
+    fn update_rows(&self, updates: usize) -> anyhow::Result<Vec<UpdateRow>> {
+        let first = EPISODE_COLUMNS.len();
+        // Update `i`'s value of the diagnostic `name`: `None` where it is
+        // empty or this format has no such column.
+        let diagnostic = |name: &str, i: usize| -> anyhow::Result<Option<f64>> {
+            let Some(at) = self.update_columns.iter().position(|&c| c == name) else {
+                return Ok(None);
+            };
+            let text = &self.columns[first + at][i + 1];
+            if text.is_empty() {
+                return Ok(None);
+            }
+            text.parse::<f64>()
+                .map(Some)
+                .with_context(|| self.bad_value(first + at, i, "a number"))
+        };
+        let mut completed = 0u64;
+        let mut rows = Vec::with_capacity(updates);
+        for i in 0..updates {
+            let delta: i64 = self.columns[first][i + 1]
+                .parse()
+                .with_context(|| self.bad_value(first, i, "a whole number"))?;
+            completed = completed
+                .checked_add_signed(delta)
+                .with_context(|| self.bad_value(first, i, "a step to a count of episodes"))?;
+            let row = UpdateRow {
+                update: i as u64 + 1,
+                episodes: completed,
+                clip_fraction: diagnostic("clip_fraction", i)?
+                    .with_context(|| self.bad_value(first + 1, i, "a number"))?,
+                active_clip_fraction: diagnostic("active_clip_fraction", i)?,
+                policy_objective: diagnostic("policy_objective", i)?,
+                value_loss: diagnostic("value_loss", i)?,
+                approx_kl: diagnostic("approx_kl", i)?,
+                entropy: diagnostic("entropy", i)?,
+            };
+            rows.push(row.quantised());
+        }
+        Ok(rows)
+    }
 }
 
 /// The ids of the cells packed in the study folder `dir` (none without a
@@ -725,8 +786,7 @@ mod v1 {
                 }
                 continue;
             }
-            let kind = rec.row;
-            if kind == RowKind::Cell {
+            if rec.row == RowKind::Cell {
                 if at.is_some() {
                     bail!("{}: a cell row after the episode and update rows", here());
                 }
@@ -759,41 +819,57 @@ mod v1 {
                     })?,
             };
             at = Some(i);
-            let rows = &mut cells[i].rows;
-            match kind {
-                RowKind::Episode => {
-                    let missing = |what| format!("{}: episode row without {what}", here());
-                    rows.episodes.push(EpisodeRow {
-                        episode: rows.episodes.len() as u64 + 1,
-                        env_steps: 0,
-                        length: rec.length.with_context(|| missing("length"))?,
-                        ret: rec.ret.with_context(|| missing("return"))?,
-                        success: rec.success.with_context(|| missing("success"))?,
-                    });
-                }
-                RowKind::Update => {
-                    let missing = |what| format!("{}: update row without {what}", here());
-                    let row = UpdateRow {
-                        update: rows.updates.len() as u64 + 1,
-                        episodes: rec.episodes.with_context(|| missing("episodes"))?,
-                        clip_fraction: rec
-                            .clip_fraction
-                            .with_context(|| missing("clip_fraction"))?,
-                        active_clip_fraction: rec.active_clip_fraction,
-                        policy_objective: rec.policy_objective,
-                        value_loss: rec.value_loss,
-                        approx_kl: None,
-                        entropy: rec.entropy,
-                    };
-                    rows.updates.push(row.quantised());
-                }
-                RowKind::Format | RowKind::Cell => bail!("{}: a second format row", here()),
-            }
+            push_row(&mut cells[i].rows, rec, &here())?;
         }
         if first {
             bail!("{}", damaged(path));
         }
-        for (c, &(episodes, updates)) in cells.iter().zip(&counts) {
+        check_counts(path, &cells, &counts)?;
+        Ok(cells)
+    }
+
+    /// Adds an episode or update row to its cell's rows (`here` names the
+    /// line in errors).
+    fn push_row(rows: &mut RunMetrics, rec: Record, here: &str) -> anyhow::Result<()> {
+        match rec.row {
+            RowKind::Episode => {
+                let missing = |what| format!("{here}: episode row without {what}");
+                rows.episodes.push(EpisodeRow {
+                    episode: rows.episodes.len() as u64 + 1,
+                    env_steps: 0,
+                    length: rec.length.with_context(|| missing("length"))?,
+                    ret: rec.ret.with_context(|| missing("return"))?,
+                    success: rec.success.with_context(|| missing("success"))?,
+                });
+            }
+            RowKind::Update => {
+                let missing = |what| format!("{here}: update row without {what}");
+                let row = UpdateRow {
+                    update: rows.updates.len() as u64 + 1,
+                    episodes: rec.episodes.with_context(|| missing("episodes"))?,
+                    clip_fraction: rec
+                        .clip_fraction
+                        .with_context(|| missing("clip_fraction"))?,
+                    active_clip_fraction: rec.active_clip_fraction,
+                    policy_objective: rec.policy_objective,
+                    value_loss: rec.value_loss,
+                    approx_kl: None,
+                    entropy: rec.entropy,
+                };
+                rows.updates.push(row.quantised());
+            }
+            RowKind::Format | RowKind::Cell => bail!("{here}: a second format row"),
+        }
+        Ok(())
+    }
+
+    /// Every cell has the rows its cell row records.
+    fn check_counts(
+        path: &Path,
+        cells: &[PackedCell],
+        counts: &[(u64, u64)],
+    ) -> anyhow::Result<()> {
+        for (c, &(episodes, updates)) in cells.iter().zip(counts) {
             let have = (c.rows.episodes.len() as u64, c.rows.updates.len() as u64);
             if have != (episodes, updates) {
                 bail!(
@@ -807,7 +883,7 @@ mod v1 {
                 );
             }
         }
-        Ok(cells)
+        Ok(())
     }
 }
 

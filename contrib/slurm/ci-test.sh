@@ -2,7 +2,9 @@
 # The shipped Slurm scripts on a real one-node Slurm cluster, made here from
 # nothing: Debian's slurm packages, a munge key and a slurm.conf in a
 # temporary folder, munged/slurmctld/slurmd started by hand (no systemd).
-# A tiny study is planned and submitted with cells.sbatch (`sbatch --wait`),
+# A tiny study is planned and submitted as the README submits one (the
+# cells as an array with `sbatch --parsable --array=0-$((N-1))%16`, then
+# collect.sbatch with `--dependency=afterany:$ARRAY`, here also `--wait`),
 # one task gets TERM while it trains and requeues itself, and the check is
 # that it resumed its checkpoint and that the collected report's statistics
 # equal a plain `host compare` of the same study.
@@ -106,7 +108,14 @@ FIRST=$(sed -n 2p "$S/plan.tsv" | cut -f2)
 
 cd "$T/work"
 export CLIPLAB_HOST=$HOST_BIN
-sbatch --wait --array=0-3 "$ROOT/contrib/slurm/cells.sbatch" "$S" >"$T/sbatch.out" 2>&1 &
+N=$ROWS
+ARRAY=$(sbatch --parsable --array=0-$((N-1))%16 "$ROOT/contrib/slurm/cells.sbatch" "$S") ||
+  fail "sbatch of the cells array: $ARRAY"
+JOB=${ARRAY%%;*}
+# The collect job waits for every task (a requeued one too); --wait makes
+# this script wait for it in turn.
+sbatch --wait --dependency=afterany:$ARRAY "$ROOT/contrib/slurm/collect.sbatch" "$S" \
+  >"$T/sbatch.out" 2>&1 &
 WAITER=$!
 PIDS+=("$WAITER")
 # TERM the first task once it has saved a checkpoint.
@@ -115,7 +124,6 @@ for _ in $(seq 1200); do
   sleep 0.05
 done
 [ -f "$S/cells/$FIRST/checkpoints/latest" ] || fail "row 0 never saved a checkpoint"
-JOB=$(squeue -h -o %F | head -1)
 # scancel retries while the task requeues itself and may then report "can
 # not be altered now"; the attempt records below say whether TERM arrived.
 timeout 10 scancel --batch --signal=TERM "${JOB}_0" 2>"$T/scancel.err" || true
@@ -127,8 +135,8 @@ for _ in $(seq 600); do
   fi
   sleep 0.1
 done
-wait "$WAITER" || fail "sbatch --wait: $(cat "$T/sbatch.out")"
-sbatch --wait "$ROOT/contrib/slurm/collect.sbatch" "$S" >/dev/null || fail "the collect job failed"
+wait "$WAITER" || fail "the collect job (sbatch --wait --dependency=afterany): $(cat "$T/sbatch.out")"
+[ -f "$S/report.json" ] || fail "the collect job left no report.json"
 
 # Row 0: interrupted, then resumed from its checkpoint and finished.
 python3 - "$S" "$FIRST" <<'PY' || fail "the TERMed task did not resume its checkpoint"

@@ -4,8 +4,7 @@ Run by `cargo test --release -p cliplab-tests --test python_package` (which
 builds and installs the package into the project venv first), or by hand:
 
     PY=$(scripts/python-venv.sh)
-    $PY -m maturin build --release --locked -m python/Cargo.toml -i $PY --out target/python-wheels
-    $PY -m pip install --no-deps --force-reinstall target/python-wheels/cliplab_pistonball-*.whl
+    $PY -m pip uninstall --yes cliplab_pistonball; $PY -m pip install ./python
     $PY -m pytest python/tests
 """
 

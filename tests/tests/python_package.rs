@@ -3,12 +3,13 @@
 //! statistics against `env-pistonball rollout`, SuperSuit.
 //!
 //! This test makes or reuses the project venv (`scripts/python-venv.sh`),
-//! builds the wheel with maturin in the workspace's target directory (only
-//! the crates whose features differ when the package's crate is built alone
-//! compile again: pyo3 and numpy, which maturin builds with
-//! `PYO3_BUILD_EXTENSION_MODULE` set, env_pistonball without its default
-//! features, abi and a few small ones), installs it into the venv and runs
-//! pytest. Any failing step fails the test with its output; nothing is skipped.
+//! installs the package into it as the README does (`pip install
+//! ./python`: pip builds the wheel with maturin in the workspace's target
+//! directory, where only the crates whose features differ when the
+//! package's crate is built alone compile again: pyo3 and numpy, which
+//! maturin builds with `PYO3_BUILD_EXTENSION_MODULE` set, env_pistonball
+//! without its default features, abi and a few small ones) and runs pytest.
+//! Any failing step fails the test with its output; nothing is skipped.
 //! It needs the release build first (`cargo build --workspace --release`),
 //! for `env-pistonball`. A second test checks with `cargo tree` that the
 //! package's crate leaves out what only the worker binary and the CLIs need.
@@ -19,7 +20,7 @@ mod support;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use support::{built, release_dir};
+use support::built;
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -59,28 +60,20 @@ fn python_package_passes_its_tests() {
         "scripts/python-venv.sh printed `{python}`, not a python"
     );
 
-    let wheels = release_dir()
-        .parent()
-        .expect("target/ above target/release")
-        .join("python-wheels");
-    // Only this build's wheel may be installed.
-    let _ = std::fs::remove_dir_all(&wheels);
+    // The README's install, `pip install ./python`: pip builds the wheel
+    // through the package's build backend (maturin, in the workspace's
+    // target directory) and resolves its dependencies, which the venv
+    // already holds at the pinned versions. Any earlier install goes first,
+    // so the package tested is this checkout's.
     run(
-        "maturin build",
+        "pip uninstall cliplab_pistonball",
         Command::new(&python)
-            .args(["-m", "maturin", "build", "--release", "--locked"])
-            .args(["-m", "python/Cargo.toml", "-i", &python, "--out"])
-            .arg(&wheels)
+            .args(["-m", "pip", "uninstall", "--yes", "--quiet"])
+            .arg("cliplab_pistonball")
             .current_dir(&root),
     );
-    let wheel: Vec<PathBuf> = std::fs::read_dir(&wheels)
-        .expect("maturin's output folder")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "whl"))
-        .collect();
-    assert_eq!(wheel.len(), 1, "expected one wheel in {}", wheels.display());
     run(
-        "pip install of the wheel",
+        "pip install ./python",
         Command::new(&python)
             .args([
                 "-m",
@@ -89,8 +82,7 @@ fn python_package_passes_its_tests() {
                 "--quiet",
                 "--disable-pip-version-check",
             ])
-            .args(["--no-deps", "--force-reinstall"])
-            .arg(&wheel[0])
+            .arg("./python")
             .current_dir(&root),
     );
 

@@ -93,9 +93,10 @@
 //! 2; `cat docs/results/paper/packed/* | wc -c`) and the faithful study's
 //! cells 37 to 40 KB each (22 to 23 KB for a floor, whose diagnostics are
 //! constant), so its 300 cells and the ablation's 80 come to about 14 MB.
-//! xz -9e takes 20 to 37% more than bzip2 on each column (the numbers
-//! are a few digits of noise, where the Burrows-Wheeler transform beats
-//! LZ77 windows). The `bzip2` crate is pure Rust (libbz2-rs-sys).
+//! xz -9e takes 19 to 38% more than bzip2 on each of format 3's columns
+//! (47,500 bytes in all; the script's last two lines): the numbers are a
+//! few digits of noise, where the Burrows-Wheeler transform beats LZ77
+//! windows. The `bzip2` crate is pure Rust (libbz2-rs-sys).
 //! Positional decimals (`0.000627`) rather than the shorter exponent form
 //! (`6.27e-4`) where that is at most 3 characters shorter: they compress a
 //! little better beside their neighbours.
@@ -205,7 +206,10 @@ fn cell_file(pack: &Path, id: &str) -> PathBuf {
     pack.join(format!("{id}{CELL_SUFFIX}"))
 }
 
-/// The cell files of the pack folder `pack`, in name order (none without one).
+/// The cell files of the pack folder `pack`, in name order (none without
+/// one). A cell's older-format file (`<cell>.csv.gz`) beside its current one
+/// (`<cell>.csv.bz2`: a repack stopped between writing the new file and
+/// removing the old) is left out, so no cell is read twice.
 fn cell_files(pack: &Path) -> anyhow::Result<Vec<PathBuf>> {
     if !pack.exists() {
         return Ok(Vec::new());
@@ -218,7 +222,10 @@ fn cell_files(pack: &Path) -> anyhow::Result<Vec<PathBuf>> {
             .with_context(|| format!("cannot read {}", pack.display()))?
             .path();
         let name = path.to_string_lossy();
-        if name.ends_with(CELL_SUFFIX) || name.ends_with(GZIP_CELL_SUFFIX) {
+        let superseded = name
+            .strip_suffix(GZIP_CELL_SUFFIX)
+            .is_some_and(|id| Path::new(&format!("{id}{CELL_SUFFIX}")).exists());
+        if name.ends_with(CELL_SUFFIX) || (name.ends_with(GZIP_CELL_SUFFIX) && !superseded) {
             files.push(path);
         }
     }
@@ -629,19 +636,35 @@ impl CellColumns<'_> {
     /// The update rows, at the precision every reader keeps.
     fn update_rows(&self, updates: usize) -> anyhow::Result<Vec<UpdateRow>> {
         let first = EPISODE_COLUMNS.len();
-        // Update `i`'s value of the diagnostic `name`: `None` where it is
-        // empty or this format has no such column.
-        let diagnostic = |name: &str, i: usize| -> anyhow::Result<Option<f64>> {
-            let Some(at) = self.update_columns.iter().position(|&c| c == name) else {
+        // Each diagnostic's column, found once: `None` where this format
+        // has no such column.
+        let column_of = |name: &str| {
+            self.update_columns
+                .iter()
+                .position(|&c| c == name)
+                .map(|at| first + at)
+        };
+        let [clip, active, objective, value, kl, entropy] = [
+            "clip_fraction",
+            "active_clip_fraction",
+            "policy_objective",
+            "value_loss",
+            "approx_kl",
+            "entropy",
+        ]
+        .map(column_of);
+        // Update `i`'s value in `col`: `None` where it is empty or absent.
+        let diagnostic = |col: Option<usize>, i: usize| -> anyhow::Result<Option<f64>> {
+            let Some(col) = col else {
                 return Ok(None);
             };
-            let text = &self.columns[first + at][i + 1];
+            let text = &self.columns[col][i + 1];
             if text.is_empty() {
                 return Ok(None);
             }
             text.parse::<f64>()
                 .map(Some)
-                .with_context(|| self.bad_value(first + at, i, "a number"))
+                .with_context(|| self.bad_value(col, i, "a number"))
         };
         let mut completed = 0u64;
         let mut rows = Vec::with_capacity(updates);
@@ -655,13 +678,13 @@ impl CellColumns<'_> {
             let row = UpdateRow {
                 update: i as u64 + 1,
                 episodes: completed,
-                clip_fraction: diagnostic("clip_fraction", i)?
+                clip_fraction: diagnostic(clip, i)?
                     .with_context(|| self.bad_value(first + 1, i, "a number"))?,
-                active_clip_fraction: diagnostic("active_clip_fraction", i)?,
-                policy_objective: diagnostic("policy_objective", i)?,
-                value_loss: diagnostic("value_loss", i)?,
-                approx_kl: diagnostic("approx_kl", i)?,
-                entropy: diagnostic("entropy", i)?,
+                active_clip_fraction: diagnostic(active, i)?,
+                policy_objective: diagnostic(objective, i)?,
+                value_loss: diagnostic(value, i)?,
+                approx_kl: diagnostic(kl, i)?,
+                entropy: diagnostic(entropy, i)?,
             };
             rows.push(row.quantised());
         }

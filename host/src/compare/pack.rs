@@ -644,15 +644,9 @@ impl CellColumns<'_> {
                 .position(|&c| c == name)
                 .map(|at| first + at)
         };
-        let [clip, active, objective, value, kl, entropy] = [
-            "clip_fraction",
-            "active_clip_fraction",
-            "policy_objective",
-            "value_loss",
-            "approx_kl",
-            "entropy",
-        ]
-        .map(column_of);
+        // In format 3's order: UPDATE_COLUMNS after `episodes`.
+        let [clip, active, objective, value, kl, entropy]: [Option<usize>; 6] =
+            std::array::from_fn(|k| column_of(UPDATE_COLUMNS[k + 1]));
         // Update `i`'s value in `col`: `None` where it is empty or absent.
         let diagnostic = |col: Option<usize>, i: usize| -> anyhow::Result<Option<f64>> {
             let Some(col) = col else {

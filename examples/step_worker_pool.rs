@@ -14,7 +14,7 @@ fn main() -> anyhow::Result<()> {
     // Each run name gets its own iceoryx2 services and /dev/shm files.
     let run = format!("example-pool-{}", std::process::id());
     // 4 environments on 2 worker processes; dropping the pool stops them.
-    let mut pool = Pool::start(PoolConfig::new(run, config, seeds, 2))?;
+    let mut pool = Pool::start(PoolConfig::pistonball(run, &config, seeds, 2)?)?;
     let spec = pool.spec().clone();
     println!(
         "{} environments x {} pistons on 2 workers",

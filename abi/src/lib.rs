@@ -25,6 +25,17 @@ pub mod wire;
 
 pub use obs::ObsDtype;
 
+/// FNV-1a (64-bit) of `bytes`: a fingerprint that is the same in every
+/// process, build and platform (std's hasher is randomly keyed).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for &byte in bytes {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash
+}
+
 /// Target triple this crate was built for (lets tests drive the `cc` crate's
 /// compiler outside a build script).
 pub const BUILD_TARGET: &str = env!("CLIPLAB_BUILD_TARGET");

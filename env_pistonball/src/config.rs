@@ -284,12 +284,7 @@ impl Config {
     /// FNV-1a (64-bit) of the canonical TOML form: stable across processes, builds
     /// and platforms, unlike std's randomly keyed hasher.
     pub fn fingerprint(&self) -> u64 {
-        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-        for byte in self.to_toml_string().bytes() {
-            hash ^= u64::from(byte);
-            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        hash
+        abi::fnv1a64(self.to_toml_string().as_bytes())
     }
 
     /// Actions per piston in discrete mode (down, hold, up).

@@ -5,7 +5,7 @@
 //! for tests and baselines). The trainer is written against this trait only.
 //!
 //! Conventions (both implementations follow them exactly):
-//! - Environments are numbered 0..n_envs; agents (pistons) 0..n_agents within
+//! - Environments are numbered 0..n_envs; agents 0..n_agents within
 //!   an environment. Every per-agent array is env-major: index `env * n_agents + agent`.
 //! - Observations are bytes: `ObsDtype::U8` pixels, or `ObsDtype::F32` features
 //!   stored little-endian (read them with `f32::from_le_bytes`; the slices need
@@ -30,21 +30,77 @@
 use std::ops::Range;
 
 pub use abi::ObsDtype;
+pub use abi::wire::AnnouncedActions;
+use abi::wire::Announcement;
 
-/// Static description of a batch.
+/// Static description of a batch: what its workers announced.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvSpec {
+    /// The environment's name, e.g. `pistonball`.
+    pub name: String,
     pub n_envs: usize,
     pub n_agents: usize,
     /// Shape of one agent's observation, e.g. `[4, 64, 64]` or `[F]`.
     pub obs_shape: Vec<usize>,
     pub obs_dtype: ObsDtype,
-    /// 3 for discrete Pistonball; 1 (a value in [-1, 1]) for continuous.
-    pub n_actions: usize,
-    pub continuous: bool,
+    /// One agent's action space: `n` discrete actions (sent as the index),
+    /// or a box of continuous ones (one float per coordinate).
+    pub actions: AnnouncedActions,
+    /// The longest episode in steps (0: no limit).
+    pub max_episode_steps: usize,
 }
 
 impl EnvSpec {
+    /// The spec of `n_envs` environments of what `announcement` describes.
+    pub fn from_announcement(
+        announcement: &Announcement,
+        n_envs: usize,
+    ) -> Result<EnvSpec, abi::wire::WireError> {
+        Ok(EnvSpec {
+            name: announcement.name(),
+            n_envs,
+            n_agents: announcement.n_agents as usize,
+            obs_shape: announcement.obs_shape()?,
+            obs_dtype: announcement.obs_dtype()?,
+            actions: announcement.actions()?,
+            max_episode_steps: announcement.max_episode_steps as usize,
+        })
+    }
+
+    /// The announcement a worker of this environment makes.
+    pub fn announcement(&self) -> Result<Announcement, abi::wire::WireError> {
+        Announcement::new(
+            &self.name,
+            self.n_agents,
+            &self.obs_shape,
+            self.obs_dtype,
+            &self.actions,
+            self.max_episode_steps,
+        )
+    }
+
+    /// Whether actions are continuous.
+    pub fn continuous(&self) -> bool {
+        matches!(self.actions, AnnouncedActions::Continuous { .. })
+    }
+
+    /// Floats of one agent's action in [`VecEnv::step`].
+    pub fn action_floats(&self) -> usize {
+        self.actions.floats()
+    }
+
+    /// One environment as a line of text, for errors that compare two.
+    pub fn describe(&self) -> String {
+        let limit = match self.max_episode_steps {
+            0 => "no episode limit".to_string(),
+            n => format!("episodes of at most {n} steps"),
+        };
+        format!(
+            "{}: {} agents, observations {:?} of {:?}, {}, {limit}",
+            self.name, self.n_agents, self.obs_shape, self.obs_dtype, self.actions
+        )
+    }
+
     /// Elements in one agent's observation.
     pub fn obs_len(&self) -> usize {
         self.obs_shape.iter().product()
@@ -63,7 +119,8 @@ pub struct EpisodeEnd {
     pub length: u32,
     /// Mean over agents of the undiscounted sum of rewards.
     pub ret: f32,
-    /// The ball reached the left wall (terminated, not truncated).
+    /// The episode reached its goal (Pistonball: the ball reached the left
+    /// wall; terminated, not truncated).
     pub success: bool,
     /// Cut short by a worker crash; not a real episode end.
     pub interrupted: bool,
@@ -112,8 +169,9 @@ pub trait VecEnv {
     /// Resets every environment and returns the first observations
     /// (rewards 0, no flags set).
     fn reset(&mut self) -> anyhow::Result<StepView<'_>>;
-    /// `actions` has `n_envs * n_agents` entries: 0.0, 1.0 or 2.0 in discrete
-    /// mode, a value in [-1, 1] in continuous mode.
+    /// `actions` has `n_envs * n_agents * spec().action_floats()` entries:
+    /// an index as a float per agent for discrete actions, the box's
+    /// coordinates per agent for continuous ones.
     fn step(&mut self, actions: &[f32]) -> anyhow::Result<StepView<'_>>;
     /// Restarts environments on the given seeds, as a crash's replacement
     /// worker did (`StepView::restarts`): a resumed run replays the recorded

@@ -11,7 +11,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use env_pistonball::config::{Config, ObsMode};
-use host::pool::{LocalVecEnv, Pool, PoolConfig, PoolEvent};
+use host::pool::{InjectedCrash, LocalVecEnv, Pool, PoolConfig, PoolEvent};
 use host::vecenv::VecEnv;
 use support::*;
 
@@ -20,7 +20,7 @@ fn worker_killed_mid_rollout_is_replaced_and_its_episodes_marked_interrupted() {
     let run = run_name("kill-worker");
     let cfg = small_config(ObsMode::Vector);
     let seeds = vec![1, 2, 3, 4];
-    let mut pool_cfg = PoolConfig::new(&run, cfg.clone(), seeds.clone(), 2);
+    let mut pool_cfg = PoolConfig::pistonball(&run, &cfg, seeds.clone(), 2).unwrap();
     // Long enough that no step, however loaded the machine, trips it: the
     // crash must be noticed as a death, not as a hang.
     pool_cfg.step_timeout = Duration::from_secs(60);
@@ -129,7 +129,7 @@ fn worker_killed_while_stepping_is_replaced_every_time() {
         ..small_config(ObsMode::Pixels)
     };
     let seeds = vec![1, 2, 3, 4];
-    let mut pool_cfg = PoolConfig::new(&run, cfg.clone(), seeds.clone(), 2);
+    let mut pool_cfg = PoolConfig::pistonball(&run, &cfg, seeds.clone(), 2).unwrap();
     pool_cfg.step_timeout = Duration::from_secs(60);
     let mut pool = Pool::start(pool_cfg).unwrap();
     assert_eq!(pool.n_groups(), 2);
@@ -196,10 +196,50 @@ fn worker_killed_while_stepping_is_replaced_every_time() {
     assert_run_clean(&run);
 }
 
+/// A worker lost in a reset round (the crash injected at its first reset)
+/// is replaced by one reset on the same seeds: nothing was played since the
+/// reset, so the batch is exactly the batch of a pool that lost nothing,
+/// and there is no restart for the run to record.
+#[test]
+fn a_worker_lost_in_a_reset_is_replaced_on_its_own_seeds() {
+    let run = run_name("reset-crash");
+    let cfg = small_config(ObsMode::Vector);
+    let seeds = vec![11, 12, 13, 14];
+    let mut pool_cfg = PoolConfig::pistonball(&run, &cfg, seeds.clone(), 2).unwrap();
+    pool_cfg.inject_crash = InjectedCrash::parse("1:0:reset");
+    let mut pool = Pool::start(pool_cfg).unwrap();
+    let mut local = LocalVecEnv::new(&cfg, &seeds).unwrap();
+    let env_obs = pool.spec().n_agents * pool.spec().obs_bytes();
+    let view = pool.reset().unwrap();
+    assert!(view.restarts.is_empty(), "{:?}", view.restarts);
+    assert_eq!(
+        Owned::from_view(&view, env_obs),
+        Owned::from_view(&local.reset().unwrap(), env_obs)
+    );
+    assert!(
+        matches!(pool.events()[0], PoolEvent::WorkerDied { worker: 1, .. }),
+        "the injected crash did not happen: {:?}",
+        pool.events()
+    );
+    for t in 0..12 {
+        let act = actions(4 * cfg.n_pistons, t);
+        let view = pool.step(&act).unwrap();
+        assert!(view.restarts.is_empty());
+        assert_eq!(
+            Owned::from_view(&view, env_obs),
+            Owned::from_view(&local.step(&act).unwrap(), env_obs),
+            "step {t}"
+        );
+    }
+    drop(pool);
+    assert_run_clean(&run);
+}
+
 #[test]
 fn hung_worker_is_detected_killed_and_replaced() {
     let run = run_name("hang");
-    let mut pool_cfg = PoolConfig::new(&run, small_config(ObsMode::Vector), vec![5, 6], 2);
+    let mut pool_cfg =
+        PoolConfig::pistonball(&run, &small_config(ObsMode::Vector), vec![5, 6], 2).unwrap();
     // A healthy step of this config takes well under a millisecond; 5 s is
     // far beyond what load can add, so only the stopped worker trips it.
     pool_cfg.step_timeout = Duration::from_secs(5);
@@ -246,12 +286,9 @@ fn host_process_helper() {
     let Ok(run) = std::env::var("CLIPLAB_POOL_HELPER_RUN") else {
         return;
     };
-    let mut pool = Pool::start(PoolConfig::new(
-        &run,
-        small_config(ObsMode::Vector),
-        vec![1, 2],
-        2,
-    ))
+    let mut pool = Pool::start(
+        PoolConfig::pistonball(&run, &small_config(ObsMode::Vector), vec![1, 2], 2).unwrap(),
+    )
     .unwrap();
     pool.reset().unwrap();
     let pids: Vec<String> = pool.worker_pids().iter().map(u32::to_string).collect();
@@ -302,7 +339,7 @@ fn host_killed_workers_exit_and_next_run_starts_cleanly() {
     // The dead run left files; a new pool of the same name removes them and works.
     assert!(abi::wire::run_root(&run).exists());
     let cfg = small_config(ObsMode::Vector);
-    let mut pool = Pool::start(PoolConfig::new(&run, cfg.clone(), vec![1, 2], 2)).unwrap();
+    let mut pool = Pool::start(PoolConfig::pistonball(&run, &cfg, vec![1, 2], 2).unwrap()).unwrap();
     let mut local = LocalVecEnv::new(&cfg, &[1, 2]).unwrap();
     let env_obs = local.spec().n_agents * local.spec().obs_bytes();
     assert_eq!(
@@ -320,7 +357,8 @@ fn host_killed_workers_exit_and_next_run_starts_cleanly() {
 
 fn start_err(test: &str, edit: impl FnOnce(&mut PoolConfig)) -> String {
     let run = run_name(test);
-    let mut cfg = PoolConfig::new(&run, small_config(ObsMode::Vector), vec![1, 2], 1);
+    let mut cfg =
+        PoolConfig::pistonball(&run, &small_config(ObsMode::Vector), vec![1, 2], 1).unwrap();
     // Each failure must be seen for what it is (an exit, a bad hello), not
     // by waiting out the start timeout: it is made long, and the start must
     // fail before it runs out.
@@ -362,7 +400,14 @@ fn worker_with_bad_config_is_a_clear_error() {
 
 #[test]
 fn invalid_host_config_is_rejected_before_spawning() {
-    let err = start_err("bad-host-config", |c| c.env.max_cycles = 0);
+    let bad = Config {
+        max_cycles: 0,
+        ..small_config(ObsMode::Vector)
+    };
+    let err = match PoolConfig::pistonball(run_name("bad-host-config"), &bad, vec![1, 2], 1) {
+        Ok(_) => panic!("a pool config of an invalid environment config was made"),
+        Err(e) => format!("{e:#}"),
+    };
     assert!(err.contains("max_cycles"), "{err}");
     let err = start_err("bad-workers", |c| c.n_workers = 3);
     assert!(err.contains("3 workers for 2 environments"), "{err}");
@@ -395,19 +440,13 @@ fn config_mismatch_names_both_configs() {
 #[test]
 fn a_live_run_name_is_not_taken_over() {
     let run = run_name("in-use");
-    let pool = Pool::start(PoolConfig::new(
-        &run,
-        small_config(ObsMode::Vector),
-        vec![1],
-        1,
-    ))
+    let pool = Pool::start(
+        PoolConfig::pistonball(&run, &small_config(ObsMode::Vector), vec![1], 1).unwrap(),
+    )
     .unwrap();
-    let err = match Pool::start(PoolConfig::new(
-        &run,
-        small_config(ObsMode::Vector),
-        vec![1],
-        1,
-    )) {
+    let err = match Pool::start(
+        PoolConfig::pistonball(&run, &small_config(ObsMode::Vector), vec![1], 1).unwrap(),
+    ) {
         Ok(_) => panic!("a second pool took over a live run"),
         Err(e) => format!("{e:#}"),
     };

@@ -20,7 +20,7 @@ fn each_seed_steps_its_own_part_and_a_killed_worker_costs_only_its_seed() {
     let run = run_name("group-pool");
     let cfg = small_config(ObsMode::Vector);
     let seeds = [vec![11, 12], vec![21, 22]];
-    let mut pool_cfg = PoolConfig::new(&run, cfg.clone(), Vec::new(), 1);
+    let mut pool_cfg = PoolConfig::pistonball(&run, &cfg, Vec::new(), 1).unwrap();
     pool_cfg.step_timeout = Duration::from_secs(60);
     let mut group = GroupPool::start(pool_cfg, &seeds).unwrap();
     assert_eq!(group.len(), 2);

@@ -15,7 +15,8 @@ fn assert_same_as_local(mode: ObsMode, n_workers: usize, seeds: Vec<u64>, test: 
     let run = run_name(test);
     let cfg = small_config(mode);
     let mut local = LocalVecEnv::new(&cfg, &seeds).unwrap();
-    let mut pool = Pool::start(PoolConfig::new(&run, cfg.clone(), seeds, n_workers)).unwrap();
+    let mut pool =
+        Pool::start(PoolConfig::pistonball(&run, &cfg, seeds, n_workers).unwrap()).unwrap();
     assert_eq!(pool.spec(), local.spec());
     let env_obs = local.spec().n_agents * local.spec().obs_bytes();
     let n_actions = local.spec().n_envs * local.spec().n_agents;
@@ -51,7 +52,7 @@ fn longest_run_name_works() {
     );
     assert_eq!(run.len(), abi::wire::MAX_RUN_NAME_LEN);
     let cfg = small_config(ObsMode::Vector);
-    let mut pool = Pool::start(PoolConfig::new(&run, cfg, vec![1, 2], 1)).unwrap();
+    let mut pool = Pool::start(PoolConfig::pistonball(&run, &cfg, vec![1, 2], 1).unwrap()).unwrap();
     pool.reset().unwrap();
     pool.step(&actions(2 * pool.spec().n_agents, 0)).unwrap();
     drop(pool);
@@ -81,9 +82,9 @@ fn two_pools_at_once_do_not_interfere() {
     cfg_b.n_pistons = 4;
     let (seeds_a, seeds_b) = (vec![1, 2], vec![3, 4, 5]);
     let mut pool_a =
-        Pool::start(PoolConfig::new(&run_a, cfg_a.clone(), seeds_a.clone(), 2)).unwrap();
+        Pool::start(PoolConfig::pistonball(&run_a, &cfg_a, seeds_a.clone(), 2).unwrap()).unwrap();
     let mut pool_b =
-        Pool::start(PoolConfig::new(&run_b, cfg_b.clone(), seeds_b.clone(), 2)).unwrap();
+        Pool::start(PoolConfig::pistonball(&run_b, &cfg_b, seeds_b.clone(), 2).unwrap()).unwrap();
     let mut local_a = LocalVecEnv::new(&cfg_a, &seeds_a).unwrap();
     let mut local_b = LocalVecEnv::new(&cfg_b, &seeds_b).unwrap();
     let obs_a = local_a.spec().n_agents * local_a.spec().obs_bytes();
@@ -131,7 +132,7 @@ fn two_pools_at_once_do_not_interfere() {
 fn attaches_to_a_worker_started_by_hand() {
     let run = run_name("attach");
     let cfg = small_config(ObsMode::Vector);
-    let exe = host::pool::find_worker_exe(None).unwrap();
+    let exe = host::pool::find_worker_exe(None, "env-pistonball").unwrap();
     let mut worker = std::process::Command::new(exe)
         .args([
             "serve",
@@ -146,7 +147,7 @@ fn attaches_to_a_worker_started_by_hand() {
         .arg(cfg.to_toml_string())
         .spawn()
         .unwrap();
-    let mut pool_cfg = PoolConfig::new(&run, cfg.clone(), vec![7, 8], 1);
+    let mut pool_cfg = PoolConfig::pistonball(&run, &cfg, vec![7, 8], 1).unwrap();
     pool_cfg.mode = host::pool::WorkerMode::Attach;
     let mut pool = Pool::start(pool_cfg).unwrap();
     assert_eq!(pool.worker_pids(), vec![worker.id()]);
@@ -179,7 +180,7 @@ fn group_steps_equal_whole_steps() {
     let cfg = small_config(ObsMode::Vector);
     let seeds = vec![41, 42, 43];
     let mut local = LocalVecEnv::new(&cfg, &seeds).unwrap();
-    let mut pool = Pool::start(PoolConfig::new(&run, cfg, seeds, 3)).unwrap();
+    let mut pool = Pool::start(PoolConfig::pistonball(&run, &cfg, seeds, 3).unwrap()).unwrap();
     assert_eq!(local.n_groups(), 1);
     assert_eq!(pool.n_groups(), 2);
     // 3 workers of one environment each: the first group holds worker 0,

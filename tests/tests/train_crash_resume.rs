@@ -70,3 +70,39 @@ fn resume_after_a_worker_crash_matches_the_run_that_crashed() {
         metrics_without_timing(&crashed)
     );
 }
+
+/// Update rows without their worker-crash count, which is the one thing a
+/// run that lost a worker at its first reset records differently.
+fn updates_without_crash_counts(run: &Path) -> Vec<serde_json::Value> {
+    metrics_without_timing(run)
+        .into_iter()
+        .map(|mut row| {
+            if let Some(o) = row.as_object_mut() {
+                o.remove("worker_crashes");
+            }
+            row
+        })
+        .collect()
+}
+
+#[test]
+fn a_worker_lost_at_the_first_reset_leaves_the_run_as_it_would_have_been() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["--set", "episodes=4", "--set", "seed=5"];
+    let crashed = dir.path().join("crashed");
+    let out = train_cmd(&crashed, &args)
+        .env(CRASH.0, "1:0:reset")
+        .output()
+        .unwrap();
+    ok_after_a_handled_crash(&out);
+    assert!(recorded_restarts(&crashed).is_empty());
+    let clean = dir.path().join("clean");
+    ok(&train_cmd(&clean, &args)
+        .env_remove(CRASH.0)
+        .output()
+        .unwrap());
+    assert_eq!(
+        updates_without_crash_counts(&crashed),
+        updates_without_crash_counts(&clean)
+    );
+}

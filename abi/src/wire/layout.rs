@@ -7,14 +7,14 @@ use iceoryx2::prelude::*;
 use super::error::{WireError, wire_err};
 
 /// Bumped on every incompatible change of a type or layout in this module.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 /// Environments one worker may hold (the size of [`ReplyHeader::envs`]).
 pub const MAX_ENVS_PER_WORKER: usize = 64;
 /// Workers one run may have (bounds the `wake-host` event service).
 pub const MAX_WORKERS: usize = 64;
 /// Alignment of every payload; the step layout relies on it for `f32`s.
 pub const PAYLOAD_ALIGN: usize = 8;
-/// A hello carries the worker's config as TOML; this bounds its size.
+/// A hello carries the worker's announcement and config; this bounds its size.
 pub const MAX_HELLO_BYTES: usize = 16 * 1024;
 
 /// What the host asks of a worker.
@@ -30,8 +30,11 @@ pub enum RequestKind {
     /// seeds differ from the ones it holds, then resets it. Answered with a
     /// [`ReplyKind::Step`].
     Reset = 2,
-    /// Step every environment. Payload: `n_envs * n_agents` `f32` actions
-    /// (native endianness, aligned). Answered with a [`ReplyKind::Step`].
+    /// Step every environment. Payload: `n_envs * n_agents * F` `f32`
+    /// actions, env-major then agent-major, where `F` is the floats of one
+    /// agent's action (1 for a discrete index, the dimension of a box; see
+    /// [`super::AnnouncedActions::floats`]); native endianness, aligned.
+    /// Answered with a [`ReplyKind::Step`].
     Step = 3,
     /// Exit. Empty payload, no answer.
     Shutdown = 4,
@@ -53,7 +56,7 @@ impl RequestKind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
 pub enum ReplyKind {
-    /// Identity and config; payload: the worker's config as TOML.
+    /// Identity and environment; payload: [`super::hello_payload`].
     Hello = 1,
     /// Results of a reset or step; payload laid out by [`StepLayout`].
     Step = 2,
@@ -259,9 +262,13 @@ impl StepLayout {
     }
 }
 
-/// Bytes of a request payload for a worker with `n_envs` environments.
-pub fn request_payload_capacity(n_envs: usize, n_agents: usize) -> usize {
-    (n_envs * 8).max(n_envs * n_agents * 4)
+/// Bytes of a request payload for a worker with `n_envs` environments:
+/// room for its seeds and for the largest step the wire allows
+/// ([`super::MAX_AGENTS`] agents of [`super::MAX_ACTION_DIM`] floats), since
+/// the host opens a worker's request service before the hello tells it the
+/// environment's shape.
+pub fn request_payload_capacity(n_envs: usize) -> usize {
+    (n_envs * 8).max(n_envs * super::MAX_AGENTS * super::MAX_ACTION_DIM * 4)
 }
 
 /// Bytes a worker's reply publisher must be able to loan.

@@ -1,5 +1,6 @@
 //! The shared-memory wire contract between the host's environment pool
-//! (`host::pool`) and the environment server (`env-pistonball serve`).
+//! (`host::pool`) and the environment workers (`env_worker`'s server loop,
+//! which `env-pistonball serve` and every other environment's worker run).
 //!
 //! Both binaries build every iceoryx2 object through the functions here, so
 //! they agree on service names, limits, header types and payload layouts.
@@ -9,7 +10,8 @@
 //!   with header [`RequestHeader`]; see [`RequestKind`] for each payload.
 //! - `w<id>/reply`: publish-subscribe, worker `id` to host. Payload `[u8]` with
 //!   header [`ReplyHeader`]; a step reply's payload is laid out by
-//!   [`StepLayout`], a hello's payload is the worker's config as TOML, an
+//!   [`StepLayout`], a hello's payload is the worker's [`Announcement`] and
+//!   its config as TOML ([`hello_payload`]), an
 //!   error's payload is the message as UTF-8.
 //! - `w<id>/wake`: event, host to worker: "a request is waiting".
 //! - `wake-host`: event, every worker to the host: "a reply is waiting"
@@ -25,6 +27,8 @@
 //! # Modules
 //! - [`layout`]: the limits, the header types and the step payload layout:
 //!   the bytes both sides read and write.
+//! - [`announce`]: what a hello tells the host about the environments (agents,
+//!   observation, action space, episode limit).
 //! - [`names`]: the rules for run names, and the run's root folder and file
 //!   prefix derived from them.
 //! - [`services`]: the iceoryx2 node, services and ports of a run.
@@ -33,12 +37,14 @@
 //! Every item is re-exported here: `abi::wire::StepLayout`,
 //! `abi::wire::create_node`, ...
 
+pub mod announce;
 pub mod cleanup;
 mod error;
 pub mod layout;
 pub mod names;
 pub mod services;
 
+pub use announce::*;
 pub use cleanup::*;
 pub use error::WireError;
 pub use layout::*;

@@ -1,30 +1,22 @@
-//! The environment config a worker serves: a file or inline TOML (what the
-//! pool passes), then each `--set`, validated.
+//! The environment config a worker serves: the text the pool passed (or a
+//! file's), then each `--set`, validated.
 
 use anyhow::Context;
+use env_worker::ConfigInput;
 
-use super::ServeArgs;
 use crate::config::Config;
 
-/// The config from `--config`/`--config-toml`, then each `--set`.
-pub(super) fn load_config(args: &ServeArgs) -> anyhow::Result<Config> {
-    let mut config = if let Some(path) = &args.config {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config file {}", path.display()))?;
-        Config::from_toml_str(&text)
-            .with_context(|| format!("bad config file {}", path.display()))?
-    } else if let Some(text) = &args.config_toml {
-        Config::from_toml_str(text).context("bad --config-toml")?
-    } else {
+/// The config of `input`: its TOML (the defaults if empty), then each `--set`.
+pub(super) fn load_config(input: &ConfigInput) -> anyhow::Result<Config> {
+    let mut config = if input.toml.trim().is_empty() {
         Config::default()
+    } else {
+        Config::from_toml_str(&input.toml).context("bad environment config")?
     };
-    for kv in &args.set {
-        let (key, value) = kv.split_once('=').with_context(|| {
-            format!("--set {kv:?}: expected FIELD=VALUE, e.g. --set n_pistons=20")
-        })?;
+    for (key, value) in input.overrides()? {
         config
             .set(key, value)
-            .with_context(|| format!("--set {kv}"))?;
+            .with_context(|| format!("--set {key}={value}"))?;
     }
     config.validate().context("invalid environment config")?;
     Ok(config)

@@ -1,55 +1,150 @@
-//! The environment server process (`env-pistonball serve`).
-//!
-//! Hosts a batch of environments for one worker slot of a pool run and steps
-//! it on request over the iceoryx2 services of `abi::wire`. Observations are
+//! Pistonball's environment worker (`env-pistonball serve`): a
+//! [`BatchEnv`] behind `env_worker`'s [`Environment`], which runs the
+//! protocol around it (docs/spec/worker-protocol.md). Observations are
 //! written by the batch straight into the loaned shared-memory sample.
-//! Waiting is event-driven (an iceoryx2 listener with a timeout), never a spin.
-//!
-//! Lifetime: the server exits on a `Shutdown` request, or within
-//! [`HOST_CHECK`] once the host process that talks to it has gone (the pool
-//! also sets a parent-death signal on the workers it spawns).
-//!
-//! By job: `args.rs` the command line, `config.rs` the environment config it
-//! names, `logging.rs` the log, `stepper.rs` the batch stepped into wire
-//! buffers (shared by both transports), `server.rs` the iceoryx2 server,
-//! `uds.rs` the Unix-socket baseline and `simulated.rs` the `--no-env`
-//! stand-in for environment work (the last two for the transport benchmark).
 
-use abi::wire;
-use anyhow::bail;
+use abi::wire::{self, AnnouncedActions, Announcement, StepPartsMut};
+use anyhow::Context;
+use env_worker::{ConfigInput, Environment, EpisodeEnded};
 
-mod args;
+use crate::batch::{BatchEnv, EpisodeStats, StepBuffers};
+use crate::config::Config;
+
 mod config;
-mod logging;
-mod server;
-mod simulated;
-mod stepper;
-mod uds;
 
-pub use args::{ServeArgs, SimulatedWrite};
-pub use server::{HOST_CHECK, process_alive};
-pub use stepper::step_layout;
+pub use env_worker::{HOST_CHECK, ServeArgs, SimulatedWrite, process_alive};
 
 /// Serves one worker slot as `args` says, until it is told to stop.
 pub fn run(args: ServeArgs) -> anyhow::Result<()> {
-    // Before the first node: iceoryx2 logs at `info` by default and warns
-    // on stderr, which the pool forwards into the training log, whenever
-    // it reads its global config (`Config::global_config() | No config file
-    // was loaded`, once per worker when it cleans up a half-made node). Its
-    // errors still come through; IOX2_LOG_LEVEL overrides this.
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    logging::init_logging();
-    let config = config::load_config(&args)?;
-    if args.n_envs == 0 || args.n_envs > wire::MAX_ENVS_PER_WORKER {
-        bail!(
-            "--n-envs {} is out of range: a worker holds 1 to {} environments",
-            args.n_envs,
-            wire::MAX_ENVS_PER_WORKER
-        );
+    env_worker::serve(args, Worker::new)
+}
+
+/// What a Pistonball worker announces for `config`.
+pub fn announcement(config: &Config) -> Result<Announcement, wire::WireError> {
+    let layout = config.obs_layout();
+    let actions = if config.continuous {
+        AnnouncedActions::Continuous {
+            low: vec![-1.0],
+            high: vec![1.0],
+        }
+    } else {
+        AnnouncedActions::Discrete {
+            n: Config::N_DISCRETE_ACTIONS,
+        }
+    };
+    Announcement::new(
+        "pistonball",
+        config.n_pistons,
+        &layout.shape,
+        layout.dtype,
+        &actions,
+        config.max_cycles as usize,
+    )
+}
+
+/// The wire layout of one reply for `n_envs` environments of `config`
+/// (what a worker's [`env_worker::Stepper`] derives from the announcement;
+/// the transport benchmark's socket client reads replies with it).
+pub fn step_layout(config: &Config, n_envs: usize) -> wire::StepLayout {
+    wire::StepLayout {
+        n_envs,
+        n_agents: config.n_pistons,
+        obs_bytes_per_agent: config.obs_layout().bytes_per_agent,
     }
-    if let Some(path) = &args.uds {
-        return uds::serve(path, &config, args.n_envs, args.no_env);
+}
+
+/// A worker's batch: built at the first reset, rebuilt when the seeds change.
+struct Worker {
+    config: Config,
+    announcement: Announcement,
+    batch: Option<BatchEnv>,
+    seeds: Vec<u64>,
+    finished: Vec<EpisodeStats>,
+}
+
+impl Worker {
+    fn new(input: &ConfigInput, _n_envs: usize) -> anyhow::Result<Worker> {
+        let config = config::load_config(input)?;
+        Ok(Worker {
+            announcement: announcement(&config)?,
+            config,
+            batch: None,
+            seeds: Vec::new(),
+            finished: Vec::new(),
+        })
     }
-    let mut server = server::Server::new(&args, config)?;
-    server.serve()
+}
+
+impl Environment for Worker {
+    fn announcement(&self) -> Announcement {
+        self.announcement
+    }
+
+    fn config_toml(&self) -> String {
+        self.config.to_toml_string()
+    }
+
+    fn reset(&mut self, seeds: &[u64], out: StepPartsMut<'_>) -> anyhow::Result<()> {
+        if self.batch.is_none() || self.seeds != seeds {
+            self.batch =
+                Some(BatchEnv::new(&self.config, seeds).context("cannot build the batch")?);
+            self.seeds = seeds.to_vec();
+        }
+        let batch = self.batch.as_mut().context("batch missing after build")?;
+        batch.reset(buffers(out));
+        Ok(())
+    }
+
+    fn step(
+        &mut self,
+        actions: &[f32],
+        out: StepPartsMut<'_>,
+        ended: &mut Vec<EpisodeEnded>,
+    ) -> anyhow::Result<()> {
+        let batch = self.batch.as_mut().context("step before the first reset")?;
+        self.finished.clear();
+        batch.step(actions, buffers(out), &mut self.finished);
+        ended.extend(self.finished.iter().map(|e| EpisodeEnded {
+            env: e.env,
+            length: e.length,
+            ret: e.ret,
+            success: e.success,
+        }));
+        Ok(())
+    }
+}
+
+/// The batch's view of a reply payload's parts.
+fn buffers(parts: StepPartsMut<'_>) -> StepBuffers<'_> {
+    StepBuffers {
+        obs: parts.obs,
+        final_obs: parts.final_obs,
+        rewards: parts.rewards,
+        terminated: parts.terminated,
+        truncated: parts.truncated,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_announcement_says_what_the_config_runs_and_the_fingerprints_agree() {
+        for continuous in [false, true] {
+            let config = Config {
+                continuous,
+                ..Config::paper()
+            };
+            let a = announcement(&config).unwrap();
+            assert_eq!(a.n_agents as usize, config.n_pistons);
+            assert_eq!(a.obs_shape().unwrap(), config.obs_layout().shape);
+            assert_eq!(a.actions().unwrap().floats(), 1);
+            assert_eq!(a.max_episode_steps, config.max_cycles);
+            assert_eq!(
+                wire::config_fingerprint(&config.to_toml_string()),
+                config.fingerprint()
+            );
+        }
+    }
 }

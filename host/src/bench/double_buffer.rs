@@ -110,12 +110,12 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
     );
     let seeds: Vec<u64> = (0..cfg.rollout.n_envs as u64).collect();
     let run = format!("bench-db-{}-{}", std::process::id(), preset.name());
-    let mut pool = Pool::start(PoolConfig::new(
+    let mut pool = Pool::start(PoolConfig::pistonball(
         run,
-        cfg.env.clone(),
+        &cfg.env,
         seeds,
         cfg.rollout.n_workers,
-    ))?;
+    )?)?;
     let mut collector = Collector::start(&mut pool, &space)?;
     let mut go = |double: bool, rng: &mut Pcg64| {
         let fused = cfg.fused_learner();

@@ -137,7 +137,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     if args.steps == 0 || args.n_envs == 0 || args.rounds == 0 {
         bail!("--steps, --n-envs and --rounds must be at least 1");
     }
-    let exe = find_worker_exe(args.worker_exe.as_deref())?;
+    let exe = find_worker_exe(args.worker_exe.as_deref(), "env-pistonball")?;
     println!(
         "host bench transport: n_pistons {}, E = {} environments, {} measured steps (+{} warm-up) per variant; \
          steps/s: medians of {} rounds",
@@ -211,7 +211,7 @@ fn measure_mode(
     let start_pool = |workers: usize, no_env: Option<(u64, &str)>| -> anyhow::Result<Pool> {
         let tag = no_env.map_or("s".to_string(), |(us, w)| format!("t{us}{w}"));
         let run = format!("bench-{}-{name}-{workers}{tag}", std::process::id());
-        let mut cfg = PoolConfig::new(run, config.clone(), seeds.clone(), workers);
+        let mut cfg = PoolConfig::pistonball(run, config, seeds.clone(), workers)?;
         cfg.worker_exe = Some(exe.to_path_buf());
         if let Some((us, write)) = no_env {
             cfg.extra_worker_args = vec!["--no-env".into(), format!("--simulated-work-us={us}")];

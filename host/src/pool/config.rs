@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use abi::wire;
-use anyhow::{Context, bail};
+use abi::wire::{self, Announcement};
+use anyhow::bail;
 use env_pistonball::config::Config;
 
 #[cfg(doc)]
@@ -15,7 +15,7 @@ use super::find_worker_exe;
 pub enum WorkerMode {
     /// The pool starts them and replaces any that fail (the default).
     Spawn,
-    /// They were started by hand (`env-pistonball serve --run-name <run>
+    /// They were started by hand (`<worker> serve --run-name <run>
     /// --worker-id <w> --n-envs <n> ...`); the pool attaches to them. A
     /// failed attached worker is an error (it cannot be restarted from here).
     Attach,
@@ -26,7 +26,8 @@ pub struct PoolConfig {
     /// Names the run's iceoryx2 root folder, file prefix and services; two
     /// pools with different names never see each other.
     pub run_name: String,
-    pub env: Config,
+    /// What the workers run.
+    pub env: WorkerEnv,
     /// One per environment; environment i is seeded by `seeds[i]` alone.
     pub seeds: Vec<u64>,
     pub n_workers: usize,
@@ -35,7 +36,7 @@ pub struct PoolConfig {
     /// ([`split_envs`]). A seed group's pool gives each seed's workers the
     /// split the seed's own pool would have.
     pub env_split: Vec<usize>,
-    /// The `env-pistonball` binary; default: [`find_worker_exe`].
+    /// The worker binary; default: [`find_worker_exe`] of `env.exe_name`.
     pub worker_exe: Option<PathBuf>,
     pub mode: WorkerMode,
     /// A worker that takes longer than this for one request is declared
@@ -45,14 +46,15 @@ pub struct PoolConfig {
     pub start_timeout: Duration,
     /// Replacements per worker slot before the pool gives up.
     pub max_respawns: usize,
-    /// Extra arguments for `env-pistonball serve` (e.g. `--set k=v`).
+    /// Extra arguments for the worker's `serve` (e.g. `--set k=v`).
     pub extra_worker_args: Vec<String>,
     /// Fault injection for tests (see [`InjectedCrash`]).
     pub inject_crash: Option<InjectedCrash>,
 }
 
 /// A test's injected worker crash: a process of slot `worker` aborts on the
-/// step request after `after_steps` answered ones. Only the slot's first
+/// step request after `after_steps` answered ones (on the reset request
+/// after that many answered resets, if `at_reset`). Only the slot's first
 /// process crashes, unless `every_process` (then every replacement crashes
 /// too, until the pool gives up after [`PoolConfig::max_respawns`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,25 +62,38 @@ pub struct InjectedCrash {
     pub worker: usize,
     pub after_steps: u64,
     pub every_process: bool,
+    pub at_reset: bool,
 }
 
 impl InjectedCrash {
-    /// Parses `WORKER:STEPS` (the first process crashes) or
-    /// `WORKER:STEPS:every` (every process of the slot crashes).
+    /// Parses `WORKER:STEPS` (the first process crashes at a step),
+    /// `WORKER:STEPS:every` (every process of the slot crashes) or
+    /// `WORKER:RESETS:reset` (the first process crashes at a reset).
     pub fn parse(text: &str) -> Option<InjectedCrash> {
         let mut parts = text.split(':').map(str::trim);
         let worker = parts.next()?.parse().ok()?;
         let after_steps = parts.next()?.parse().ok()?;
-        let every_process = match parts.next() {
-            None => false,
-            Some("every") => true,
+        let (every_process, at_reset) = match parts.next() {
+            None => (false, false),
+            Some("every") => (true, false),
+            Some("reset") => (false, true),
             Some(_) => return None,
         };
         parts.next().is_none().then_some(InjectedCrash {
             worker,
             after_steps,
             every_process,
+            at_reset,
         })
+    }
+
+    /// The worker's command-line switch that makes it crash.
+    pub fn worker_arg(&self) -> String {
+        if self.at_reset {
+            format!("--crash-after-resets={}", self.after_steps)
+        } else {
+            format!("--crash-after-steps={}", self.after_steps)
+        }
     }
 
     /// Whether the process started for this slot after `respawns`
@@ -88,10 +103,44 @@ impl InjectedCrash {
     }
 }
 
+/// The environment a pool's workers run: the binary, the config it is
+/// given, and what the host's config says it must announce.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorkerEnv {
+    /// The worker binary's file name, looked for beside the host
+    /// ([`find_worker_exe`]) unless [`PoolConfig::worker_exe`] (or, for
+    /// Pistonball's, `$CLIPLAB_ENV_EXE`) names the binary.
+    pub exe_name: String,
+    /// Passed to every worker as `--config-toml`; their hellos must carry
+    /// its fingerprint ([`wire::config_fingerprint`]).
+    pub config_toml: String,
+    /// What the workers must announce, when the host's config determines
+    /// it (Pistonball's does); `None`: the host takes what they announce.
+    pub expect: Option<Announcement>,
+}
+
+impl WorkerEnv {
+    /// Pistonball's worker (`env-pistonball serve`) running `config`;
+    /// refuses a config the worker would refuse.
+    pub fn pistonball(config: &Config) -> anyhow::Result<WorkerEnv> {
+        config
+            .validate()
+            .map_err(|e| anyhow::anyhow!("invalid environment config: {e}"))?;
+        Ok(WorkerEnv {
+            exe_name: super::process::PISTONBALL_EXE.to_string(),
+            config_toml: config.to_toml_string(),
+            expect: Some(env_pistonball::serve::announcement(config)?),
+        })
+    }
+}
+
 impl PoolConfig {
+    /// A pool of `n_workers` workers of `env` (a [`WorkerEnv`], or a
+    /// Pistonball [`Config`]: see [`PoolConfig::pistonball`]), one
+    /// environment per seed.
     pub fn new(
         run_name: impl Into<String>,
-        env: Config,
+        env: WorkerEnv,
         seeds: Vec<u64>,
         n_workers: usize,
     ) -> PoolConfig {
@@ -109,6 +158,21 @@ impl PoolConfig {
             extra_worker_args: Vec::new(),
             inject_crash: None,
         }
+    }
+
+    /// A pool of Pistonball workers running `config`.
+    pub fn pistonball(
+        run_name: impl Into<String>,
+        config: &Config,
+        seeds: Vec<u64>,
+        n_workers: usize,
+    ) -> anyhow::Result<PoolConfig> {
+        Ok(PoolConfig::new(
+            run_name,
+            WorkerEnv::pistonball(config)?,
+            seeds,
+            n_workers,
+        ))
     }
 }
 
@@ -133,7 +197,6 @@ pub enum PoolEvent {
 
 pub(super) fn check_config(cfg: &PoolConfig) -> anyhow::Result<()> {
     wire::validate_run_name(&cfg.run_name)?;
-    cfg.env.validate().context("invalid environment config")?;
     let n_envs = cfg.seeds.len();
     if n_envs == 0 {
         bail!("no seeds: give one seed per environment");
@@ -199,6 +262,10 @@ mod tests {
         assert!(once.hits(1, 0) && !once.hits(1, 1) && !once.hits(0, 0));
         let every = InjectedCrash::parse(" 1 : 12 : every").unwrap();
         assert!(every.hits(1, 0) && every.hits(1, 5) && !every.hits(0, 5));
+        let reset = InjectedCrash::parse("0:1:reset").unwrap();
+        assert!(reset.at_reset && !reset.every_process && reset.hits(0, 0));
+        assert_eq!(reset.worker_arg(), "--crash-after-resets=1");
+        assert_eq!(once.worker_arg(), "--crash-after-steps=12");
         for bad in ["", "1", "1:x", "1:2:always", "1:2:every:3"] {
             assert_eq!(InjectedCrash::parse(bad), None, "{bad:?}");
         }

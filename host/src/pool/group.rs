@@ -19,7 +19,7 @@ use std::ops::Range;
 use anyhow::bail;
 
 use super::config::split_envs;
-use super::{Pool, PoolConfig, PoolEvent, env_spec};
+use super::{Pool, PoolConfig, PoolEvent};
 use crate::vecenv::{EnvSpec, Restart, StepView, VecEnv};
 
 /// The pool of a seed group and its seeds' parts.
@@ -42,7 +42,7 @@ impl GroupPool {
     /// `cfg.env_split` are set here.
     pub fn start(mut cfg: PoolConfig, per_seed: &[Vec<u64>]) -> anyhow::Result<GroupPool> {
         let workers_each = cfg.n_workers;
-        let mut parts = Vec::with_capacity(per_seed.len());
+        let mut ranges = Vec::with_capacity(per_seed.len());
         let (mut seeds, mut split) = (Vec::new(), Vec::new());
         for envs in per_seed {
             if envs.is_empty() || workers_each == 0 || workers_each > envs.len() {
@@ -51,21 +51,31 @@ impl GroupPool {
                     envs.len()
                 );
             }
-            parts.push(Part {
-                workers: split.len()..split.len() + workers_each,
-                envs: seeds.len()..seeds.len() + envs.len(),
-                spec: env_spec(&cfg.env, envs.len()),
-            });
+            ranges.push((
+                split.len()..split.len() + workers_each,
+                seeds.len()..seeds.len() + envs.len(),
+            ));
             split.extend(split_envs(envs.len(), workers_each));
             seeds.extend_from_slice(envs);
         }
         cfg.n_workers = split.len();
         cfg.env_split = split;
         cfg.seeds = seeds;
-        Ok(GroupPool {
-            pool: Pool::start(cfg)?,
-            parts,
-        })
+        let pool = Pool::start(cfg)?;
+        // Each seed's part is a batch of the environment the workers
+        // announced, of the seed's own size.
+        let parts = ranges
+            .into_iter()
+            .map(|(workers, envs)| Part {
+                spec: EnvSpec {
+                    n_envs: envs.len(),
+                    ..pool.spec().clone()
+                },
+                workers,
+                envs,
+            })
+            .collect();
+        Ok(GroupPool { pool, parts })
     }
 
     /// Seeds in the group.

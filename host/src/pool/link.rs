@@ -12,8 +12,8 @@ pub type ReplySample = Sample<ipc::Service, [u8], ReplyHeader>;
 
 /// What arrived from a worker.
 pub enum Reply {
-    /// A hello: its header and the worker's config as TOML.
-    Hello(Box<ReplyHeader>, String),
+    /// A hello: its header and payload (`wire::parse_hello` reads it).
+    Hello(Box<ReplyHeader>, Vec<u8>),
     /// The step reply to the awaited request; now held in `current`.
     Step,
     /// The worker could not serve the awaited request.
@@ -24,6 +24,8 @@ pub struct WorkerLink {
     pub id: usize,
     pub first_env: usize,
     pub n_envs: usize,
+    /// How the worker's step replies are laid out: known from its hello
+    /// (`Pool::check_hello` sets it), no agents before.
     pub layout: StepLayout,
     /// The last step reply (what the trainer reads); held until the next
     /// request is sent.
@@ -43,17 +45,21 @@ impl WorkerLink {
         run_name: &str,
         id: usize,
         first_env: usize,
-        layout: StepLayout,
+        n_envs: usize,
     ) -> anyhow::Result<WorkerLink> {
         let request_service = wire::open_request_service(node, run_name, id)?;
         let reply_service = wire::open_reply_service(node, run_name, id)?;
         let wake_service = wire::open_worker_wake(node, run_name, id)?;
-        let capacity = wire::request_payload_capacity(layout.n_envs, layout.n_agents);
+        let capacity = wire::request_payload_capacity(n_envs);
         Ok(WorkerLink {
             id,
             first_env,
-            n_envs: layout.n_envs,
-            layout,
+            n_envs,
+            layout: StepLayout {
+                n_envs,
+                n_agents: 0,
+                obs_bytes_per_agent: 0,
+            },
             current: None,
             awaited: 0,
             next_seq: 1,
@@ -123,8 +129,8 @@ impl WorkerLink {
             let len = (header.payload_len as usize).min(sample.payload().len());
             match ReplyKind::from_u32(header.kind) {
                 Some(ReplyKind::Hello) => {
-                    let toml = String::from_utf8_lossy(&sample.payload()[..len]).into_owned();
-                    return Ok(Some(Reply::Hello(Box::new(header), toml)));
+                    let payload = sample.payload()[..len].to_vec();
+                    return Ok(Some(Reply::Hello(Box::new(header), payload)));
                 }
                 Some(ReplyKind::Step) if header.seq == self.awaited => {
                     if len < self.layout.total_len() {

@@ -38,27 +38,19 @@ pub fn whole_batch_view(
     }
 }
 
-pub fn env_spec(config: &Config, n_envs: usize) -> EnvSpec {
-    let layout = config.obs_layout();
-    EnvSpec {
-        n_envs,
-        n_agents: config.n_pistons,
-        obs_shape: layout.shape.clone(),
-        obs_dtype: layout.dtype,
-        n_actions: if config.continuous {
-            1
-        } else {
-            Config::N_DISCRETE_ACTIONS
-        },
-        continuous: config.continuous,
-    }
+/// The spec of `n_envs` Pistonball environments of `config`: what its
+/// workers announce.
+pub fn env_spec(config: &Config, n_envs: usize) -> anyhow::Result<EnvSpec> {
+    let announcement =
+        env_pistonball::serve::announcement(config).context("the Pistonball config")?;
+    Ok(EnvSpec::from_announcement(&announcement, n_envs)?)
 }
 
 impl LocalVecEnv {
     /// One environment per seed.
     pub fn new(config: &Config, seeds: &[u64]) -> anyhow::Result<LocalVecEnv> {
         let batch = BatchEnv::new(config, seeds).context("cannot build the in-process batch")?;
-        let spec = env_spec(config, seeds.len());
+        let spec = env_spec(config, seeds.len())?;
         Ok(LocalVecEnv {
             bufs: OwnedBuffers::for_batch(&batch),
             spec,
@@ -88,7 +80,7 @@ impl VecEnv for LocalVecEnv {
         if !self.was_reset {
             bail!("step() before reset(): call reset() first");
         }
-        let expected = self.spec.n_envs * self.spec.n_agents;
+        let expected = self.spec.n_envs * self.spec.n_agents * self.spec.action_floats();
         if actions.len() != expected {
             bail!(
                 "step() got {} actions, expected {expected} (n_envs x n_agents)",

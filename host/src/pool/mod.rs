@@ -1,6 +1,7 @@
 //! The environment-process pool over iceoryx2 shared memory.
 //!
-//! [`Pool`] runs W worker processes (`env-pistonball serve`), each holding a
+//! [`Pool`] runs W worker processes (an environment's worker binary, e.g.
+//! `env-pistonball serve`), each holding a
 //! consecutive slice of the E environments, and steps them in lock step:
 //! it sends every worker its actions, then waits (event-driven, no spin)
 //! until each has answered. For double buffering, `VecEnv::begin_step` and
@@ -38,7 +39,7 @@ use iceoryx2::prelude::ipc;
 use tracing::{info, warn};
 
 use crate::vecenv::{EnvSpec, Restart, StepView, VecEnv};
-pub use config::{InjectedCrash, PoolConfig, PoolEvent, WorkerMode};
+pub use config::{InjectedCrash, PoolConfig, PoolEvent, WorkerEnv, WorkerMode};
 use config::{check_config, worker_envs};
 pub use group::{GroupPool, SeedEnv};
 use link::WorkerLink;
@@ -86,7 +87,9 @@ struct HostPorts {
 
 pub struct Pool {
     cfg: PoolConfig,
-    spec: EnvSpec,
+    /// What the first worker announced (`Pool::check_hello`); set once
+    /// `Pool::start` returns.
+    spec: Option<EnvSpec>,
     exe: Option<PathBuf>,
     slots: Vec<Slot>,
     ports: Option<HostPorts>,
@@ -100,7 +103,10 @@ impl Pool {
         check_config(&cfg)?;
         let run = cfg.run_name.clone();
         let exe = match cfg.mode {
-            WorkerMode::Spawn => Some(find_worker_exe(cfg.worker_exe.as_deref())?),
+            WorkerMode::Spawn => Some(find_worker_exe(
+                cfg.worker_exe.as_deref(),
+                &cfg.env.exe_name,
+            )?),
             WorkerMode::Attach => None,
         };
         crate::cleanup::sweep_quietly();
@@ -111,9 +117,8 @@ impl Pool {
         let node = wire::create_node(&run, "host")?;
         let service = wire::open_host_wake(&node, &run)?;
         let listener = wire::listener(&service)?;
-        let spec = env_spec(&cfg.env, cfg.seeds.len());
         let mut pool = Pool {
-            spec,
+            spec: None,
             exe,
             slots: Vec::new(),
             ports: Some(HostPorts {
@@ -128,8 +133,7 @@ impl Pool {
         // From here on, an error drops `pool`, which stops what was started.
         let mut first_env = 0;
         for (id, n_envs) in worker_envs(&pool.cfg).into_iter().enumerate() {
-            let layout = env_pistonball::serve::step_layout(&pool.cfg.env, n_envs);
-            let link = WorkerLink::open(pool.node()?, &run, id, first_env, layout)?;
+            let link = WorkerLink::open(pool.node()?, &run, id, first_env, n_envs)?;
             pool.slots.push(Slot {
                 link,
                 process: None,
@@ -148,7 +152,7 @@ impl Pool {
         for w in 0..pool.slots.len() {
             pool.await_hello(w)?;
         }
-        info!(run = %run, workers = pool.slots.len(), envs = pool.spec.n_envs, "pool ready");
+        info!(run = %run, workers = pool.slots.len(), envs = pool.cfg.seeds.len(), "pool ready");
         Ok(pool)
     }
 
@@ -172,6 +176,13 @@ impl Pool {
         Duration::from_nanos(self.slots.iter().map(|s| s.env_ns).max().unwrap_or(0))
     }
 
+    /// The environments' spec, known from the first hello on.
+    fn spec_known(&self) -> &EnvSpec {
+        self.spec
+            .as_ref()
+            .expect("internal: a started pool has its workers' announcement")
+    }
+
     fn node(&self) -> anyhow::Result<&Node<ipc::Service>> {
         Ok(&self.ports.as_ref().context("pool is shut down")?.node)
     }
@@ -189,7 +200,7 @@ impl Pool {
 
 impl VecEnv for Pool {
     fn spec(&self) -> &EnvSpec {
-        &self.spec
+        self.spec_known()
     }
 
     fn reset(&mut self) -> anyhow::Result<StepView<'_>> {
@@ -261,7 +272,8 @@ impl Pool {
                 .with_context(|| {
                     format!(
                         "restart of environment {}, the pool has {}",
-                        r.env, self.spec.n_envs
+                        r.env,
+                        self.cfg.seeds.len()
                     )
                 })?;
             if !touched.contains(&w) {

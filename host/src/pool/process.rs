@@ -11,27 +11,32 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, bail};
 
-/// Environment variable that overrides where the worker binary is.
+/// Environment variable that overrides where Pistonball's worker binary is
+/// (another environment's is named by its config's `worker.exe`).
 pub const ENV_EXE_VAR: &str = "CLIPLAB_ENV_EXE";
-const EXE_NAME: &str = "env-pistonball";
+/// The file name of Pistonball's worker binary.
+pub const PISTONBALL_EXE: &str = "env-pistonball";
 /// A spawned worker's log filter when the user set no `RUST_LOG`.
 const WORKER_DEFAULT_LOG: &str = "warn";
 /// Lines of a worker's stderr kept for error messages.
 const TAIL_LINES: usize = 12;
 
-/// Finds the worker binary: `explicit`, else `$CLIPLAB_ENV_EXE`, else next to
-/// the current executable or one folder up (tests run from `target/release/deps/`).
-pub fn find_worker_exe(explicit: Option<&Path>) -> anyhow::Result<PathBuf> {
+/// Finds the worker binary: `explicit`, else (for Pistonball's)
+/// `$CLIPLAB_ENV_EXE`, else the
+/// file `name` next to the current executable or one folder up (tests run
+/// from `target/release/deps/`).
+pub fn find_worker_exe(explicit: Option<&Path>, name: &str) -> anyhow::Result<PathBuf> {
     if let Some(path) = explicit {
         if path.is_file() {
             return Ok(path.to_path_buf());
         }
         bail!(
-            "worker binary {} does not exist: fix PoolConfig::worker_exe",
+            "worker binary {} does not exist: fix the path (`worker.exe` of the config, or \
+             PoolConfig::worker_exe)",
             path.display()
         );
     }
-    if let Some(path) = std::env::var_os(ENV_EXE_VAR) {
+    if let Some(path) = std::env::var_os(ENV_EXE_VAR).filter(|_| name == PISTONBALL_EXE) {
         let path = PathBuf::from(path);
         if path.is_file() {
             return Ok(path);
@@ -44,15 +49,15 @@ pub fn find_worker_exe(explicit: Option<&Path>) -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot locate the current executable")?;
     let mut tried = Vec::new();
     for dir in exe.ancestors().skip(1).take(2) {
-        let candidate = dir.join(EXE_NAME);
+        let candidate = dir.join(name);
         if candidate.is_file() {
             return Ok(candidate);
         }
         tried.push(candidate.display().to_string());
     }
     bail!(
-        "cannot find the {EXE_NAME} binary (looked at {}): build it with \
-         `cargo build --release -p env_pistonball` or set {ENV_EXE_VAR}",
+        "cannot find the worker binary {name} (looked at {}): build it \
+         (`cargo build --workspace --release`) or set {ENV_EXE_VAR} to its path",
         tried.join(", ")
     )
 }
@@ -165,7 +170,7 @@ impl WorkerProcess {
                 Err(e) => Some(format!("unknown status ({e})")),
             },
             WorkerProcess::Attached { pid } => {
-                (!env_pistonball::serve::process_alive(*pid)).then(|| "gone".to_string())
+                (!env_worker::process_alive(*pid)).then(|| "gone".to_string())
             }
         }
     }

@@ -1,5 +1,6 @@
-//! Replacing a lost worker: a new process on new seeds in its slot, and
-//! host-side stand-ins for the step it never answered.
+//! Replacing a lost worker: a new process in its slot (on new seeds after a
+//! lost step, on the same ones after a lost reset), and host-side stand-ins
+//! for the step it never answered.
 
 use abi::wire::RequestKind;
 use anyhow::bail;
@@ -18,7 +19,8 @@ pub(super) struct Recovered {
 }
 
 impl Pool {
-    /// Replaces slot `w`'s lost worker with a fresh one, reset on new seeds.
+    /// Replaces slot `w`'s lost worker with a fresh one, reset on new seeds
+    /// when it was lost in a step (`in_step`), on its seeds otherwise.
     pub(super) fn replace(
         &mut self,
         w: usize,
@@ -63,27 +65,8 @@ impl Pool {
             if let Some(process) = slot.process.as_mut() {
                 process.kill();
             }
-            // The lost step's episodes end truncated. Their final
-            // observation would be the one the actions were chosen on, but
-            // that sample was released when the step was sent: zeros, as the
-            // `vecenv` conventions say.
-            if in_step && slot.recovered.is_none() {
-                let n = slot.link.n_envs;
-                slot.recovered = Some(Recovered {
-                    final_obs: vec![0; slot.link.layout.obs_len()],
-                    rewards: vec![0.0; n * self.spec.n_agents],
-                    terminated: vec![0; n],
-                    truncated: vec![1; n],
-                });
-                for (i, status) in slot.statuses.iter().enumerate() {
-                    interrupted.push(EpisodeEnd {
-                        env: slot.link.first_env + i,
-                        length: status.running_length,
-                        ret: status.running_ret,
-                        success: false,
-                        interrupted: true,
-                    });
-                }
+            if in_step {
+                stand_in_for_the_lost_step(slot, interrupted);
             }
             slot.link.current = None;
             let cleanup = self.node()?.try_cleanup_dead_nodes();
@@ -93,8 +76,16 @@ impl Pool {
                 failed = cleanup.failed_cleanups,
                 "removed dead nodes"
             );
+            // A worker lost in a step leaves its episodes cut short: the
+            // replacement starts new ones on new seeds, reported as restarts.
+            // One lost in a reset round leaves nothing played since the
+            // reset: the replacement resets on the same seeds, and the run
+            // goes on exactly as if no worker had been lost (nothing to
+            // record, nothing for a resume to replay).
             let slot = &mut self.slots[w];
-            slot.seeds = respawn_seeds(&slot.seeds);
+            if in_step {
+                slot.seeds = respawn_seeds(&slot.seeds);
+            }
             self.launch(w)?;
             self.await_hello(w)?;
             let new_pid = self.slots[w].pid();
@@ -113,6 +104,32 @@ impl Pool {
                 Some((_, again)) => loss = again,
             }
         }
+    }
+}
+
+/// The lost step's episodes end truncated (once per step, however many
+/// replacements it takes). Their final observation would be the one the
+/// actions were chosen on, but that sample was released when the step was
+/// sent: zeros, as the `vecenv` conventions say.
+fn stand_in_for_the_lost_step(slot: &mut super::Slot, interrupted: &mut Vec<EpisodeEnd>) {
+    if slot.recovered.is_some() {
+        return;
+    }
+    let n = slot.link.n_envs;
+    slot.recovered = Some(Recovered {
+        final_obs: vec![0; slot.link.layout.obs_len()],
+        rewards: vec![0.0; n * slot.link.layout.n_agents],
+        terminated: vec![0; n],
+        truncated: vec![1; n],
+    });
+    for (i, status) in slot.statuses.iter().enumerate() {
+        interrupted.push(EpisodeEnd {
+            env: slot.link.first_env + i,
+            length: status.running_length,
+            ret: status.running_ret,
+            success: false,
+            interrupted: true,
+        });
     }
 }
 

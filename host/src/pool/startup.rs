@@ -4,13 +4,14 @@
 
 use std::time::{Duration, Instant};
 
-use abi::wire::{self, RequestKind};
-use anyhow::bail;
+use abi::wire::{self, RequestKind, StepLayout};
+use anyhow::{Context, bail};
 use tracing::{debug, warn};
 
 use super::link::Reply;
 use super::process::{SpawnSpec, WorkerProcess};
 use super::{Pool, WorkerMode};
+use crate::vecenv::EnvSpec;
 
 impl Pool {
     /// Starts slot `w`'s process (spawn mode); attach mode learns the pid from the hello.
@@ -23,14 +24,14 @@ impl Pool {
         if let Some(crash) = self.cfg.inject_crash
             && crash.hits(w, slot.respawns)
         {
-            extra_args.push(format!("--crash-after-steps={}", crash.after_steps));
+            extra_args.push(crash.worker_arg());
         }
         let process = WorkerProcess::spawn(&SpawnSpec {
             exe,
             run_name: &self.cfg.run_name,
             worker_id: w,
             n_envs: slot.link.n_envs,
-            config_toml: &self.cfg.env.to_toml_string(),
+            config_toml: &self.cfg.env.config_toml,
             extra_args: &extra_args,
         })?;
         debug!(worker = w, pid = process.pid(), "worker started");
@@ -52,10 +53,10 @@ impl Pool {
                 next_ask = now + Duration::from_millis(100);
             }
             while let Some(reply) = self.slots[w].link.poll()? {
-                if let Reply::Hello(header, toml) = reply
+                if let Reply::Hello(header, payload) = reply
                     && expected_pid.is_none_or(|pid| pid == header.pid)
                 {
-                    self.check_hello(w, &header, &toml)?;
+                    self.check_hello(w, &header, &payload)?;
                     if expected_pid.is_none() {
                         self.slots[w].process = Some(WorkerProcess::Attached { pid: header.pid });
                     }
@@ -83,8 +84,8 @@ impl Pool {
                     self.cfg.start_timeout,
                     if self.cfg.mode == WorkerMode::Attach {
                         format!(
-                            ": start it with `env-pistonball serve --run-name {} --worker-id {w} --n-envs {}`",
-                            self.cfg.run_name, slot.link.n_envs
+                            ": start it with `{} serve --run-name {} --worker-id {w} --n-envs {}`",
+                            self.cfg.env.exe_name, self.cfg.run_name, slot.link.n_envs
                         )
                     } else {
                         String::new()
@@ -95,38 +96,85 @@ impl Pool {
         }
     }
 
+    /// Checks slot `w`'s hello (protocol, config, environment count, and
+    /// what it announces), then takes the environment's shape from it: the
+    /// first worker's announcement defines the pool's [`EnvSpec`], every
+    /// later one (and every replacement) must announce the same.
     pub(super) fn check_hello(
-        &self,
+        &mut self,
         w: usize,
         header: &wire::ReplyHeader,
-        toml: &str,
+        payload: &[u8],
     ) -> anyhow::Result<()> {
         let pid = header.pid;
+        let exe = &self.cfg.env.exe_name;
         if header.protocol_version != wire::PROTOCOL_VERSION {
             bail!(
                 "worker {w} (pid {pid}) speaks wire protocol version {}, this host speaks version {}: \
-                 build env-pistonball and host from the same checkout",
+                 build {exe} and host from the same checkout",
                 header.protocol_version,
                 wire::PROTOCOL_VERSION
             );
         }
-        let ours = self.cfg.env.fingerprint();
+        let (announcement, toml) = wire::parse_hello(payload).with_context(|| {
+            format!("worker {w} (pid {pid}): build {exe} and host from the same checkout")
+        })?;
+        let n_envs = self.slots[w].link.n_envs;
+        let theirs = EnvSpec::from_announcement(&announcement, self.cfg.seeds.len())
+            .with_context(|| format!("worker {w} (pid {pid}) announces a malformed environment"))?;
+        let expected = match (&self.cfg.env.expect, &self.spec) {
+            (_, Some(spec)) => Some((spec.clone(), "the pool's other workers announced")),
+            (Some(expect), None) => Some((
+                EnvSpec::from_announcement(expect, self.cfg.seeds.len())?,
+                "the config expects",
+            )),
+            (None, None) => None,
+        };
+        // Both checks, then one error: a worker of another binary differs
+        // in both, a worker given another config usually in both as well.
+        let mut problems = Vec::new();
+        if let Some((ours, whose)) = expected
+            && ours != theirs
+        {
+            problems.push(format!(
+                "it announces a different environment than {whose}:\n  \
+                 worker announces: {}\n  {whose}: {}",
+                theirs.describe(),
+                ours.describe()
+            ));
+        }
+        let ours = wire::config_fingerprint(&self.cfg.env.config_toml);
         if header.config_fingerprint != ours {
-            bail!(
-                "worker {w} (pid {pid}) runs a different environment config than the host:\n  \
+            problems.push(format!(
+                "it runs a different environment config than the host:\n  \
                  worker (fingerprint {:016x}): {}\n  host   (fingerprint {ours:016x}): {}",
                 header.config_fingerprint,
-                one_line(toml),
-                one_line(&self.cfg.env.to_toml_string())
+                one_line(&toml),
+                one_line(&self.cfg.env.config_toml)
+            ));
+        }
+        if !problems.is_empty() {
+            bail!(
+                "worker {w} (pid {pid}, {exe}) is not the environment the host was configured for: {}\n\
+                 the worker binary and the config must describe the same environment \
+                 (is {exe} the right binary, and was the worker given the host's config?)",
+                problems.join("; ")
             );
         }
-        let expected = self.slots[w].link.n_envs;
-        if header.n_envs as usize != expected {
+        if header.n_envs as usize != n_envs {
             bail!(
-                "worker {w} (pid {pid}) holds {} environments, the pool expects {expected}: \
-                 start it with --n-envs {expected}",
+                "worker {w} (pid {pid}) holds {} environments, the pool expects {n_envs}: \
+                 start it with --n-envs {n_envs}",
                 header.n_envs
             );
+        }
+        self.slots[w].link.layout = StepLayout {
+            n_envs,
+            n_agents: theirs.n_agents,
+            obs_bytes_per_agent: theirs.obs_bytes(),
+        };
+        if self.spec.is_none() {
+            self.spec = Some(theirs);
         }
         Ok(())
     }

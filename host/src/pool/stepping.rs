@@ -88,12 +88,13 @@ impl Pool {
         group: Range<usize>,
         actions: &[f32],
     ) -> anyhow::Result<()> {
-        let n_agents = self.spec.n_agents;
-        let base = self.slots[group.start].link.first_env * n_agents;
+        // Floats per environment: each agent's action.
+        let per_env = self.spec_known().n_agents * self.spec_known().action_floats();
+        let base = self.slots[group.start].link.first_env * per_env;
         for slot in &mut self.slots[group] {
             slot.recovered = None;
-            let first = slot.link.first_env * n_agents - base;
-            let part = &actions[first..first + slot.link.n_envs * n_agents];
+            let first = slot.link.first_env * per_env - base;
+            let part = &actions[first..first + slot.link.n_envs * per_env];
             slot.link
                 .send(RequestKind::Step, bytemuck::cast_slice(part))?;
             slot.in_flight = true;
@@ -159,10 +160,12 @@ impl Pool {
             .iter()
             .map(|s| s.link.n_envs)
             .sum();
-        let expected = n_envs * self.spec.n_agents;
+        let spec = self.spec_known();
+        let expected = n_envs * spec.n_agents * spec.action_floats();
         if actions.len() != expected {
             bail!(
-                "step got {} actions for workers {group:?}, expected {expected} (their environments x n_agents)",
+                "step got {} actions for workers {group:?}, expected {expected} \
+                 (their environments x n_agents x the floats of one agent's action)",
                 actions.len()
             );
         }

@@ -13,8 +13,9 @@ use rand_pcg::Pcg64;
 
 use burn::tensor::Tensor;
 
-use super::categorical::{self, N_ACTIONS};
+use super::categorical;
 use super::gaussian::{self, ActionBounds};
+use crate::vecenv::AnnouncedActions;
 
 /// The action space of one agent.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +35,27 @@ impl ActionSpace {
             )
         } else {
             ActionSpace::Discrete { n: 3 }
+        }
+    }
+
+    /// The space environments announce as `actions`.
+    pub fn of_announced(actions: &AnnouncedActions) -> anyhow::Result<ActionSpace> {
+        Ok(match actions {
+            AnnouncedActions::Discrete { n } => ActionSpace::Discrete { n: *n },
+            AnnouncedActions::Continuous { low, high } => {
+                ActionSpace::Continuous(ActionBounds::new(low.clone(), high.clone())?)
+            }
+        })
+    }
+
+    /// This space as the wire announces one (and writes it in errors).
+    pub fn announced(&self) -> AnnouncedActions {
+        match self {
+            ActionSpace::Discrete { n } => AnnouncedActions::Discrete { n: *n },
+            ActionSpace::Continuous(b) => AnnouncedActions::Continuous {
+                low: b.low().to_vec(),
+                high: b.high().to_vec(),
+            },
         }
     }
 
@@ -140,12 +162,9 @@ impl ActionHead {
             None => Vec::new(),
         };
         match space {
-            ActionSpace::Discrete { n } => {
+            ActionSpace::Discrete { .. } => {
                 if gaussian {
                     bail!("a Gaussian policy cannot act in a discrete action space");
-                }
-                if *n != N_ACTIONS {
-                    bail!("the categorical head has {N_ACTIONS} actions, the environment {n}");
                 }
             }
             ActionSpace::Continuous(bounds) => {

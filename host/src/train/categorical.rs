@@ -6,11 +6,12 @@
 use rand::Rng;
 use rand_pcg::Pcg64;
 
-/// Actions of discrete Pistonball: down, hold, up.
+/// Actions of discrete Pistonball: down, hold, up (the head's size when
+/// nothing else is asked for; any other environment's count works the same).
 pub const N_ACTIONS: usize = 3;
 
-/// log-softmax of one row of logits, in f64.
-pub fn log_probs(logits: &[f32]) -> [f64; N_ACTIONS] {
+/// log-softmax of one row of logits (one per action), in f64.
+pub fn log_probs(logits: &[f32]) -> Vec<f64> {
     let max = logits
         .iter()
         .fold(f64::NEG_INFINITY, |m, &x| m.max(f64::from(x)));
@@ -20,19 +21,15 @@ pub fn log_probs(logits: &[f32]) -> [f64; N_ACTIONS] {
         .sum::<f64>()
         .ln()
         + max;
-    let mut out = [0.0; N_ACTIONS];
-    for (o, &x) in out.iter_mut().zip(logits) {
-        *o = f64::from(x) - lse;
-    }
-    out
+    logits.iter().map(|&x| f64::from(x) - lse).collect()
 }
 
 /// Samples an action from log-probabilities (inverse CDF), or takes the most
 /// likely one when `greedy`.
-pub fn choose(lp: &[f64; N_ACTIONS], greedy: bool, rng: &mut Pcg64) -> usize {
+pub fn choose(lp: &[f64], greedy: bool, rng: &mut Pcg64) -> usize {
     if greedy {
         let mut best = 0;
-        for a in 1..N_ACTIONS {
+        for a in 1..lp.len() {
             if lp[a] > lp[best] {
                 best = a;
             }
@@ -47,7 +44,7 @@ pub fn choose(lp: &[f64; N_ACTIONS], greedy: bool, rng: &mut Pcg64) -> usize {
             return a;
         }
     }
-    N_ACTIONS - 1
+    lp.len() - 1
 }
 
 #[cfg(test)]

@@ -76,7 +76,14 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let cfg = config_file::read(&args.run, TrainConfig::from_toml)?.config;
+    let mut cfg = config_file::read(&args.run, TrainConfig::from_toml)?.config;
+    cfg.announce()?;
+    if args.record.is_some() && cfg.worker.is_some() {
+        bail!(
+            "--record draws Pistonball's frames; a [worker] environment has no renderer in the \
+             host: evaluate without --record"
+        );
+    }
     if let Some(gif) = &args.record {
         // As `--out` does: the folder is made, before any evaluation time
         // is spent, so a path that cannot be written fails at once.
@@ -181,6 +188,19 @@ pub fn behind_the_run(
 
 /// Runs `model` for `args.episodes` episodes on environments seeded from
 /// `args.seed` (the same episodes for every model).
+/// Pistonball in-process; a `[worker]` environment in its worker processes.
+fn evaluation_envs(
+    cfg: &super::config::TrainConfig,
+    seeds: &[u64],
+) -> anyhow::Result<Box<dyn VecEnv>> {
+    if cfg.worker.is_none() {
+        return Ok(Box::new(LocalVecEnv::new(&cfg.env, seeds)?));
+    }
+    let mut pool_cfg = super::setup::pool_config(cfg, seeds.to_vec())?;
+    pool_cfg.n_workers = pool_cfg.n_workers.min(seeds.len());
+    Ok(Box::new(crate::pool::Pool::start(pool_cfg)?))
+}
+
 fn evaluate(
     model: &super::model::ActorCritic,
     cfg: &super::config::TrainConfig,
@@ -193,7 +213,7 @@ fn evaluate(
     let quota: Vec<u64> = (0..n_envs as u64)
         .map(|i| args.episodes / n_envs as u64 + u64::from(i < args.episodes % n_envs as u64))
         .collect();
-    let mut env = LocalVecEnv::new(&cfg.env, &env_seeds(args.seed, n_envs))
+    let mut env = evaluation_envs(cfg, &env_seeds(args.seed, n_envs))
         .context("building the evaluation environments")?;
     let spec = env.spec().clone();
     let len = spec.obs_len();
@@ -285,7 +305,7 @@ fn record_episode(
     let mut gif =
         GifRecorder::new(Frame::width_for(n), FRAME_HEIGHT).context("starting the GIF")?;
     gif.push(&frame).context("encoding a GIF frame")?;
-    let dtype = crate::pool::env_spec(&cfg.env, 1).obs_dtype;
+    let dtype = crate::pool::env_spec(&cfg.env, 1)?.obs_dtype;
     let len = obs_len(cfg);
     let mut rng = rng_for(seed, RNG_ROLLOUT, u64::MAX - 1);
     let mut finished = Vec::new();

@@ -96,6 +96,14 @@ impl ActionBounds {
         Ok(ActionBounds { low, high })
     }
 
+    pub fn low(&self) -> &[f32] {
+        &self.low
+    }
+
+    pub fn high(&self) -> &[f32] {
+        &self.high
+    }
+
     pub fn dim(&self) -> usize {
         self.low.len()
     }

@@ -31,6 +31,7 @@ pub fn resolve_config(args: &TrainArgs) -> anyhow::Result<TrainConfig> {
     }
     let assignments = split_assignments(&args.set)?;
     cfg.set_many(&assignments).context("--set")?;
+    cfg.announce()?;
     Ok(cfg)
 }
 
@@ -73,6 +74,7 @@ pub(crate) fn prepare_resume(
         }
         cfg.set(&key, &value).context("--set")?;
     }
+    cfg.announce()?;
     let lock = crate::lock::DirLock::acquire(
         run,
         "run directory",

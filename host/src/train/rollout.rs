@@ -10,7 +10,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand_pcg::Pcg64;
 
 use super::action::{ActionHead, ActionSpace, Actions};
-use super::categorical::{N_ACTIONS, log_probs};
+use super::categorical::log_probs;
 use super::model::ActorCritic;
 use super::returns::ValueNorm;
 use crate::rundir::actions::ActionCodec;
@@ -144,7 +144,8 @@ pub fn evaluate(
     idev: &Device,
 ) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
     let (logits, values) = infer(model, &buf.obs, buf.obs_len, idev)?;
-    if logits.len() != buf.actions.len() * N_ACTIONS {
+    let n_actions = logits.len() / buf.actions.len().max(1);
+    if n_actions < 2 || logits.len() != buf.actions.len() * n_actions {
         return Err(anyhow!(
             "internal: {} logits for {} samples",
             logits.len(),
@@ -159,7 +160,7 @@ pub fn evaluate(
     let logp = actions
         .iter()
         .enumerate()
-        .map(|(i, &a)| log_probs(&logits[i * N_ACTIONS..(i + 1) * N_ACTIONS])[a as usize] as f32)
+        .map(|(i, &a)| log_probs(&logits[i * n_actions..(i + 1) * n_actions])[a as usize] as f32)
         .collect();
     Ok((logp, values))
 }
@@ -280,20 +281,13 @@ impl Collector {
     /// environments whose actions are not of `space`, the policy's.
     pub fn start(env: &mut dyn VecEnv, space: &ActionSpace) -> anyhow::Result<Collector> {
         let spec = env.spec().clone();
-        if spec.continuous != space.is_continuous() || spec.n_actions != space.head_outputs() {
-            let describe = |continuous: bool, n: usize| {
-                if continuous {
-                    format!("continuous actions of {n} dimension(s)")
-                } else {
-                    format!("{n} discrete actions")
-                }
-            };
+        if ActionSpace::of_announced(&spec.actions)? != *space {
             bail!(
-                "the config's policy acts in {} (env.continuous = {}), but the environments \
-                 report {}; set env.continuous to match the environment",
-                describe(space.is_continuous(), space.head_outputs()),
-                space.is_continuous(),
-                describe(spec.continuous, spec.n_actions)
+                "the policy acts in {}, but the environments ({}) announce {}; \
+                 the config's action space must be the environment's (Pistonball: env.continuous)",
+                space.announced(),
+                spec.name,
+                spec.actions
             );
         }
         let mut c = Collector {
@@ -589,12 +583,13 @@ mod tests {
                 .unwrap()
                 .to_string();
             let (wants, has) = if continuous {
-                ("3 discrete actions", "continuous actions of 1 dimension(s)")
+                ("3 discrete actions", "a continuous box of 1 in [-1, 1]")
             } else {
-                ("continuous actions of 1 dimension(s)", "3 discrete actions")
+                ("a continuous box of 1 in [-1, 1]", "3 discrete actions")
             };
             assert!(
-                err.contains(&format!("acts in {wants}")) && err.contains(&format!("report {has}")),
+                err.contains(&format!("acts in {wants}"))
+                    && err.contains(&format!("(pistonball) announce {has}")),
                 "{err}"
             );
             assert!(Collector::start(&mut env, &ActionSpace::pistonball(continuous)).is_ok());
@@ -648,8 +643,11 @@ mod tests {
             n_agents: 2,
             obs_shape: vec![3],
             obs_dtype: ObsDtype::F32,
-            n_actions: crate::train::categorical::N_ACTIONS,
-            continuous: false,
+            actions: crate::vecenv::AnnouncedActions::Discrete {
+                n: crate::train::categorical::N_ACTIONS,
+            },
+            name: "two-agent test".to_string(),
+            max_episode_steps: 0,
         }
     }
 

@@ -776,17 +776,20 @@ impl Journal {
     fn write_results(&self, req: &TrainRequest) -> anyhow::Result<()> {
         let cfg = &req.config;
         let dir: &Path = &self.dir;
-        let title = format!(
-            "{} (seed {}, {} pistons)",
-            req.info.name, cfg.seed, cfg.env.n_pistons
-        );
+        let title = match &cfg.worker {
+            None => format!(
+                "{} (seed {}, {} pistons)",
+                req.info.name, cfg.seed, cfg.env.n_pistons
+            ),
+            Some(w) => format!("{} (seed {}, {})", req.info.name, cfg.seed, w.spec().name),
+        };
         crate::rundir::curves::draw_curves(dir, &title, &self.log.episodes, &self.log.clip_curve)?;
         crate::rundir::summary::write(
             dir,
             &crate::rundir::summary::Summary {
                 objective: &req.info,
                 seed: cfg.seed,
-                n_pistons: cfg.env.n_pistons,
+                n_pistons: cfg.n_agents(),
                 episodes: &self.log.episodes,
                 env_steps: self.state.env_steps,
                 wall_time_s: self.state.wall_time_s,

@@ -34,6 +34,10 @@ pub fn env_seeds(seed: u64, n_envs: usize) -> Vec<u64> {
 /// Builds the configured `VecEnv`.
 pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn VecEnv>> {
     Ok(match cfg.rollout.backend {
+        EnvBackend::Local if cfg.worker.is_some() => bail!(
+            "`rollout.backend = local` steps Pistonball in-process; set rollout.backend=pool \
+             for a [worker] environment"
+        ),
         EnvBackend::Local => Box::new(LocalVecEnv::new(&cfg.env, &seeds)?),
         EnvBackend::Pool => Box::new(Pool::start(pool_config(cfg, seeds)?).context(
             "starting the environment workers (use --set rollout.backend=local to run in-process)",
@@ -45,7 +49,15 @@ pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn Ve
 /// (a seed group's pool starts from them too).
 pub fn pool_config(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<PoolConfig> {
     let run_name = format!("tr{}-{}", std::process::id(), now_millis() % 1_000_000);
-    let mut pool_cfg = PoolConfig::new(run_name, cfg.env.clone(), seeds, cfg.rollout.n_workers);
+    let mut pool_cfg = match &cfg.worker {
+        None => PoolConfig::pistonball(run_name, &cfg.env, seeds, cfg.rollout.n_workers)?,
+        Some(worker) => {
+            let (env, path) = worker.worker_env()?;
+            let mut pool_cfg = PoolConfig::new(run_name, env, seeds, cfg.rollout.n_workers);
+            pool_cfg.worker_exe = path;
+            pool_cfg
+        }
+    };
     pool_cfg.inject_crash = injected_crash()?;
     pool_cfg.step_timeout = std::time::Duration::from_secs_f64(cfg.rollout.step_timeout_s);
     Ok(pool_cfg)
@@ -54,7 +66,9 @@ pub fn pool_config(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<PoolCon
 /// Fault injection for the end-to-end tests (a worker crash at a chosen step
 /// of a real training): `CLIPLAB_INJECT_WORKER_CRASH=W:N` makes worker W's
 /// first process abort on its step request after N answered ones;
-/// `W:N:every` makes every process of slot W do so (the pool gives up).
+/// `W:N:every` makes every process of slot W do so (the pool gives up);
+/// `W:N:reset` makes the first process abort on its reset request after N
+/// answered ones.
 pub const INJECT_CRASH_VAR: &str = "CLIPLAB_INJECT_WORKER_CRASH";
 
 fn injected_crash() -> anyhow::Result<Option<InjectedCrash>> {
@@ -68,15 +82,17 @@ fn injected_crash() -> anyhow::Result<Option<InjectedCrash>> {
             } else {
                 "the first"
             };
+            let at = if x.at_reset { "resets" } else { "steps" };
             tracing::warn!(
-                "{INJECT_CRASH_VAR}={text}: {which} process of worker {} will crash after {} steps",
+                "{INJECT_CRASH_VAR}={text}: {which} process of worker {} will crash after {} {at}",
                 x.worker,
                 x.after_steps
             );
             Ok(Some(x))
         }
         None => bail!(
-            "{INJECT_CRASH_VAR}={text:?}: expected WORKER:STEPS or WORKER:STEPS:every, e.g. 1:20"
+            "{INJECT_CRASH_VAR}={text:?}: expected WORKER:STEPS, WORKER:STEPS:every or \
+             WORKER:RESETS:reset, e.g. 1:20"
         ),
     }
 }
@@ -136,7 +152,7 @@ pub fn fresh_paths(cfg: &TrainConfig, obs_len: usize, dev: &Device) -> Vec<Learn
 
 /// Observation elements per agent of a config.
 pub fn obs_len(cfg: &TrainConfig) -> usize {
-    cfg.env.obs_layout().shape.iter().product()
+    cfg.obs_shape().iter().product()
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@
 //! settable, and an unknown one is refused with the list of valid keys.
 
 pub mod keys;
+pub mod worker;
 
 use std::collections::BTreeSet;
 
@@ -21,6 +22,7 @@ use super::action::ActionSpace;
 use super::device::Backend;
 use super::mp::paths::MpConfig;
 use keys::KEYS;
+pub use worker::WorkerConfig;
 
 /// Named starting points; `--config` files and `--set` apply on top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -323,6 +325,10 @@ pub struct TrainConfig {
     /// configs written before it existed read as one path.
     #[serde(default)]
     pub mp: MpConfig,
+    /// An environment other than Pistonball, served by its own worker
+    /// binary ([`worker`]); `[env]` is then unused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worker: Option<WorkerConfig>,
 }
 
 impl TanhImpl {
@@ -446,6 +452,7 @@ fn cpu_preset() -> TrainConfig {
             actor_head_gain: default_actor_head_gain(),
         },
         mp: MpConfig::default(),
+        worker: None,
     }
 }
 
@@ -541,12 +548,39 @@ fn range_error(key: &str, value: impl std::fmt::Display, allowed: &str) -> anyho
 }
 
 impl TrainConfig {
+    /// Learns what a `[worker]` environment is from its worker's hello
+    /// (it starts one), then checks the settings against it; nothing to
+    /// do for Pistonball, whose shape follows from `[env]`.
+    pub fn announce(&mut self) -> anyhow::Result<()> {
+        if let Some(worker) = &mut self.worker {
+            worker::announce(worker)?;
+            self.validate()?;
+        }
+        Ok(())
+    }
+
+    /// Agents per environment: `env.n_pistons`, or what the worker announced.
+    pub fn n_agents(&self) -> usize {
+        match &self.worker {
+            None => self.env.n_pistons,
+            Some(w) => w.spec().n_agents,
+        }
+    }
+
+    /// One agent's observation shape.
+    pub fn obs_shape(&self) -> Vec<usize> {
+        match &self.worker {
+            None => self.env.obs_layout().shape,
+            Some(w) => w.spec().obs_shape.clone(),
+        }
+    }
+
     /// The network this config trains.
     pub fn model_kind(&self) -> ModelKind {
-        match (self.model.kind, self.env.obs_mode) {
-            (ModelKind::Auto, ObsMode::Pixels64) => ModelKind::Cnn,
-            (ModelKind::Auto, _) => ModelKind::Mlp,
-            (kind, _) => kind,
+        match (self.model.kind, &self.worker, self.env.obs_mode) {
+            (ModelKind::Auto, None, ObsMode::Pixels64) => ModelKind::Cnn,
+            (ModelKind::Auto, _, _) => ModelKind::Mlp,
+            (kind, _, _) => kind,
         }
     }
 
@@ -555,30 +589,39 @@ impl TrainConfig {
         match self.model.learner {
             LearnerKind::Fused => true,
             LearnerKind::Burn => false,
-            LearnerKind::Auto => self.model_kind() == ModelKind::Mlp && !self.env.continuous,
+            LearnerKind::Auto => {
+                self.model_kind() == ModelKind::Mlp && !self.action_space().is_continuous()
+            }
         }
     }
 
     /// What the policy acts in: Pistonball's three discrete actions, or with
-    /// `env.continuous` one value in [-1, 1] per piston.
+    /// `env.continuous` one value in [-1, 1] per piston; or the space a
+    /// `[worker]` announced.
     pub fn action_space(&self) -> ActionSpace {
-        ActionSpace::pistonball(self.env.continuous)
+        match &self.worker {
+            None => ActionSpace::pistonball(self.env.continuous),
+            Some(w) => ActionSpace::of_announced(&w.spec().actions)
+                .expect("internal: an announced box has been checked by the wire"),
+        }
     }
 
     /// Steps per environment of one update: `rollout.steps`, or with
     /// `rollout.unit = episode` the most an episode can take
-    /// (`env.max_cycles`; a terminated episode is shorter).
+    /// (`env.max_cycles`, or the worker's announced limit; a terminated
+    /// episode is shorter).
     pub fn steps_per_update(&self) -> usize {
-        match self.rollout.unit {
-            RolloutUnit::Steps => self.rollout.steps,
-            RolloutUnit::Episode => self.env.max_cycles as usize,
+        match (self.rollout.unit, &self.worker) {
+            (RolloutUnit::Steps, _) => self.rollout.steps,
+            (RolloutUnit::Episode, None) => self.env.max_cycles as usize,
+            (RolloutUnit::Episode, Some(w)) => w.spec().max_episode_steps,
         }
     }
 
     /// Samples per update (at most, with `rollout.unit = episode`): steps x
-    /// environments x pistons.
+    /// environments x agents.
     pub fn batch_size(&self) -> usize {
-        self.steps_per_update() * self.rollout.n_envs * self.env.n_pistons
+        self.steps_per_update() * self.rollout.n_envs * self.n_agents()
     }
 
     /// Checks every field; the error names the key and its allowed range.
@@ -586,8 +629,10 @@ impl TrainConfig {
     /// checked against each other.
     pub fn validate(&self) -> anyhow::Result<()> {
         self.device.check_compiled()?;
-        self.env.validate().map_err(|e| anyhow!("env: {e}"))?;
-        if self.env.obs_mode == ObsMode::Pixels {
+        if self.worker.is_none() {
+            self.env.validate().map_err(|e| anyhow!("env: {e}"))?;
+        }
+        if self.worker.is_none() && self.env.obs_mode == ObsMode::Pixels {
             bail!(
                 "`env.obs_mode = pixels` (457x120x3 crops) has no model; use `vector` or `local` \
                  (MLP) or `pixels64` (the paper's CNN)"
@@ -604,6 +649,41 @@ impl TrainConfig {
     }
 
     fn validate_relations(&self) -> anyhow::Result<()> {
+        if let Some(w) = &self.worker {
+            return self.validate_worker(w);
+        }
+        self.validate_model_and_learning()
+    }
+
+    /// A `[worker]` environment: the MLP (on its observation, flattened),
+    /// and once it has announced itself, the settings that depend on it.
+    fn validate_worker(&self, w: &WorkerConfig) -> anyhow::Result<()> {
+        if self.model_kind() != ModelKind::Mlp {
+            bail!(
+                "`model.kind = cnn` takes Pistonball's pixels64 frames; a [worker] environment \
+                 trains the MLP on its flattened observation: set model.kind=auto or mlp"
+            );
+        }
+        if self.rollout.backend == EnvBackend::Local {
+            bail!(
+                "`rollout.backend = local` steps Pistonball in-process; a [worker] environment \
+                 runs in its worker processes: set rollout.backend=pool"
+            );
+        }
+        let Some(spec) = &w.announced else {
+            return Ok(());
+        };
+        if self.rollout.unit == RolloutUnit::Episode && spec.max_episode_steps == 0 {
+            bail!(
+                "`rollout.unit = episode` needs an episode limit, and the {} worker announces \
+                 none: set rollout.unit=steps",
+                spec.name
+            );
+        }
+        self.validate_learning()
+    }
+
+    fn validate_model_and_learning(&self) -> anyhow::Result<()> {
         match (self.model_kind(), self.env.obs_mode) {
             (ModelKind::Mlp, ObsMode::Vector | ObsMode::Local)
             | (ModelKind::Cnn, ObsMode::Pixels64) => {}
@@ -614,6 +694,12 @@ impl TrainConfig {
                 mode.name()
             ),
         }
+        self.validate_learning()
+    }
+
+    /// The settings checked against each other and against the
+    /// environment's shape.
+    fn validate_learning(&self) -> anyhow::Result<()> {
         if self.rollout.n_workers > self.rollout.n_envs {
             return Err(range_error(
                 "rollout.n_workers",
@@ -621,7 +707,7 @@ impl TrainConfig {
                 &format!("an integer in 1..=rollout.n_envs ({})", self.rollout.n_envs),
             ));
         }
-        if self.env.continuous {
+        if self.action_space().is_continuous() {
             // The Gaussian head trains on burn's autodiff; the fused
             // learner's backward pass is written out for the categorical
             // head only.
@@ -657,7 +743,7 @@ impl TrainConfig {
                 "ppo.minibatch_size",
                 self.ppo.minibatch_size,
                 &format!(
-                    "at most the samples per update, {steps} x rollout.n_envs x env.n_pistons = {batch}"
+                    "at most the samples per update, {steps} x rollout.n_envs x agents = {batch}"
                 ),
             ));
         }
@@ -736,8 +822,20 @@ impl TrainConfig {
         for section in RECORD_SECTIONS {
             doc.remove(section);
         }
+        // `[worker]` is taken whole: `[worker.config]` is the environment's
+        // own, and its keys are not the trainer's to know.
+        let worker = doc.remove("worker");
         collect_leaves(&doc, "", &mut leaves);
-        let original = self.to_table()?;
+        let mut original = self.to_table()?;
+        if let Some(worker) = worker {
+            let parsed: WorkerConfig = worker
+                .try_into()
+                .map_err(|e: toml::de::Error| anyhow!("[worker]: {}", e.message()))?;
+            original.insert(
+                "worker".to_string(),
+                toml::Value::try_from(parsed).context("serialising [worker]")?,
+            );
+        }
         let mut table = original.clone();
         for key in &leaves {
             self.put_leaf(&mut table, &doc, key)?;

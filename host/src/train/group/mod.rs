@@ -140,9 +140,9 @@ pub fn check_config(cfg: &TrainConfig) -> anyhow::Result<()> {
             "seed groups do not train with ppo.anneal_lr or ppo.target_kl (a seed's learning rate follows its own episodes and its passes stop on its own KL, and a group updates its seeds in lock step): run these seeds one per process (without --seeds; in host compare, --group-seeds 1)"
         );
     }
-    if cfg.env.continuous {
+    if cfg.action_space().is_continuous() {
         bail!(
-            "seed groups train discrete actions only (the batched update has a categorical head; this config has env.continuous = true): train these seeds one per process (without --seeds; host compare trains them alone)"
+            "seed groups train discrete actions only (the batched update has a categorical head; this config's actions are continuous): train these seeds one per process (without --seeds; host compare trains them alone)"
         );
     }
     if cfg.model_kind() == ModelKind::Cnn {

@@ -9,10 +9,9 @@ use anyhow::bail;
 use iceoryx2::port::listener::ListenerWaitError;
 use tracing::{debug, info, warn};
 
-use super::ServeArgs;
 use super::simulated::SimulatedWork;
-use super::stepper::{Stepper, identity};
-use crate::config::Config;
+use super::stepper::Stepper;
+use super::{Environment, ServeArgs};
 
 /// How often an idle server checks that its host is still alive.
 pub const HOST_CHECK: Duration = Duration::from_millis(100);
@@ -27,20 +26,32 @@ pub fn process_alive(pid: u32) -> bool {
     rc == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
 }
 
+/// Fault injection: aborts, as a crash would, when `answered` requests of
+/// a kind have been answered and the switch `flag` asked for a crash then;
+/// otherwise returns the count with this request.
+fn crash_point(crash_after: Option<u64>, answered: u64, flag: &str) -> u64 {
+    if crash_after == Some(answered) {
+        warn!(pid = std::process::id(), "{flag} {answered}: aborting");
+        std::process::abort();
+    }
+    answered + 1
+}
+
 /// The iceoryx2 side of a worker: its node, ports and batch.
-pub(super) struct Server {
+pub(super) struct Server<E> {
     run_name: String,
     worker_id: usize,
     n_envs: usize,
     protocol_version: u32,
-    config: Config,
-    stepper: Stepper,
+    stepper: Stepper<E>,
     host_pid: Option<u32>,
     idle_exit: Option<Duration>,
     /// `--no-env`: answer without touching the environments.
     simulated: Option<SimulatedWork>,
     crash_after_steps: Option<u64>,
     steps_answered: u64,
+    crash_after_resets: Option<u64>,
+    resets_answered: u64,
     // Ports before services before the node: fields drop in this order.
     requests: wire::RequestSubscriber,
     replies: wire::ReplyPublisher,
@@ -55,8 +66,8 @@ pub(super) struct Server {
     _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
 }
 
-impl Server {
-    pub(super) fn new(args: &ServeArgs, config: Config) -> anyhow::Result<Self> {
+impl<E: Environment> Server<E> {
+    pub(super) fn new(args: &ServeArgs, stepper: Stepper<E>) -> anyhow::Result<Self> {
         let run = &args.run_name;
         let id = args.worker_id;
         if id >= wire::MAX_WORKERS {
@@ -70,14 +81,12 @@ impl Server {
         let reply_service = wire::open_reply_service(&node, run, id)?;
         let wake_service = wire::open_worker_wake(&node, run, id)?;
         let host_service = wire::open_host_wake(&node, run)?;
-        let stepper = Stepper::new(config.clone(), args.n_envs);
         let capacity = wire::reply_payload_capacity(&stepper.layout());
         let server = Server {
             run_name: run.clone(),
             worker_id: id,
             n_envs: args.n_envs,
             protocol_version: args.announce_protocol_version,
-            config,
             host_pid: args.host_pid,
             idle_exit: (args.idle_exit_s > 0).then(|| Duration::from_secs(args.idle_exit_s)),
             simulated: args.no_env.then(|| SimulatedWork {
@@ -87,6 +96,8 @@ impl Server {
             }),
             crash_after_steps: args.crash_after_steps,
             steps_answered: 0,
+            crash_after_resets: args.crash_after_resets,
+            resets_answered: 0,
             requests: wire::request_subscriber(&request_service)?,
             replies: wire::reply_publisher(&reply_service, capacity)?,
             wake_me: wire::listener(&wake_service)?,
@@ -100,7 +111,7 @@ impl Server {
             pid = std::process::id(),
             run = %server.run_name,
             n_envs = server.n_envs,
-            obs_mode = server.config.obs_mode.name(),
+            env = %server.stepper.announcement().name(),
             reply_bytes = capacity,
             "environment server ready"
         );
@@ -201,6 +212,11 @@ impl Server {
         match (kind, self.simulated.as_mut()) {
             (_, Some(sim)) => sim.run(bytes, seq),
             (RequestKind::Reset, None) => {
+                self.resets_answered = crash_point(
+                    self.crash_after_resets,
+                    self.resets_answered,
+                    "--crash-after-resets",
+                );
                 if payload.len() != self.n_envs * 8 {
                     bail!(
                         "reset payload has {} bytes, expected {} seeds",
@@ -215,16 +231,11 @@ impl Server {
                 self.stepper.reset(&seeds, bytes, &mut header)?;
             }
             (RequestKind::Step, None) => {
-                if self.crash_after_steps == Some(self.steps_answered) {
-                    warn!(
-                        worker = self.worker_id,
-                        pid = std::process::id(),
-                        "--crash-after-steps {}: aborting",
-                        self.steps_answered
-                    );
-                    std::process::abort();
-                }
-                self.steps_answered += 1;
+                self.steps_answered = crash_point(
+                    self.crash_after_steps,
+                    self.steps_answered,
+                    "--crash-after-steps",
+                );
                 let actions: &[f32] = bytemuck::try_cast_slice(payload)
                     .map_err(|e| anyhow::anyhow!("step payload is not a slice of f32: {e:?}"))?;
                 self.stepper.step(actions, bytes, &mut header)?;
@@ -246,8 +257,9 @@ impl Server {
     }
 
     fn send_hello(&mut self, seq: u64) -> anyhow::Result<()> {
-        let toml = self.config.to_toml_string();
-        self.send_bytes(ReplyKind::Hello, seq, toml.as_bytes())
+        let payload = wire::hello_payload(self.stepper.announcement(), self.stepper.config_toml());
+        let end = payload.len().min(wire::MAX_HELLO_BYTES);
+        self.send_bytes(ReplyKind::Hello, seq, &payload[..end])
     }
 
     fn send_error(&mut self, seq: u64, msg: &str) -> anyhow::Result<()> {
@@ -276,13 +288,8 @@ impl Server {
     /// bytes: this worker's identity, then what this reply is.
     fn reply_header(&self, kind: ReplyKind, seq: u64, payload_len: usize) -> ReplyHeader {
         let mut header = ReplyHeader::default();
-        identity(
-            &mut header,
-            &self.config,
-            self.n_envs,
-            self.worker_id,
-            self.protocol_version,
-        );
+        self.stepper
+            .identity(&mut header, self.worker_id, self.protocol_version);
         header.kind = kind as u32;
         header.seq = seq;
         header.payload_len = payload_len as u64;

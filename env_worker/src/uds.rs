@@ -12,23 +12,25 @@ use abi::wire::{self, ReplyHeader, ReplyKind, RequestHeader, RequestKind};
 use anyhow::{Context, bail};
 use tracing::info;
 
-use super::stepper::{Stepper, identity};
-use crate::config::Config;
+use super::Environment;
+use super::stepper::Stepper;
 
 /// Accepts one connection on `path` and serves it until it closes or asks to
 /// shut down.
-pub fn serve(path: &Path, config: &Config, n_envs: usize, no_env: bool) -> anyhow::Result<()> {
+pub(super) fn serve<E: Environment>(
+    path: &Path,
+    mut stepper: Stepper<E>,
+    no_env: bool,
+) -> anyhow::Result<()> {
     let listener =
         UnixListener::bind(path).with_context(|| format!("cannot bind {}", path.display()))?;
     let (mut stream, _) = listener
         .accept()
         .context("accepting the host's connection")?;
-    let mut stepper = Stepper::new(config.clone(), n_envs);
     let layout = stepper.layout();
     // u64 words so the payload is aligned for the f32 rewards.
     let mut reply_words = vec![0u64; layout.total_len().div_ceil(8)];
-    let mut request_words =
-        vec![0u64; wire::request_payload_capacity(n_envs, config.n_pistons).div_ceil(8)];
+    let mut request_words = vec![0u64; wire::request_payload_capacity(layout.n_envs).div_ceil(8)];
     info!(pid = std::process::id(), path = %path.display(), "socket baseline server ready");
     loop {
         let mut req = RequestHeader::default();
@@ -44,7 +46,7 @@ pub fn serve(path: &Path, config: &Config, n_envs: usize, no_env: bool) -> anyho
             .read_exact(&mut request[..len])
             .context("reading a request payload")?;
         let mut header = ReplyHeader::default();
-        identity(&mut header, config, n_envs, 0, wire::PROTOCOL_VERSION);
+        stepper.identity(&mut header, 0, wire::PROTOCOL_VERSION);
         header.kind = ReplyKind::Step as u32;
         header.seq = req.seq;
         header.payload_len = layout.total_len() as u64;

@@ -1,10 +1,13 @@
-//! `env-pistonball serve`'s command line: the run and slot to serve, the
+//! A worker's `serve` command line: the run and slot to serve, the
 //! environment config, the host to watch, and the hidden switches of the
-//! transport benchmark and the fault-injection tests.
+//! transport benchmark and the fault-injection tests. The same for every
+//! environment; the pool passes `--run-name`, `--worker-id`, `--n-envs`,
+//! `--config-toml` and `--host-pid`.
 
 use std::path::PathBuf;
 
 use abi::wire;
+use anyhow::Context;
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct ServeArgs {
@@ -24,7 +27,8 @@ pub struct ServeArgs {
     /// Environment config as inline TOML (what the pool passes).
     #[arg(long)]
     pub config_toml: Option<String>,
-    /// Override one config field, e.g. `--set n_pistons=20` (repeatable).
+    /// Override one config field, e.g. `--set n_pistons=20` (repeatable;
+    /// the environment applies them).
     #[arg(long = "set", value_name = "FIELD=VALUE")]
     pub set: Vec<String>,
     /// Exit when this process is gone (the pool passes its own pid).
@@ -60,6 +64,47 @@ pub struct ServeArgs {
     /// step request after this many answered ones.
     #[arg(long, hide = true)]
     pub crash_after_steps: Option<u64>,
+    /// Fault injection for tests: abort on receiving the reset request
+    /// after this many answered ones (a crash during a reset round).
+    #[arg(long, hide = true)]
+    pub crash_after_resets: Option<u64>,
+}
+
+/// The config a worker was given: the text of `--config` or `--config-toml`
+/// (empty for neither: the environment's defaults), then each `--set`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ConfigInput {
+    pub toml: String,
+    /// `FIELD=VALUE` overrides, in order.
+    pub sets: Vec<String>,
+}
+
+impl ServeArgs {
+    pub(crate) fn config_input(&self) -> anyhow::Result<ConfigInput> {
+        let toml = match (&self.config, &self.config_toml) {
+            (Some(path), _) => std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read config file {}", path.display()))?,
+            (None, Some(text)) => text.clone(),
+            (None, None) => String::new(),
+        };
+        Ok(ConfigInput {
+            toml,
+            sets: self.set.clone(),
+        })
+    }
+}
+
+impl ConfigInput {
+    /// Each `--set` split at its `=`, with an error naming a malformed one.
+    pub fn overrides(&self) -> anyhow::Result<Vec<(&str, &str)>> {
+        self.sets
+            .iter()
+            .map(|kv| {
+                kv.split_once('=')
+                    .with_context(|| format!("--set {kv:?}: expected FIELD=VALUE"))
+            })
+            .collect()
+    }
 }
 
 /// Where `--simulated-write` writes.

@@ -16,11 +16,13 @@ use host::pool::{Pool, PoolConfig};
 use support::{built, host, metrics_without_timing, ok, resume_to};
 
 /// The toy as a `--config` file: 2 agents, 4 cues (Pistonball has 3
-/// actions), episodes of 8 steps.
-fn toy_config(dir: &Path) -> std::path::PathBuf {
+/// actions), episodes of 8 steps; discrete actions, or a box of 4
+/// dimensions whose largest coordinate is the action taken.
+fn toy_config(dir: &Path, continuous: bool) -> std::path::PathBuf {
     let path = dir.join("toy.toml");
     let text = format!(
-        "[worker]\nexe = {:?}\n[worker.config]\nn_agents = 2\nn_actions = 4\nlength = 8\n",
+        "[worker]\nexe = {:?}\n[worker.config]\nn_agents = 2\nn_actions = 4\nlength = 8\n\
+         continuous = {continuous}\n",
         built("toy-env").display().to_string()
     );
     std::fs::write(&path, text).unwrap();
@@ -57,8 +59,19 @@ fn success_rate(episodes: &[&serde_json::Value]) -> f64 {
 
 #[test]
 fn a_toy_environment_trains_end_to_end_and_resumes_exactly() {
+    trains_and_resumes(false);
+}
+
+/// The same task for a Gaussian policy of 4 dimensions: d floats per agent
+/// through the protocol, the box's bounds from the announcement.
+#[test]
+fn a_continuous_toy_environment_trains_end_to_end_and_resumes_exactly() {
+    trains_and_resumes(true);
+}
+
+fn trains_and_resumes(continuous: bool) {
     let dir = tempfile::tempdir().unwrap();
-    let config = toy_config(dir.path());
+    let config = toy_config(dir.path(), continuous);
     let run = dir.path().join("run");
     ok(&train_toy(&config, &run, 480));
     let rows = metrics_without_timing(&run);
@@ -80,7 +93,11 @@ fn a_toy_environment_trains_end_to_end_and_resumes_exactly() {
         "the summary's agents are the toy's"
     );
     let recorded = std::fs::read_to_string(run.join("config.toml")).unwrap();
-    assert!(recorded.contains("[worker.config]"), "{recorded}");
+    assert!(
+        recorded.contains("[worker.config]")
+            && recorded.contains(&format!("continuous = {continuous}")),
+        "{recorded}"
+    );
 
     // Stopped at 160 episodes, resumed to 480: the same run.
     let stopped = dir.path().join("stopped");

@@ -2,10 +2,13 @@
 //! trainer knows no Pistonball. Each agent sees a cue, one-hot over
 //! `n_actions`, and is rewarded 1 for the action the cue names; an episode
 //! lasts `length` steps and succeeds when every agent earned at least 3/4
-//! of its steps. Cues follow the environment's seed alone.
+//! of its steps. Cues follow the environment's seed alone. With
+//! `continuous = true` the action is a point of the box [-1, 1]^n_actions,
+//! and the action taken is its largest coordinate: the same task for a
+//! Gaussian policy of `n_actions` dimensions.
 //!
 //! Config (`[worker.config]`): `n_agents` (default 2), `n_actions` (3),
-//! `length` (8).
+//! `length` (8), `continuous` (false).
 
 use abi::ObsDtype;
 use abi::wire::{AnnouncedActions, Announcement, StepPartsMut};
@@ -17,6 +20,7 @@ struct Cues {
     n_envs: usize,
     n_agents: usize,
     n_actions: usize,
+    continuous: bool,
     length: u32,
     rng: Vec<u64>,
     cue: Vec<usize>,
@@ -44,6 +48,10 @@ impl Cues {
             n_envs,
             n_agents,
             n_actions,
+            continuous: match table.get("continuous") {
+                None => false,
+                Some(v) => v.as_bool().context("continuous must be true or false")?,
+            },
             length: key(&table, "length", 8)? as u32,
             rng: vec![0; n_envs],
             cue: vec![0; n_envs * n_agents],
@@ -71,7 +79,12 @@ impl Cues {
 
 impl Environment for Cues {
     fn announcement(&self) -> Announcement {
-        let actions = AnnouncedActions::Discrete { n: self.n_actions };
+        let actions = if self.continuous {
+            let (low, high) = (vec![-1.0; self.n_actions], vec![1.0; self.n_actions]);
+            AnnouncedActions::Continuous { low, high }
+        } else {
+            AnnouncedActions::Discrete { n: self.n_actions }
+        };
         let shape = [self.n_actions];
         Announcement::new(
             "toy-cues",
@@ -104,8 +117,15 @@ impl Environment for Cues {
         out: StepPartsMut<'_>,
         ended: &mut Vec<EpisodeEnded>,
     ) -> anyhow::Result<()> {
-        for (a, &action) in actions.iter().enumerate() {
-            out.rewards[a] = f32::from(action as usize == self.cue[a]);
+        let floats = if self.continuous { self.n_actions } else { 1 };
+        for (a, action) in actions.chunks_exact(floats).enumerate() {
+            let chosen = if self.continuous {
+                let largest = |i: &usize, j: &usize| action[*i].total_cmp(&action[*j]);
+                (0..floats).max_by(largest).unwrap_or(0)
+            } else {
+                action[0] as usize
+            };
+            out.rewards[a] = f32::from(chosen == self.cue[a]);
             self.earned[a] += out.rewards[a];
         }
         for env in 0..self.n_envs {

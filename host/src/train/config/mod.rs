@@ -708,19 +708,23 @@ impl TrainConfig {
             ));
         }
         if self.action_space().is_continuous() {
+            let which = match &self.worker {
+                None => "env.continuous=true".to_string(),
+                Some(w) => format!("the continuous actions of {}", w.spec().name),
+            };
             // The Gaussian head trains on burn's autodiff; the fused
             // learner's backward pass is written out for the categorical
             // head only.
             if self.model.learner == LearnerKind::Fused {
                 bail!(
                     "`model.learner = fused` trains discrete actions only; set model.learner=burn \
-                     (or auto) for env.continuous=true"
+                     (or auto) for {which}"
                 );
             }
             if self.mp.paths > 1 {
                 bail!(
                     "MP-MAPPO (mp.paths = {}) scores its paths on discrete actions only; set \
-                     mp.paths=1 for env.continuous=true",
+                     mp.paths=1 for {which}",
                     self.mp.paths
                 );
             }

@@ -30,7 +30,9 @@ pub struct WorkerConfig {
     #[serde(default)]
     pub config: toml::Table,
     /// What the workers announced ([`announce`]); not part of the config
-    /// file: learnt again from the worker whenever the config is used.
+    /// file: learnt again from the worker whenever the config is used. A
+    /// round trip through TOML (every `TrainConfig::set`) drops it, so the
+    /// settings come first and `TrainConfig::announce` last.
     #[serde(skip)]
     pub announced: Option<EnvSpec>,
 }

@@ -30,6 +30,10 @@ fn toy_config(dir: &Path, continuous: bool) -> std::path::PathBuf {
 }
 
 fn train_toy(config: &Path, out: &Path, episodes: u32) -> Output {
+    train_toy_with(config, out, episodes, &[])
+}
+
+fn train_toy_with(config: &Path, out: &Path, episodes: u32, extra: &[&str]) -> Output {
     host()
         .arg("train")
         .arg("--objective")
@@ -45,11 +49,34 @@ fn train_toy(config: &Path, out: &Path, episodes: u32) -> Output {
             "ppo.minibatch_size=64",
         ])
         .args(["--set", "model.hidden=16", "--set", "checkpoint_every=5"])
+        .args(extra)
         .arg("--out")
         .arg(out)
         .arg("--quiet")
         .output()
         .unwrap()
+}
+
+/// Seed groups need nothing of Pistonball either: a group of the toy's
+/// seeds (one worker pool, the batched update) equals its seeds trained
+/// one by one.
+#[test]
+fn a_seed_group_of_the_toy_equals_its_seeds_trained_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = toy_config(dir.path(), false);
+    let group = dir.path().join("group-s{seed}");
+    ok(&train_toy_with(&config, &group, 160, &["--seeds", "0,1"]));
+    for seed in [0, 1] {
+        let alone = dir.path().join(format!("alone-{seed}"));
+        let set = format!("seed={seed}");
+        ok(&train_toy_with(&config, &alone, 160, &["--set", &set]));
+        let grouped = dir.path().join(format!("group-s{seed}"));
+        assert_eq!(
+            metrics_without_timing(&grouped),
+            metrics_without_timing(&alone),
+            "seed {seed}"
+        );
+    }
 }
 
 fn success_rate(episodes: &[&serde_json::Value]) -> f64 {

@@ -45,13 +45,9 @@ impl<E: Environment> Stepper<E> {
         let actions: AnnouncedActions = announcement
             .actions()
             .context("the environment's announcement")?;
-        let n_agents = announcement.n_agents as usize;
-        if n_agents == 0 || n_agents > wire::MAX_AGENTS {
-            bail!(
-                "the environment announces {n_agents} agents: the wire carries 1 to {}",
-                wire::MAX_AGENTS
-            );
-        }
+        let n_agents = announcement
+            .agents()
+            .context("the environment's announcement")?;
         let config_toml = env.config_toml();
         let hello = wire::hello_payload(&announcement, &config_toml).len();
         if hello > wire::MAX_HELLO_BYTES {

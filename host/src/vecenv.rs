@@ -59,7 +59,7 @@ impl EnvSpec {
         Ok(EnvSpec {
             name: announcement.name(),
             n_envs,
-            n_agents: announcement.n_agents as usize,
+            n_agents: announcement.agents()?,
             obs_shape: announcement.obs_shape()?,
             obs_dtype: announcement.obs_dtype()?,
             actions: announcement.actions()?,
@@ -67,21 +67,12 @@ impl EnvSpec {
         })
     }
 
-    /// The announcement a worker of this environment makes.
-    pub fn announcement(&self) -> Result<Announcement, abi::wire::WireError> {
-        Announcement::new(
-            &self.name,
-            self.n_agents,
-            &self.obs_shape,
-            self.obs_dtype,
-            &self.actions,
-            self.max_episode_steps,
-        )
-    }
-
-    /// Whether actions are continuous.
-    pub fn continuous(&self) -> bool {
-        matches!(self.actions, AnnouncedActions::Continuous { .. })
+    /// The same environments, `n_envs` of them.
+    pub fn n_envs(&self, n_envs: usize) -> EnvSpec {
+        EnvSpec {
+            n_envs,
+            ..self.clone()
+        }
     }
 
     /// Floats of one agent's action in [`VecEnv::step`].

@@ -169,6 +169,17 @@ impl Announcement {
         Ok(a)
     }
 
+    /// Agents per environment; an error for a malformed announcement.
+    pub fn agents(&self) -> Result<usize, WireError> {
+        let n = self.n_agents as usize;
+        if n == 0 || n > MAX_AGENTS {
+            return Err(WireError(format!(
+                "the hello announces {n} agents per environment (1 to {MAX_AGENTS})"
+            )));
+        }
+        Ok(n)
+    }
+
     /// The environment's name.
     pub fn name(&self) -> String {
         let end = self.name.iter().position(|&b| b == 0).unwrap_or(NAME_BYTES);
@@ -303,5 +314,7 @@ mod tests {
         let mut bad = Announcement::new("x", 2, &[2], ObsDtype::U8, &disc, 0).unwrap();
         bad.action_kind = 7;
         assert!(bad.actions().unwrap_err().0.contains("action kind 7"));
+        bad.n_agents = 65;
+        assert!(bad.agents().unwrap_err().0.contains("65 agents"));
     }
 }

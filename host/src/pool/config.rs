@@ -3,9 +3,11 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use abi::wire::{self, Announcement};
+use abi::wire;
 use anyhow::bail;
 use env_pistonball::config::Config;
+
+use crate::vecenv::EnvSpec;
 
 #[cfg(doc)]
 use super::find_worker_exe;
@@ -114,9 +116,10 @@ pub struct WorkerEnv {
     /// Passed to every worker as `--config-toml`; their hellos must carry
     /// its fingerprint ([`wire::config_fingerprint`]).
     pub config_toml: String,
-    /// What the workers must announce, when the host's config determines
-    /// it (Pistonball's does); `None`: the host takes what they announce.
-    pub expect: Option<Announcement>,
+    /// What the workers must announce (its `n_envs` aside), when the host
+    /// knows it: from Pistonball's config, or from a `[worker]`'s first
+    /// announcement; `None`: the host takes what they announce.
+    pub expect: Option<EnvSpec>,
 }
 
 impl WorkerEnv {
@@ -129,7 +132,7 @@ impl WorkerEnv {
         Ok(WorkerEnv {
             exe_name: super::process::PISTONBALL_EXE.to_string(),
             config_toml: config.to_toml_string(),
-            expect: Some(env_pistonball::serve::announcement(config)?),
+            expect: Some(super::local::env_spec(config, 1)?),
         })
     }
 }

@@ -67,10 +67,7 @@ impl GroupPool {
         let parts = ranges
             .into_iter()
             .map(|(workers, envs)| Part {
-                spec: EnvSpec {
-                    n_envs: envs.len(),
-                    ..pool.spec().clone()
-                },
+                spec: pool.spec().n_envs(envs.len()),
                 workers,
                 envs,
             })

@@ -83,7 +83,7 @@ impl VecEnv for LocalVecEnv {
         let expected = self.spec.n_envs * self.spec.n_agents * self.spec.action_floats();
         if actions.len() != expected {
             bail!(
-                "step() got {} actions, expected {expected} (n_envs x n_agents)",
+                "step() got {} actions, expected {expected} (n_envs x n_agents x the floats of one agent's action)",
                 actions.len()
             );
         }

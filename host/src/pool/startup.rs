@@ -122,19 +122,16 @@ impl Pool {
         let n_envs = self.slots[w].link.n_envs;
         let theirs = EnvSpec::from_announcement(&announcement, self.cfg.seeds.len())
             .with_context(|| format!("worker {w} (pid {pid}) announces a malformed environment"))?;
-        let expected = match (&self.cfg.env.expect, &self.spec) {
-            (_, Some(spec)) => Some((spec.clone(), "the pool's other workers announced")),
-            (Some(expect), None) => Some((
-                EnvSpec::from_announcement(expect, self.cfg.seeds.len())?,
-                "the config expects",
-            )),
+        let expected = match (&self.spec, &self.cfg.env.expect) {
+            (Some(spec), _) => Some((spec, "the pool's other workers announced")),
+            (None, Some(expect)) => Some((expect, "the config expects")),
             (None, None) => None,
         };
         // Both checks, then one error: a worker of another binary differs
         // in both, a worker given another config usually in both as well.
         let mut problems = Vec::new();
         if let Some((ours, whose)) = expected
-            && ours != theirs
+            && ours.n_envs(theirs.n_envs) != theirs
         {
             problems.push(format!(
                 "it announces a different environment than {whose}:\n  \

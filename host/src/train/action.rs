@@ -221,15 +221,14 @@ impl ActionHead {
     ) -> f64 {
         match &self.space {
             ActionSpace::Discrete { .. } => {
-                let lp = categorical::log_probs(row);
-                let a = categorical::choose(&lp, greedy, rng);
+                let (a, logp) = categorical::choose(row, greedy, rng);
                 env_actions.push(a as f32);
                 match recorded {
                     Some(Actions::Discrete(chosen)) => chosen.push(a as i64),
                     Some(other) => unreachable!("internal: a discrete choice into {other:?}"),
                     None => {}
                 }
-                lp[a]
+                logp
             }
             ActionSpace::Continuous(bounds) => {
                 let act = gaussian::act(row, &self.log_std, bounds, greedy, rng);

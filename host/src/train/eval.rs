@@ -186,8 +186,6 @@ pub fn behind_the_run(
     ))
 }
 
-/// Runs `model` for `args.episodes` episodes on environments seeded from
-/// `args.seed` (the same episodes for every model).
 /// Pistonball in-process; a `[worker]` environment in its worker processes.
 fn evaluation_envs(
     cfg: &super::config::TrainConfig,
@@ -201,6 +199,8 @@ fn evaluation_envs(
     Ok(Box::new(crate::pool::Pool::start(pool_cfg)?))
 }
 
+/// Runs `model` for `args.episodes` episodes on environments seeded from
+/// `args.seed` (the same episodes for every model).
 fn evaluate(
     model: &super::model::ActorCritic,
     cfg: &super::config::TrainConfig,

@@ -10,7 +10,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand_pcg::Pcg64;
 
 use super::action::{ActionHead, ActionSpace, Actions};
-use super::categorical::log_probs;
+use super::categorical::log_prob;
 use super::model::ActorCritic;
 use super::returns::ValueNorm;
 use crate::rundir::actions::ActionCodec;
@@ -160,7 +160,7 @@ pub fn evaluate(
     let logp = actions
         .iter()
         .enumerate()
-        .map(|(i, &a)| log_probs(&logits[i * n_actions..(i + 1) * n_actions])[a as usize] as f32)
+        .map(|(i, &a)| log_prob(&logits[i * n_actions..(i + 1) * n_actions], a as usize) as f32)
         .collect();
     Ok((logp, values))
 }

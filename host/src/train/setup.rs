@@ -34,10 +34,6 @@ pub fn env_seeds(seed: u64, n_envs: usize) -> Vec<u64> {
 /// Builds the configured `VecEnv`.
 pub fn make_env(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<Box<dyn VecEnv>> {
     Ok(match cfg.rollout.backend {
-        EnvBackend::Local if cfg.worker.is_some() => bail!(
-            "`rollout.backend = local` steps Pistonball in-process; set rollout.backend=pool \
-             for a [worker] environment"
-        ),
         EnvBackend::Local => Box::new(LocalVecEnv::new(&cfg.env, &seeds)?),
         EnvBackend::Pool => Box::new(Pool::start(pool_config(cfg, seeds)?).context(
             "starting the environment workers (use --set rollout.backend=local to run in-process)",
@@ -51,12 +47,7 @@ pub fn pool_config(cfg: &TrainConfig, seeds: Vec<u64>) -> anyhow::Result<PoolCon
     let run_name = format!("tr{}-{}", std::process::id(), now_millis() % 1_000_000);
     let mut pool_cfg = match &cfg.worker {
         None => PoolConfig::pistonball(run_name, &cfg.env, seeds, cfg.rollout.n_workers)?,
-        Some(worker) => {
-            let (env, path) = worker.worker_env()?;
-            let mut pool_cfg = PoolConfig::new(run_name, env, seeds, cfg.rollout.n_workers);
-            pool_cfg.worker_exe = path;
-            pool_cfg
-        }
+        Some(worker) => worker.pool_config(run_name, seeds, cfg.rollout.n_workers)?,
     };
     pool_cfg.inject_crash = injected_crash()?;
     pool_cfg.step_timeout = std::time::Duration::from_secs_f64(cfg.rollout.step_timeout_s);

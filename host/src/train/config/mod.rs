@@ -631,12 +631,12 @@ impl TrainConfig {
         self.device.check_compiled()?;
         if self.worker.is_none() {
             self.env.validate().map_err(|e| anyhow!("env: {e}"))?;
-        }
-        if self.worker.is_none() && self.env.obs_mode == ObsMode::Pixels {
-            bail!(
-                "`env.obs_mode = pixels` (457x120x3 crops) has no model; use `vector` or `local` \
-                 (MLP) or `pixels64` (the paper's CNN)"
-            );
+            if self.env.obs_mode == ObsMode::Pixels {
+                bail!(
+                    "`env.obs_mode = pixels` (457x120x3 crops) has no model; use `vector` or \
+                     `local` (MLP) or `pixels64` (the paper's CNN)"
+                );
+            }
         }
         let table = self.to_table()?;
         for k in KEYS {

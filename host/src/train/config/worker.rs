@@ -38,9 +38,15 @@ pub struct WorkerConfig {
 }
 
 impl WorkerConfig {
-    /// The pool's view of this environment: its binary, its config and,
-    /// once announced, what its workers must announce again.
-    pub fn worker_env(&self) -> anyhow::Result<(WorkerEnv, Option<PathBuf>)> {
+    /// A pool of `n_workers` workers of this environment, one environment
+    /// per seed: its binary, its config and, once announced, what its
+    /// workers must announce again.
+    pub fn pool_config(
+        &self,
+        run_name: String,
+        seeds: Vec<u64>,
+        n_workers: usize,
+    ) -> anyhow::Result<PoolConfig> {
         let config_toml =
             toml::to_string(&self.config).context("serialising [worker.config] for the worker")?;
         let path = self.exe.contains('/').then(|| PathBuf::from(&self.exe));
@@ -48,19 +54,14 @@ impl WorkerConfig {
             .as_ref()
             .and_then(|p| p.file_name())
             .map_or(self.exe.clone(), |n| n.to_string_lossy().into_owned());
-        let expect = self
-            .announced
-            .as_ref()
-            .map(|spec| spec.announcement())
-            .transpose()?;
-        Ok((
-            WorkerEnv {
-                exe_name,
-                config_toml,
-                expect,
-            },
-            path,
-        ))
+        let env = WorkerEnv {
+            exe_name,
+            config_toml,
+            expect: self.announced.clone(),
+        };
+        let mut cfg = PoolConfig::new(run_name, env, seeds, n_workers);
+        cfg.worker_exe = path;
+        Ok(cfg)
     }
 
     /// The announced environment; an internal error before [`announce`].
@@ -81,11 +82,8 @@ pub fn announce(worker: &mut WorkerConfig) -> anyhow::Result<()> {
     if worker.exe.trim().is_empty() {
         bail!("worker.exe is empty: name the environment's worker binary (a file name or a path)");
     }
-    let (env, path) = worker.worker_env()?;
     let run = format!("probe{}", std::process::id());
-    let mut cfg = PoolConfig::new(run, env, vec![0], 1);
-    cfg.worker_exe = path;
-    let pool = Pool::start(cfg).with_context(|| {
+    let pool = Pool::start(worker.pool_config(run, vec![0], 1)?).with_context(|| {
         format!(
             "starting the [worker] environment ({}) to read what it announces",
             worker.exe

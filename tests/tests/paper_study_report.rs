@@ -86,3 +86,27 @@ fn the_committed_paper_report_is_rebuilt_from_the_committed_cells() {
 fn the_committed_learners_report_is_rebuilt_from_the_committed_cells() {
     rebuilds_its_committed_report("learners");
 }
+
+#[test]
+fn the_committed_faithful_report_is_rebuilt_from_the_committed_cells() {
+    rebuilds_its_committed_report("paper-faithful");
+}
+
+/// docs/study-paper.md's side-by-side tables are the committed reports'
+/// numbers: the script that writes them finds the block unchanged.
+#[test]
+fn the_write_up_s_side_by_side_tables_are_the_committed_reports() {
+    let root = support::repo_root();
+    let out = std::process::Command::new("python3")
+        .arg(root.join("scripts/study_side_by_side.py"))
+        .arg("--check")
+        .arg(root.join("docs/study-paper.md"))
+        .output()
+        .expect("python3 starts");
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

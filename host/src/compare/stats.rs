@@ -114,14 +114,20 @@ pub fn probability_of_improvement(xs: &[f64], ys: &[f64]) -> Option<f64> {
     let mut score = 0.0;
     for x in xs {
         for y in ys {
-            score += match x.partial_cmp(y) {
-                Some(std::cmp::Ordering::Greater) => 1.0,
-                Some(std::cmp::Ordering::Equal) => 0.5,
-                _ => 0.0,
-            };
+            score += pair_score(*x, *y);
         }
     }
     Some(score / (xs.len() * ys.len()) as f64)
+}
+
+/// One pair's share of the probability of improvement: 1 if x beats y, 1/2
+/// for a tie, 0 otherwise (also when either is NaN).
+fn pair_score(x: f64, y: f64) -> f64 {
+    match x.partial_cmp(&y) {
+        Some(std::cmp::Ordering::Greater) => 1.0,
+        Some(std::cmp::Ordering::Equal) => 0.5,
+        _ => 0.0,
+    }
 }
 
 /// Probability of improvement with a percentile-bootstrap interval: each
@@ -159,33 +165,42 @@ pub fn permutation_p_value(xs: &[f64], ys: &[f64], seed: u64) -> Option<f64> {
     let observed = (probability_of_improvement(xs, ys)? - 0.5).abs();
     let pooled: Vec<f64> = xs.iter().chain(ys).copied().collect();
     let (n, k) = (pooled.len(), xs.len());
-    let as_extreme = |mask: &[bool]| {
-        let pick = |side: bool| -> Vec<f64> {
-            pooled
-                .iter()
-                .zip(mask)
-                .filter(|(_, m)| **m == side)
-                .map(|(v, _)| *v)
-                .collect()
-        };
-        let (a, b) = (pick(true), pick(false));
-        let stat = (probability_of_improvement(&a, &b).unwrap_or(0.5) - 0.5).abs();
+    // A split's PoI needs no comparisons: a value's score against the whole
+    // pool (1 per value it exceeds, 1/2 per tie, as in
+    // [`probability_of_improvement`]), summed over one side, counts its wins
+    // over the other side plus one point per pair inside its own side (one
+    // of the two wins, or both tie at 1/2). NaN compares as nothing, so only
+    // pairs of numbers count. Every term is a multiple of 1/2, so the sum is
+    // exact and the statistic is bit for bit the pairwise one.
+    let pool_scores: Vec<f64> = pooled
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let others = pooled.iter().enumerate().filter(|&(j, _)| j != i);
+            others.map(|(_, y)| pair_score(*x, *y)).sum()
+        })
+        .collect();
+    let pairs_across = (k * (n - k)) as f64;
+    let as_extreme = |chosen: &[usize]| {
+        let (mut sum, mut numbers) = (0.0, 0usize);
+        for &i in chosen {
+            sum += pool_scores[i];
+            numbers += usize::from(!pooled[i].is_nan());
+        }
+        let pairs_inside = (numbers * numbers.saturating_sub(1) / 2) as f64;
+        let stat = ((sum - pairs_inside) / pairs_across - 0.5).abs();
         stat >= observed - 1e-12
     };
     if binomial(n as u64, k as u64) <= MAX_EXACT_SPLITS {
         let (mut hits, mut total) = (0u64, 0u64);
-        let mut mask = vec![false; n];
         for_each_combination(n, k, &mut |chosen| {
-            mask.iter_mut().for_each(|m| *m = false);
-            chosen.iter().for_each(|&i| mask[i] = true);
             total += 1;
-            hits += u64::from(as_extreme(&mask));
+            hits += u64::from(as_extreme(chosen));
         });
         Some(hits as f64 / total as f64)
     } else {
         let mut rng = Pcg64::seed_from_u64(seed);
         let mut order: Vec<usize> = (0..n).collect();
-        let mut mask = vec![false; n];
         let draws = MAX_EXACT_SPLITS;
         let mut hits = 0u64;
         for _ in 0..draws {
@@ -194,9 +209,7 @@ pub fn permutation_p_value(xs: &[f64], ys: &[f64], seed: u64) -> Option<f64> {
                 let j = rng.random_range(i..n);
                 order.swap(i, j);
             }
-            mask.iter_mut().for_each(|m| *m = false);
-            order[..k].iter().for_each(|&i| mask[i] = true);
-            hits += u64::from(as_extreme(&mask));
+            hits += u64::from(as_extreme(&order[..k]));
         }
         // Counting the observed split itself keeps a Monte Carlo p-value above zero.
         Some((hits + 1) as f64 / (draws + 1) as f64)
@@ -309,5 +322,42 @@ mod tests {
         assert_eq!(episodes_to_reach(&s, 2, 0.9), Some(4));
         assert_eq!(episodes_to_reach(&s, 2, 0.5), Some(2));
         assert_eq!(episodes_to_reach(&[false; 5], 2, 0.5), None);
+    }
+
+    /// The permutation test as first written: every split's PoI from its
+    /// pairwise comparisons.
+    fn permutation_p_value_pairwise(xs: &[f64], ys: &[f64]) -> f64 {
+        let observed = (probability_of_improvement(xs, ys).unwrap() - 0.5).abs();
+        let pooled: Vec<f64> = xs.iter().chain(ys).copied().collect();
+        let (mut hits, mut total) = (0u64, 0u64);
+        for_each_combination(pooled.len(), xs.len(), &mut |chosen| {
+            let a: Vec<f64> = chosen.iter().map(|&i| pooled[i]).collect();
+            let b: Vec<f64> = (0..pooled.len())
+                .filter(|i| !chosen.contains(i))
+                .map(|i| pooled[i])
+                .collect();
+            let stat = (probability_of_improvement(&a, &b).unwrap() - 0.5).abs();
+            total += 1;
+            hits += u64::from(stat >= observed - 1e-12);
+        });
+        hits as f64 / total as f64
+    }
+
+    #[test]
+    fn the_pool_score_permutation_test_equals_the_pairwise_one_bit_for_bit() {
+        let mut rng = Pcg64::seed_from_u64(7);
+        for case in 0..60 {
+            let (k, m) = (1 + case % 6, 1 + (case / 6) % 7);
+            // Few distinct values, so ties are common; a NaN now and then.
+            let mut draw = |_| match rng.random_range(0..12) {
+                0 => f64::NAN,
+                v => f64::from(v % 5) * 0.25,
+            };
+            let xs: Vec<f64> = (0..k).map(&mut draw).collect();
+            let ys: Vec<f64> = (0..m).map(&mut draw).collect();
+            let fast = permutation_p_value(&xs, &ys, 1).unwrap();
+            let slow = permutation_p_value_pairwise(&xs, &ys);
+            assert_eq!(fast.to_bits(), slow.to_bits(), "{xs:?} against {ys:?}");
+        }
     }
 }

@@ -9,9 +9,9 @@ ratio continuous / discrete, then the medians.
 
     python3 scripts/continuous_rollout_cost.py [--rounds 5] [--preset cpu] [--set KEY=VALUE ...]
 
-`--set model.learner=burn` puts both on the same inference path (a
-continuous policy always runs on burn's; a discrete MLP by default on the
-fused learner's).
+By default both MLPs infer on the fused learner's forward pass
+(`TrainConfig::fused_inference`; a continuous policy still updates on
+burn's learner); `--set model.learner=burn` puts both on burn's.
 """
 import argparse
 import json

@@ -118,7 +118,7 @@ fn measure(preset: Preset, args: &BenchArgs) -> anyhow::Result<(TrainConfig, f64
     )?)?;
     let mut collector = Collector::start(&mut pool, &space)?;
     let mut go = |double: bool, rng: &mut Pcg64| {
-        let fused = cfg.fused_learner();
+        let fused = cfg.fused_inference();
         rollout(
             &mut collector,
             &mut pool,

@@ -522,7 +522,7 @@ impl Collector {
 pub struct CollectArgs<'a> {
     /// The policy (inference runs on its `valid()` copy, or its flat copy).
     pub model: &'a ActorCritic,
-    /// Infer with the fused learner's forward pass (`TrainConfig::fused_learner`).
+    /// Infer with the fused learner's forward pass (`TrainConfig::fused_inference`).
     pub fused: bool,
     pub norm: &'a ValueNorm,
     /// The inference device.

@@ -290,7 +290,7 @@ impl Session {
         let lost_before = env.workers_lost();
         let args = RolloutArgs {
             model: &paths[k].model,
-            fused: cfg.fused_learner(),
+            fused: cfg.fused_inference(),
             norm,
             steps: cfg.steps_per_update(),
             until_episode_end: cfg.rollout.unit == RolloutUnit::Episode,

@@ -273,7 +273,8 @@ pub struct ModelConfig {
     pub tanh: TanhImpl,
     /// What computes the update's gradients and Adam steps and the
     /// rollout's inference: `auto` (the default: `fused` for the MLP, `burn`
-    /// for the CNN), `fused` (the MLP's passes written out over `gemm`,
+    /// for the CNN; a Gaussian MLP infers on `fused` and updates on `burn`,
+    /// `TrainConfig::fused_inference`), `fused` (the MLP's passes written out over `gemm`,
     /// `train::fused`, several times faster) or `burn` (autodiff on the
     /// configured backend, the reference the fused learner is tested
     /// against; the one of runs made before this setting existed, which
@@ -582,6 +583,16 @@ impl TrainConfig {
             (ModelKind::Auto, _, _) => ModelKind::Mlp,
             (kind, _, _) => kind,
         }
+    }
+
+    /// Whether the rollout infers with the fused
+    /// learner's forward pass: for every MLP unless `model.learner = burn`
+    /// asks for burn's. The forward pass is the same for both action
+    /// spaces (a Gaussian's mean is the actor head's output, its log
+    /// standard deviations a parameter outside the layers), so continuous
+    /// actions infer on it even where the update runs on burn.
+    pub fn fused_inference(&self) -> bool {
+        self.model_kind() == ModelKind::Mlp && self.model.learner != LearnerKind::Burn
     }
 
     /// Whether the fused learner trains this config's network.
@@ -1292,6 +1303,22 @@ mod tests {
                 k.key
             );
         }
+    }
+
+    /// A Gaussian MLP infers on the flat forward pass (the same network
+    /// for either head) and updates on burn's learner; `model.learner =
+    /// burn` puts both on burn's, and the CNN has no flat copy.
+    #[test]
+    fn which_paths_infer_and_learn() {
+        let mut c = TrainConfig::default();
+        assert!(c.fused_inference() && c.fused_learner());
+        c.set("env.continuous", "true").unwrap();
+        assert!(c.fused_inference() && !c.fused_learner());
+        c.set("model.learner", "burn").unwrap();
+        assert!(!c.fused_inference() && !c.fused_learner());
+        let mut cnn = Preset::Paper.config();
+        cnn.set("env.continuous", "true").unwrap();
+        assert!(!cnn.fused_inference() && !cnn.fused_learner());
     }
 
     #[test]

@@ -10,9 +10,11 @@ use rand_pcg::Pcg64;
 
 use super::net::FlatMlp;
 use super::update::{self as fused_update, FusedLearner};
-use crate::train::config::Torso;
+use crate::train::action::ActionSpace;
+use crate::train::config::{ModelKind, Torso};
 use crate::train::config::{PpoConfig, TrainConfig};
 use crate::train::error::StepError;
+use crate::train::gaussian::ActionBounds;
 use crate::train::model::ActorCritic;
 use crate::train::objective::InlinePpoClip;
 use crate::train::optim_record::{param_ids, read_moments};
@@ -237,6 +239,34 @@ fn inference_matches_burn_with(torso: Torso) {
     // A row range is those rows only.
     let (part, _) = policy.infer(&obs, 5..9, mb.obs_len, &idev).unwrap();
     assert_close("rows 5..9", &part, &logits[15..27], 0.0);
+}
+
+/// A Gaussian head's means are the actor head's outputs, on the flat
+/// forward pass as on burn's; its log standard deviations stay outside
+/// the layers, so the flat copy holds the layers alone.
+#[test]
+fn inference_of_a_gaussian_head_matches_burn() {
+    let bounds = ActionBounds::new(vec![-1.0; 4], vec![1.0; 4]).unwrap();
+    let space = ActionSpace::Continuous(bounds);
+    for torso in TORSOS {
+        let cfg = crate::train::config::ModelConfig {
+            torso,
+            ..TrainConfig::default().model
+        };
+        let dev = burn::tensor::Device::flex();
+        let mut rng = Pcg64::seed_from_u64(3);
+        let model = ActorCritic::for_actions(ModelKind::Mlp, &cfg, 7, &space, &mut rng, &dev);
+        let obs: Vec<f32> = (0..7 * 12)
+            .map(|i| ((i * 37 % 19) as f32 - 9.0) / 7.0)
+            .collect();
+        let obs = ObsRows::F32(obs);
+        let (want_means, want_values) = infer(&model.valid(), &obs, 7, &dev).unwrap();
+        let policy = Policy::new(&model, true).unwrap();
+        let (means, values) = policy.infer(&obs, 0..12, 7, &dev).unwrap();
+        assert_eq!(means.len(), 12 * 4, "{torso:?}: four means per row");
+        assert_close("means", &means, &want_means, 1e-6);
+        assert_close("values", &values, &want_values, 1e-6);
+    }
 }
 
 #[test]

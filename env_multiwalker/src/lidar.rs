@@ -1,0 +1,79 @@
+//! The 10-ray lidar (reference 2.8): rays from the hull origin, fixed in the
+//! world frame from straight down (k = 0) to 1.35 rad toward +x, reporting
+//! the nearest hit's fraction of `LIDAR_RANGE`, 1 when nothing is hit.
+//!
+//! Box2D's ray cast skips the package (category 4) and any polygon that
+//! contains the ray's start, and sees the terrain and every walker's parts,
+//! its own legs included. The rays are cast shape by shape with parry rather
+//! than through rapier's broad phase, whose tree is only refreshed inside a
+//! step (the reset observation comes before any step); the terrain is a grid
+//! in x, so only the segments under a ray are tried.
+
+use rapier2d::prelude::*;
+
+use crate::consts::{LIDAR_RANGE, N_LIDAR, TERRAIN_STEP};
+
+/// How far a walker's parts reach from its hull origin: the hull's half
+/// width (1.13 m) or the legs' length below the hip (2.27 m), with margin.
+const WALKER_REACH: f64 = 3.5;
+
+/// Ray k's direction, its full length `LIDAR_RANGE`.
+pub fn direction(k: usize) -> (f64, f64) {
+    let a = 1.5 * k as f64 / 10.0;
+    (a.sin() * LIDAR_RANGE, -a.cos() * LIDAR_RANGE)
+}
+
+/// What the rays can hit: the terrain segments (segment i from point i to
+/// i + 1) and the colliders of the walkers still in the world, each with its
+/// hull's x (for culling).
+pub struct Scene<'a> {
+    pub world: &'a PhysicsWorld,
+    pub terrain: &'a [ColliderHandle],
+    pub walkers: &'a [(f64, Vec<ColliderHandle>)],
+}
+
+fn hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
+    let collider = world.colliders.get(handle)?;
+    // The body's pose, not the collider's cached one: after a teleport (and
+    // at reset) the cache waits for the next step.
+    let pose = match collider.parent() {
+        Some(parent) => *world.bodies.get(parent)?.position() * *collider.position_wrt_parent()?,
+        None => *collider.position(),
+    };
+    // solid: a start inside a shape reads 0, which Box2D does not report.
+    let toi = collider.shape().cast_ray(&pose, ray, 1.0, true)?;
+    (toi > 0.0).then_some(toi)
+}
+
+/// The 10 fractions for a ray start at `origin`.
+pub fn scan(scene: &Scene<'_>, origin: (f64, f64)) -> [f64; N_LIDAR] {
+    let mut out = [1.0f64; N_LIDAR];
+    let far_x = origin.0 + direction(N_LIDAR - 1).0;
+    let candidates: Vec<ColliderHandle> = scene
+        .walkers
+        .iter()
+        .filter(|(x, _)| *x > origin.0 - WALKER_REACH && *x < far_x + WALKER_REACH)
+        .flat_map(|(_, colliders)| colliders.iter().copied())
+        .collect();
+    for (k, fraction) in out.iter_mut().enumerate() {
+        let (dx, dy) = direction(k);
+        let ray = Ray::new(
+            Vector::new(origin.0 as f32, origin.1 as f32),
+            Vector::new(dx as f32, dy as f32),
+        );
+        let (x0, x1) = (origin.0.min(origin.0 + dx), origin.0.max(origin.0 + dx));
+        let first = ((x0 / TERRAIN_STEP).floor() - 1.0).max(0.0) as usize;
+        let last = ((x1 / TERRAIN_STEP).ceil() + 1.0).max(0.0) as usize;
+        let terrain = scene
+            .terrain
+            .get(first.min(scene.terrain.len())..(last + 1).min(scene.terrain.len()))
+            .unwrap_or(&[]);
+        let best = terrain
+            .iter()
+            .chain(&candidates)
+            .filter_map(|&h| hit(scene.world, h, &ray))
+            .fold(1.0f32, f32::min);
+        *fraction = f64::from(best);
+    }
+    out
+}

@@ -94,6 +94,7 @@ fn revolute(
         .motor_velocity(motor_speed as f32, MOTOR_DAMPING)
         .motor_max_force(MOTORS_TORQUE as f32)
         .contacts_enabled(false)
+        .softness(crate::physics::joint_softness())
         .build();
     let mut data: GenericJoint = joint.into();
     data.local_frame1.rotation = Rotation::new(reference_angle as f32);

@@ -1,0 +1,236 @@
+//! `env-multiwalker`: serve the host over shared memory, roll out a random
+//! policy, or measure environment steps per second.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use env_multiwalker::batch::{BatchEnv, EpisodeStats, StepBuffers};
+use env_multiwalker::config::Config;
+use env_multiwalker::consts::{ACT_DIM, OBS_DIM};
+use env_multiwalker::rng::NumpyRng;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "env-multiwalker",
+    version,
+    about = "Multiwalker (multiwalker_v9) on rapier2d"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Serve one worker slot of a host's run.
+    Serve(env_worker::ServeArgs),
+    /// Roll out a policy; print episode length, return and fall rate.
+    Rollout(RolloutArgs),
+    /// Environment steps per second on this one thread, random policy.
+    Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum PolicyKind {
+    /// i.i.d. uniform actions in [-1, 1]^4.
+    Random,
+    /// All zeros (free joints).
+    Zero,
+}
+
+#[derive(Args, Debug)]
+struct ConfigArgs {
+    /// A TOML file with Config fields (missing ones take the reference defaults).
+    #[arg(long)]
+    config: Option<std::path::PathBuf>,
+    /// Any Config field, e.g. --set n_walkers=4 (repeatable).
+    #[arg(long = "set", value_name = "FIELD=VALUE")]
+    set: Vec<String>,
+}
+
+impl ConfigArgs {
+    fn build(&self) -> anyhow::Result<Config> {
+        let mut config = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read config file {}", path.display()))?;
+                Config::from_toml_str(&text)
+                    .with_context(|| format!("in config file {}", path.display()))?
+            }
+            None => Config::default(),
+        };
+        for item in &self.set {
+            let (key, value) = item
+                .split_once('=')
+                .with_context(|| format!("--set {item}: expected FIELD=VALUE"))?;
+            config
+                .set(key, value)
+                .with_context(|| format!("--set {item}"))?;
+        }
+        Ok(config)
+    }
+}
+
+#[derive(Args, Debug)]
+struct RolloutArgs {
+    #[arg(long, value_enum, default_value = "random")]
+    policy: PolicyKind,
+    /// Episodes to finish.
+    #[arg(long, default_value_t = 50)]
+    episodes: usize,
+    /// Environment i runs on seed + i.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, default_value_t = 1)]
+    envs: usize,
+    #[command(flatten)]
+    config: ConfigArgs,
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Environment steps to time (all environments together).
+    #[arg(long, default_value_t = 20_000)]
+    steps: usize,
+    #[arg(long, default_value_t = 4)]
+    envs: usize,
+    #[command(flatten)]
+    config: ConfigArgs,
+}
+
+/// A batch with its buffers, stepped by a policy.
+struct Runner {
+    batch: BatchEnv,
+    obs: Vec<u8>,
+    final_obs: Vec<u8>,
+    rewards: Vec<f32>,
+    terminated: Vec<u8>,
+    truncated: Vec<u8>,
+    actions: Vec<f32>,
+    rng: NumpyRng,
+}
+
+impl Runner {
+    fn new(config: &Config, seed: u64, envs: usize) -> anyhow::Result<Runner> {
+        anyhow::ensure!(envs >= 1, "--envs must be at least 1");
+        let seeds: Vec<u64> = (0..envs as u64).map(|i| seed.wrapping_add(i)).collect();
+        let batch = BatchEnv::new(config, &seeds)?;
+        let agents = envs * config.n_walkers;
+        let mut r = Runner {
+            batch,
+            obs: vec![0; agents * OBS_DIM * 4],
+            final_obs: vec![0; agents * OBS_DIM * 4],
+            rewards: vec![0.0; agents],
+            terminated: vec![0; envs],
+            truncated: vec![0; envs],
+            actions: vec![0.0; agents * ACT_DIM],
+            // The policy's own stream, apart from the environments'.
+            rng: NumpyRng::new(seed ^ 0x9e37_79b9_7f4a_7c15),
+        };
+        let (batch, out, _) = r.split();
+        batch.reset(out)?;
+        Ok(r)
+    }
+
+    /// The batch, its buffers and the actions, borrowed apart.
+    fn split(&mut self) -> (&mut BatchEnv, StepBuffers<'_>, &[f32]) {
+        let out = StepBuffers {
+            obs: &mut self.obs,
+            final_obs: &mut self.final_obs,
+            rewards: &mut self.rewards,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+        };
+        (&mut self.batch, out, &self.actions)
+    }
+
+    fn step(&mut self, policy: PolicyKind, ended: &mut Vec<EpisodeStats>) -> anyhow::Result<()> {
+        for a in &mut self.actions {
+            *a = match policy {
+                PolicyKind::Random => self.rng.uniform(-1.0, 1.0) as f32,
+                PolicyKind::Zero => 0.0,
+            };
+        }
+        let (batch, out, actions) = self.split();
+        batch.step(actions, out, ended)?;
+        Ok(())
+    }
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (mean, var.sqrt())
+}
+
+fn rollout(args: RolloutArgs) -> anyhow::Result<()> {
+    let config = args.config.build()?;
+    let mut runner = Runner::new(&config, args.seed, args.envs)?;
+    let mut done: Vec<EpisodeStats> = Vec::new();
+    while done.len() < args.episodes {
+        runner.step(args.policy, &mut done)?;
+    }
+    done.truncate(args.episodes);
+    let lengths: Vec<f64> = done.iter().map(|e| f64::from(e.length)).collect();
+    let returns: Vec<f64> = done.iter().map(|e| f64::from(e.ret)).collect();
+    let (lm, ls) = mean_sd(&lengths);
+    let (rm, rs) = mean_sd(&returns);
+    let falls = done.iter().filter(|e| e.fell).count();
+    let successes = done.iter().filter(|e| e.success).count();
+    let capped = done
+        .iter()
+        .filter(|e| e.length == config.max_cycles)
+        .count();
+    println!(
+        "policy {:?}, {} episodes, n_walkers {}: length {lm:.1} ± {ls:.1} [{}, {}], return {rm:.2} ± {rs:.2} [{:.2}, {:.2}], fall rate {:.3}, success {successes}, at max_cycles {capped}",
+        args.policy,
+        done.len(),
+        config.n_walkers,
+        lengths.iter().copied().fold(f64::INFINITY, f64::min),
+        lengths.iter().copied().fold(0.0, f64::max),
+        returns.iter().copied().fold(f64::INFINITY, f64::min),
+        returns.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        falls as f64 / done.len().max(1) as f64,
+    );
+    Ok(())
+}
+
+fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    let config = args.config.build()?;
+    let mut runner = Runner::new(&config, 0, args.envs)?;
+    let mut ended = Vec::new();
+    let batches = args.steps.div_ceil(args.envs).max(1);
+    let start = Instant::now();
+    for _ in 0..batches {
+        runner.step(PolicyKind::Random, &mut ended)?;
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let steps = batches * args.envs;
+    println!(
+        "{steps} env steps ({} envs, n_walkers {}, random policy, auto-resets included: {}) in {secs:.2} s: {:.0} env steps/s",
+        args.envs,
+        config.n_walkers,
+        ended.len(),
+        steps as f64 / secs
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Serve(args) => env_worker::serve(args, env_multiwalker::serve::Worker::new),
+        Command::Rollout(args) => rollout(args),
+        Command::Bench(args) => bench(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -11,7 +11,7 @@ use crate::observe::{self, Reading};
 use crate::physics::{self, ContactEvent, ContactLog, GroupFilter, Tag};
 use crate::rng::NumpyRng;
 use crate::rules::{self, Ending, Shaping, Situation};
-use crate::walker::{Walker, wrap};
+use crate::walker::{self, Walker, wrap};
 use crate::{package, terrain};
 
 /// An action that cannot be applied.
@@ -27,6 +27,9 @@ pub enum ActionError {
         joint: usize,
     },
 }
+
+/// A walker's four joints as (angle, speed) and its two contact flags.
+pub type JointReadings = ([(f64, f64); 4], [bool; 2]);
 
 /// How a step left the episode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -72,6 +75,8 @@ pub struct Game {
     frames: u32,
     /// The reset force acts during the first step only.
     force_pending: bool,
+    /// The reset pose is still to be made consistent (see [`Game::settle`]).
+    settle_pending: bool,
 }
 
 impl Game {
@@ -96,6 +101,7 @@ impl Game {
             agent_done: vec![false; n],
             frames: 0,
             force_pending: false,
+            settle_pending: false,
         };
         let mut scratch = vec![0.0; n * OBS_DIM];
         game.reset(&mut scratch);
@@ -137,6 +143,29 @@ impl Game {
         let w = self.walkers.get(i)?.as_ref()?;
         let t = self.world.bodies[w.hull].translation();
         Some((f64::from(t.x), f64::from(t.y)))
+    }
+    /// Walker i's bodies `[hull, upper(-1), lower(-1), upper(+1), lower(+1)]`,
+    /// each as `[x, y, angle, vx, vy, angular velocity]`; for traces.
+    pub fn walker_bodies(&self, i: usize) -> Option<[[f64; 6]; 5]> {
+        let w = self.walkers.get(i)?.as_ref()?;
+        let read = |h: RigidBodyHandle| {
+            let b = &self.world.bodies[h];
+            let (t, v) = (b.translation(), b.linvel());
+            [t.x, t.y, b.rotation().angle(), v.x, v.y, b.angvel()].map(f64::from)
+        };
+        Some([w.hull, w.legs[0], w.legs[1], w.legs[2], w.legs[3]].map(read))
+    }
+    /// Walker i's joints `[hip(-1), knee(-1), hip(+1), knee(+1)]` as (angle,
+    /// speed), and its two contact flags.
+    pub fn walker_joints(&self, i: usize) -> Option<JointReadings> {
+        let w = self.walkers.get(i)?.as_ref()?;
+        let joints =
+            [0, 1, 2, 3].map(|k| (w.joint_angle(&self.world, k), w.joint_speed(&self.world, k)));
+        Some((joints, w.ground_contact))
+    }
+    /// The package's vertical velocity.
+    pub fn package_vy(&self) -> f64 {
+        f64::from(self.world.bodies[self.package].linvel().y)
     }
     /// The reset push on each hull (N, along x).
     pub fn reset_force(&self) -> f64 {
@@ -181,10 +210,78 @@ impl Game {
         self.frames = 0;
         // The reset's own scroll: observations and the reward baselines.
         self.scroll(obs);
+        self.settle_pending = true;
+    }
+
+    /// Makes the reset pose consistent by position alone, before the first
+    /// step moves anything.
+    ///
+    /// The reference's reset pose opens each hip by 0.53 m and bends each
+    /// knee past its limit (reference 2.3). Box2D closes such errors in its
+    /// position solver, which moves bodies without giving them velocity
+    /// (`scripts/multiwalker_probe/startup.py`: after step 1 every walker
+    /// body moves at the 0.2 m/s that gravity gave it, or rests on the
+    /// ground). Rapier closes them in its velocity solver, and the push of
+    /// the legs out of the ground stays as a launch. So this replays
+    /// Box2D's first two steps by position alone: rapier steps without
+    /// gravity, motors or warm start, each of whose velocities is dropped.
+    ///
+    /// 1. The joints alone (Box2D's step 1 solves before any leg touches the
+    ///    ground): the hip gap closes, weighted by mass, and the legs sink
+    ///    0.44 m, through the ground.
+    /// 2. Each lower leg back onto the ground, as Box2D's time of impact
+    ///    stops it; the knee now overlaps by 0.2 m.
+    /// 3. Joints and contacts together (Box2D's step 2), which folds the
+    ///    knees to close that overlap with the feet on the ground.
+    fn settle(&mut self) {
+        let gravity = self.world.gravity;
+        self.world.gravity = Vector::ZERO;
+        self.world.integration_parameters.warmstart_coefficient = 0.0;
+        for w in self.walkers.iter().flatten() {
+            w.apply_action(&mut self.world, &[0.0; ACT_DIM]);
+        }
+        self.set_terrain_enabled(false);
+        self.settle_round();
+        self.set_terrain_enabled(true);
+        for w in self.walkers.iter().flatten() {
+            for &lower in &[w.legs[1], w.legs[3]] {
+                let body = &mut self.world.bodies[lower];
+                let lift = walker::depth_below(body, &self.terrain_y);
+                if lift > 0.0 {
+                    let t = body.translation();
+                    body.set_translation(Vector::new(t.x, t.y + lift as f32), false);
+                }
+            }
+        }
+        for _ in 0..physics::SETTLE_ROUNDS {
+            self.settle_round();
+        }
+        for (_, joint) in self.world.impulse_joints.iter_mut() {
+            joint.impulses = Default::default();
+        }
+        self.world.gravity = gravity;
         for w in self.walkers.iter().flatten() {
             self.world.bodies[w.hull].add_force(Vector::new(self.force as f32, 0.0), true);
         }
         self.force_pending = true;
+    }
+
+    /// One rapier step whose velocities are dropped: only its position
+    /// corrections remain.
+    fn settle_round(&mut self) {
+        self.world.step_with_events(&GroupFilter, &self.log);
+        for (_, body) in self.world.bodies.iter_mut() {
+            body.set_linvel(Vector::ZERO, false);
+            body.set_angvel(0.0, false);
+        }
+    }
+
+    fn set_terrain_enabled(&mut self, enabled: bool) {
+        for &h in &self.terrain {
+            if let Some(c) = self.world.colliders.get_mut(h) {
+                c.set_enabled(enabled);
+            }
+        }
     }
 
     /// One parallel step: `actions` (`n * 4`, clipped to [-1, 1]) for every
@@ -210,6 +307,10 @@ impl Game {
                 joint: index % ACT_DIM,
             });
         }
+        if self.settle_pending {
+            self.settle();
+            self.settle_pending = false;
+        }
         for (i, chunk) in actions.chunks_exact(ACT_DIM).enumerate() {
             if self.agent_done[i] {
                 continue; // a dead agent's motors keep their last setting
@@ -225,6 +326,9 @@ impl Game {
                 self.world.bodies[w.hull].reset_forces(true);
             }
             self.force_pending = false;
+            // A fresh Box2D world has no impulses to warm-start its first
+            // step with; from the second on both warm-start.
+            self.world.integration_parameters.warmstart_coefficient = 1.0;
         }
         self.track_hull_angles();
         self.apply_contacts();

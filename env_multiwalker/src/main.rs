@@ -30,6 +30,25 @@ enum Command {
     Rollout(RolloutArgs),
     /// Environment steps per second on this one thread, random policy.
     Bench(BenchArgs),
+    /// A walker's bodies and joints over the first steps under a constant
+    /// action (as scripts/multiwalker_probe/startup.py prints the reference's).
+    Trace(TraceArgs),
+}
+
+#[derive(Args, Debug)]
+struct TraceArgs {
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, default_value_t = 8)]
+    steps: u32,
+    /// The walker whose bodies are printed.
+    #[arg(long, default_value_t = 0)]
+    walker: usize,
+    /// The action every walker takes, four comma-separated floats.
+    #[arg(long, default_value = "0,0,0,0", value_delimiter = ',', num_args = 4)]
+    action: Vec<f32>,
+    #[command(flatten)]
+    config: ConfigArgs,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -219,12 +238,61 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn trace(args: TraceArgs) -> anyhow::Result<()> {
+    let config = args.config.build()?;
+    anyhow::ensure!(args.action.len() == ACT_DIM, "--action takes 4 floats");
+    let n = config.n_walkers;
+    let mut game = env_multiwalker::game::Game::new(&config, args.seed);
+    let mut obs = vec![0.0; n * OBS_DIM];
+    let mut rewards = vec![0.0; n];
+    game.reset_with_seed(args.seed, &mut obs);
+    let names = ["hull", "upper-1", "lower-1", "upper+1", "lower+1"];
+    let actions: Vec<f32> = args.action.repeat(n);
+    for t in 0..=args.steps {
+        if t > 0 {
+            let status = game.step(&actions, &mut obs, &mut rewards)?;
+            if status.ended() {
+                println!("ended at step {t}");
+                break;
+            }
+        }
+        println!("step {t}");
+        let (Some(bodies), Some((joints, contacts))) = (
+            game.walker_bodies(args.walker),
+            game.walker_joints(args.walker),
+        ) else {
+            println!("  walker {} removed", args.walker);
+            continue;
+        };
+        for (name, b) in names.iter().zip(bodies) {
+            println!(
+                "  {name:8} pos ({:.4}, {:.4}) ang {:+.4} vel ({:+.4}, {:+.4}) w {:+.4}",
+                b[0], b[1], b[2], b[3], b[4], b[5]
+            );
+        }
+        let joints: Vec<String> = joints
+            .iter()
+            .map(|(a, s)| format!("{a:+.4}/{s:+.4}"))
+            .collect();
+        let (_, py, _) = game.package_pose();
+        println!(
+            "  joints {} contacts [{}, {}] package y {py:.4} vy {:+.4}",
+            joints.join(" "),
+            u8::from(contacts[0]),
+            u8::from(contacts[1]),
+            game.package_vy()
+        );
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Serve(args) => env_worker::serve(args, env_multiwalker::serve::Worker::new),
         Command::Rollout(args) => rollout(args),
         Command::Bench(args) => bench(args),
+        Command::Trace(args) => trace(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

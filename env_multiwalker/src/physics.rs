@@ -23,15 +23,9 @@ pub const SKIN: f32 = 0.01;
 /// hard velocity constraint, bounded only by its torque.
 pub const MOTOR_DAMPING: f32 = 1.0e6;
 
-/// The joints' constraint softness. Rapier's default (1e6 Hz, rigid) closes
-/// the reset pose's 0.53 m hip gap (reference 2.3) within one sub-step, and
-/// the velocity that leaves launches the hulls into the package; Box2D closes
-/// it by position correction, which adds no velocity. At 60 Hz the zero
-/// policy ends every episode by a fall, as the reference's does (tuned on
-/// `rollout --policy zero`; 20 Hz gives the same, 1e6 Hz 30% falls).
-pub fn joint_softness() -> SpringCoefficients<Real> {
-    SpringCoefficients::new(60.0, 1.0)
-}
+/// Rapier steps the start-up projection runs (see `Game::settle`); Box2D
+/// runs 60 position iterations in its first step.
+pub const SETTLE_ROUNDS: usize = 4;
 
 /// What a collider is; stored in `Collider::user_data`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -82,3 +82,21 @@ pub fn build(world: &mut PhysicsWorld, ys: &[f64]) -> Vec<ColliderHandle> {
         })
         .collect()
 }
+
+/// The terrain's height at `x`, between the points around it (the first or
+/// last point's height outside them).
+pub fn height_at(ys: &[f64], x: f64) -> f64 {
+    let Some(&last) = ys.last() else {
+        return 0.0;
+    };
+    let t = x / TERRAIN_STEP;
+    if t.is_nan() || t < 0.0 {
+        return ys[0];
+    }
+    let i = t.floor() as usize;
+    if i + 1 >= ys.len() {
+        return last;
+    }
+    let f = t - i as f64;
+    ys[i] + (ys[i + 1] - ys[i]) * f
+}

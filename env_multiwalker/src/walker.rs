@@ -94,7 +94,6 @@ fn revolute(
         .motor_velocity(motor_speed as f32, MOTOR_DAMPING)
         .motor_max_force(MOTORS_TORQUE as f32)
         .contacts_enabled(false)
-        .softness(crate::physics::joint_softness())
         .build();
     let mut data: GenericJoint = joint.into();
     data.local_frame1.rotation = Rotation::new(reference_angle as f32);
@@ -105,6 +104,26 @@ fn revolute(
         body_b: b,
         reference_angle,
     }
+}
+
+/// How far `lower` (a lower leg) reaches below the terrain `ys` plus the
+/// skin, over its four corners; 0 or less when it is clear.
+pub fn depth_below(lower: &RigidBody, ys: &[f64]) -> f64 {
+    let (hw, hh) = (0.8 * LEG_W / 2.0, LEG_H / 2.0);
+    let t = lower.translation();
+    let (x, y, a) = (
+        f64::from(t.x),
+        f64::from(t.y),
+        f64::from(lower.rotation().angle()),
+    );
+    let (s, c) = a.sin_cos();
+    [(-hw, -hh), (hw, -hh), (-hw, hh), (hw, hh)]
+        .iter()
+        .map(|&(lx, ly)| {
+            let (cx, cy) = (x + c * lx - s * ly, y + s * lx + c * ly);
+            crate::terrain::height_at(ys, cx) + f64::from(SKIN) - cy
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 impl Walker {

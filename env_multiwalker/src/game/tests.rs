@@ -439,7 +439,7 @@ fn actions_are_clipped_and_bad_ones_rejected() {
 }
 
 #[test]
-#[ignore = "open deviation: rapier's first-step closing of the reset hip gap lifts the hulls into the package by step 6 (the reference falls freely through step 15)"]
+#[ignore = "open deviation: the start-up projection (Game::settle) lifts the hulls instead of folding the knees as Box2D's position solver does, so walker 2's hull (on uneven ground) meets the package at step 12 (the reference's falls freely through step 15)"]
 fn the_package_falls_freely_until_it_meets_the_hulls() {
     let (mut game, _) = first_obs(&quiet(), 0);
     let (_, y0, _) = game.package_pose();
@@ -454,5 +454,53 @@ fn the_package_falls_freely_until_it_meets_the_hulls() {
         let expected = y0 - 10.0 * h * h * m * (m + 1.0) / 2.0;
         assert!((y - expected).abs() < 1e-4, "step {k}: {y} vs {expected}");
         assert!(angle.abs() < 1e-6);
+    }
+}
+
+/// Box2D closes the reset pose's gaps by position alone: after step 1 no
+/// walker body moves faster than gravity's 0.2 m/s (0.009 rad/s turning),
+/// measured by scripts/multiwalker_probe/startup.py. Rapier's velocity
+/// solver would launch the hulls; the start-up projection must not.
+#[test]
+fn the_first_step_closes_the_reset_gaps_without_a_launch() {
+    for seed in [0, 1, 7] {
+        let (mut game, _) = first_obs(&quiet(), seed);
+        step_zero(&mut game);
+        for i in 0..game.n_walkers() {
+            let w = game.walkers[i].clone().expect("walker present");
+            for j in &w.joints {
+                let joint = &game.world.impulse_joints.get(j.handle).expect("joint").data;
+                let at = |h: RigidBodyHandle, anchor: Vector| {
+                    let body = &game.world.bodies[h];
+                    let (s, c) = body.rotation().angle().sin_cos();
+                    let t = body.translation();
+                    Vector::new(
+                        t.x + c * anchor.x - s * anchor.y,
+                        t.y + s * anchor.x + c * anchor.y,
+                    )
+                };
+                let a = at(j.body_a, joint.local_frame1.translation);
+                let b = at(j.body_b, joint.local_frame2.translation);
+                assert!(
+                    (a - b).length() < 0.02,
+                    "seed {seed} walker {i}: gap {a:?} {b:?}"
+                );
+            }
+            for (k, b) in game
+                .walker_bodies(i)
+                .expect("walker present")
+                .iter()
+                .enumerate()
+            {
+                let speed = b[3].hypot(b[4]);
+                assert!(speed < 0.5, "seed {seed} walker {i} body {k}: {speed} m/s");
+                assert!(
+                    b[5].abs() < 1.0,
+                    "seed {seed} walker {i} body {k}: {} rad/s",
+                    b[5]
+                );
+            }
+        }
+        assert!((game.package_vy() + 0.2).abs() < 1e-4);
     }
 }

@@ -33,6 +33,10 @@ pub struct EpisodeStats {
     pub success: bool,
     /// Some walker fell.
     pub fell: bool,
+    /// The package touched the ground (or anything but a hull).
+    pub package_fell: bool,
+    /// How far the package moved along x from its start (m).
+    pub package_travel: f32,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -184,6 +188,8 @@ impl BatchEnv {
                     ret: (slot.returns.iter().sum::<f64>() / n as f64) as f32,
                     success: status.success,
                     fell: slot.game.fallen().iter().any(|&f| f),
+                    package_fell: slot.game.game_over(),
+                    package_travel: slot.game.package_travel() as f32,
                 });
                 slot.game.reset(&mut slot.obs);
                 slot.returns.fill(0.0);

@@ -138,6 +138,11 @@ impl Game {
             f64::from(b.rotation().angle()),
         )
     }
+    /// How far the package moved along x from its start.
+    pub fn package_travel(&self) -> f64 {
+        let xs: Vec<f64> = (0..self.config.n_walkers).map(start_x).collect();
+        self.package_pose().0 - package::start(&xs).0
+    }
     /// Walker i's hull origin, if its bodies are still in the world.
     pub fn hull_position(&self, i: usize) -> Option<(f64, f64)> {
         let w = self.walkers.get(i)?.as_ref()?;

@@ -22,6 +22,7 @@
 pub mod batch;
 pub mod config;
 pub mod consts;
+pub mod gait;
 pub mod game;
 pub mod lidar;
 pub mod observe;

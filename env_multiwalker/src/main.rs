@@ -57,6 +57,8 @@ enum PolicyKind {
     Random,
     /// All zeros (free joints).
     Zero,
+    /// The scripted gait of `env_multiwalker::gait` (as gait.py on the reference).
+    Gait,
 }
 
 #[derive(Args, Debug)]
@@ -104,6 +106,9 @@ struct RolloutArgs {
     seed: u64,
     #[arg(long, default_value_t = 1)]
     envs: usize,
+    /// Print one JSON object (means with 95% intervals) instead of a line.
+    #[arg(long)]
+    json: bool,
     #[command(flatten)]
     config: ConfigArgs,
 }
@@ -129,6 +134,9 @@ struct Runner {
     truncated: Vec<u8>,
     actions: Vec<f32>,
     rng: NumpyRng,
+    /// Each environment's step within its episode (for the gait).
+    t: Vec<u32>,
+    n_walkers: usize,
 }
 
 impl Runner {
@@ -147,6 +155,8 @@ impl Runner {
             actions: vec![0.0; agents * ACT_DIM],
             // The policy's own stream, apart from the environments'.
             rng: NumpyRng::new(seed ^ 0x9e37_79b9_7f4a_7c15),
+            t: vec![0; envs],
+            n_walkers: config.n_walkers,
         };
         let (batch, out, _) = r.split();
         batch.reset(out)?;
@@ -166,14 +176,31 @@ impl Runner {
     }
 
     fn step(&mut self, policy: PolicyKind, ended: &mut Vec<EpisodeStats>) -> anyhow::Result<()> {
-        for a in &mut self.actions {
-            *a = match policy {
-                PolicyKind::Random => self.rng.uniform(-1.0, 1.0) as f32,
-                PolicyKind::Zero => 0.0,
-            };
+        match policy {
+            PolicyKind::Random => {
+                for a in &mut self.actions {
+                    *a = self.rng.uniform(-1.0, 1.0) as f32;
+                }
+            }
+            PolicyKind::Zero => self.actions.fill(0.0),
+            PolicyKind::Gait => {
+                let mut one = [0.0f32; OBS_DIM];
+                for (agent, act) in self.actions.chunks_exact_mut(ACT_DIM).enumerate() {
+                    let bytes = &self.obs[agent * OBS_DIM * 4..(agent + 1) * OBS_DIM * 4];
+                    for (o, b) in one.iter_mut().zip(bytes.chunks_exact(4)) {
+                        *o = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                    }
+                    let t = self.t[agent / self.n_walkers];
+                    act.copy_from_slice(&env_multiwalker::gait::action(&one, t));
+                }
+            }
         }
         let (batch, out, actions) = self.split();
         batch.step(actions, out, ended)?;
+        for (e, t) in self.t.iter_mut().enumerate() {
+            let ended = self.terminated[e] != 0 || self.truncated[e] != 0;
+            *t = if ended { 0 } else { *t + 1 };
+        }
         Ok(())
     }
 }
@@ -183,6 +210,32 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     let mean = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
     (mean, var.sqrt())
+}
+
+/// `"name": {"mean": m, "sd": s, "ci95": [lo, hi]}` with the normal
+/// interval of the mean (as compare_stats.py prints).
+fn json_mean(name: &str, v: &[f64]) -> String {
+    let (m, sd) = mean_sd(v);
+    let half = 1.96 * sd / (v.len().max(1) as f64).sqrt();
+    format!(
+        "\"{name}\": {{\"mean\": {m:.4}, \"sd\": {sd:.4}, \"ci95\": [{:.4}, {:.4}]}}",
+        m - half,
+        m + half
+    )
+}
+
+/// `"name": {"rate": p, "ci95": [lo, hi]}` with the Wilson interval.
+fn json_rate(name: &str, k: usize, n: usize) -> String {
+    let n = n.max(1) as f64;
+    let p = k as f64 / n;
+    let z2 = 1.96f64 * 1.96;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = 1.96 * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / (1.0 + z2 / n);
+    format!(
+        "\"{name}\": {{\"rate\": {p:.4}, \"ci95\": [{:.4}, {:.4}]}}",
+        (centre - half).max(0.0),
+        (centre + half).min(1.0)
+    )
 }
 
 fn rollout(args: RolloutArgs) -> anyhow::Result<()> {
@@ -195,16 +248,37 @@ fn rollout(args: RolloutArgs) -> anyhow::Result<()> {
     done.truncate(args.episodes);
     let lengths: Vec<f64> = done.iter().map(|e| f64::from(e.length)).collect();
     let returns: Vec<f64> = done.iter().map(|e| f64::from(e.ret)).collect();
-    let (lm, ls) = mean_sd(&lengths);
-    let (rm, rs) = mean_sd(&returns);
+    let travel: Vec<f64> = done.iter().map(|e| f64::from(e.package_travel)).collect();
     let falls = done.iter().filter(|e| e.fell).count();
+    let package_falls = done.iter().filter(|e| e.package_fell).count();
     let successes = done.iter().filter(|e| e.success).count();
     let capped = done
         .iter()
         .filter(|e| e.length == config.max_cycles)
         .count();
+    if args.json {
+        let n = done.len();
+        let fields = [
+            format!(
+                "\"side\": \"rapier\", \"policy\": \"{:?}\", \"episodes\": {n}, \"n_walkers\": {}",
+                args.policy, config.n_walkers
+            ),
+            json_mean("length", &lengths),
+            json_mean("return_per_walker", &returns),
+            json_mean("package_travel", &travel),
+            json_rate("walker_fell", falls, n),
+            json_rate("package_fell", package_falls, n),
+            json_rate("at_max_cycles", capped, n),
+            json_rate("success", successes, n),
+        ];
+        println!("{{{}}}", fields.join(", "));
+        return Ok(());
+    }
+    let (lm, ls) = mean_sd(&lengths);
+    let (rm, rs) = mean_sd(&returns);
+    let (tm, ts) = mean_sd(&travel);
     println!(
-        "policy {:?}, {} episodes, n_walkers {}: length {lm:.1} ± {ls:.1} [{}, {}], return {rm:.2} ± {rs:.2} [{:.2}, {:.2}], fall rate {:.3}, success {successes}, at max_cycles {capped}",
+        "policy {:?}, {} episodes, n_walkers {}: length {lm:.1} ± {ls:.1} [{}, {}], return {rm:.2} ± {rs:.2} [{:.2}, {:.2}], package travel {tm:.2} ± {ts:.2} m, fall rate {:.3}, package fell {package_falls}, success {successes}, at max_cycles {capped}",
         args.policy,
         done.len(),
         config.n_walkers,

@@ -11,7 +11,7 @@ use crate::observe::{self, Reading};
 use crate::physics::{self, ContactEvent, ContactLog, GroupFilter, Tag};
 use crate::rng::NumpyRng;
 use crate::rules::{self, Ending, Shaping, Situation};
-use crate::walker::{self, Walker, wrap};
+use crate::walker::{Walker, wrap};
 use crate::{package, terrain};
 
 /// An action that cannot be applied.
@@ -168,6 +168,42 @@ impl Game {
             [0, 1, 2, 3].map(|k| (w.joint_angle(&self.world, k), w.joint_speed(&self.world, k)));
         Some((joints, w.ground_contact))
     }
+    /// Puts every body in a given state (`[x, y, angle, vx, vy, angular
+    /// velocity]`: each walker's five bodies in the order of
+    /// [`Game::walker_bodies`], then the package), as if the episode had
+    /// run there: the start-up projection and the reset push are skipped.
+    /// For comparing the dynamics from a state of the reference.
+    pub fn load_state(&mut self, states: &[[f64; 6]]) -> Result<(), String> {
+        let mut handles = Vec::new();
+        for w in &self.walkers {
+            let w = w.as_ref().ok_or("a walker was removed")?;
+            handles.extend([w.hull, w.legs[0], w.legs[1], w.legs[2], w.legs[3]]);
+        }
+        handles.push(self.package);
+        if states.len() != handles.len() {
+            return Err(format!(
+                "expected {} body states, got {}",
+                handles.len(),
+                states.len()
+            ));
+        }
+        for (&h, s) in handles.iter().zip(states) {
+            let body = &mut self.world.bodies[h];
+            body.set_translation(Vector::new(s[0] as f32, s[1] as f32), true);
+            body.set_rotation(Rotation::new(s[2] as f32), true);
+            body.set_linvel(Vector::new(s[3] as f32, s[4] as f32), true);
+            body.set_angvel(s[5] as f32, true);
+            body.reset_forces(true);
+        }
+        for (w, angle) in self.walkers.iter().zip(&mut self.hull_angles) {
+            if let Some(w) = w {
+                *angle = f64::from(self.world.bodies[w.hull].rotation().angle());
+            }
+        }
+        self.settle_pending = false;
+        self.force_pending = false;
+        Ok(())
+    }
     /// The package's vertical velocity.
     pub fn package_vy(&self) -> f64 {
         f64::from(self.world.bodies[self.package].linvel().y)
@@ -232,12 +268,13 @@ impl Game {
     /// gravity, motors or warm start, each of whose velocities is dropped.
     ///
     /// 1. The joints alone (Box2D's step 1 solves before any leg touches the
-    ///    ground): the hip gap closes, weighted by mass, and the legs sink
-    ///    0.44 m, through the ground.
-    /// 2. Each lower leg back onto the ground, as Box2D's time of impact
-    ///    stops it; the knee now overlaps by 0.2 m.
-    /// 3. Joints and contacts together (Box2D's step 2), which folds the
-    ///    knees to close that overlap with the feet on the ground.
+    ///    ground): the hip gap closes, weighted by mass, the hull rises to
+    ///    5.69 and the legs sink through the ground.
+    /// 2. Each leg folded about its hip until its foot rests on the ground
+    ///    ([`Walker::fold_onto`]): where Box2D's time of impact and second
+    ///    position solve leave it. A rapier solve alone lifts the hull on
+    ///    straight legs instead, and the walkers stand 0.2 m too high.
+    /// 3. Joints and contacts together, to clear what the fold left.
     fn settle(&mut self) {
         let gravity = self.world.gravity;
         self.world.gravity = Vector::ZERO;
@@ -249,14 +286,7 @@ impl Game {
         self.settle_round();
         self.set_terrain_enabled(true);
         for w in self.walkers.iter().flatten() {
-            for &lower in &[w.legs[1], w.legs[3]] {
-                let body = &mut self.world.bodies[lower];
-                let lift = walker::depth_below(body, &self.terrain_y);
-                if lift > 0.0 {
-                    let t = body.translation();
-                    body.set_translation(Vector::new(t.x, t.y + lift as f32), false);
-                }
-            }
+            w.fold_onto(&mut self.world, &self.terrain_y);
         }
         for _ in 0..physics::SETTLE_ROUNDS {
             self.settle_round();

@@ -45,8 +45,15 @@ struct TraceArgs {
     #[arg(long, default_value_t = 0)]
     walker: usize,
     /// The action every walker takes, four comma-separated floats.
-    #[arg(long, default_value = "0,0,0,0", value_delimiter = ',', num_args = 4)]
+    #[arg(long, default_value = "0,0,0,0", value_delimiter = ',')]
     action: Vec<f32>,
+    /// Every walker runs the scripted gait instead of --action.
+    #[arg(long)]
+    gait: bool,
+    /// Start from the body states in this file (as
+    /// scripts/multiwalker_probe/dump_state.py writes them) after the reset.
+    #[arg(long)]
+    from_state: Option<std::path::PathBuf>,
     #[command(flatten)]
     config: ConfigArgs,
 }
@@ -320,10 +327,36 @@ fn trace(args: TraceArgs) -> anyhow::Result<()> {
     let mut obs = vec![0.0; n * OBS_DIM];
     let mut rewards = vec![0.0; n];
     game.reset_with_seed(args.seed, &mut obs);
+    if let Some(path) = &args.from_state {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let mut states = Vec::new();
+        for line in text
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        {
+            let v: Vec<f64> = line
+                .split_whitespace()
+                .map(str::parse)
+                .collect::<Result<_, _>>()
+                .with_context(|| format!("bad state line {line:?}"))?;
+            anyhow::ensure!(v.len() == 6, "state line {line:?}: expected 6 numbers");
+            states.push([v[0], v[1], v[2], v[3], v[4], v[5]]);
+        }
+        game.load_state(&states).map_err(anyhow::Error::msg)?;
+    }
     let names = ["hull", "upper-1", "lower-1", "upper+1", "lower+1"];
-    let actions: Vec<f32> = args.action.repeat(n);
+    let mut actions: Vec<f32> = args.action.repeat(n);
     for t in 0..=args.steps {
         if t > 0 {
+            if args.gait {
+                for (o, a) in obs
+                    .chunks_exact(OBS_DIM)
+                    .zip(actions.chunks_exact_mut(ACT_DIM))
+                {
+                    a.copy_from_slice(&env_multiwalker::gait::action(o, t - 1));
+                }
+            }
             let status = game.step(&actions, &mut obs, &mut rewards)?;
             if status.ended() {
                 println!("ended at step {t}");

@@ -439,7 +439,6 @@ fn actions_are_clipped_and_bad_ones_rejected() {
 }
 
 #[test]
-#[ignore = "open deviation: the start-up projection (Game::settle) lifts the hulls instead of folding the knees as Box2D's position solver does, so walker 2's hull (on uneven ground) meets the package at step 12 (the reference's falls freely through step 15)"]
 fn the_package_falls_freely_until_it_meets_the_hulls() {
     let (mut game, _) = first_obs(&quiet(), 0);
     let (_, y0, _) = game.package_pose();

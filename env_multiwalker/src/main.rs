@@ -54,6 +54,10 @@ struct TraceArgs {
     /// scripts/multiwalker_probe/dump_state.py writes them) after the reset.
     #[arg(long)]
     from_state: Option<std::path::PathBuf>,
+    /// The gait's step at the trace's first step (the steps the state
+    /// file's episode had run).
+    #[arg(long, default_value_t = 0)]
+    gait_offset: u32,
     #[command(flatten)]
     config: ConfigArgs,
 }
@@ -354,7 +358,7 @@ fn trace(args: TraceArgs) -> anyhow::Result<()> {
                     .chunks_exact(OBS_DIM)
                     .zip(actions.chunks_exact_mut(ACT_DIM))
                 {
-                    a.copy_from_slice(&env_multiwalker::gait::action(o, t - 1));
+                    a.copy_from_slice(&env_multiwalker::gait::action(o, args.gait_offset + t - 1));
                 }
             }
             let status = game.step(&actions, &mut obs, &mut rewards)?;

@@ -12,7 +12,7 @@ use crate::physics::{self, ContactEvent, ContactLog, GroupFilter, Tag};
 use crate::rng::NumpyRng;
 use crate::rules::{self, Ending, Shaping, Situation};
 use crate::walker::{Walker, wrap};
-use crate::{package, terrain};
+use crate::{package, startup, terrain};
 
 /// An action that cannot be applied.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -263,60 +263,22 @@ impl Game {
     /// (`scripts/multiwalker_probe/startup.py`: after step 1 every walker
     /// body moves at the 0.2 m/s that gravity gave it, or rests on the
     /// ground). Rapier closes them in its velocity solver, and the push of
-    /// the legs out of the ground stays as a launch. So this replays
-    /// Box2D's first two steps by position alone: rapier steps without
-    /// gravity, motors or warm start, each of whose velocities is dropped.
-    ///
-    /// 1. The joints alone (Box2D's step 1 solves before any leg touches the
-    ///    ground): the hip gap closes, weighted by mass, the hull rises to
-    ///    5.69 and the legs sink through the ground.
-    /// 2. Each leg folded about its hip until its foot rests on the ground
-    ///    ([`Walker::fold_onto`]): where Box2D's time of impact and second
-    ///    position solve leave it. A rapier solve alone lifts the hull on
-    ///    straight legs instead, and the walkers stand 0.2 m too high.
-    /// 3. Joints and contacts together, to clear what the fold left.
+    /// the legs out of the ground stays as a launch. So [`startup::settle`]
+    /// replays Box2D's first two position solves on every walker, and the
+    /// first rapier step starts from there, without warm start, as a fresh
+    /// Box2D world's does.
     fn settle(&mut self) {
-        let gravity = self.world.gravity;
-        self.world.gravity = Vector::ZERO;
         self.world.integration_parameters.warmstart_coefficient = 0.0;
         for w in self.walkers.iter().flatten() {
-            w.apply_action(&mut self.world, &[0.0; ACT_DIM]);
-        }
-        self.set_terrain_enabled(false);
-        self.settle_round();
-        self.set_terrain_enabled(true);
-        for w in self.walkers.iter().flatten() {
-            w.fold_onto(&mut self.world, &self.terrain_y);
-        }
-        for _ in 0..physics::SETTLE_ROUNDS {
-            self.settle_round();
+            startup::settle(&mut self.world, w, &self.terrain_y);
         }
         for (_, joint) in self.world.impulse_joints.iter_mut() {
             joint.impulses = Default::default();
         }
-        self.world.gravity = gravity;
         for w in self.walkers.iter().flatten() {
             self.world.bodies[w.hull].add_force(Vector::new(self.force as f32, 0.0), true);
         }
         self.force_pending = true;
-    }
-
-    /// One rapier step whose velocities are dropped: only its position
-    /// corrections remain.
-    fn settle_round(&mut self) {
-        self.world.step_with_events(&GroupFilter, &self.log);
-        for (_, body) in self.world.bodies.iter_mut() {
-            body.set_linvel(Vector::ZERO, false);
-            body.set_angvel(0.0, false);
-        }
-    }
-
-    fn set_terrain_enabled(&mut self, enabled: bool) {
-        for &h in &self.terrain {
-            if let Some(c) = self.world.colliders.get_mut(h) {
-                c.set_enabled(enabled);
-            }
-        }
     }
 
     /// One parallel step: `actions` (`n * 4`, clipped to [-1, 1]) for every

@@ -30,6 +30,7 @@ pub mod package;
 pub mod physics;
 pub mod rng;
 pub mod rules;
+pub mod startup;
 pub mod terrain;
 pub mod walker;
 

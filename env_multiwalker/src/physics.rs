@@ -23,10 +23,6 @@ pub const SKIN: f32 = 0.01;
 /// hard velocity constraint, bounded only by its torque.
 pub const MOTOR_DAMPING: f32 = 1.0e6;
 
-/// Rapier steps the start-up projection runs (see `Game::settle`); Box2D
-/// runs 60 position iterations in its first step.
-pub const SETTLE_ROUNDS: usize = 4;
-
 /// What a collider is; stored in `Collider::user_data`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tag {

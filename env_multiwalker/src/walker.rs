@@ -9,8 +9,8 @@ use crate::consts::{
 };
 use crate::physics::{MOTOR_DAMPING, SKIN, Tag};
 
-const HIP_LIMITS: [f32; 2] = [-0.8, 1.1];
-const KNEE_LIMITS: [f32; 2] = [-1.6, -0.1];
+pub const HIP_LIMITS: [f32; 2] = [-0.8, 1.1];
+pub const KNEE_LIMITS: [f32; 2] = [-1.6, -0.1];
 
 /// A joint's bodies and the reference angle its reading subtracts.
 #[derive(Clone, Copy, Debug)]
@@ -103,86 +103,6 @@ fn revolute(
         body_a: a,
         body_b: b,
         reference_angle,
-    }
-}
-
-/// How far a lower leg at `(x, y, angle)` reaches below the terrain `ys`
-/// plus the skin, over its four corners; 0 or less when it is clear.
-pub fn depth_below((x, y, a): (f64, f64, f64), ys: &[f64]) -> f64 {
-    let (hw, hh) = (0.8 * LEG_W / 2.0, LEG_H / 2.0);
-    let (s, c) = a.sin_cos();
-    [(-hw, -hh), (hw, -hh), (-hw, hh), (hw, hh)]
-        .iter()
-        .map(|&(lx, ly)| {
-            let (cx, cy) = (x + c * lx - s * ly, y + s * lx + c * ly);
-            crate::terrain::height_at(ys, cx) + f64::from(SKIN) - cy
-        })
-        .fold(f64::NEG_INFINITY, f64::max)
-}
-
-/// `p + R(angle) (0, -d)`: a point `d` down a body turned by `angle`.
-fn down((x, y): (f64, f64), angle: f64, d: f64) -> (f64, f64) {
-    (x + d * angle.sin(), y - d * angle.cos())
-}
-
-/// How much more the lower leg turns than the upper in Box2D's fold on flat
-/// ground: -0.50 against +0.38 after step 2, 1.29 to 1.33 over the walkers
-/// on the start pad for seeds 0, 1 and 7 (on uneven ground the reference
-/// folds otherwise, 0.4 to 1.4).
-const FOLD_RATIO: f64 = 1.31;
-
-/// A leg hanging from the hip point `hip`, folded by `theta`: the upper leg
-/// turned by +theta, the lower by -FOLD_RATIO theta (the knee forward, the
-/// foot behind the hip); the two bodies' `(x, y, angle)`.
-fn folded(hip: (f64, f64), theta: f64) -> [(f64, f64, f64); 2] {
-    let upper = down(hip, theta, LEG_H / 2.0);
-    let knee = down(hip, theta, LEG_H);
-    let lower = down(knee, -FOLD_RATIO * theta, LEG_H / 2.0);
-    [
-        (upper.0, upper.1, theta),
-        (lower.0, lower.1, -FOLD_RATIO * theta),
-    ]
-}
-
-impl Walker {
-    /// Folds each leg about its hip, the hull left where it is, just so far
-    /// that its foot rests on the terrain `ys`: the pose Box2D's second
-    /// position solve reaches when the hip gap is closed with the foot held
-    /// by the ground (`scripts/multiwalker_probe/startup.py`, step 2: upper
-    /// legs at +0.38, lower at -0.50). Both legs fold alike, with the
-    /// flat-ground ratio [`FOLD_RATIO`], inside the knee's limits.
-    pub fn fold_onto(&self, world: &mut PhysicsWorld, ys: &[f64]) {
-        let hull = &world.bodies[self.hull];
-        let (t, a) = (hull.translation(), f64::from(hull.rotation().angle()));
-        let hip = down((f64::from(t.x), f64::from(t.y)), a, -LEG_DOWN);
-        // Knee angle -(1 + FOLD_RATIO) theta, within [-1.6, -0.1].
-        let span = 1.0 + FOLD_RATIO;
-        let (lo, hi) = (
-            -f64::from(KNEE_LIMITS[1]) / span,
-            -f64::from(KNEE_LIMITS[0]) / span,
-        );
-        // The foot's depth falls as the fold grows; bisect for depth 0.
-        let depth = |theta: f64| depth_below(folded(hip, theta)[1], ys);
-        let theta = if depth(lo) <= 0.0 {
-            lo
-        } else if depth(hi) > 0.0 {
-            hi
-        } else {
-            let (mut a, mut b) = (lo, hi);
-            for _ in 0..48 {
-                let m = 0.5 * (a + b);
-                if depth(m) > 0.0 { a = m } else { b = m }
-            }
-            b
-        };
-        let pose = folded(hip, theta);
-        for side in 0..2 {
-            for (k, &(x, y, angle)) in pose.iter().enumerate() {
-                let body = &mut world.bodies[self.legs[2 * side + k]];
-                body.set_translation(Vector::new(x as f32, y as f32), false);
-                body.set_rotation(Rotation::new(angle as f32), false);
-            }
-        }
     }
 }
 

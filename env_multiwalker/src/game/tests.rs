@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::consts::{LEG_H, LIDAR_RANGE, TERRAIN_HEIGHT};
+use crate::startup;
 
 const FIXTURES: &str = include_str!("../../tests/fixtures/reference.txt");
 
@@ -501,5 +502,45 @@ fn the_first_step_closes_the_reset_gaps_without_a_launch() {
             }
         }
         assert!((game.package_vy() + 0.2).abs() < 1e-4);
+    }
+}
+
+/// The start-up's replay of Box2D's first two position solves against the
+/// reference's poses after steps 1 and 2 (seed 0, walker 0, zero action;
+/// scripts/multiwalker_probe/startup.py). Box2D's poses also hold gravity's
+/// 4 mm in step 1 and its motors' and gravity's millimetres in step 2, which
+/// the replay leaves out; the tolerances cover those.
+#[test]
+fn the_start_up_replays_box2ds_first_two_steps_on_flat_ground() {
+    let (game, _) = first_obs(&quiet(), 0);
+    let w = game.walkers[0].clone().expect("walker present");
+    let replay = startup::replay(&game.world, &w, &game.terrain_y);
+    // [hull, upper(-1), lower(-1), upper(+1), lower(+1)]: x, y, angle.
+    let step1 = [
+        (4.6637, 5.6843, 0.0027),
+        (4.6897, 4.8524, 0.0448),
+        (4.6503, 3.9224, -0.0950),
+        (4.7127, 4.8530, 0.0852),
+        (4.6723, 3.9203, -0.0610),
+    ];
+    let step2 = [
+        (4.6483, 5.7324, -0.0052),
+        (4.8565, 4.9401, 0.3804),
+        (4.7928, 3.9179, -0.5048),
+        (4.8587, 4.9402, 0.3831),
+        (4.7986, 3.9178, -0.5005),
+    ];
+    for (stage, got, want, metres, radians) in [
+        ("step 1", replay.step1, step1, 0.007, 0.005),
+        ("step 2", replay.step2, step2, 0.012, 0.025),
+    ] {
+        for (k, (g, r)) in got.iter().zip(&want).enumerate() {
+            let d = (g.0 - r.0).hypot(g.1 - r.1);
+            assert!(d < metres, "{stage} body {k}: {g:?} vs {r:?}");
+            assert!(
+                (g.2 - r.2).abs() < radians,
+                "{stage} body {k}: {g:?} vs {r:?}"
+            );
+        }
     }
 }

@@ -17,19 +17,22 @@
 //!    sub-step leave it. This reopens each knee by 0.2 m.
 //! 3. Step 2's solve, with each foot's contacts against every segment it
 //!    reaches. The knees fold to close the gap while the feet stay on the
-//!    ground.
+//!    ground. A leg that the solve rolls over a kink of the terrain gets
+//!    Box2D's time of impact again, which leaves that knee open. Box2D
+//!    closes it in steps 3 and 4 (walker 2 of seed 0, walker 1 of seed 1:
+//!    0.33 m open after step 2, closed by step 4). So the solve repeats, one
+//!    round per step, until every joint is closed.
 //!
 //! Measured against the reference (`scripts/multiwalker_probe/startup.py`,
-//! seed 0): stages 1 and 2 give Box2D's step-1 pose within 6 mm and 4 mrad.
-//! Stage 3 gives its step-2 pose within 1 cm and 0.02 rad for the walkers on
-//! the flat start pad. On uneven ground Box2D's step-2 solve can stall
-//! instead, with a knee still open by 0.33 m (walker 2 of seed 0, walker 1
-//! of seed 1), and closes it over steps 3 and 4. This replay converges there
-//! in one go, so those walkers start with their knees folded further
-//! (-0.70 against -0.14 for walker 2's lower legs).
+//! seed 0, zero action), and tested: stages 1 and 2 give Box2D's step-1 pose
+//! within 7 mm and 5 mrad, and stage 3 gives its step-2 pose within 1.2 cm
+//! and 0.025 rad, for the walker on the flat start pad. Walker 2's settled
+//! legs come within 0.03 rad of Box2D's at step 5.
 //!
 //! Box2D integrates gravity and motors between and within these steps. They
-//! are left out here: they move a body by millimetres over two steps.
+//! are left out here: over two steps they move a body by millimetres.
+//! Velocities are dropped as well, so the walkers start falling at the first
+//! rapier step, where Box2D's start at step 3.
 
 use rapier2d::prelude::*;
 
@@ -48,9 +51,16 @@ const POLYGON_RADIUS: f64 = 2.0 * LINEAR_SLOP;
 const CONTACT_RADIUS: f64 = 2.0 * POLYGON_RADIUS;
 /// The reference steps with 60 position iterations (`world.Step(1/FPS, 6*30, 2*30)`).
 const POSITION_ITERATIONS: usize = 60;
-/// Where the time of impact and its sub-step leave a body: the contact's
-/// separation at -LINEAR_SLOP, that is, its core 1.5 cm from the edge.
-const TOI_DISTANCE: f64 = CONTACT_RADIUS - LINEAR_SLOP;
+/// The core distance at which Box2D's time of impact stops a body
+/// (`b2TimeOfImpact`'s target, `max(slop, radius - 3 slop)`).
+const TOI_TARGET: f64 = CONTACT_RADIUS - 3.0 * LINEAR_SLOP;
+/// The time of impact's sub-step: its position iterations and Baumgarte
+/// factor (`b2_toiBaugarte`).
+const TOI_ITERATIONS: usize = 20;
+const TOI_BAUMGARTE: f64 = 0.75;
+/// Position solves replayed at most, one per Box2D step, until every joint
+/// is closed.
+const MAX_STEPS: usize = 6;
 
 type V = (f64, f64);
 
@@ -119,6 +129,13 @@ struct Joint {
 impl Joint {
     fn angle(&self, bodies: &[Body]) -> f64 {
         bodies[self.b].a - bodies[self.a].a - self.reference
+    }
+
+    /// How far apart the two anchors are.
+    fn gap(&self, bodies: &[Body]) -> f64 {
+        let (ba, bb) = (&bodies[self.a], &bodies[self.b]);
+        let d = sub(bb.world(self.anchor_b), ba.world(self.anchor_a));
+        dot(d, d).sqrt()
     }
 
     /// The limit state `InitVelocityConstraints` sets at a step's start.
@@ -239,12 +256,13 @@ impl Contact {
         }
     }
 
-    /// One position iteration; returns the separation before it.
-    fn solve(&self, bodies: &mut [Body]) -> f64 {
+    /// One position iteration with Box2D's Baumgarte factor `beta`; returns
+    /// the separation before it.
+    fn solve(&self, bodies: &mut [Body], beta: f64) -> f64 {
         let (k, separation, p, normal) = self.read(bodies);
         let b = &mut bodies[k];
         let r = sub(p, b.c);
-        let c = (BAUMGARTE * (separation + LINEAR_SLOP)).clamp(-MAX_LINEAR_CORRECTION, 0.0);
+        let c = (beta * (separation + LINEAR_SLOP)).clamp(-MAX_LINEAR_CORRECTION, 0.0);
         let rn = cross(r, normal);
         let mass = b.inv_m + b.inv_i * rn * rn;
         if mass > 0.0 {
@@ -393,7 +411,7 @@ fn position_solve(bodies: &mut [Body], joints: &[Joint], contacts: &[Contact]) {
     for _ in 0..POSITION_ITERATIONS {
         let mut min_separation: f64 = 0.0;
         for c in contacts {
-            min_separation = min_separation.min(c.solve(bodies));
+            min_separation = min_separation.min(c.solve(bodies, BAUMGARTE));
         }
         let contacts_ok = min_separation >= -3.0 * LINEAR_SLOP;
         let mut joints_ok = true;
@@ -416,6 +434,8 @@ pub type Pose = (f64, f64, f64);
 pub struct Replay {
     pub step1: [Pose; 5],
     pub step2: [Pose; 5],
+    /// After the further solves that close what step 2 left open.
+    pub settled: [Pose; 5],
 }
 
 fn handles(walker: &Walker) -> [RigidBodyHandle; 5] {
@@ -495,63 +515,138 @@ pub fn replay(world: &PhysicsWorld, walker: &Walker, ys: &[f64]) -> Replay {
         j.set_limit(&bodies);
     }
     position_solve(&mut bodies, &joints, &[]);
+    // 2. Step 1's time of impact, for the legs that crossed the terrain.
+    time_of_impact(&mut bodies, &start, ys);
+    let step1 = poses(&bodies);
 
-    // 2. Step 1's time of impact, for the bodies that crossed the terrain.
-    for k in 1..bodies.len() {
-        if clearance(&bodies[k], ys) >= TOI_DISTANCE {
-            continue;
+    // 3. Step 2 (and on, while a joint is still open): joints and contacts,
+    //    then the time of impact again for a leg the solve pushed into the
+    //    ground.
+    let mut step2 = step1;
+    for step in 0..MAX_STEPS {
+        let before = bodies.clone();
+        let contacts = contacts(&bodies, ys);
+        for j in &mut joints {
+            j.set_limit(&bodies);
         }
+        position_solve(&mut bodies, &joints, &contacts);
+        time_of_impact(&mut bodies, &before, ys);
+        if step == 0 {
+            step2 = poses(&bodies);
+        }
+        if joints.iter().all(|j| j.gap(&bodies) <= LINEAR_SLOP) {
+            break;
+        }
+    }
+    Replay {
+        step1,
+        step2,
+        settled: poses(&bodies),
+    }
+}
+
+/// How far past Box2D's time-of-impact target a leg at `b` is, along the
+/// axes its time of impact judges a sweep by (negative: touching): the
+/// lowest corner against the terrain, and each terrain point in `under`
+/// (those beneath the bottom face at the sweep's start, whose axis is that
+/// face's normal) against the bottom face.
+fn toi_margin(b: &Body, under: &[V], ys: &[f64]) -> f64 {
+    let face_normal = rot((0.0, -1.0), b.a);
+    let face_point = b.world((0.0, -b.half.1));
+    under
+        .iter()
+        .map(|&v| dot(sub(v, face_point), face_normal))
+        .fold(clearance(b, ys), f64::min)
+        - TOI_TARGET
+}
+
+/// Box2D's time of impact for each leg that a solve moved from `start` to
+/// a pose Box2D counts as touching the terrain: back along its sweep
+/// (centre and angle moving linearly) to where it first touches, then its
+/// sub-step's position solve.
+///
+/// Like `b2TimeOfImpact`, this judges a sweep by its end, along the
+/// separating axes of its start: a corner below the terrain, or a terrain
+/// point that was under the foot's bottom face and is now inside its plane
+/// (the foot rolled over a kink of the terrain).
+fn time_of_impact(bodies: &mut [Body], start: &[Body], ys: &[f64]) {
+    for k in 1..bodies.len() {
+        let (s, end) = (start[k], bodies[k]);
         let at = |alpha: f64| Body {
-            c: add(scale(start[k].c, 1.0 - alpha), scale(bodies[k].c, alpha)),
-            a: start[k].a * (1.0 - alpha) + bodies[k].a * alpha,
-            ..bodies[k]
+            c: add(scale(s.c, 1.0 - alpha), scale(end.c, alpha)),
+            a: s.a * (1.0 - alpha) + end.a * alpha,
+            ..end
         };
-        if clearance(&at(0.0), ys) < TOI_DISTANCE {
-            continue; // touching from the start: no sweep to go back along
+        // Terrain points under the bottom face at the start, within the
+        // broad phase's 0.1 m margin of it.
+        let tangent = rot((1.0, 0.0), s.a);
+        let face_point = s.world((0.0, -s.half.1));
+        let face_normal = rot((0.0, -1.0), s.a);
+        let under: Vec<V> = (0..ys.len())
+            .map(|i| (terrain::x(i), ys[i]))
+            .filter(|&v| {
+                let d = sub(v, face_point);
+                dot(d, tangent).abs() <= s.half.0 + CONTACT_RADIUS
+                    && (0.0..=0.1).contains(&dot(d, face_normal))
+            })
+            .collect();
+        if toi_margin(&at(0.0), &under, ys) < 0.0 || toi_margin(&end, &under, ys) >= 0.0 {
+            continue;
         }
         let (mut lo, mut hi) = (0.0, 1.0);
         for _ in 0..50 {
             let mid = 0.5 * (lo + hi);
-            if clearance(&at(mid), ys) >= TOI_DISTANCE {
+            if toi_margin(&at(mid), &under, ys) >= 0.0 {
                 lo = mid;
             } else {
                 hi = mid;
             }
         }
         bodies[k] = at(lo);
-    }
-    let step1 = poses(&bodies);
-
-    // 3. Step 2: joints and the legs' contacts with every segment near them
-    //    (Box2D's broad phase pairs each leg with every edge body whose box
-    //    its own, 0.1 m fatter, overlaps; the narrow phase drops the rest).
-    let mut contacts = Vec::new();
-    for k in 1..bodies.len() {
-        let xs = corners(bodies[k].half).map(|c| bodies[k].world(c).0);
-        let lo = xs.iter().copied().fold(f64::INFINITY, f64::min) - 0.2;
-        let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 0.2;
-        for i in 0..ys.len().saturating_sub(1) {
-            let (x1, x2) = (terrain::x(i), terrain::x(i + 1));
-            if x2 < lo || x1 > hi {
-                continue;
+        // The sub-step's position solve (`SolveTOIPositionConstraints`):
+        // this leg's contacts alone, at Box2D's TOI Baumgarte factor.
+        let contacts = contacts_of(bodies, k, ys);
+        for _ in 0..TOI_ITERATIONS {
+            let mut min_separation: f64 = 0.0;
+            for c in &contacts {
+                min_separation = min_separation.min(c.solve(bodies, TOI_BAUMGARTE));
             }
-            contacts.extend(collide((x1, ys[i]), (x2, ys[i + 1]), &bodies, k));
+            if min_separation >= -1.5 * LINEAR_SLOP {
+                break;
+            }
         }
     }
-    for j in &mut joints {
-        j.set_limit(&bodies);
+}
+
+/// Every contact point of leg `k` with the segments near it (Box2D's broad
+/// phase pairs a leg with every edge body whose box its own, 0.1 m fatter,
+/// overlaps; the narrow phase drops the rest).
+fn contacts_of(bodies: &[Body], k: usize, ys: &[f64]) -> Vec<Contact> {
+    let xs = corners(bodies[k].half).map(|c| bodies[k].world(c).0);
+    let lo = xs.iter().copied().fold(f64::INFINITY, f64::min) - 0.2;
+    let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 0.2;
+    let mut out = Vec::new();
+    for i in 0..ys.len().saturating_sub(1) {
+        let (x1, x2) = (terrain::x(i), terrain::x(i + 1));
+        if x2 < lo || x1 > hi {
+            continue;
+        }
+        out.extend(collide((x1, ys[i]), (x2, ys[i + 1]), bodies, k));
     }
-    position_solve(&mut bodies, &joints, &contacts);
-    Replay {
-        step1,
-        step2: poses(&bodies),
-    }
+    out
+}
+
+/// Every leg's contact points.
+fn contacts(bodies: &[Body], ys: &[f64]) -> Vec<Contact> {
+    (1..bodies.len())
+        .flat_map(|k| contacts_of(bodies, k, ys))
+        .collect()
 }
 
 /// Puts `walker`'s bodies where [`replay`] leaves them after step 2, at rest.
 pub fn settle(world: &mut PhysicsWorld, walker: &Walker, ys: &[f64]) {
     let replay = replay(world, walker, ys);
-    for (&h, &(x, y, a)) in handles(walker).iter().zip(&replay.step2) {
+    for (&h, &(x, y, a)) in handles(walker).iter().zip(&replay.settled) {
         let body = &mut world.bodies[h];
         body.set_translation(Vector::new(x as f32, y as f32), false);
         body.set_rotation(Rotation::new(a as f32), false);

@@ -27,7 +27,7 @@
 //! seed 0, zero action), and tested: stages 1 and 2 give Box2D's step-1 pose
 //! within 7 mm and 5 mrad, and stage 3 gives its step-2 pose within 1.2 cm
 //! and 0.025 rad, for the walker on the flat start pad. Walker 2's settled
-//! legs come within 0.03 rad of Box2D's at step 5.
+//! legs (seed 0, uneven ground) come within 0.04 rad of Box2D's at step 5.
 //!
 //! Box2D integrates gravity and motors between and within these steps. They
 //! are left out here: over two steps they move a body by millimetres.

@@ -97,6 +97,11 @@ fn the_committed_entropy_ablation_report_is_rebuilt_from_the_committed_cells() {
     rebuilds_its_committed_report("paper-faithful-entropy");
 }
 
+#[test]
+fn the_committed_continuous_report_is_rebuilt_from_the_committed_cells() {
+    rebuilds_its_committed_report("paper-continuous");
+}
+
 /// docs/study-paper.md's side-by-side tables are the committed reports'
 /// numbers: the script that writes them finds the block unchanged.
 #[test]

@@ -103,3 +103,38 @@ fn a_worker_killed_in_a_multiwalker_run_is_replaced_and_replayed_on_resume() {
         "the resumed run differs from the run that lost a worker and went on"
     );
 }
+
+/// The README's `env-multiwalker rollout --policy random ... --json`, at 20
+/// episodes: random torques make walkers fall, as in the real environment
+/// (whose random play falls in 88 to 96% of episodes, docs/measurements/
+/// multiwalker-fidelity-2026-12-24.md), and the statistics are consistent.
+#[test]
+fn the_readme_rollout_prints_random_play_that_falls() {
+    let out = Command::new(built("env-multiwalker"))
+        .args([
+            "rollout",
+            "--policy",
+            "random",
+            "--episodes",
+            "20",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    ok(&out);
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(stats["episodes"], 20);
+    assert_eq!(stats["n_walkers"], 3);
+    let length = stats["length"]["mean"].as_f64().unwrap();
+    assert!((20.0..500.0).contains(&length), "mean length {length}");
+    let fell = stats["walker_fell"]["rate"].as_f64().unwrap();
+    let package = stats["package_fell"]["rate"].as_f64().unwrap();
+    let capped = stats["at_max_cycles"]["rate"].as_f64().unwrap();
+    assert!(
+        fell >= 0.7,
+        "random play fell in only {fell} of its episodes"
+    );
+    assert!(fell + package + capped <= 1.0 + 1e-9);
+    let ret = stats["return_per_walker"]["mean"].as_f64().unwrap();
+    assert!(ret < -50.0, "random play returned {ret} a walker");
+}

@@ -4,10 +4,10 @@
 
 use abi::wire::{self, AnnouncedActions, Announcement, StepPartsMut};
 use anyhow::Context;
-use env_worker::{ConfigInput, Environment, EpisodeEnded};
+use env_worker::{ConfigInput, EnvConfig, Environment, EpisodeEnded};
 
 use crate::batch::{BatchEnv, EpisodeStats, StepBuffers};
-use crate::config::Config;
+use crate::config::{Config, ConfigError};
 use crate::consts::{ACT_DIM, OBS_DIM};
 
 /// What a Multiwalker worker announces for `config`: n walkers, each a
@@ -26,20 +26,17 @@ pub fn announcement(config: &Config) -> Result<Announcement, wire::WireError> {
     )
 }
 
-/// The config of `input`: its TOML (the defaults if empty), then each `--set`.
-fn load_config(input: &ConfigInput) -> anyhow::Result<Config> {
-    let mut config = if input.toml.trim().is_empty() {
-        Config::default()
-    } else {
-        Config::from_toml_str(&input.toml).context("bad environment config")?
-    };
-    for (key, value) in input.overrides()? {
-        config
-            .set(key, value)
-            .with_context(|| format!("--set {key}={value}"))?;
+impl EnvConfig for Config {
+    type Error = ConfigError;
+    fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
+        Config::from_toml_str(text)
     }
-    config.validate().context("invalid environment config")?;
-    Ok(config)
+    fn set(&mut self, field: &str, value: &str) -> Result<(), ConfigError> {
+        Config::set(self, field, value)
+    }
+    fn validate(&self) -> Result<(), ConfigError> {
+        Config::validate(self)
+    }
 }
 
 /// A worker's batch: built anew at every reset, so each environment's
@@ -59,7 +56,7 @@ pub struct Worker {
 
 impl Worker {
     pub fn new(input: &ConfigInput, _n_envs: usize) -> anyhow::Result<Worker> {
-        let config = load_config(input)?;
+        let config: Config = input.load()?;
         let config_text = if input.sets.is_empty() && !input.toml.trim().is_empty() {
             input.toml.clone()
         } else {

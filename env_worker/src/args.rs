@@ -94,7 +94,37 @@ impl ServeArgs {
     }
 }
 
+/// An environment's settings as a worker takes them: TOML text, named
+/// field overrides and a validity check, each with an error that names the
+/// problem. [`ConfigInput::load`] applies them in the one order every
+/// worker uses.
+pub trait EnvConfig: Default + Sized {
+    type Error: std::error::Error + Send + Sync + 'static;
+    /// Parses TOML (missing fields take the defaults).
+    fn from_toml_str(text: &str) -> Result<Self, Self::Error>;
+    /// Sets one field from its text, as `--set FIELD=VALUE` gives it.
+    fn set(&mut self, field: &str, value: &str) -> Result<(), Self::Error>;
+    fn validate(&self) -> Result<(), Self::Error>;
+}
+
 impl ConfigInput {
+    /// The config this input gives: its TOML (`C`'s defaults if empty),
+    /// then each `--set` in order, validated.
+    pub fn load<C: EnvConfig>(&self) -> anyhow::Result<C> {
+        let mut config = if self.toml.trim().is_empty() {
+            C::default()
+        } else {
+            C::from_toml_str(&self.toml).context("bad environment config")?
+        };
+        for (key, value) in self.overrides()? {
+            config
+                .set(key, value)
+                .with_context(|| format!("--set {key}={value}"))?;
+        }
+        config.validate().context("invalid environment config")?;
+        Ok(config)
+    }
+
     /// Each `--set` split at its `=`, with an error naming a malformed one.
     pub fn overrides(&self) -> anyhow::Result<Vec<(&str, &str)>> {
         self.sets

@@ -29,7 +29,7 @@ mod simulated;
 mod stepper;
 mod uds;
 
-pub use args::{ConfigInput, ServeArgs, SimulatedWrite};
+pub use args::{ConfigInput, EnvConfig, ServeArgs, SimulatedWrite};
 pub use server::{HOST_CHECK, process_alive};
 pub use stepper::Stepper;
 

@@ -1,23 +1,18 @@
-//! The environment config a worker serves: the text the pool passed (or a
-//! file's), then each `--set`, validated.
+//! Pistonball's config as a worker takes it (`env_worker::ConfigInput::load`).
 
-use anyhow::Context;
-use env_worker::ConfigInput;
+use env_worker::EnvConfig;
 
-use crate::config::Config;
+use crate::config::{Config, ConfigError};
 
-/// The config of `input`: its TOML (the defaults if empty), then each `--set`.
-pub(super) fn load_config(input: &ConfigInput) -> anyhow::Result<Config> {
-    let mut config = if input.toml.trim().is_empty() {
-        Config::default()
-    } else {
-        Config::from_toml_str(&input.toml).context("bad environment config")?
-    };
-    for (key, value) in input.overrides()? {
-        config
-            .set(key, value)
-            .with_context(|| format!("--set {key}={value}"))?;
+impl EnvConfig for Config {
+    type Error = ConfigError;
+    fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
+        Config::from_toml_str(text)
     }
-    config.validate().context("invalid environment config")?;
-    Ok(config)
+    fn set(&mut self, field: &str, value: &str) -> Result<(), ConfigError> {
+        Config::set(self, field, value)
+    }
+    fn validate(&self) -> Result<(), ConfigError> {
+        Config::validate(self)
+    }
 }

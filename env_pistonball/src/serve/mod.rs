@@ -64,7 +64,7 @@ struct Worker {
 
 impl Worker {
     fn new(input: &ConfigInput, _n_envs: usize) -> anyhow::Result<Worker> {
-        let config = config::load_config(input)?;
+        let config: Config = input.load()?;
         Ok(Worker {
             announcement: announcement(&config)?,
             config,

@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Multiwalker's speed: the rapier2d port against the real multiwalker_v9, side by side.
+
+Alternates ROUNDS rounds of the reference (`timing.py`: 5000 parallel steps of
+3 walkers under uniform random actions, resets included, one process) and of
+`env-multiwalker bench --envs 1` (the same: one environment, 3 walkers,
+random actions, auto-resets included), so both see the same load, and prints
+each round's steps per second, the ratio, and the medians.
+
+    python3 scripts/multiwalker_probe/speed_side_by_side.py [--rounds 5] [--python /tmp/mwvenv9/bin/python]
+
+The reference's venv: `python3 -m venv /tmp/mwvenv9 && /tmp/mwvenv9/bin/pip install
+'pettingzoo[sisl]==1.27.0'` (README.md beside this script).
+"""
+import argparse
+import re
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+BENCH = ROOT / "target/release/env-multiwalker"
+
+
+def run(cmd, pattern):
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"{' '.join(map(str, cmd))} failed:\n{out.stderr}")
+    m = re.search(pattern, out.stdout)
+    if not m:
+        sys.exit(f"no steps/s in the output of {' '.join(map(str, cmd))}:\n{out.stdout}")
+    return float(m.group(1))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--python", default="/tmp/mwvenv9/bin/python")
+    args = ap.parse_args()
+    reference, port = [], []
+    for i in range(args.rounds):
+        ref = run([args.python, HERE / "timing.py"], r"([0-9.]+) steps/s incl\. resets")
+        ours = run([BENCH, "bench", "--steps", "20000", "--envs", "1"], r"([0-9.]+) env steps/s")
+        reference.append(ref)
+        port.append(ours)
+        print(f"round {i}: reference {ref:.0f} steps/s, port {ours:.0f} steps/s, ratio {ours / ref:.1f}")
+    ratios = [p / r for p, r in zip(port, reference)]
+    print(
+        f"median: reference {statistics.median(reference):.0f} steps/s, "
+        f"port {statistics.median(port):.0f} steps/s, ratio {statistics.median(ratios):.1f}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -66,8 +66,13 @@ fn multiwalker_trains_under_the_host_and_resumes_exactly() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(
-        summary["n_pistons"], 3,
+        summary["n_agents"], 3,
         "the summary's agents are the walkers"
+    );
+    assert_eq!(summary["environment"], "multiwalker");
+    assert!(
+        summary.get("n_pistons").is_none(),
+        "a multiwalker run has no pistons"
     );
     // A Gaussian over 4 dimensions starts at 4 x 1.419 nats.
     let first_update = rows.iter().find(|r| r["type"] == "update").unwrap();

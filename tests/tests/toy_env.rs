@@ -115,9 +115,11 @@ fn trains_and_resumes(continuous: bool) {
     assert!(last > 0.8, "the last 80 episodes succeed only {last}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(
-        summary["n_pistons"], 2,
-        "the summary's agents are the toy's"
+    assert_eq!(summary["n_agents"], 2, "the summary's agents are the toy's");
+    assert_eq!(summary["environment"], "toy-cues");
+    assert!(
+        summary.get("n_pistons").is_none(),
+        "a toy run has no pistons"
     );
     let recorded = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(

@@ -85,6 +85,8 @@ fn short_run_through_the_pool_writes_the_whole_run_directory() {
     assert_eq!(summary["completed"], true);
     assert_eq!(summary["episodes"], 3);
     assert_eq!(summary["n_pistons"], 15);
+    assert_eq!(summary["n_agents"], 15);
+    assert_eq!(summary["environment"], "pistonball");
     assert_eq!(summary["objective"]["name"], "alr");
     assert_eq!(summary["objective"]["params"]["eps"], 0.1);
     assert_eq!(summary["objective"]["sha256"].as_str().unwrap().len(), 64);

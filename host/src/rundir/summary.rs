@@ -18,11 +18,18 @@ use super::write_atomic;
 
 pub const SUMMARY_JSON: &str = "summary.json";
 
+/// The name the Pistonball worker announces.
+pub const PISTONBALL: &str = "pistonball";
+
 /// What `summary.json` records.
 pub struct Summary<'a> {
     pub objective: &'a ObjectiveInfo,
     pub seed: u64,
-    pub n_pistons: usize,
+    /// The environment's name as its worker announces it (`pistonball`,
+    /// `multiwalker`, ...).
+    pub environment: &'a str,
+    /// Agents per environment, whatever the environment.
+    pub n_agents: usize,
     pub episodes: &'a [EpisodeRow],
     pub env_steps: u64,
     pub wall_time_s: f64,
@@ -75,7 +82,7 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
             dir.display()
         );
     }
-    let summary = json!({
+    let mut summary = json!({
         "completed": true,
         "metrics_lines": metrics.lines,
         "metrics_sha256": metrics.sha256,
@@ -87,7 +94,8 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
             "params": params,
         },
         "seed": s.seed,
-        "n_pistons": s.n_pistons,
+        "environment": s.environment,
+        "n_agents": s.n_agents,
         "episodes": s.episodes.len(),
         "env_steps": s.env_steps,
         "wall_time_s": s.wall_time_s,
@@ -99,6 +107,10 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
         "last_100": means(last),
         "last_window_episodes": last.len(),
     });
+    // Pistonball runs keep the key that readers of earlier runs know.
+    if s.environment == PISTONBALL {
+        summary["n_pistons"] = s.n_agents.into();
+    }
     let text = serde_json::to_string_pretty(&summary)?;
     write_atomic(&dir.join(SUMMARY_JSON), text.as_bytes())
 }

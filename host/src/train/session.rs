@@ -789,7 +789,11 @@ impl Journal {
             &crate::rundir::summary::Summary {
                 objective: &req.info,
                 seed: cfg.seed,
-                n_pistons: cfg.n_agents(),
+                environment: match &cfg.worker {
+                    None => crate::rundir::summary::PISTONBALL,
+                    Some(w) => w.spec().name.as_str(),
+                },
+                n_agents: cfg.n_agents(),
                 episodes: &self.log.episodes,
                 env_steps: self.state.env_steps,
                 wall_time_s: self.state.wall_time_s,

@@ -158,7 +158,7 @@ impl Game {
             let (t, v) = (b.translation(), b.linvel());
             [t.x, t.y, b.rotation().angle(), v.x, v.y, b.angvel()].map(f64::from)
         };
-        Some([w.hull, w.legs[0], w.legs[1], w.legs[2], w.legs[3]].map(read))
+        Some(w.bodies().map(read))
     }
     /// Walker i's joints `[hip(-1), knee(-1), hip(+1), knee(+1)]` as (angle,
     /// speed), and its two contact flags.
@@ -177,7 +177,7 @@ impl Game {
         let mut handles = Vec::new();
         for w in &self.walkers {
             let w = w.as_ref().ok_or("a walker was removed")?;
-            handles.extend([w.hull, w.legs[0], w.legs[1], w.legs[2], w.legs[3]]);
+            handles.extend(w.bodies());
         }
         handles.push(self.package);
         if states.len() != handles.len() {
@@ -424,18 +424,11 @@ impl Game {
     pub(crate) fn observe(&mut self, obs: &mut [f32]) {
         let n = self.config.n_walkers;
         let hulls: Vec<Option<(f64, f64)>> = (0..n).map(|i| self.hull_position(i)).collect();
-        let scene_walkers: Vec<(f64, Vec<ColliderHandle>)> = self
+        let scene_walkers: Vec<(f64, [ColliderHandle; 5])> = self
             .walkers
             .iter()
             .zip(&hulls)
-            .filter_map(|(w, h)| {
-                let (w, (x, _)) = (w.as_ref()?, (*h)?);
-                let colliders = std::iter::once(w.hull)
-                    .chain(w.legs)
-                    .flat_map(|b| self.world.bodies[b].colliders().to_vec())
-                    .collect();
-                Some((x, colliders))
-            })
+            .filter_map(|(w, h)| Some(((*h)?.0, w.as_ref()?.colliders)))
             .collect();
         let package = self.package_pose();
         for i in 0..n {

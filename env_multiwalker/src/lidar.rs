@@ -29,7 +29,7 @@ pub fn direction(k: usize) -> (f64, f64) {
 pub struct Scene<'a> {
     pub world: &'a PhysicsWorld,
     pub terrain: &'a [ColliderHandle],
-    pub walkers: &'a [(f64, Vec<ColliderHandle>)],
+    pub walkers: &'a [(f64, [ColliderHandle; 5])],
 }
 
 fn hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
@@ -49,12 +49,13 @@ fn hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
 pub fn scan(scene: &Scene<'_>, origin: (f64, f64)) -> [f64; N_LIDAR] {
     let mut out = [1.0f64; N_LIDAR];
     let far_x = origin.0 + direction(N_LIDAR - 1).0;
-    let candidates: Vec<ColliderHandle> = scene
-        .walkers
-        .iter()
-        .filter(|(x, _)| *x > origin.0 - WALKER_REACH && *x < far_x + WALKER_REACH)
-        .flat_map(|(_, colliders)| colliders.iter().copied())
-        .collect();
+    let candidates = || {
+        scene
+            .walkers
+            .iter()
+            .filter(move |(x, _)| *x > origin.0 - WALKER_REACH && *x < far_x + WALKER_REACH)
+            .flat_map(|(_, colliders)| colliders.iter())
+    };
     for (k, fraction) in out.iter_mut().enumerate() {
         let (dx, dy) = direction(k);
         let ray = Ray::new(
@@ -70,7 +71,7 @@ pub fn scan(scene: &Scene<'_>, origin: (f64, f64)) -> [f64; N_LIDAR] {
             .unwrap_or(&[]);
         let best = terrain
             .iter()
-            .chain(&candidates)
+            .chain(candidates())
             .filter_map(|&h| hit(scene.world, h, &ray))
             .fold(1.0f32, f32::min);
         *fraction = f64::from(best);

@@ -438,16 +438,6 @@ pub struct Replay {
     pub settled: [Pose; 5],
 }
 
-fn handles(walker: &Walker) -> [RigidBodyHandle; 5] {
-    [
-        walker.hull,
-        walker.legs[0],
-        walker.legs[1],
-        walker.legs[2],
-        walker.legs[3],
-    ]
-}
-
 fn poses(bodies: &[Body]) -> [Pose; 5] {
     let pose = |k: usize| {
         let o = bodies[k].origin();
@@ -459,7 +449,7 @@ fn poses(bodies: &[Body]) -> [Pose; 5] {
 /// Replays Box2D's first two position solves on `walker` as it stands in
 /// `world`, over the terrain `ys`; the world is left as it is.
 pub fn replay(world: &PhysicsWorld, walker: &Walker, ys: &[f64]) -> Replay {
-    let handles = handles(walker);
+    let handles = walker.bodies();
     let mut bodies: Vec<Body> = handles
         .iter()
         .enumerate()
@@ -646,7 +636,7 @@ fn contacts(bodies: &[Body], ys: &[f64]) -> Vec<Contact> {
 /// Puts `walker`'s bodies where [`replay`] leaves them after step 2, at rest.
 pub fn settle(world: &mut PhysicsWorld, walker: &Walker, ys: &[f64]) {
     let replay = replay(world, walker, ys);
-    for (&h, &(x, y, a)) in handles(walker).iter().zip(&replay.settled) {
+    for (&h, &(x, y, a)) in walker.bodies().iter().zip(&replay.settled) {
         let body = &mut world.bodies[h];
         body.set_translation(Vector::new(x as f32, y as f32), false);
         body.set_rotation(Rotation::new(a as f32), false);

@@ -28,6 +28,9 @@ pub struct Joint {
 pub struct Walker {
     pub hull: RigidBodyHandle,
     pub legs: [RigidBodyHandle; 4],
+    /// The collider of each of [`Walker::bodies`], in that order: what the
+    /// lidar's rays can hit (kept, so no step has to collect them).
+    pub colliders: [ColliderHandle; 5],
     pub joints: [Joint; 4],
     /// The two lower legs' contact flags, with the reference's quirk that any
     /// ending contact clears them.
@@ -52,7 +55,7 @@ fn part(
     density: f64,
     friction: f64,
     tag: Tag,
-) -> RigidBodyHandle {
+) -> (RigidBodyHandle, ColliderHandle) {
     // Box2D never sleeps these bodies in practice (the motors are set every
     // step), and it runs continuous collision against static shapes.
     let body = RigidBodyBuilder::dynamic()
@@ -69,7 +72,7 @@ fn part(
         .user_data(tag.encode())
         .active_events(ActiveEvents::COLLISION_EVENTS)
         .active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
-    world.insert(body, collider).0
+    world.insert(body, collider)
 }
 
 fn revolute(
@@ -117,7 +120,7 @@ impl Walker {
         // Five distinct points of a convex polygon: the hull always exists.
         let hull_shape = ColliderBuilder::convex_hull(&hull_points)
             .unwrap_or_else(|| ColliderBuilder::cuboid(1.0, 0.3));
-        let hull = part(
+        let (hull, hull_collider) = part(
             world,
             (x, INIT_Y, 0.0),
             hull_shape,
@@ -126,9 +129,10 @@ impl Walker {
             Tag::Hull(index),
         );
         let mut legs = Vec::with_capacity(4);
+        let mut leg_colliders = Vec::with_capacity(4);
         let mut joints = Vec::with_capacity(4);
         for (side, i) in [-1.0f64, 1.0].into_iter().enumerate() {
-            let upper = part(
+            let (upper, upper_collider) = part(
                 world,
                 (x, INIT_Y - LEG_H / 2.0 - LEG_DOWN, i * 0.05),
                 ColliderBuilder::cuboid((LEG_W / 2.0) as f32, (LEG_H / 2.0) as f32),
@@ -145,7 +149,7 @@ impl Walker {
                 HIP_LIMITS,
                 i,
             ));
-            let lower = part(
+            let (lower, lower_collider) = part(
                 world,
                 (x, INIT_Y - LEG_H * 3.0 / 2.0 - LEG_DOWN, i * 0.05),
                 ColliderBuilder::cuboid((0.8 * LEG_W / 2.0) as f32, (LEG_H / 2.0) as f32),
@@ -167,10 +171,18 @@ impl Walker {
             ));
             legs.push(upper);
             legs.push(lower);
+            leg_colliders.extend([upper_collider, lower_collider]);
         }
         Walker {
             hull,
             legs: [legs[0], legs[1], legs[2], legs[3]],
+            colliders: [
+                hull_collider,
+                leg_colliders[0],
+                leg_colliders[1],
+                leg_colliders[2],
+                leg_colliders[3],
+            ],
             joints: [joints[0], joints[1], joints[2], joints[3]],
             ground_contact: [false; 2],
         }
@@ -214,10 +226,15 @@ impl Walker {
     }
 
     /// Removes the walker's bodies (their colliders and joints go with them).
+    /// The hull, then each side's upper and lower leg (creation order).
+    pub fn bodies(&self) -> [RigidBodyHandle; 5] {
+        let [a, b, c, d] = self.legs;
+        [self.hull, a, b, c, d]
+    }
+
     pub fn destroy(&self, world: &mut PhysicsWorld) {
-        world.remove_body(self.hull);
-        for &leg in &self.legs {
-            world.remove_body(leg);
+        for body in self.bodies() {
+            world.remove_body(body);
         }
     }
 }

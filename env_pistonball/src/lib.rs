@@ -1,6 +1,9 @@
 //! Pistonball (PettingZoo `pistonball_v6`) on a copy of Chipmunk's step for its one
 //! dynamic body, the ball (`ball_space`).
 
+/// The environment's name, as its worker announces it.
+pub const ENV_NAME: &str = "pistonball";
+
 pub mod ball_space;
 pub mod batch;
 pub mod config;

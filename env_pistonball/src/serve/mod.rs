@@ -33,7 +33,7 @@ pub fn announcement(config: &Config) -> Result<Announcement, wire::WireError> {
         }
     };
     Announcement::new(
-        "pistonball",
+        crate::ENV_NAME,
         config.n_pistons,
         &layout.shape,
         layout.dtype,

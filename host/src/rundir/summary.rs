@@ -18,9 +18,6 @@ use super::write_atomic;
 
 pub const SUMMARY_JSON: &str = "summary.json";
 
-/// The name the Pistonball worker announces.
-pub const PISTONBALL: &str = "pistonball";
-
 /// What `summary.json` records.
 pub struct Summary<'a> {
     pub objective: &'a ObjectiveInfo,
@@ -108,7 +105,7 @@ pub fn write(dir: &Path, s: &Summary) -> anyhow::Result<()> {
         "last_window_episodes": last.len(),
     });
     // Pistonball runs keep the key that readers of earlier runs know.
-    if s.environment == PISTONBALL {
+    if s.environment == env_pistonball::ENV_NAME {
         summary["n_pistons"] = s.n_agents.into();
     }
     let text = serde_json::to_string_pretty(&summary)?;

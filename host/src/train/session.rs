@@ -789,10 +789,7 @@ impl Journal {
             &crate::rundir::summary::Summary {
                 objective: &req.info,
                 seed: cfg.seed,
-                environment: match &cfg.worker {
-                    None => crate::rundir::summary::PISTONBALL,
-                    Some(w) => w.spec().name.as_str(),
-                },
+                environment: cfg.env_name(),
                 n_agents: cfg.n_agents(),
                 episodes: &self.log.episodes,
                 env_steps: self.state.env_steps,

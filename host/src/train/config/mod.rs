@@ -560,6 +560,14 @@ impl TrainConfig {
         Ok(())
     }
 
+    /// The environment's name as its worker announces it.
+    pub fn env_name(&self) -> &str {
+        match &self.worker {
+            None => env_pistonball::ENV_NAME,
+            Some(w) => &w.spec().name,
+        }
+    }
+
     /// Agents per environment: `env.n_pistons`, or what the worker announced.
     pub fn n_agents(&self) -> usize {
         match &self.worker {

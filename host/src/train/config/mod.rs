@@ -593,12 +593,12 @@ impl TrainConfig {
         }
     }
 
-    /// Whether the rollout infers with the fused
-    /// learner's forward pass: for every MLP unless `model.learner = burn`
-    /// asks for burn's. The forward pass is the same for both action
-    /// spaces (a Gaussian's mean is the actor head's output, its log
-    /// standard deviations a parameter outside the layers), so continuous
-    /// actions infer on it even where the update runs on burn.
+    /// Whether the rollout infers with the fused learner's forward pass:
+    /// for every MLP unless `model.learner = burn` asks for burn's. The
+    /// forward pass is the same for both action spaces (a Gaussian's means
+    /// are the actor head's outputs, its log standard deviations a parameter
+    /// outside the layers), so continuous actions infer on it even where the
+    /// update runs on burn.
     pub fn fused_inference(&self) -> bool {
         self.model_kind() == ModelKind::Mlp && self.model.learner != LearnerKind::Burn
     }
@@ -725,6 +725,14 @@ impl TrainConfig {
                 self.rollout.n_workers,
                 &format!("an integer in 1..=rollout.n_envs ({})", self.rollout.n_envs),
             ));
+        }
+        // The fused learner's passes are the MLP's; the CNN would reach the
+        // refusal only at its first update, after a whole rollout.
+        if self.model.learner == LearnerKind::Fused && self.model_kind() != ModelKind::Mlp {
+            bail!(
+                "`model.learner = fused` trains the MLP only; set model.learner=burn (or auto) \
+                 for the CNN"
+            );
         }
         if self.action_space().is_continuous() {
             let which = match &self.worker {
@@ -1327,6 +1335,8 @@ mod tests {
         let mut cnn = Preset::Paper.config();
         cnn.set("env.continuous", "true").unwrap();
         assert!(!cnn.fused_inference() && !cnn.fused_learner());
+        let err = format!("{:#}", cnn.set("model.learner", "fused").unwrap_err());
+        assert!(err.contains("trains the MLP only"), "{err}");
     }
 
     #[test]

@@ -222,7 +222,8 @@ def chance_rate(n, m):
     """The share of splits on which the two-sided permutation test of
     |PoI - 1/2| gives p < 0.05 when no seed ties another: the rate at which
     it fires between two rows that do not differ (8 of 252 at 5 against 5)."""
-    counts, total, middle = split_counts(n, m), sum(split_counts(n, m).values()), n * m / 2
+    counts = split_counts(n, m)
+    total, middle = sum(counts.values()), n * m / 2
     fires = 0
     for u, c in counts.items():
         extreme = sum(cc for uu, cc in counts.items() if abs(uu - middle) >= abs(u - middle))

@@ -154,6 +154,7 @@ pub fn synthetic_grid(n_pistons: &[u32], seeds: &[u64], episodes: u64) -> Grid {
         sets: vec![],
         rows: vec![],
         tables: vec![],
+        agents: None,
     }
 }
 

@@ -12,7 +12,7 @@ mod train;
 use std::path::Path;
 
 use host::compare::report::{build_report, preset_ran};
-use host::compare::study::{Study, trainer_config};
+use host::compare::study::{PISTONS_KEY, Study, trainer_config};
 use support::*;
 
 const EPISODES: usize = 150;
@@ -41,8 +41,8 @@ fn a_study_without_a_preset_names_the_one_its_cells_ran() {
     let named = preset_ran(None);
     let name = named.split(' ').next().unwrap();
     assert_eq!(
-        trainer_config(None, &[], 15).unwrap(),
-        trainer_config(Some(name), &[], 15).unwrap()
+        trainer_config(None, &[], PISTONS_KEY, 15).unwrap(),
+        trainer_config(Some(name), &[], PISTONS_KEY, 15).unwrap()
     );
     assert_eq!(preset_ran(Some("paper-mlp")), "paper-mlp");
 }

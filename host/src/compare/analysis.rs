@@ -44,10 +44,12 @@ impl VariantRuns {
     }
 }
 
-/// Everything trained at one piston count.
+/// Everything trained at one piston (agent) count.
 #[derive(Clone, Debug)]
 pub struct PistonRuns {
     pub n_pistons: u32,
+    /// What the agents are called: `pistons`, or a study's own word.
+    pub agents: String,
     pub variants: Vec<VariantRuns>,
 }
 
@@ -166,6 +168,10 @@ pub struct PairTable {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PistonStats {
     pub n_pistons: u32,
+    /// What the agents are called (written out only where they are not
+    /// pistons, so Pistonball reports read as before).
+    #[serde(skip_serializing_if = "are_pistons")]
+    pub agents: String,
     pub rows: Vec<VariantStats>,
     pub pair_tables: Vec<PairTable>,
 }
@@ -297,9 +303,14 @@ pub fn compare_pairs(
     pairs
 }
 
+fn are_pistons(agents: &str) -> bool {
+    agents == "pistons"
+}
+
 /// The plain-language verdict for one piston count and metric.
 pub fn verdict(
     n_pistons: u32,
+    agents: &str,
     rows: &[VariantStats],
     metric: PairMetric,
     pairs: &[PairComparison],
@@ -314,7 +325,7 @@ pub fn verdict(
     } else {
         format!("{min_seeds} to {max_seeds} seeds each")
     };
-    let head = format!("{n_pistons} pistons, {} ({seeds})", metric.description());
+    let head = format!("{n_pistons} {agents}, {} ({seeds})", metric.description());
     if pairs.is_empty() {
         return format!(
             "{head}: nothing to compare (fewer than two objectives with finished runs)."
@@ -387,7 +398,7 @@ pub fn analyse(pistons: &[PistonRuns], boot: &Bootstrap) -> Vec<PistonStats> {
                 .iter()
                 .map(|&metric| {
                     let pairs = compare_pairs(&rows, metric, boot);
-                    let verdict = verdict(p.n_pistons, &rows, metric, &pairs);
+                    let verdict = verdict(p.n_pistons, &p.agents, &rows, metric, &pairs);
                     PairTable {
                         metric,
                         pairs,
@@ -397,6 +408,7 @@ pub fn analyse(pistons: &[PistonRuns], boot: &Bootstrap) -> Vec<PistonStats> {
                 .collect();
             PistonStats {
                 n_pistons: p.n_pistons,
+                agents: p.agents.clone(),
                 rows,
                 pair_tables,
             }
@@ -538,6 +550,8 @@ pub struct Curve {
 #[derive(Clone, Debug)]
 pub struct CurvePanel {
     pub n_pistons: u32,
+    /// What the agents are called ([`PistonRuns::agents`]).
+    pub agents: String,
     pub curves: Vec<Curve>,
 }
 
@@ -567,6 +581,7 @@ pub fn learning_curves(
         .iter()
         .map(|p| CurvePanel {
             n_pistons: p.n_pistons,
+            agents: p.agents.clone(),
             curves: p
                 .variants
                 .iter()

@@ -448,6 +448,7 @@ mod tests {
     fn study(rows: Vec<VariantStats>) -> Vec<PistonStats> {
         vec![PistonStats {
             n_pistons: 15,
+            agents: "pistons".into(),
             rows,
             pair_tables: vec![],
         }]

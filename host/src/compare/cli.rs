@@ -12,7 +12,10 @@ use super::power::seed_count_warning;
 use super::provenance::current_invocation;
 use super::report::{ReportFiles, Scope, build_report, build_runs_report, build_study_report};
 use super::runner::{RESERVED_SETS, RunOptions, TrainerProcess, run_study_with};
-use super::study::{Grid, ParamSweep, PluginRecord, STUDY_FILE, trainer_config};
+use super::study::{
+    AgentCount, Grid, PISTONS_KEY, ParamSweep, PluginRecord, STUDY_FILE, settings_config,
+    trainer_config,
+};
 use crate::train::config::Preset;
 
 /// Run a study: every objective x applicable parameter value x piston count x
@@ -40,7 +43,7 @@ pub struct CompareArgs {
     #[arg(long, default_value = "0..5")]
     pub seeds: String,
     /// Piston counts, comma-separated (default: the grid file's, else 15,20).
-    #[arg(long = "n-pistons", value_delimiter = ',')]
+    #[arg(long = "n-pistons", visible_alias = "n-agents", value_delimiter = ',')]
     pub n_pistons: Option<Vec<u32>>,
     /// Parameter values to sweep, `name=v1,v2,...`; repeatable. They apply to
     /// the plugins that declare the parameter; the others run their defaults.
@@ -260,8 +263,8 @@ pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
             );
         }
     }
-    check_reserved(&args.sets, "--set")?;
-    check_sets(args.preset.as_deref(), &args.sets, &n_pistons)?;
+    check_reserved(&args.sets, "--set", PISTONS_KEY)?;
+    check_sets(args.preset.as_deref(), &args.sets, None, &n_pistons)?;
     if args.episodes == Some(0) {
         bail!("--episodes 0 would train nothing");
     }
@@ -275,6 +278,7 @@ pub fn grid_from_args(args: &CompareArgs) -> anyhow::Result<Grid> {
         sets: args.sets.clone(),
         rows: Vec::new(),
         tables: Vec::new(),
+        agents: None,
     };
     for (variant, plugin) in grid.variants() {
         plugin_info::check_params(plugin, &variant.params)
@@ -310,10 +314,11 @@ fn grid_from_file(args: &CompareArgs, path: &Path) -> anyhow::Result<Grid> {
     }
     let mut sets = file.sets;
     sets.extend(args.sets.iter().cloned());
-    check_reserved(&sets, "--set (or the grid file's sets)")?;
+    let agents_key = file.agents.as_ref().map_or(PISTONS_KEY, |a| a.key.as_str());
+    check_reserved(&sets, "--set (or the grid file's sets)", agents_key)?;
     for row in &rows {
         let context = || format!("grid file {}, row {}", path.display(), row.name);
-        check_reserved(&row.sets, "a row's sets").with_context(context)?;
+        check_reserved(&row.sets, "a row's sets", agents_key).with_context(context)?;
         let plugin = objectives
             .iter()
             .find(|p| p.key == row.objective)
@@ -321,7 +326,8 @@ fn grid_from_file(args: &CompareArgs, path: &Path) -> anyhow::Result<Grid> {
         plugin_info::check_params(plugin, &row.params).with_context(context)?;
         let mut all = sets.clone();
         all.extend(row.sets.iter().cloned());
-        check_sets(preset.as_deref(), &all, &n_pistons).with_context(context)?;
+        check_sets(preset.as_deref(), &all, file.agents.as_ref(), &n_pistons)
+            .with_context(context)?;
     }
     Ok(Grid {
         objectives,
@@ -333,6 +339,7 @@ fn grid_from_file(args: &CompareArgs, path: &Path) -> anyhow::Result<Grid> {
         sets,
         rows,
         tables: file.tables,
+        agents: file.agents,
     })
 }
 
@@ -374,13 +381,15 @@ fn piston_counts(given: &[u32]) -> anyhow::Result<Vec<u32>> {
     Ok(n_pistons)
 }
 
-/// Refuses overrides of the keys the study sets per cell.
-fn check_reserved(sets: &[String], what: &str) -> anyhow::Result<()> {
+/// Refuses overrides of the keys the study sets per cell: the seed, the
+/// episodes and the agent count (`agents_key`).
+fn check_reserved(sets: &[String], what: &str, agents_key: &str) -> anyhow::Result<()> {
     for set in sets {
         let Some((key, _)) = set.split_once('=') else {
             bail!("{what}: {set} is not key=value");
         };
-        if RESERVED_SETS.contains(&key.trim()) {
+        let key = key.trim();
+        if RESERVED_SETS.contains(&key) || key == agents_key {
             bail!(
                 "{what}: {key}=... is set by the study itself; use --seeds, --n-pistons or --episodes instead"
             );
@@ -391,13 +400,38 @@ fn check_reserved(sets: &[String], what: &str) -> anyhow::Result<()> {
 
 /// Refuses `--set` values the trainer would refuse, before anything runs:
 /// applied to the preset's config, as every cell's trainer will apply them.
-fn check_sets(preset: Option<&str>, sets: &[String], n_pistons: &[u32]) -> anyhow::Result<()> {
+/// A study whose sets name a `[worker]` must say which setting its agent
+/// count is (`agents`), and one on Pistonball must not.
+fn check_sets(
+    preset: Option<&str>,
+    sets: &[String],
+    agents: Option<&AgentCount>,
+    n_pistons: &[u32],
+) -> anyhow::Result<()> {
     if let Some(name) = preset {
         Preset::from_name(name)?;
     }
+    let settings = settings_config(preset, sets).context("--set (see `host config keys`)")?;
+    match (&settings.worker, agents) {
+        (Some(w), None) => bail!(
+            "the cells train the [worker] environment {}, so the study must say which of its \
+             settings the agent count is: in the grid file, n_agents = [N] and agents = {{ key \
+             = \"worker.config.<its agent-count key>\", noun = \"agents\" }}",
+            w.exe
+        ),
+        (None, Some(a)) => bail!(
+            "agents = {{ key = {:?} }} is for a study on a [worker] environment, and these cells \
+             train Pistonball (no worker.exe in the sets): drop `agents`, or add \
+             \"worker.exe=<binary>\" to the sets",
+            a.key
+        ),
+        _ => {}
+    }
+    let key = agents.map_or(PISTONS_KEY, |a| a.key.as_str());
     for &n in n_pistons {
-        trainer_config(preset, sets, n)
-            .with_context(|| format!("--set, for {n} pistons (see `host config keys`)"))?;
+        trainer_config(preset, sets, key, n).with_context(|| {
+            format!("--set, for an agent count of {n} (see `host config keys`)")
+        })?;
     }
     Ok(())
 }

@@ -269,6 +269,7 @@ mod tests {
                 sets: vec![],
                 rows: vec![],
                 tables: vec![],
+                agents: None,
             },
             None,
         )

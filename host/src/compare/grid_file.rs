@@ -13,6 +13,21 @@
 //! episodes = 5000               # optional; --episodes overrides
 //! n_pistons = [15, 20]          # optional; --n-pistons overrides
 //! sets = []                     # every cell; --set adds to them
+//! ```
+//!
+//! A study on another environment names its worker in `sets` and says
+//! which setting its agent count is (`n_agents` is `n_pistons`'s other
+//! name; the report says "3 walkers"):
+//!
+//! ```toml
+//! n_agents = [3]
+//! agents = { key = "worker.config.n_walkers", noun = "walkers" }
+//! sets = ["worker.exe=env-multiwalker", "worker.config.max_cycles=500"]
+//! ```
+//!
+//! Rows and tables:
+//!
+//! ```toml
 //!
 //! [[row]]
 //! name = "mp2"                  # file-safe, unique: the cell ids' prefix
@@ -34,7 +49,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, anyhow, bail};
 use serde::Deserialize;
 
-use super::study::{PaperNumbers, ParamValue, Row, TableSpec, file_safe};
+use super::study::{AgentCount, PaperNumbers, ParamValue, Row, TableSpec, file_safe};
 
 /// The file as written.
 #[derive(Debug, Deserialize)]
@@ -43,6 +58,8 @@ struct FileText {
     preset: Option<String>,
     episodes: Option<u64>,
     n_pistons: Option<Vec<u32>>,
+    n_agents: Option<Vec<u32>>,
+    agents: Option<AgentCount>,
     #[serde(default)]
     sets: Vec<String>,
     #[serde(default)]
@@ -81,6 +98,8 @@ pub struct GridFile {
     pub preset: Option<String>,
     pub episodes: Option<u64>,
     pub n_pistons: Option<Vec<u32>>,
+    /// The agent-count dimension of a study on a `[worker]` environment.
+    pub agents: Option<AgentCount>,
     pub sets: Vec<String>,
     /// Each row with the plugin path it names (its `objective` is filled in
     /// once the plugin is identified).
@@ -106,6 +125,20 @@ pub fn read_grid_file(path: &Path) -> anyhow::Result<GridFile> {
 /// Parses grid-file text; errors name the row or table at fault.
 pub fn parse_grid_file(text: &str) -> anyhow::Result<GridFile> {
     let file: FileText = toml::from_str(text).map_err(|e| anyhow!("{}", e.message()))?;
+    let counts = match (file.n_pistons, file.n_agents) {
+        (Some(_), Some(_)) => {
+            bail!("n_pistons and n_agents name the same thing (the agent counts): give one of them")
+        }
+        (pistons, agents) => pistons.or(agents),
+    };
+    if let Some(a) = &file.agents
+        && (a.key.trim().is_empty() || a.noun.trim().is_empty())
+    {
+        bail!(
+            "agents = {{ key, noun }} needs both: the setting the count goes to and the report's \
+             word, e.g. agents = {{ key = \"worker.config.n_walkers\", noun = \"walkers\" }}"
+        );
+    }
     if file.row.is_empty() {
         bail!("no rows: add at least one [[row]] with name and plugin");
     }
@@ -168,7 +201,8 @@ pub fn parse_grid_file(text: &str) -> anyhow::Result<GridFile> {
     Ok(GridFile {
         preset: file.preset,
         episodes: file.episodes,
-        n_pistons: file.n_pistons,
+        n_pistons: counts,
+        agents: file.agents,
         sets: file.sets,
         rows,
         tables,
@@ -249,5 +283,31 @@ rows = ["ppo", "mp2"]
         assert!(e.contains("names row b"), "{e}");
         let e = err("[[row]]\nname = \"a\"\nplugin = \"x.so\"\neps = 0.2\n");
         assert!(e.contains("unknown field `eps`"), "{e}");
+        let row = "[[row]]\nname = \"a\"\nplugin = \"x.so\"\n";
+        let e = err(&format!("n_pistons = [15]\nn_agents = [3]\n{row}"));
+        assert!(e.contains("give one of them"), "{e}");
+        let e = err(&format!(
+            "agents = {{ key = \"\", noun = \"walkers\" }}\n{row}"
+        ));
+        assert!(e.contains("needs both"), "{e}");
+    }
+
+    #[test]
+    fn a_worker_study_names_its_agent_count_setting() {
+        let text = r#"
+n_agents = [3, 4]
+agents = { key = "worker.config.n_walkers", noun = "walkers" }
+sets = ["worker.exe=env-multiwalker"]
+[[row]]
+name = "ppo"
+plugin = "plugins/libppo.so"
+"#;
+        let g = parse_grid_file(text).unwrap();
+        assert_eq!(g.n_pistons, Some(vec![3, 4]));
+        let agents = g.agents.unwrap();
+        assert_eq!(
+            (agents.key.as_str(), agents.noun.as_str()),
+            ("worker.config.n_walkers", "walkers")
+        );
     }
 }

@@ -186,12 +186,23 @@ fn groupable(grid: &Grid, cell: &Cell) -> anyhow::Result<()> {
     if template.matches(SEED_PLACEHOLDER).count() != 1 || Path::new(&own) != cell.rel_dir() {
         anyhow::bail!("cell ids that do not end in -s<seed> cannot share a process");
     }
-    check_config(&cell_config(grid, cell)?)
+    let config = cell_config(grid, cell)?;
+    // Whether a group takes it depends on what the worker announces (its
+    // action space), which the plan does not start a worker to learn.
+    if config.worker.is_some() {
+        anyhow::bail!("cells on a [worker] environment train one per process");
+    }
+    check_config(&config)
 }
 
 /// The training configuration of a cell, as its trainer resolves it.
 fn cell_config(grid: &Grid, cell: &Cell) -> anyhow::Result<TrainConfig> {
     let sets: Vec<String> = grid.sets.iter().chain(&cell.sets).cloned().collect();
-    trainer_config(grid.preset.as_deref(), &sets, cell.n_pistons)
-        .with_context(|| format!("the settings of cell {}", cell.id))
+    trainer_config(
+        grid.preset.as_deref(),
+        &sets,
+        grid.agents_key(),
+        cell.n_pistons,
+    )
+    .with_context(|| format!("the settings of cell {}", cell.id))
 }

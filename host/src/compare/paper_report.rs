@@ -37,6 +37,7 @@ fn table_runs(runs: &[PistonRuns], table: &TableSpec) -> Vec<PistonRuns> {
     runs.iter()
         .map(|p| PistonRuns {
             n_pistons: p.n_pistons,
+            agents: p.agents.clone(),
             variants: table
                 .rows
                 .iter()

@@ -142,14 +142,17 @@ where
     for (panel, area) in panels.iter().zip(&areas) {
         if panel.curves.iter().all(|c| c.points.is_empty()) {
             let (w, h) = area.dim_in_pixel();
-            area.titled(&format!("{} pistons", panel.n_pistons), (FONT_FAMILY, 20))
-                .map_err(err)?
-                .draw(&Text::new(
-                    "no finished cells yet",
-                    (w as i32 / 2 - 70, h as i32 / 2),
-                    (FONT_FAMILY, 16),
-                ))
-                .map_err(err)?;
+            area.titled(
+                &format!("{} {}", panel.n_pistons, panel.agents),
+                (FONT_FAMILY, 20),
+            )
+            .map_err(err)?
+            .draw(&Text::new(
+                "no finished cells yet",
+                (w as i32 / 2 - 70, h as i32 / 2),
+                (FONT_FAMILY, 16),
+            ))
+            .map_err(err)?;
             continue;
         }
         let x_hi = panel
@@ -159,7 +162,10 @@ where
             .map(|(x, _)| *x)
             .fold(1.0, f64::max);
         let mut chart = ChartBuilder::on(area)
-            .caption(format!("{} pistons", panel.n_pistons), (FONT_FAMILY, 20))
+            .caption(
+                format!("{} {}", panel.n_pistons, panel.agents),
+                (FONT_FAMILY, 20),
+            )
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -244,6 +250,7 @@ mod tests {
         };
         CurvePanel {
             n_pistons,
+            agents: "pistons".into(),
             curves: vec![Curve {
                 label: "MAPPO".into(),
                 points: vec![point(1.0, 0.5), point(100.0, end)],
@@ -295,6 +302,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let empty = CurvePanel {
             n_pistons: 20,
+            agents: "pistons".into(),
             curves: vec![Curve {
                 label: "MAPPO".into(),
                 points: vec![],

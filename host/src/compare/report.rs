@@ -157,9 +157,10 @@ fn write_report(
     let objective_block = objective_curves(dir, view, &fig_dir, &mut figures, &mut warnings);
     let mut blocks = document(dir, view, &stats, curve_blocks, objective_block, &warnings);
     // After the method, before the per-piston-count sections.
+    let section_end = format!(" {}", study.grid.agents_noun());
     let at = blocks
         .iter()
-        .position(|b| matches!(b, Block::Heading(2, t) if t.ends_with(" pistons")))
+        .position(|b| matches!(b, Block::Heading(2, t) if t.ends_with(&section_end)))
         .unwrap_or(blocks.len());
     blocks.splice(at..at, paper_blocks);
 
@@ -274,6 +275,7 @@ fn collect_runs(
         }
         pistons.push(PistonRuns {
             n_pistons,
+            agents: view.study.grid.agents_noun().to_string(),
             variants: rows,
         });
     }

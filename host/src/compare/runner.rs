@@ -156,7 +156,7 @@ pub fn group_trainer_args(job: &GroupJob) -> Vec<OsString> {
 
 /// `train` and the settings of `cell`: its plugin, the grid's preset and
 /// overrides, its own, its seed (unless None: a group's seeds are its
-/// own), piston count, episodes and parameters.
+/// own), agent count, episodes and parameters.
 fn cell_settings_args(cell: &Cell, grid: &Grid, seed: Option<u64>) -> Vec<OsString> {
     let mut args: Vec<OsString> = vec![
         "train".into(),
@@ -175,7 +175,7 @@ fn cell_settings_args(cell: &Cell, grid: &Grid, seed: Option<u64>) -> Vec<OsStri
     }
     args.extend([
         "--set".into(),
-        format!("env.n_pistons={}", cell.n_pistons).into(),
+        format!("{}={}", grid.agents_key(), cell.n_pistons).into(),
     ]);
     if let Some(episodes) = grid.episodes {
         args.extend(["--set".into(), format!("episodes={episodes}").into()]);

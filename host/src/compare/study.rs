@@ -126,6 +126,36 @@ pub struct Grid {
     /// The grid file's tables: which rows the report shows together.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tables: Vec<TableSpec>,
+    /// What the agent-count dimension (`n_pistons`) sets, for a study on an
+    /// environment other than Pistonball; None: `env.n_pistons`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agents: Option<AgentCount>,
+}
+
+/// The agent-count dimension of a study on a `[worker]` environment: the
+/// setting each cell's count goes to and the report's word for the agents.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentCount {
+    /// A `--set` key, e.g. `worker.config.n_walkers`.
+    pub key: String,
+    /// e.g. `walkers`.
+    pub noun: String,
+}
+
+/// Pistonball's agent count, where a study names no other.
+pub const PISTONS_KEY: &str = "env.n_pistons";
+
+impl Grid {
+    /// The setting a cell's agent count goes to.
+    pub fn agents_key(&self) -> &str {
+        self.agents.as_ref().map_or(PISTONS_KEY, |a| a.key.as_str())
+    }
+
+    /// What the report calls the agents: `pistons`, or the study's word.
+    pub fn agents_noun(&self) -> &str {
+        self.agents.as_ref().map_or("pistons", |a| a.noun.as_str())
+    }
 }
 
 /// One row of a grid file: an objective with fixed parameter values and its
@@ -559,22 +589,31 @@ pub fn file_safe(s: &str) -> String {
 }
 
 /// A cell's training configuration as its trainer resolves it: the preset
-/// (`cpu` when the study names none), then `sets` in order, then the
-/// piston count.
+/// (`cpu` when the study names none), then `sets` in order, then the agent
+/// count (`agents_key`, [`Grid::agents_key`]).
 pub fn trainer_config(
     preset: Option<&str>,
     sets: &[String],
-    n_pistons: u32,
+    agents_key: &str,
+    n_agents: u32,
+) -> anyhow::Result<crate::train::config::TrainConfig> {
+    let mut sets = sets.to_vec();
+    sets.push(format!("{agents_key}={n_agents}"));
+    settings_config(preset, &sets)
+}
+
+/// The preset (`cpu` when the study names none) with `sets` applied in order.
+pub fn settings_config(
+    preset: Option<&str>,
+    sets: &[String],
 ) -> anyhow::Result<crate::train::config::TrainConfig> {
     use crate::train::config::{Preset, split_assignments};
     let preset = match preset {
         Some(name) => Preset::from_name(name)?,
         None => Preset::Cpu,
     };
-    let mut assignments = split_assignments(sets)?;
-    assignments.push(("env.n_pistons".into(), n_pistons.to_string()));
     let mut cfg = preset.config();
-    cfg.set_many(&assignments)?;
+    cfg.set_many(&split_assignments(sets)?)?;
     Ok(cfg)
 }
 
@@ -630,6 +669,7 @@ mod tests {
             sets: vec![],
             rows: vec![],
             tables: vec![],
+            agents: None,
         };
         let slugs: Vec<String> = grid.variants().iter().map(|(v, _)| v.slug()).collect();
         assert_eq!(
@@ -675,6 +715,7 @@ mod tests {
                 row("alr-eps0.05", "MAPPO-ALR, e = 0.05", "alr", 0.05, &[]),
             ],
             tables: vec![],
+            agents: None,
         };
         let labels: Vec<String> = grid.variants().iter().map(|(v, _)| v.label()).collect();
         assert_eq!(labels, ["MAPPO", "MP-MAPPO (K = 2)", "MAPPO-ALR, e = 0.05"]);
@@ -713,6 +754,7 @@ mod tests {
             sets: vec![],
             rows: vec![],
             tables: vec![],
+            agents: None,
         };
         let text = serde_json::to_string(&Study::new(grid.clone(), None)).unwrap();
         assert!(

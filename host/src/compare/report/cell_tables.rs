@@ -11,9 +11,10 @@ use crate::compare::study::{AttemptOutcome, format_utc};
 pub(super) fn per_seed_results(stats: &[PistonStats]) -> Vec<Block> {
     let mut b = Vec::new();
     b.push(Block::Heading(2, "Per-seed results".into()));
+    let agents = stats.first().map_or("pistons", |p| p.agents.as_str());
     b.push(Block::Table {
         header: [
-            "pistons",
+            agents,
             "objective",
             "seed",
             "episodes",

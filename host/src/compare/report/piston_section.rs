@@ -9,7 +9,7 @@ use crate::compare::stats::{CONFIDENCE, ROLLING_WINDOW};
 
 /// `## N pistons` and everything measured at that piston count.
 pub(super) fn piston_section(p: &PistonStats) -> Vec<Block> {
-    let mut b = vec![Block::Heading(2, format!("{} pistons", p.n_pistons))];
+    let mut b = vec![Block::Heading(2, format!("{} {}", p.n_pistons, p.agents))];
     b.extend(results_tables(p));
     b.extend(learning_speed(p));
     b.extend(improvement_tables(p));

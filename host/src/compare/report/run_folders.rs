@@ -115,6 +115,7 @@ pub fn study_of_runs(runs: &[PathBuf]) -> anyhow::Result<(Study, HashMap<String,
         sets: Vec::new(),
         rows,
         tables: Vec::new(),
+        agents: None,
     };
     let mut study = Study::new(grid, None);
     study.cells = cells;

@@ -70,10 +70,15 @@ pub(super) fn study_section(view: &View, scope: Scope) -> Vec<Block> {
         ),
         format!("created {}", format_utc(study.created_unix)),
         format!(
-            "grid: {} objectives x parameter values = {} rows, piston counts {:?}, seeds {:?}, episodes {}, preset {}{}",
+            "grid: {} objectives x parameter values = {} rows, {} counts {:?}{}, seeds {:?}, episodes {}, preset {}{}",
             grid.objectives.len(),
             grid.variants().len(),
+            grid.agents_noun().trim_end_matches('s'),
             grid.n_pistons,
+            grid.agents
+                .as_ref()
+                .map(|a| format!(" (set as {})", a.key))
+                .unwrap_or_default(),
             grid.seeds,
             grid.episodes
                 .map(|e| e.to_string())

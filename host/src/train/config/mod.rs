@@ -822,8 +822,11 @@ impl TrainConfig {
         let mut table = self.to_table()?;
         for (key, raw) in assignments {
             let key = key.trim();
-            let slot = leaf_mut(&mut table, key).ok_or_else(|| self.unknown_key(key))?;
-            *slot = parse_like(slot, raw).with_context(|| format!("setting `{key}`"))?;
+            if let Some(slot) = leaf_mut(&mut table, key) {
+                *slot = parse_like(slot, raw).with_context(|| format!("setting `{key}`"))?;
+            } else if !worker::set_new_worker_key(&mut table, key, raw)? {
+                return Err(self.unknown_key(key));
+            }
         }
         let shown: Vec<String> = assignments
             .iter()

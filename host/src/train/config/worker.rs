@@ -92,3 +92,96 @@ pub fn announce(worker: &mut WorkerConfig) -> anyhow::Result<()> {
     worker.announced = Some(pool.spec().clone());
     Ok(())
 }
+
+/// `--set worker.exe=BIN` and `--set worker.config.KEY=VALUE` where the
+/// config has no such key yet: the first creates the `[worker]` table (with
+/// an empty `[worker.config]`), the second adds a key to the environment's
+/// own settings, its TOML type read from the text (`3` an integer, `0.5` a
+/// float, `true` a boolean, anything else a string). So a `[worker]`
+/// environment is reachable from the command line alone, as `host compare`
+/// needs for its cells. Returns `Ok(false)` for a key outside `worker.`.
+pub(super) fn set_new_worker_key(
+    table: &mut toml::Table,
+    key: &str,
+    raw: &str,
+) -> anyhow::Result<bool> {
+    let Some(rest) = key.strip_prefix("worker.") else {
+        return Ok(false);
+    };
+    let raw = raw.trim();
+    if rest == "exe" {
+        let mut worker = toml::Table::new();
+        worker.insert("exe".into(), toml::Value::String(raw.to_string()));
+        worker.insert("config".into(), toml::Value::Table(toml::Table::new()));
+        table.insert("worker".into(), toml::Value::Table(worker));
+        return Ok(true);
+    }
+    let Some(name) = rest.strip_prefix("config.") else {
+        bail!(
+            "unknown config key `{key}`: a [worker] takes `worker.exe` (its binary) and \
+             `worker.config.<key>` (the environment's own settings)"
+        );
+    };
+    if name.is_empty() || name.contains('.') {
+        bail!(
+            "`{key}`: name one key of the environment's own settings, e.g. worker.config.n_agents=4"
+        );
+    }
+    let Some(toml::Value::Table(worker)) = table.get_mut("worker") else {
+        bail!(
+            "`{key}` sets a [worker] environment's setting, but this config has no [worker]: \
+             set worker.exe=<binary> first (or give a --config file with a [worker] table)"
+        );
+    };
+    let config = worker
+        .entry("config")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let toml::Value::Table(config) = config else {
+        bail!("internal: [worker.config] is not a table");
+    };
+    config.insert(name.to_string(), toml_value_of(raw));
+    Ok(true)
+}
+
+/// `raw` read as a TOML value where it is one (`3`, `0.5`, `true`,
+/// `"quoted"`), else as a string.
+fn toml_value_of(raw: &str) -> toml::Value {
+    format!("v = {raw}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::train::config::TrainConfig;
+
+    #[test]
+    fn a_worker_is_made_from_the_command_line_with_typed_settings() {
+        let mut cfg = TrainConfig::default();
+        let err = format!("{:#}", cfg.set("worker.config.n_agents", "4").unwrap_err());
+        assert!(err.contains("set worker.exe=<binary> first"), "{err}");
+        let sets = [
+            ("worker.exe", "my-env"),
+            ("worker.config.n_agents", "4"),
+            ("worker.config.scale", "0.5"),
+            ("worker.config.hard", "true"),
+            ("worker.config.name", "flat"),
+        ]
+        .map(|(k, v)| (k.to_string(), v.to_string()));
+        cfg.set_many(&sets).unwrap();
+        let w = cfg.worker.as_ref().unwrap();
+        assert_eq!(w.exe, "my-env");
+        let c = &w.config;
+        assert_eq!(c["n_agents"], toml::Value::Integer(4));
+        assert_eq!(c["scale"], toml::Value::Float(0.5));
+        assert_eq!(c["hard"], toml::Value::Boolean(true));
+        assert_eq!(c["name"], toml::Value::String("flat".into()));
+        // An existing key keeps its type.
+        let err = format!("{:#}", cfg.set("worker.config.n_agents", "x").unwrap_err());
+        assert!(err.contains("not an integer"), "{err}");
+        let err = format!("{:#}", cfg.set("worker.flavour", "x").unwrap_err());
+        assert!(err.contains("worker.config.<key>"), "{err}");
+    }
+}

@@ -5,12 +5,16 @@
 use rapier2d::prelude::*;
 
 use crate::config::Config;
-use crate::consts::{ACT_DIM, INITIAL_RANDOM, OBS_DIM, start_x};
-use crate::lidar::{self, Scene};
+use crate::consts::{
+    ACT_DIM, INITIAL_RANDOM, N_LIDAR, OBS_DIM, SCALE, TERRAIN_STEP, VIEWPORT_W, WALKER_SEPARATION,
+    start_x,
+};
+use crate::lidar::{self, Scan, Scene};
 use crate::observe::{self, Reading};
 use crate::physics::{self, ContactEvent, ContactLog, GroupFilter, Tag};
 use crate::rng::NumpyRng;
 use crate::rules::{self, Ending, Shaping, Situation};
+use crate::terrain::Cloud;
 use crate::walker::{Walker, wrap};
 use crate::{package, startup, terrain};
 
@@ -62,6 +66,14 @@ pub struct Game {
     events: Vec<ContactEvent>,
     terrain_y: Vec<f64>,
     terrain: Vec<ColliderHandle>,
+    /// The backdrop's clouds (drawn only; see [`terrain::clouds`]).
+    clouds: Vec<Cloud>,
+    /// The reference's `self.scroll`: the viewport's left edge in metres,
+    /// set by each scroll (reset and step).
+    scroll_x: f64,
+    /// Each walker's last lidar scan; a removed walker keeps its last one,
+    /// as the reference's callbacks do.
+    scans: Vec<Scan>,
     package: RigidBodyHandle,
     /// `None` once a walker's bodies were removed.
     walkers: Vec<Option<Walker>>,
@@ -92,6 +104,15 @@ impl Game {
             events: Vec::new(),
             terrain_y: Vec::new(),
             terrain: Vec::new(),
+            clouds: Vec::new(),
+            scroll_x: 0.0,
+            scans: vec![
+                Scan {
+                    origin: (0.0, 0.0),
+                    fractions: [1.0; N_LIDAR],
+                };
+                n
+            ],
             package: RigidBodyHandle::invalid(),
             walkers: Vec::new(),
             hull_angles: vec![0.0; n],
@@ -236,7 +257,7 @@ impl Game {
             package::start(&xs),
         );
         self.terrain_y = terrain::heights(&mut self.rng, self.config.terrain_length);
-        terrain::skip_clouds(&mut self.rng, self.config.terrain_length);
+        self.clouds = terrain::clouds(&mut self.rng, self.config.terrain_length);
         self.terrain = terrain::build(&mut self.world, &self.terrain_y);
         self.walkers = xs
             .iter()
@@ -397,6 +418,7 @@ impl Game {
     fn scroll(&mut self, obs: &mut [f32]) -> rules::Outcome {
         let n = self.config.n_walkers;
         self.observe(obs);
+        self.scroll_x = self.reference_scroll();
         let angles: Vec<Option<f64>> = (0..n)
             .map(|i| self.walkers[i].as_ref().map(|_| self.hull_angles[i]))
             .collect();
@@ -418,6 +440,20 @@ impl Game {
             }
         }
         outcome
+    }
+
+    /// `scroll_subroutine`'s `self.scroll`: the mean hull x, a removed
+    /// walker counting as 0 (the reference's `xpos` stays zero for it),
+    /// less a fifth of the viewport and the team's spread.
+    fn reference_scroll(&self) -> f64 {
+        let n = self.config.n_walkers;
+        let sum: f64 = (0..n)
+            .filter_map(|i| self.hull_position(i))
+            .map(|(x, _)| x)
+            .sum();
+        sum / n as f64
+            - VIEWPORT_W / SCALE / 5.0
+            - (n as f64 - 1.0) * WALKER_SEPARATION * TERRAIN_STEP
     }
 
     /// Every walker's 31 entries into `obs`; zeros for a removed walker.
@@ -453,12 +489,18 @@ impl Game {
                 contacts: w.ground_contact,
                 lidar: lidar::scan(&scene, origin),
             };
+            self.scans[i] = Scan {
+                origin,
+                fractions: reading.lidar,
+            };
             let own = observe::own(&reading);
             let team = observe::team(&self.config, &mut self.rng, i, &hulls, package);
             observe::write(out, &own, &team);
         }
     }
 }
+
+mod view;
 
 #[cfg(test)]
 mod tests;

@@ -17,7 +17,9 @@
 //!   ends (only with `terminate_on_fall = false`) receives zero observations
 //!   and rewards, and the episode ends when every agent is done;
 //! - `max_cycles_truncates` picks v9's termination (default) or v10's
-//!   truncation at the cap; `render_mode` and `state()` are not ported.
+//!   truncation at the cap; `state()` is not ported, and `render_mode` is
+//!   replaced by [`render`], a software renderer of the reference's scene
+//!   (not its pixels) with PNG and GIF export behind the `media` feature.
 
 pub mod batch;
 pub mod config;
@@ -28,6 +30,7 @@ pub mod lidar;
 pub mod observe;
 pub mod package;
 pub mod physics;
+pub mod render;
 pub mod rng;
 pub mod rules;
 pub mod startup;

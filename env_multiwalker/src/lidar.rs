@@ -12,6 +12,7 @@
 use rapier2d::prelude::*;
 
 use crate::consts::{LIDAR_RANGE, N_LIDAR, TERRAIN_STEP};
+use crate::physics;
 
 /// How far a walker's parts reach from its hull origin: the hull's half
 /// width (1.13 m) or the legs' length below the hip (2.27 m), with margin.
@@ -21,6 +22,24 @@ const WALKER_REACH: f64 = 3.5;
 pub fn direction(k: usize) -> (f64, f64) {
     let a = 1.5 * k as f64 / 10.0;
     (a.sin() * LIDAR_RANGE, -a.cos() * LIDAR_RANGE)
+}
+
+/// One walker's last scan: where its rays started and how far along each
+/// the nearest hit lies. The renderer draws the rays from it, as the
+/// reference draws its callbacks' `p1` and `p2` from the last observation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scan {
+    pub origin: (f64, f64),
+    pub fractions: [f64; N_LIDAR],
+}
+
+impl Scan {
+    /// Where ray k ends: its hit, or its full length when it hit nothing.
+    pub fn end(&self, k: usize) -> (f64, f64) {
+        let (dx, dy) = direction(k);
+        let f = self.fractions[k];
+        (self.origin.0 + f * dx, self.origin.1 + f * dy)
+    }
 }
 
 /// What the rays can hit: the terrain segments (segment i from point i to
@@ -34,12 +53,7 @@ pub struct Scene<'a> {
 
 fn hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
     let collider = world.colliders.get(handle)?;
-    // The body's pose, not the collider's cached one: after a teleport (and
-    // at reset) the cache waits for the next step.
-    let pose = match collider.parent() {
-        Some(parent) => *world.bodies.get(parent)?.position() * *collider.position_wrt_parent()?,
-        None => *collider.position(),
-    };
+    let pose = physics::collider_pose(world, collider)?;
     // solid: a start inside a shape reads 0, which Box2D does not report.
     let toi = collider.shape().cast_ray(&pose, ray, 1.0, true)?;
     (toi > 0.0).then_some(toi)

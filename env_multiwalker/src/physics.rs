@@ -23,6 +23,18 @@ pub const SKIN: f32 = 0.01;
 /// hard velocity constraint, bounded only by its torque.
 pub const MOTOR_DAMPING: f32 = 1.0e6;
 
+/// A collider's pose from its body's, not the collider's cached one: after a
+/// teleport (and at reset) the cache waits for the next step, and the lidar
+/// and the renderer read the world between steps.
+pub fn collider_pose(world: &PhysicsWorld, collider: &Collider) -> Option<Pose> {
+    match collider.parent() {
+        Some(parent) => {
+            Some(*world.bodies.get(parent)?.position() * *collider.position_wrt_parent()?)
+        }
+        None => Some(*collider.position()),
+    }
+}
+
 /// What a collider is; stored in `Collider::user_data`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tag {

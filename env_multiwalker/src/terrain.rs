@@ -5,7 +5,7 @@
 use rapier2d::prelude::*;
 
 use crate::consts::{
-    FRICTION, SCALE, TERRAIN_GRASS, TERRAIN_HEIGHT, TERRAIN_STARTPAD, TERRAIN_STEP,
+    FRICTION, SCALE, TERRAIN_GRASS, TERRAIN_HEIGHT, TERRAIN_STARTPAD, TERRAIN_STEP, VIEWPORT_H,
 };
 use crate::physics::{SKIN, Tag};
 use crate::rng::NumpyRng;
@@ -48,13 +48,34 @@ pub fn heights(rng: &mut NumpyRng, length: usize) -> Vec<f64> {
     ys
 }
 
-/// Consumes the uniforms the reference's `_generate_clouds` draws (11 per
-/// cloud, one cloud per 20 points), which only feed its renderer but shift
-/// the noise stream that follows.
-pub fn skip_clouds(rng: &mut NumpyRng, length: usize) {
-    for _ in 0..(length / 20) * 11 {
-        rng.uniform(0.0, 1.0);
-    }
+/// The reference writes its clouds' angles with 3.14, not pi.
+#[allow(clippy::approx_constant)]
+const REFERENCE_PI: f64 = 3.14;
+
+/// One cloud of the reference's backdrop: five points, in metres.
+pub type Cloud = [(f64, f64); 5];
+
+/// The reference's `_generate_clouds`: one cloud per 20 points, 11 uniforms
+/// each (the cloud's x, then each point's x and y jitter), in its order.
+/// Only the renderer draws them, but the draws shift the noise stream that
+/// follows, so every reset makes them.
+pub fn clouds(rng: &mut NumpyRng, length: usize) -> Vec<Cloud> {
+    let y = VIEWPORT_H / SCALE * 3.0 / 4.0;
+    (0..length / 20)
+        .map(|_| {
+            let x = rng.uniform(0.0, length as f64) * TERRAIN_STEP;
+            let mut cloud = [(0.0, 0.0); 5];
+            for (a, point) in cloud.iter_mut().enumerate() {
+                let angle = REFERENCE_PI * 2.0 * a as f64 / 5.0;
+                let px =
+                    x + 15.0 * TERRAIN_STEP * angle.sin() + rng.uniform(0.0, 5.0 * TERRAIN_STEP);
+                let py =
+                    y + 5.0 * TERRAIN_STEP * angle.cos() + rng.uniform(0.0, 5.0 * TERRAIN_STEP);
+                *point = (px, py);
+            }
+            cloud
+        })
+        .collect()
 }
 
 /// Point i's x.

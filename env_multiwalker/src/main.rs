@@ -1,15 +1,20 @@
-//! `env-multiwalker`: serve the host over shared memory, roll out a random
-//! policy, or measure environment steps per second.
+//! `env-multiwalker`: serve the host over shared memory, roll out a
+//! policy, measure environment steps per second, trace a walker, or draw
+//! frames (`render` to PNG, `record` to GIF).
 
 use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use env_multiwalker::batch::{BatchEnv, EpisodeStats, StepBuffers};
 use env_multiwalker::config::Config;
 use env_multiwalker::consts::{ACT_DIM, OBS_DIM};
 use env_multiwalker::rng::NumpyRng;
+
+mod cli;
+
+use cli::policy::{self, PolicyKind};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -33,6 +38,10 @@ enum Command {
     /// A walker's bodies and joints over the first steps under a constant
     /// action (as scripts/multiwalker_probe/startup.py prints the reference's).
     Trace(TraceArgs),
+    /// Draw the frame after some steps of a policy to a PNG.
+    Render(cli::media::RenderArgs),
+    /// Record episodes of a policy to an animated GIF.
+    Record(cli::media::RecordArgs),
 }
 
 #[derive(Args, Debug)]
@@ -60,16 +69,6 @@ struct TraceArgs {
     gait_offset: u32,
     #[command(flatten)]
     config: ConfigArgs,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum PolicyKind {
-    /// i.i.d. uniform actions in [-1, 1]^4.
-    Random,
-    /// All zeros (free joints).
-    Zero,
-    /// The scripted gait of `env_multiwalker::gait` (as gait.py on the reference).
-    Gait,
 }
 
 #[derive(Args, Debug)]
@@ -164,8 +163,7 @@ impl Runner {
             terminated: vec![0; envs],
             truncated: vec![0; envs],
             actions: vec![0.0; agents * ACT_DIM],
-            // The policy's own stream, apart from the environments'.
-            rng: NumpyRng::new(seed ^ 0x9e37_79b9_7f4a_7c15),
+            rng: policy::stream(seed),
             t: vec![0; envs],
             n_walkers: config.n_walkers,
         };
@@ -186,26 +184,16 @@ impl Runner {
         (&mut self.batch, out, &self.actions)
     }
 
-    fn step(&mut self, policy: PolicyKind, ended: &mut Vec<EpisodeStats>) -> anyhow::Result<()> {
-        match policy {
-            PolicyKind::Random => {
-                for a in &mut self.actions {
-                    *a = self.rng.uniform(-1.0, 1.0) as f32;
-                }
+    fn step(&mut self, kind: PolicyKind, ended: &mut Vec<EpisodeStats>) -> anyhow::Result<()> {
+        let (obs, t, n) = (&self.obs, &self.t, self.n_walkers);
+        policy::act(kind, &mut self.rng, &mut self.actions, |agent| {
+            let mut one = [0.0f32; OBS_DIM];
+            let bytes = &obs[agent * OBS_DIM * 4..(agent + 1) * OBS_DIM * 4];
+            for (o, b) in one.iter_mut().zip(bytes.chunks_exact(4)) {
+                *o = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
             }
-            PolicyKind::Zero => self.actions.fill(0.0),
-            PolicyKind::Gait => {
-                let mut one = [0.0f32; OBS_DIM];
-                for (agent, act) in self.actions.chunks_exact_mut(ACT_DIM).enumerate() {
-                    let bytes = &self.obs[agent * OBS_DIM * 4..(agent + 1) * OBS_DIM * 4];
-                    for (o, b) in one.iter_mut().zip(bytes.chunks_exact(4)) {
-                        *o = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-                    }
-                    let t = self.t[agent / self.n_walkers];
-                    act.copy_from_slice(&env_multiwalker::gait::action(&one, t));
-                }
-            }
-        }
+            (one, t[agent / n])
+        });
         let (batch, out, actions) = self.split();
         batch.step(actions, out, ended)?;
         for (e, t) in self.t.iter_mut().enumerate() {
@@ -404,6 +392,8 @@ fn main() -> ExitCode {
         Command::Rollout(args) => rollout(args),
         Command::Bench(args) => bench(args),
         Command::Trace(args) => trace(args),
+        Command::Render(args) => cli::media::render(args),
+        Command::Record(args) => cli::media::record(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

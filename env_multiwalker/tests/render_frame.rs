@@ -233,7 +233,8 @@ fn the_same_seed_and_steps_give_the_same_bytes_and_another_seed_does_not() {
         step_zero(&mut game, 20);
         frame_of(&game, Lidar::All)
     };
+    // assert! rather than assert_eq!: a failure would print 720 kB of pixels.
     let a = draw(3);
-    assert_eq!(a, draw(3));
-    assert_ne!(a.rgb, draw(4).rgb);
+    assert!(a == draw(3), "seed 3 drew two different frames");
+    assert!(a.rgb != draw(4).rgb, "seeds 3 and 4 drew the same frame");
 }

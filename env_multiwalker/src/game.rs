@@ -124,6 +124,11 @@ impl Game {
     pub fn fallen(&self) -> &[bool] {
         &self.fallen
     }
+    /// Agents whose episode is over (each fell, with `terminate_on_fall`
+    /// false, or the episode ended); from then on they receive zeros.
+    pub fn agent_done(&self) -> &[bool] {
+        &self.agent_done
+    }
     /// The package touched something other than a hull this episode.
     pub fn game_over(&self) -> bool {
         self.game_over

@@ -15,6 +15,12 @@
 //! (whose size checks are assertions), and each entry point runs under
 //! `catch_unwind`, so a bug surfaces as a `RuntimeError`, never as a panic
 //! crossing into the interpreter.
+//!
+//! The same module also holds `MultiwalkerCore` (`multiwalker.rs`), one
+//! `env_multiwalker` game for the `cliplab_multiwalker` package's
+//! `ParallelEnv`, so that one wheel and one extension carry both games.
+
+mod multiwalker;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -31,9 +37,19 @@ use pyo3::prelude::*;
 /// a `RuntimeError` that says so. `broken` is set so the object refuses later
 /// calls: its state is unknown after a panic.
 fn guarded<T>(what: &str, broken: &mut bool, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    guarded_in("cliplab_pistonball", what, broken, f)
+}
+
+/// [`guarded`] for the Python package `package` (whose name the messages give).
+pub(crate) fn guarded_in<T>(
+    package: &str,
+    what: &str,
+    broken: &mut bool,
+    f: impl FnOnce() -> PyResult<T>,
+) -> PyResult<T> {
     if *broken {
         return Err(PyRuntimeError::new_err(format!(
-            "cliplab_pistonball: {what}: this environment hit an internal error earlier \
+            "{package}: {what}: this environment hit an internal error earlier \
              and cannot be used any more; create a new one"
         )));
     }
@@ -47,7 +63,7 @@ fn guarded<T>(what: &str, broken: &mut bool, f: impl FnOnce() -> PyResult<T>) ->
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".to_string());
             Err(PyRuntimeError::new_err(format!(
-                "cliplab_pistonball: internal error in {what}: {message} (this is a bug; \
+                "{package}: internal error in {what}: {message} (this is a bug; \
                  please report it with the arguments that caused it)"
             )))
         }
@@ -136,7 +152,7 @@ fn new_bytes(py: Python<'_>, len: usize) -> Bound<'_, PyArray1<u8>> {
     PyArray1::<u8>::zeros(py, [len], false)
 }
 
-fn not_writeable(what: &str, e: impl std::fmt::Display) -> PyErr {
+pub(crate) fn not_writeable(what: &str, e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(format!(
         "cannot write the {what} array ({e}); do not make the environment's arrays \
          read-only or hold a Rust borrow of them"
@@ -622,5 +638,11 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Core>()?;
     m.add_class::<VecCore>()?;
     m.add("MAX_PISTONS", env_pistonball::config::MAX_PISTONS)?;
+    m.add_class::<multiwalker::MultiwalkerCore>()?;
+    m.add("MAX_WALKERS", env_multiwalker::config::MAX_WALKERS)?;
+    m.add(
+        "MAX_TERRAIN_LENGTH",
+        env_multiwalker::config::MAX_TERRAIN_LENGTH,
+    )?;
     Ok(())
 }

@@ -1,4 +1,4 @@
-"""Shared setup of the cliplab_pistonball tests.
+"""Shared setup of the cliplab_pistonball and cliplab_multiwalker tests.
 
 Run by `cargo test --release -p cliplab-tests --test python_package` (which
 builds and installs the package into the project venv first), or by hand:
@@ -18,6 +18,22 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 REPO = Path(__file__).resolve().parents[2]
+
+
+def _binary(name, variable, crate):
+    path = Path(os.environ.get(variable, REPO / "target/release" / name))
+    if not path.is_file():
+        pytest.fail(
+            f"{path} is missing: build it first (cargo build --release -p {crate}), "
+            f"or point {variable} at it"
+        )
+    return path
+
+
+@pytest.fixture(scope="session")
+def env_multiwalker_bin():
+    """The env-multiwalker binary that the statistics are compared with."""
+    return _binary("env-multiwalker", "CLIPLAB_ENV_MULTIWALKER", "env_multiwalker")
 
 
 @pytest.fixture(scope="session")

@@ -1,18 +1,21 @@
-//! The Python package (`python/`, import name `cliplab_pistonball`) passes its
-//! pytest suite: PettingZoo's own API tests, bad input, determinism, the
-//! statistics against `env-pistonball rollout`, SuperSuit.
+//! The Python package (`python/`, import names `cliplab_pistonball` and
+//! `cliplab_multiwalker`) passes its pytest suite: PettingZoo's own API
+//! tests, bad input, determinism, the statistics against `env-pistonball
+//! rollout` and `env-multiwalker rollout`, SuperSuit.
 //!
 //! This test makes or reuses the project venv (`scripts/python-venv.sh`),
 //! installs the package into it as the README does (`pip install
 //! ./python`: pip builds the wheel with maturin in the workspace's target
 //! directory, where only the crates whose features differ when the
 //! package's crate is built alone compile again: pyo3 and numpy, which
-//! maturin builds with `PYO3_BUILD_EXTENSION_MODULE` set, env_pistonball
-//! without its default features, abi and a few small ones) and runs pytest.
+//! maturin builds with `PYO3_BUILD_EXTENSION_MODULE` set, env_pistonball and
+//! env_multiwalker without their default features, abi and a few small ones)
+//! and runs pytest.
 //! Any failing step fails the test with its output; nothing is skipped.
 //! It needs the release build first (`cargo build --workspace --release`),
-//! for `env-pistonball`. A second test checks with `cargo tree` that the
-//! package's crate leaves out what only the worker binary and the CLIs need.
+//! for `env-pistonball` and `env-multiwalker`. A second test checks with
+//! `cargo tree` that the package's crate leaves out what only the worker
+//! binaries and the CLIs need.
 
 #[path = "train_support.rs"]
 mod support;
@@ -48,6 +51,7 @@ fn run(what: &str, command: &mut Command) -> String {
 fn python_package_passes_its_tests() {
     let root = repo_root();
     let env_pistonball = built("env-pistonball");
+    let env_multiwalker = built("env-multiwalker");
 
     let venv_script = root.join("scripts/python-venv.sh");
     let python = run(
@@ -98,6 +102,7 @@ fn python_package_passes_its_tests() {
             "python/tests",
         ])
         .env("CLIPLAB_ENV_PISTONBALL", &env_pistonball)
+        .env("CLIPLAB_ENV_MULTIWALKER", &env_multiwalker)
         .env("PYTHONDONTWRITEBYTECODE", "1")
         .current_dir(&root)
         .status()
@@ -108,9 +113,10 @@ fn python_package_passes_its_tests() {
     );
 }
 
-/// What only the `env-pistonball` binary and the host need; the package's
-/// crate must build without it (env_pistonball without default features), so
-/// a cold `pip install ./python` compiles neither.
+/// What only the `env-pistonball` and `env-multiwalker` binaries and the host
+/// need; the package's crate must build without it (env_pistonball and
+/// env_multiwalker without default features), so a cold `pip install
+/// ./python` compiles neither.
 const WORKER_AND_CLI_ONLY: [&str; 6] = [
     "iceoryx2",
     "bindgen",
@@ -134,7 +140,7 @@ fn the_package_crate_builds_without_what_only_the_worker_and_the_clis_need() {
         .lines()
         .filter_map(|line| line.split_whitespace().next())
         .collect();
-    for name in ["pyo3", "numpy", "env_pistonball"] {
+    for name in ["pyo3", "numpy", "env_pistonball", "env_multiwalker"] {
         assert!(
             crates.contains(name),
             "{name} missing from the tree:\n{tree}"
@@ -146,7 +152,8 @@ fn the_package_crate_builds_without_what_only_the_worker_and_the_clis_need() {
         .collect();
     assert!(
         unwanted.is_empty(),
-        "the Python package's crate pulls {unwanted:?}: depend on env_pistonball with \
-         default-features = false and keep these behind its worker/cli/media features"
+        "the Python package's crate pulls {unwanted:?}: depend on env_pistonball and \
+         env_multiwalker with default-features = false and keep these behind their \
+         worker/cli/media features"
     );
 }

@@ -343,6 +343,7 @@ impl Game {
                 w.apply_action(&mut self.world, &a);
             }
         }
+        physics::kick_gravity(&mut self.world);
         self.world.step_with_events(&GroupFilter, &self.log);
         if self.force_pending {
             for w in self.walkers.iter().flatten() {

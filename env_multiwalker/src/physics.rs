@@ -83,16 +83,36 @@ impl Tag {
     }
 }
 
-/// A fresh world with the reference's gravity and step.
+/// The reference's gravity along y (m/s^2).
+pub const GRAVITY: f32 = -10.0;
+
+/// A fresh world with the reference's step. Its own gravity is zero:
+/// [`kick_gravity`] gives each step's gravity as Box2D does.
 pub fn new_world() -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
-    world.gravity = Vector::new(0.0, -10.0);
+    world.gravity = Vector::new(0.0, 0.0);
     world.integration_parameters.dt = (1.0 / FPS) as f32;
     world.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
     // Box2D warm-starts its joints; the chain hull-upper-lower converges
     // far better with it.
     world.integration_parameters.warmstart_joints = true;
     world
+}
+
+/// Gravity's velocity for one step, added to every awake dynamic body
+/// before the world steps. Box2D integrates `v += g dt` once per step and
+/// then moves by `v dt`; rapier's gravity is integrated in each of its
+/// sub-steps, so a falling body moved `g dt^2 (N - 1) / 2N` (1.75 mm at
+/// N = 8) less per step than Box2D's, an offset the open-loop comparison
+/// found from a common state (docs/measurements/multiwalker-open-loop-2026-12-24.md).
+pub fn kick_gravity(world: &mut PhysicsWorld) {
+    let dv = GRAVITY * world.integration_parameters.dt;
+    for (_, body) in world.bodies.iter_mut() {
+        if body.is_dynamic() && !body.is_sleeping() {
+            let v = body.linvel();
+            body.set_linvel(Vector::new(v.x, v.y + dv * body.gravity_scale()), false);
+        }
+    }
 }
 
 /// Box2D's rule for a shared negative `groupIndex`: the parts of one walker

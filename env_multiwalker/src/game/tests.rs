@@ -443,15 +443,14 @@ fn actions_are_clipped_and_bad_ones_rejected() {
 fn the_package_falls_freely_until_it_meets_the_hulls() {
     let (mut game, _) = first_obs(&quiet(), 0);
     let (_, y0, _) = game.package_pose();
-    // Symplectic Euler over rapier's sub-steps (m = k N of them, h = dt / N):
-    // y0 - g h^2 m (m + 1) / 2. Box2D takes one (N = 1), so it falls
-    // g dt^2 k (1 - 1/N) / 2 farther by step k (2.6 cm at k = 15).
-    let h = 0.02 / crate::physics::SOLVER_ITERATIONS as f64;
+    // Box2D's symplectic Euler, one velocity kick per step (not rapier's one
+    // per sub-step, `physics::kick_gravity`): y0 - g dt^2 k (k + 1) / 2.
+    let dt = 0.02;
     for k in 1..=15u32 {
         step_zero(&mut game);
         let (_, y, angle) = game.package_pose();
-        let m = f64::from(k) * crate::physics::SOLVER_ITERATIONS as f64;
-        let expected = y0 - 10.0 * h * h * m * (m + 1.0) / 2.0;
+        let k = f64::from(k);
+        let expected = y0 - 10.0 * dt * dt * k * (k + 1.0) / 2.0;
         assert!((y - expected).abs() < 1e-4, "step {k}: {y} vs {expected}");
         assert!(angle.abs() < 1e-6);
     }

@@ -4,11 +4,14 @@
 //! As in lib.rs, every input is checked here before it reaches
 //! `env_multiwalker` and every entry point runs under `catch_unwind`.
 //! Observations cross as flat float32 arrays (`n_walkers * 31`), which the
-//! Python side reshapes; rewards as float32, one per walker.
+//! Python side reshapes; rewards as float32, one per walker; rendered frames
+//! as flat uint8 arrays (400 x 600 x 3) from `env_multiwalker::render`, which
+//! needs none of env_multiwalker's features (no png or gif).
 
 use env_multiwalker::config::{Config, ConfigError};
 use env_multiwalker::consts::{ACT_DIM, OBS_DIM};
 use env_multiwalker::game::{ActionError, Game};
+use env_multiwalker::render::{self, Frame, Lidar};
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -134,6 +137,11 @@ pub(crate) struct MultiwalkerCore {
     game: Option<Game>,
     obs: Vec<f32>,
     rewards: Vec<f32>,
+    /// The frame that `render()` paints from scratch (created on first use).
+    render_frame: Option<Frame>,
+    /// The reference's `lidar_render`: 0 at each reset, + 1 (mod 100) at
+    /// each `render()`, and it picks the lidar ray that render shows.
+    lidar_render: u32,
     broken: bool,
 }
 
@@ -158,6 +166,8 @@ impl MultiwalkerCore {
                 rewards: vec![0.0; n],
                 config,
                 game: None,
+                render_frame: None,
+                lidar_render: 0,
                 broken: false,
             })
         })
@@ -191,6 +201,7 @@ impl MultiwalkerCore {
                     ));
                 }
             }
+            self.lidar_render = 0;
             Ok(PyArray1::from_slice(py, &self.obs))
         });
         self.broken = broken;
@@ -239,6 +250,36 @@ impl MultiwalkerCore {
         });
         self.broken = broken;
         result
+    }
+
+    /// The frame of the present state (400 x 600 x 3 bytes, flat), as the
+    /// reference's `render()` draws it: painted from scratch, with the lidar
+    /// ray of the reference's sweep, which moves on at each call (as its
+    /// `lidar_render` does), not at each step.
+    fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u8>>> {
+        let mut broken = self.broken;
+        let result = guarded_in(PACKAGE, "render", &mut broken, || {
+            let game = self.game.as_ref().ok_or_else(|| {
+                PyValueError::new_err("call reset() before render(): there is no episode yet")
+            })?;
+            self.lidar_render = (self.lidar_render + 1) % 100;
+            let mut view = game.view();
+            // `Lidar::Sweep` draws the ray of render number `frames + 1`
+            // (`render::scene::sweep_ray`): this is render `lidar_render`.
+            view.frames = (self.lidar_render + 99) % 100;
+            let frame = self.render_frame.get_or_insert_with(Frame::new);
+            frame.draw(&view, Lidar::Sweep);
+            Ok(PyArray1::from_slice(py, &frame.rgb))
+        });
+        self.broken = broken;
+        result
+    }
+
+    /// (height, width) of a rendered frame: the reference's (VIEWPORT_H,
+    /// VIEWPORT_W).
+    #[getter]
+    fn frame_size(&self) -> (usize, usize) {
+        (render::HEIGHT, render::WIDTH)
     }
 
     /// The package's (x, y, angle): metres, y up, radians.

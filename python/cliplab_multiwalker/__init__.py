@@ -7,7 +7,9 @@
 Same API, arguments and defaults as ``pettingzoo.sisl.multiwalker_v9``
 (``parallel_env``, ``env``, ``raw_env``), plus ``max_cycles_truncates``
 (keyword only): the cap ends an episode as a truncation instead of v9's
-termination. ``render_mode`` takes only None.
+termination. ``render_mode``: None, ``"rgb_array"`` (``render()`` returns the
+400 x 600 x 3 uint8 frame) or ``"human"`` (a pygame window: the ``human``
+extra).
 """
 
 from ._config import InvalidAction, InvalidArgument

@@ -29,8 +29,11 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
 
     * The physics is rapier2d's, not Box2D's: the terrain, seeding, reset push
       and first observation are the reference's; trajectories are not.
-    * ``render_mode``: only ``None``; ``"human"`` and ``"rgb_array"`` raise
-      NotImplementedError (env_multiwalker has no renderer yet).
+    * ``render_mode="rgb_array"``: ``render()`` gives the reference's 400 x 600
+      x 3 uint8 frame (its scene, viewport, colours and lidar sweep), drawn by
+      env_multiwalker's software renderer with hard edges where pygame's are
+      anti-aliased. ``"human"`` shows that frame in a pygame window (pygame-ce,
+      the ``human`` extra), after each reset and step.
     * ``max_cycles_truncates`` (keyword only, default False): with True the
       cap ends an episode as a truncation (as multiwalker_v10 does) instead of
       v9's termination.
@@ -39,7 +42,7 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
     """
 
     metadata = {
-        "render_modes": [],
+        "render_modes": ["human", "rgb_array"],
         "name": "multiwalker_v9",
         "is_parallelizable": True,
         "render_fps": FPS,
@@ -78,18 +81,21 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         )
         assert list(args) == list(DEFAULTS)
         EzPickle.__init__(self, render_mode=render_mode, **args)
-        if render_mode in ("human", "rgb_array"):
-            raise NotImplementedError(
-                f"render_mode={render_mode!r} is not supported yet: cliplab_multiwalker "
-                "renders nothing (env_multiwalker has no renderer); use render_mode=None"
-            )
-        if render_mode is not None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgument(
-                f"render_mode {render_mode!r} is not supported; use None "
-                "(multiwalker_v9's 'human' and 'rgb_array' are not ported)"
+                f"render_mode {render_mode!r} is not supported; use None, "
+                + " or ".join(repr(m) for m in self.metadata["render_modes"])
             )
+        if render_mode == "human":
+            try:
+                import pygame  # noqa: F401
+            except ImportError as e:
+                raise ImportError(
+                    "render_mode='human' opens a pygame window: pip install pygame-ce "
+                    "(or use render_mode='rgb_array')"
+                ) from e
         self._core = _core.MultiwalkerCore(core_args(**args))
-        self.render_mode = None
+        self.render_mode = render_mode
         for name, value in core_args(**args).items():
             setattr(self, name, value)
         # The reference's attribute for shared_reward.
@@ -113,8 +119,10 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         self.state_space = spaces.Box(
             low=-np.float32(np.inf), high=+np.float32(np.inf), shape=(n * WALKER_OBS + 3,), dtype=np.float32
         )
+        self.screen_height, self.screen_width = self._core.frame_size
         self._obs = None
         self._seeded = False
+        self._screen = None
 
     def observation_space(self, agent):
         return self.observation_spaces[agent]
@@ -138,6 +146,8 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         self.agents = self.possible_agents[:]
         observations = self._observations(flat, self.agents)
         infos = {a: {} for a in self.agents}
+        if self.render_mode == "human":
+            self.render()
         return observations, infos
 
     def step(self, actions):
@@ -173,6 +183,8 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         truncations = {a: truncated and not done[index[a]] for a in agents}
         infos = {a: {} for a in agents}
         self.agents = [] if ended else [a for a in agents if not done[index[a]]]
+        if self.render_mode == "human":
+            self.render()
         return observations, rewards, terminations, truncations, infos
 
     def _refuse_keys(self, actions: Mapping):
@@ -189,8 +201,29 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         raise InvalidAction(f"no action for {missing}; give one action for every agent in env.agents")
 
     def render(self):
-        gymnasium.logger.warn("You are calling render method without specifying any render mode.")
-        return None
+        """The present frame (``rgb_array``: 400 x 600 x 3 uint8), as the
+        reference's: each call moves its lidar sweep on (one ray per walker on
+        20 of every 100 calls since the reset)."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("You are calling render method without specifying any render mode.")
+            return None
+        frame = self._core.render().reshape(self.screen_height, self.screen_width, 3)
+        if self.render_mode == "human":
+            self._show(frame)
+            return None
+        return frame
+
+    def _show(self, frame):
+        import pygame
+
+        if self._screen is None:
+            pygame.display.init()
+            self._screen = pygame.display.set_mode((self.screen_width, self.screen_height))
+            pygame.display.set_caption("Multiwalker")
+        surface = pygame.surfarray.make_surface(frame.swapaxes(0, 1))
+        self._screen.blit(surface, (0, 0))
+        pygame.event.pump()
+        pygame.display.flip()
 
     def state(self):
         """The reference's global state (``n_walkers * 24 + 3`` float32): each
@@ -204,7 +237,11 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         return np.concatenate((walkers, package)).astype(np.float32)
 
     def close(self):
-        pass
+        if self._screen is not None:
+            import pygame
+
+            pygame.display.quit()
+            self._screen = None
 
     @property
     def frames(self):

@@ -4,8 +4,8 @@ PettingZoo's own conformance tests, unmodified; the reference's spaces,
 names, episode ends and first observation, written out here from its source
 (pettingzoo 1.27.0, sisl/multiwalker/multiwalker_base.py and multiwalker.py)
 and from a run of it, so that they do not come from the implementation; bad
-input; determinism; and the statistics of a random policy against
-`env-multiwalker rollout`.
+input; determinism; the statistics of a random policy against
+`env-multiwalker rollout`; and rendering, against `env-multiwalker render`.
 """
 
 import inspect
@@ -25,6 +25,7 @@ from pettingzoo.test import (
     max_cycles_test,
     parallel_api_test,
     parallel_seed_test,
+    render_test,
     seed_test,
 )
 
@@ -290,12 +291,8 @@ def test_more_walkers_need_a_longer_terrain_in_any_order():
     assert len(obs) == 40
 
 
-@pytest.mark.parametrize("mode", ["human", "rgb_array"])
-def test_rendering_is_refused_naming_what_works(mode):
-    with pytest.raises(NotImplementedError, match=r"render_mode=None"):
-        mw.parallel_env(render_mode=mode)
+def test_render_without_a_mode_warns_and_returns_none():
     env = mw.parallel_env()
-    assert env.metadata["render_modes"] == []
     env.reset(seed=0)
     with pytest.warns(UserWarning, match="without specifying any render mode"):
         assert env.render() is None
@@ -461,3 +458,152 @@ def test_random_policy_agrees_with_rollout_within_the_confidence_interval(env_mu
         # 3.29 standard errors: a 0.1% chance of failing for two samples of one law.
         assert abs(m - ref[field]["mean"]) <= 3.29 * math.hypot(se, se_ref) + 1e-9, (field, m, ref[field])
     assert abs(falls / episodes - ref["walker_fell"]["rate"]) <= 0.15, (falls, ref["walker_fell"])
+
+
+# --- Rendering -------------------------------------------------------------------
+
+ZERO = np.zeros(4, np.float32)
+
+
+def test_render_modes_are_the_references():
+    # multiwalker.py's metadata (and multiwalker_base.py's).
+    assert mw.parallel_env().metadata["render_modes"] == ["human", "rgb_array"]
+    for mode in (None, "human", "rgb_array"):
+        assert mw.parallel_env(render_mode=mode).render_mode == mode
+        assert mw.env(render_mode=mode).render_mode == mode
+    with pytest.raises(ValueError, match="render_mode 'ansi' is not supported; use None, 'human' or 'rgb_array'"):
+        mw.parallel_env(render_mode="ansi")
+
+
+@pytest.mark.parametrize("kwargs", [{}, dict(n_walkers=5, terrain_length=250)])
+def test_rgb_array_is_the_references_viewport(kwargs):
+    env = mw.parallel_env(render_mode="rgb_array", **kwargs)
+    with pytest.raises(ValueError, match=r"call reset\(\) before render\(\)"):
+        env.render()
+    env.reset(seed=0)
+    frame = env.render()
+    # The reference's np.transpose(pixels3d(screen), (1, 0, 2)): VIEWPORT_H x VIEWPORT_W x RGB.
+    assert frame.shape == (400, 600, 3) and frame.dtype == np.uint8
+    assert (env.screen_height, env.screen_width) == (400, 600)
+    # Mostly the reference's sky (215, 215, 255), with its ground below.
+    sky = (frame == (215, 215, 255)).all(axis=2).mean()
+    assert 0.4 < sky < 0.9, sky
+    # Every walker's hull, filled with the reference's color1 (127, 51, 229).
+    hull = (frame == (127, 51, 229)).all(axis=2).sum()
+    assert hull > 100 * env.n_walkers, hull
+    # A frame is the caller's: the next render does not write into it.
+    kept = frame.copy()
+    env.step({a: ZERO for a in env.agents})
+    env.render()
+    np.testing.assert_array_equal(frame, kept)
+
+
+def load_png(path):
+    """A PNG as an H x W x 3 uint8 array (pygame-ce, pinned in the venv, decodes it)."""
+    import pygame
+
+    return pygame.surfarray.array3d(pygame.image.load(str(path))).swapaxes(0, 1)
+
+
+@pytest.mark.parametrize("seed, steps", [(0, 0), (4, 5), (2, 30), (11, 107)])
+def test_rgb_array_is_env_multiwalker_renders(env_multiwalker_bin, tmp_path, seed, steps):
+    """`env-multiwalker render --seed S --steps N --policy zero` draws the
+    second episode of seed S's stream (as `rollout` plays it) after N zero
+    steps with the sweep of a render after every step: the same frame,
+    byte for byte, as parallel_env rendered after the reset and each step."""
+    out = tmp_path / "frame.png"
+    subprocess.run(
+        [str(env_multiwalker_bin), "render", "--seed", str(seed), "--steps", str(steps),
+         "--policy", "zero", "--out", str(out)],
+        check=True, capture_output=True, text=True, timeout=120,
+    )
+    want = load_png(out)
+    env = mw.parallel_env(render_mode="rgb_array")
+    env.reset(seed=seed)
+    env.reset()
+    frame = env.render()
+    for _ in range(steps):
+        env.step({a: ZERO for a in env.agents})
+        frame = env.render()
+    assert env.frames == steps
+    assert frame.shape == want.shape
+    differ = int((frame != want).any(axis=2).sum())
+    assert differ == 0, f"{differ} pixels differ"
+
+
+def test_the_lidar_sweeps_once_per_render_call_as_the_references():
+    """multiwalker_base.render: `lidar_render` is 0 after a reset and goes up
+    by one (mod 100) at each call; call i draws each walker's ray i for
+    i < 10, ray 19 - i for 10 <= i < 20 (`lidar[len - i - 1]`), none after."""
+    env = mw.parallel_env(render_mode="rgb_array")
+    env.reset(seed=6)
+    # Calls 1 .. 100 on one state: the counters 1 .. 99, then 0.
+    frames = [env.render() for _ in range(100)]
+    by_count = {(k + 1) % 100: f for k, f in enumerate(frames)}
+    no_ray = by_count[20]
+    for count in range(21, 100):
+        np.testing.assert_array_equal(by_count[count], no_ray, err_msg=f"call {count}")
+    for count in range(0, 20):
+        # Out and back: the same ray at count and 19 - count.
+        np.testing.assert_array_equal(by_count[count], by_count[19 - count], err_msg=f"call {count}")
+        # Rays 0 and 1 point down, under the legs drawn over them.
+        if 2 <= count <= 17:
+            assert (by_count[count] == (255, 0, 0)).all(axis=2).sum() > 100, f"call {count} draws no ray"
+    # Rays 2 .. 9 are eight others.
+    assert len({by_count[c].tobytes() for c in range(2, 10)}) == 8
+    # A reset starts the sweep over, with or without a seed.
+    env.reset(seed=6)
+    np.testing.assert_array_equal(env.render(), frames[0])
+    env.reset()
+    fresh = mw.parallel_env(render_mode="rgb_array")
+    fresh.reset(seed=6)
+    fresh.reset()
+    for _ in range(3):
+        np.testing.assert_array_equal(env.render(), fresh.render())
+
+
+def test_same_seed_and_actions_give_the_same_frames():
+    def frames(action_seed):
+        env = mw.parallel_env(render_mode="rgb_array", max_cycles=80)
+        rng = np.random.default_rng(action_seed)
+        env.reset(seed=21)
+        out = [env.render()]
+        while env.agents:
+            env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
+            out.append(env.render())
+        return out
+
+    first, again = frames(3), frames(3)
+    assert len(first) == len(again) > 1
+    for x, y in zip(first, again):
+        assert x.tobytes() == y.tobytes()
+    other = frames(4)
+    assert any(x.tobytes() != y.tobytes() for x, y in zip(first, other))
+
+
+@pytest.mark.parametrize("kwargs", [{}, dict(n_walkers=2, terminate_on_fall=False)])
+def test_render(kwargs):
+    # PettingZoo's render_test: every mode of metadata["render_modes"] on the
+    # AEC env (human in pygame's dummy video driver, set by conftest.py).
+    render_test(partial(mw.env, **kwargs))
+
+
+def test_human_mode_shows_each_step_in_a_window():
+    import pygame
+
+    env = mw.parallel_env(render_mode="human")
+    env.reset(seed=0)
+    assert pygame.display.get_init() and pygame.display.get_surface().get_size() == (600, 400)
+    assert env.render() is None
+    env.step({a: ZERO for a in env.agents})
+    shown = pygame.surfarray.array3d(pygame.display.get_surface()).swapaxes(0, 1)
+    # The window shows the frame of the step: the rgb_array one (after the
+    # same number of renders: the reset's, the call above and the step's).
+    ref = mw.parallel_env(render_mode="rgb_array")
+    ref.reset(seed=0)
+    ref.render(), ref.render()
+    ref.step({a: ZERO for a in ref.agents})
+    np.testing.assert_array_equal(shown, ref.render())
+    env.close()
+    assert not pygame.display.get_init()
+    env.close()  # twice is fine

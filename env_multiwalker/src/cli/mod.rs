@@ -1,5 +1,7 @@
-//! The binary's own modules: the built-in policies and the `render` and
-//! `record` subcommands (the others are in main.rs).
+//! The binary's subcommands but `serve`: the built-in policies, `rollout`
+//! and `bench`, `trace`, and `render` and `record`.
 
 pub mod media;
 pub mod policy;
+pub mod rollout;
+pub mod trace;

@@ -466,12 +466,13 @@ impl Game {
     pub(crate) fn observe(&mut self, obs: &mut [f32]) {
         let n = self.config.n_walkers;
         let hulls: Vec<Option<(f64, f64)>> = (0..n).map(|i| self.hull_position(i)).collect();
-        let scene_walkers: Vec<(f64, [ColliderHandle; 5])> = self
-            .walkers
-            .iter()
-            .zip(&hulls)
-            .filter_map(|(w, h)| Some(((*h)?.0, w.as_ref()?.colliders)))
-            .collect();
+        let scene_walkers = lidar::walker_parts(
+            &self.world,
+            self.walkers
+                .iter()
+                .zip(&hulls)
+                .filter_map(|(w, h)| Some(((*h)?.0, w.as_ref()?.colliders))),
+        );
         let package = self.package_pose();
         for i in 0..n {
             let out = &mut obs[i * OBS_DIM..(i + 1) * OBS_DIM];

@@ -43,19 +43,73 @@ impl Scan {
 }
 
 /// What the rays can hit: the terrain segments (segment i from point i to
-/// i + 1) and the colliders of the walkers still in the world, each with its
-/// hull's x (for culling).
+/// i + 1, on a fixed body at the origin, so in world coordinates) and the
+/// parts of the walkers still in the world ([`walker_parts`]).
 pub struct Scene<'a> {
     pub world: &'a PhysicsWorld,
     pub terrain: &'a [ColliderHandle],
-    pub walkers: &'a [(f64, [ColliderHandle; 5])],
+    pub walkers: &'a [Part<'a>],
 }
 
-fn hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
-    let collider = world.colliders.get(handle)?;
-    let pose = physics::collider_pose(world, collider)?;
+/// One walker part as this step's rays see it: its shape where it is, its
+/// box (a ray that misses the box misses the shape, and the box test is
+/// far cheaper than the polygon's GJK ray cast), and its walker's hull x
+/// (for culling whole walkers).
+pub struct Part<'a> {
+    pub hull_x: f64,
+    shape: &'a dyn Shape,
+    pose: Pose,
+    bounds: Aabb,
+}
+
+/// How much a part's box is widened: enough that rounding in the box test
+/// cannot reject a ray the shape's own cast would report.
+const BOUNDS_MARGIN: f32 = 1e-3;
+
+/// Every part of the given walkers (each with its hull's x), posed once
+/// for all the scans of a step.
+pub fn walker_parts<'a>(
+    world: &'a PhysicsWorld,
+    walkers: impl IntoIterator<Item = (f64, [ColliderHandle; 5])>,
+) -> Vec<Part<'a>> {
+    walkers
+        .into_iter()
+        .flat_map(|(hull_x, colliders)| colliders.map(move |h| (hull_x, h)))
+        .filter_map(|(hull_x, h)| {
+            let collider = world.colliders.get(h)?;
+            let pose = physics::collider_pose(world, collider)?;
+            let shape = collider.shape();
+            let bounds = shape.compute_aabb(&pose).loosened(BOUNDS_MARGIN);
+            Some(Part {
+                hull_x,
+                shape,
+                pose,
+                bounds,
+            })
+        })
+        .collect()
+}
+
+fn part_hit(part: &Part<'_>, ray: &Ray) -> Option<f32> {
+    if !part.bounds.intersects_local_ray(ray, 1.0) {
+        return None;
+    }
     // solid: a start inside a shape reads 0, which Box2D does not report.
-    let toi = collider.shape().cast_ray(&pose, ray, 1.0, true)?;
+    let toi = part.shape.cast_ray(&part.pose, ray, 1.0, true)?;
+    (toi > 0.0).then_some(toi)
+}
+
+fn terrain_hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
+    let collider = world.colliders.get(handle)?;
+    // The terrain's segments are in world coordinates (its body sits at the
+    // origin), so the ray needs no transform; any other shape is posed.
+    let toi = match collider.shape().as_segment() {
+        Some(segment) => segment.cast_local_ray(ray, 1.0, true)?,
+        None => {
+            let pose = physics::collider_pose(world, collider)?;
+            collider.shape().cast_ray(&pose, ray, 1.0, true)?
+        }
+    };
     (toi > 0.0).then_some(toi)
 }
 
@@ -63,13 +117,8 @@ fn hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
 pub fn scan(scene: &Scene<'_>, origin: (f64, f64)) -> [f64; N_LIDAR] {
     let mut out = [1.0f64; N_LIDAR];
     let far_x = origin.0 + direction(N_LIDAR - 1).0;
-    let candidates = || {
-        scene
-            .walkers
-            .iter()
-            .filter(move |(x, _)| *x > origin.0 - WALKER_REACH && *x < far_x + WALKER_REACH)
-            .flat_map(|(_, colliders)| colliders.iter())
-    };
+    let near =
+        |p: &&Part<'_>| p.hull_x > origin.0 - WALKER_REACH && p.hull_x < far_x + WALKER_REACH;
     for (k, fraction) in out.iter_mut().enumerate() {
         let (dx, dy) = direction(k);
         let ray = Ray::new(
@@ -83,12 +132,15 @@ pub fn scan(scene: &Scene<'_>, origin: (f64, f64)) -> [f64; N_LIDAR] {
             .terrain
             .get(first.min(scene.terrain.len())..(last + 1).min(scene.terrain.len()))
             .unwrap_or(&[]);
-        let best = terrain
+        let ground = terrain
             .iter()
-            .chain(candidates())
-            .filter_map(|&h| hit(scene.world, h, &ray))
-            .fold(1.0f32, f32::min);
-        *fraction = f64::from(best);
+            .filter_map(|&h| terrain_hit(scene.world, h, &ray));
+        let walkers = scene
+            .walkers
+            .iter()
+            .filter(near)
+            .filter_map(|p| part_hit(p, &ray));
+        *fraction = f64::from(ground.chain(walkers).fold(1.0f32, f32::min));
     }
     out
 }

@@ -543,3 +543,69 @@ fn the_start_up_replays_box2ds_first_two_steps_on_flat_ground() {
         }
     }
 }
+
+/// The lidar the plain way: every collider but the package cast with its
+/// pose, no culling, no box test; what `lidar::scan` must equal.
+fn scan_every_collider(game: &Game, origin: (f64, f64)) -> [f64; crate::consts::N_LIDAR] {
+    let mut out = [1.0; crate::consts::N_LIDAR];
+    for (k, fraction) in out.iter_mut().enumerate() {
+        let (dx, dy) = lidar::direction(k);
+        let ray = Ray::new(
+            Vector::new(origin.0 as f32, origin.1 as f32),
+            Vector::new(dx as f32, dy as f32),
+        );
+        let best = game
+            .world
+            .colliders
+            .iter()
+            .filter(|(_, c)| {
+                crate::physics::Tag::decode(c.user_data) != Some(crate::physics::Tag::Package)
+            })
+            .filter_map(|(_, c)| {
+                let pose = crate::physics::collider_pose(&game.world, c)?;
+                let toi = c.shape().cast_ray(&pose, &ray, 1.0, true)?;
+                (toi > 0.0).then_some(toi)
+            })
+            .fold(1.0f32, f32::min);
+        *fraction = f64::from(best);
+    }
+    out
+}
+
+/// The scan's culling (terrain segments under the ray, walkers near it, a
+/// box test before each part's polygon cast) changes no reading: bit for
+/// bit the plain cast over every collider, every step of random episodes.
+#[test]
+fn the_culled_lidar_reads_as_casting_every_collider() {
+    let mut rng = crate::rng::NumpyRng::new(11);
+    let mut compared = 0;
+    for seed in 0..4 {
+        let (mut game, _) = first_obs(&Config::default(), seed);
+        let n = game.n_walkers();
+        let mut obs = vec![0.0; n * OBS_DIM];
+        let mut rewards = vec![0.0; n];
+        for _ in 0..150 {
+            let actions: Vec<f32> = (0..n * ACT_DIM)
+                .map(|_| rng.uniform(-1.0, 1.0) as f32)
+                .collect();
+            let status = game.step(&actions, &mut obs, &mut rewards).expect("valid");
+            for i in 0..n {
+                let Some(origin) = game.hull_position(i) else {
+                    continue;
+                };
+                let scan = game.scans[i];
+                assert_eq!(scan.origin, origin);
+                assert_eq!(
+                    scan.fractions,
+                    scan_every_collider(&game, origin),
+                    "seed {seed} walker {i}"
+                );
+                compared += scan.fractions.iter().filter(|&&f| f < 1.0).count();
+            }
+            if status.ended() {
+                break;
+            }
+        }
+    }
+    assert!(compared > 500, "only {compared} rays hit anything");
+}

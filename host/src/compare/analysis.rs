@@ -555,6 +555,13 @@ pub struct CurvePanel {
     pub curves: Vec<Curve>,
 }
 
+impl CurvePanel {
+    /// The panel's title: `15 pistons`, `3 walkers`.
+    pub fn title(&self) -> String {
+        format!("{} {}", self.n_pistons, self.agents)
+    }
+}
+
 /// Episodes (1-based) at which curves are drawn: about `max_points` evenly
 /// spaced, always including the last.
 pub fn sample_episodes(episodes: usize, max_points: usize) -> Vec<usize> {

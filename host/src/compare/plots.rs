@@ -142,17 +142,14 @@ where
     for (panel, area) in panels.iter().zip(&areas) {
         if panel.curves.iter().all(|c| c.points.is_empty()) {
             let (w, h) = area.dim_in_pixel();
-            area.titled(
-                &format!("{} {}", panel.n_pistons, panel.agents),
-                (FONT_FAMILY, 20),
-            )
-            .map_err(err)?
-            .draw(&Text::new(
-                "no finished cells yet",
-                (w as i32 / 2 - 70, h as i32 / 2),
-                (FONT_FAMILY, 16),
-            ))
-            .map_err(err)?;
+            area.titled(&panel.title(), (FONT_FAMILY, 20))
+                .map_err(err)?
+                .draw(&Text::new(
+                    "no finished cells yet",
+                    (w as i32 / 2 - 70, h as i32 / 2),
+                    (FONT_FAMILY, 16),
+                ))
+                .map_err(err)?;
             continue;
         }
         let x_hi = panel
@@ -162,10 +159,7 @@ where
             .map(|(x, _)| *x)
             .fold(1.0, f64::max);
         let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!("{} {}", panel.n_pistons, panel.agents),
-                (FONT_FAMILY, 20),
-            )
+            .caption(panel.title(), (FONT_FAMILY, 20))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)

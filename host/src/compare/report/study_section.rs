@@ -69,27 +69,7 @@ pub(super) fn study_section(view: &View, scope: Scope) -> Vec<Block> {
                 .unwrap_or_default()
         ),
         format!("created {}", format_utc(study.created_unix)),
-        format!(
-            "grid: {} objectives x parameter values = {} rows, {} counts {:?}{}, seeds {:?}, episodes {}, preset {}{}",
-            grid.objectives.len(),
-            grid.variants().len(),
-            grid.agents_noun().trim_end_matches('s'),
-            grid.n_pistons,
-            grid.agents
-                .as_ref()
-                .map(|a| format!(" (set as {})", a.key))
-                .unwrap_or_default(),
-            grid.seeds,
-            grid.episodes
-                .map(|e| e.to_string())
-                .unwrap_or_else(|| "trainer default".into()),
-            preset_ran(grid.preset.as_deref()),
-            if grid.sets.is_empty() {
-                String::new()
-            } else {
-                format!(", overrides {}", grid.sets.join(" "))
-            }
-        ),
+        grid_fact(grid),
         format!(
             "cells: {finished} finished, {crashed} crashed, {} not run, of {}",
             view.cells.len() - finished - crashed,
@@ -224,4 +204,30 @@ fn command_line(args: &[String]) -> String {
         .map(|a| shell_quote(a))
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// The grid in one line: rows, agent counts (and the setting they go to),
+/// seeds, episodes, preset and the shared overrides.
+fn grid_fact(grid: &Grid) -> String {
+    format!(
+        "grid: {} objectives x parameter values = {} rows, {} counts {:?}{}, seeds {:?}, episodes {}, preset {}{}",
+        grid.objectives.len(),
+        grid.variants().len(),
+        grid.agents_noun().trim_end_matches('s'),
+        grid.n_pistons,
+        grid.agents
+            .as_ref()
+            .map(|a| format!(" (set as {})", a.key))
+            .unwrap_or_default(),
+        grid.seeds,
+        grid.episodes
+            .map(|e| e.to_string())
+            .unwrap_or_else(|| "trainer default".into()),
+        preset_ran(grid.preset.as_deref()),
+        if grid.sets.is_empty() {
+            String::new()
+        } else {
+            format!(", overrides {}", grid.sets.join(" "))
+        }
+    )
 }

@@ -107,8 +107,17 @@ pub fn new_world() -> PhysicsWorld {
 /// found from a common state (docs/measurements/multiwalker-open-loop-2026-12-24.md).
 pub fn kick_gravity(world: &mut PhysicsWorld) {
     let dv = GRAVITY * world.integration_parameters.dt;
-    for (_, body) in world.bodies.iter_mut() {
-        if body.is_dynamic() && !body.is_sleeping() {
+    // `iter_mut` would mark every body modified, the terrain's fixed body
+    // too, and rapier would then refit all its segments' boxes each step:
+    // only the bodies that fall are touched.
+    let falling: Vec<RigidBodyHandle> = world
+        .bodies
+        .iter()
+        .filter(|(_, b)| b.is_dynamic() && !b.is_sleeping())
+        .map(|(h, _)| h)
+        .collect();
+    for h in falling {
+        if let Some(body) = world.bodies.get_mut(h) {
             let v = body.linvel();
             body.set_linvel(Vector::new(v.x, v.y + dv * body.gravity_scale()), false);
         }

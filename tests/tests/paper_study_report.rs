@@ -102,6 +102,12 @@ fn the_committed_continuous_report_is_rebuilt_from_the_committed_cells() {
     rebuilds_its_committed_report("paper-continuous");
 }
 
+/// A study on a [worker] environment reports from its pack as Pistonball's do.
+#[test]
+fn the_committed_multiwalker_report_is_rebuilt_from_the_committed_cells() {
+    rebuilds_its_committed_report("multiwalker");
+}
+
 /// docs/study-paper.md's side-by-side tables are the committed reports'
 /// numbers: the script that writes them finds the block unchanged.
 #[test]

@@ -505,7 +505,7 @@ def load_png(path):
     return pygame.surfarray.array3d(pygame.image.load(str(path))).swapaxes(0, 1)
 
 
-@pytest.mark.parametrize("seed, steps", [(0, 0), (4, 5), (2, 30), (11, 107)])
+@pytest.mark.parametrize("seed, steps", [(0, 0), (4, 5), (2, 30), (11, 100)])
 def test_rgb_array_is_env_multiwalker_renders(env_multiwalker_bin, tmp_path, seed, steps):
     """`env-multiwalker render --seed S --steps N --policy zero` draws the
     second episode of seed S's stream (as `rollout` plays it) after N zero

@@ -20,14 +20,28 @@ use std::fs;
 
 use host::compare::pack::read_pack;
 
-/// The most bytes a packed cell of `rows` episode and update rows may take.
-fn size_bound(rows: usize) -> u64 {
-    3_000 + (rows as u64 * 17).div_ceil(4)
+/// The most bytes a packed cell of `rows` episode and update rows may take:
+/// 3 KB and `quarter_bytes / 4` bytes a row.
+fn size_bound(rows: usize, quarter_bytes: u64) -> u64 {
+    3_000 + (rows as u64 * quarter_bytes).div_ceil(4)
 }
+
+/// 4.25 bytes a row: the Pistonball studies' budget (module docs).
+const PISTONBALL_ROW: u64 = 17;
+
+/// 6.5 bytes a row for multiwalker's cells: their rows carry more (episode
+/// lengths anywhere from 50 to 500 steps, returns and four-dimensional
+/// Gaussian entropies that rarely repeat), which format 3 packs in 4.3 to
+/// 5.6 bytes a row; a cell packing more digits still fails.
+const MULTIWALKER_ROW: u64 = 26;
 
 /// Restores `docs/results/<name>` into a scratch folder of the same name
 /// (the report's title is the folder's), reports it, and compares.
 fn rebuilds_its_committed_report(name: &str) {
+    rebuilds_its_committed_report_within(name, PISTONBALL_ROW);
+}
+
+fn rebuilds_its_committed_report_within(name: &str, quarter_bytes: u64) {
     let committed = support::repo_root().join("docs/results").join(name);
     let tmp = tempfile::tempdir().expect("temp dir");
     let study = tmp.path().join(name);
@@ -47,10 +61,10 @@ fn rebuilds_its_committed_report(name: &str) {
             .map(|c| c.rows.episodes.len() + c.rows.updates.len())
             .sum();
         assert!(
-            size <= size_bound(rows),
+            size <= size_bound(rows, quarter_bytes),
             "{} is {size} bytes for {rows} rows, more than the {} the pack's format takes",
             from.display(),
-            size_bound(rows)
+            size_bound(rows, quarter_bytes)
         );
         fs::copy(&from, study.join("packed").join(from.file_name().unwrap())).expect("copy");
     }
@@ -105,7 +119,7 @@ fn the_committed_continuous_report_is_rebuilt_from_the_committed_cells() {
 /// A study on a [worker] environment reports from its pack as Pistonball's do.
 #[test]
 fn the_committed_multiwalker_report_is_rebuilt_from_the_committed_cells() {
-    rebuilds_its_committed_report("multiwalker");
+    rebuilds_its_committed_report_within("multiwalker", MULTIWALKER_ROW);
 }
 
 /// docs/study-paper.md's side-by-side tables are the committed reports'

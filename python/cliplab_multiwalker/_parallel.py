@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-import gymnasium
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
@@ -12,6 +11,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
 
 from cliplab_pistonball import _core
+from cliplab_pistonball._window import FrameRenderer
 
 from ._config import DEFAULTS, InvalidAction, InvalidArgument, actions_to_f32, check_seed, core_args
 
@@ -122,7 +122,7 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         self.screen_height, self.screen_width = self._core.frame_size
         self._obs = None
         self._seeded = False
-        self._screen = None
+        self._window = FrameRenderer(render_mode, self.screen_width, self.screen_height, "Multiwalker")
 
     def observation_space(self, agent):
         return self.observation_spaces[agent]
@@ -204,26 +204,7 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         """The present frame (``rgb_array``: 400 x 600 x 3 uint8), as the
         reference's: each call moves its lidar sweep on (one ray per walker on
         20 of every 100 calls since the reset)."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("You are calling render method without specifying any render mode.")
-            return None
-        frame = self._core.render().reshape(self.screen_height, self.screen_width, 3)
-        if self.render_mode == "human":
-            self._show(frame)
-            return None
-        return frame
-
-    def _show(self, frame):
-        import pygame
-
-        if self._screen is None:
-            pygame.display.init()
-            self._screen = pygame.display.set_mode((self.screen_width, self.screen_height))
-            pygame.display.set_caption("Multiwalker")
-        surface = pygame.surfarray.make_surface(frame.swapaxes(0, 1))
-        self._screen.blit(surface, (0, 0))
-        pygame.event.pump()
-        pygame.display.flip()
+        return self._window.render(self._core.render)
 
     def state(self):
         """The reference's global state (``n_walkers * 24 + 3`` float32): each
@@ -237,11 +218,7 @@ class MultiwalkerParallelEnv(ParallelEnv, EzPickle):
         return np.concatenate((walkers, package)).astype(np.float32)
 
     def close(self):
-        if self._screen is not None:
-            import pygame
-
-            pygame.display.quit()
-            self._screen = None
+        self._window.close()
 
     @property
     def frames(self):

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import NamedTuple
 
-import gymnasium
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
@@ -13,6 +12,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
 
 from . import _core
+from ._window import FrameRenderer
 from ._config import (
     InvalidAction,
     action_space,
@@ -153,7 +153,7 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
         self._pistons = [Piston(self._core, i) for i in range(self.n_pistons)]
 
         self._seeded = False
-        self._screen = None
+        self._window = FrameRenderer(render_mode, self.screen_width, self.screen_height, "Pistonball")
 
     def observation_space(self, agent):
         return self.observation_spaces[agent]
@@ -233,39 +233,14 @@ class PistonballParallelEnv(ParallelEnv, EzPickle):
         )
 
     def render(self):
-        if self.render_mode is None:
-            gymnasium.logger.warn(
-                "You are calling render method without specifying any render mode."
-            )
-            return None
-        frame = self._core.render().reshape(self.screen_height, self.screen_width, 3)
-        if self.render_mode == "human":
-            self._show(frame)
-            return None
-        return frame
-
-    def _show(self, frame):
-        import pygame
-
-        if self._screen is None:
-            pygame.display.init()
-            self._screen = pygame.display.set_mode((self.screen_width, self.screen_height))
-            pygame.display.set_caption("Pistonball")
-        surface = pygame.surfarray.make_surface(frame.swapaxes(0, 1))
-        self._screen.blit(surface, (0, 0))
-        pygame.event.pump()
-        pygame.display.flip()
+        return self._window.render(self._core.render)
 
     def state(self):
         """The full frame (H x W x 3 uint8) the pixel observations are cropped from."""
         return self._core.state().reshape(self.screen_height, self.screen_width, 3)
 
     def close(self):
-        if self._screen is not None:
-            import pygame
-
-            pygame.display.quit()
-            self._screen = None
+        self._window.close()
 
     @property
     def ball(self):

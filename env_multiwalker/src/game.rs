@@ -343,7 +343,8 @@ impl Game {
                 w.apply_action(&mut self.world, &a);
             }
         }
-        physics::kick_gravity(&mut self.world);
+        let moving = self.walkers.iter().flatten().flat_map(|w| w.bodies());
+        physics::kick_gravity(&mut self.world, moving.chain([self.package]));
         self.world.step_with_events(&GroupFilter, &self.log);
         if self.force_pending {
             for w in self.walkers.iter().flatten() {

@@ -99,25 +99,22 @@ pub fn new_world() -> PhysicsWorld {
     world
 }
 
-/// Gravity's velocity for one step, added to every awake dynamic body
+/// Gravity's velocity for one step, added to each of `bodies` that is awake and dynamic
 /// before the world steps. Box2D integrates `v += g dt` once per step and
 /// then moves by `v dt`; rapier's gravity is integrated in each of its
 /// sub-steps, so a falling body moved `g dt^2 (N - 1) / 2N` (1.75 mm at
 /// N = 8) less per step than Box2D's, an offset the open-loop comparison
 /// found from a common state (docs/measurements/multiwalker-open-loop-2026-12-24.md).
-pub fn kick_gravity(world: &mut PhysicsWorld) {
+pub fn kick_gravity(world: &mut PhysicsWorld, bodies: impl IntoIterator<Item = RigidBodyHandle>) {
     let dv = GRAVITY * world.integration_parameters.dt;
-    // `iter_mut` would mark every body modified, the terrain's fixed body
-    // too, and rapier would then refit all its segments' boxes each step:
-    // only the bodies that fall are touched.
-    let falling: Vec<RigidBodyHandle> = world
-        .bodies
-        .iter()
-        .filter(|(_, b)| b.is_dynamic() && !b.is_sleeping())
-        .map(|(h, _)| h)
-        .collect();
-    for h in falling {
-        if let Some(body) = world.bodies.get_mut(h) {
+    // Only the given (the game's moving) bodies: `iter_mut` over the set
+    // would mark every body modified, the terrain's fixed one too, and
+    // rapier would then refit all its segments' boxes each step.
+    for h in bodies {
+        if let Some(body) = world.bodies.get_mut(h)
+            && body.is_dynamic()
+            && !body.is_sleeping()
+        {
             let v = body.linvel();
             body.set_linvel(Vector::new(v.x, v.y + dv * body.gravity_scale()), false);
         }

@@ -159,9 +159,7 @@ fn group_key(cell: &Cell) -> String {
 /// folder name), None for a cell that starts afresh.
 fn resume_point(run_dir: &Path) -> Option<String> {
     let latest = crate::rundir::checkpoint::latest(run_dir).ok()?;
-    latest
-        .file_name()
-        .map(|name| name.to_string_lossy().into_owned())
+    crate::rundir::checkpoint::update_name(&latest)
 }
 
 /// The cell's run directory with its seed as `{seed}`, relative to the

@@ -8,6 +8,11 @@
 //!   and before retention counts the checkpoint as good); written into a
 //!   temporary folder and renamed into place;
 //! - `latest`: the name of the newest complete checkpoint (temp file + rename);
+//! - `.replaced-update-NNNNNN/`: only while a checkpoint of the same update
+//!   is being written again (an interrupted run saves the boundary its
+//!   periodic checkpoint already holds): the old folder is moved aside, not
+//!   deleted, until the new one is in place, so a kill in between still
+//!   leaves `latest` a complete folder to resume;
 //! - `actions.bin` (see [`super::actions`]): the actions a resume replays. A
 //!   worker crash restarts its environments on new seeds; `state.json`
 //!   records those restarts with their step, and the replay repeats them.
@@ -57,6 +62,7 @@ pub fn save(
 ) -> anyhow::Result<PathBuf> {
     let root = run_dir.join(CHECKPOINTS);
     std::fs::create_dir_all(&root).writing("create", &root)?;
+    heal_replaced(&root)?;
     let name = format!("update-{update:06}");
     let tmp = root.join(format!(".tmp-{name}"));
     if tmp.exists() {
@@ -69,13 +75,55 @@ pub fn save(
         return Err(e);
     }
     let dest = root.join(&name);
+    let aside = replaced(&root, &name);
     if dest.exists() {
-        std::fs::remove_dir_all(&dest).writing("replace", &dest)?;
+        std::fs::rename(&dest, &aside).writing("move aside", &aside)?;
     }
     std::fs::rename(&tmp, &dest).writing("rename into place", &dest)?;
     write_atomic(&root.join(LATEST), name.as_bytes())?;
+    if aside.exists() {
+        std::fs::remove_dir_all(&aside).writing("remove the replaced", &aside)?;
+    }
     prune(&root, &name)?;
     Ok(dest)
+}
+
+const REPLACED: &str = ".replaced-";
+
+/// Where checkpoint `name` waits while a new one of the same update is
+/// renamed into its place.
+fn replaced(root: &Path, name: &str) -> PathBuf {
+    root.join(format!("{REPLACED}{name}"))
+}
+
+/// Puts back every folder a kill left moved aside (its replacement never
+/// arrived), or removes it where the replacement did: only the writer calls
+/// this, so no reader is between the renames.
+fn heal_replaced(root: &Path) -> anyhow::Result<()> {
+    let entries =
+        std::fs::read_dir(root).with_context(|| format!("cannot list {}", root.display()))?;
+    for name in entries
+        .filter_map(Result::ok)
+        .filter_map(|e| e.file_name().into_string().ok())
+    {
+        let Some(original) = name.strip_prefix(REPLACED) else {
+            continue;
+        };
+        let (aside, dest) = (root.join(&name), root.join(original));
+        if dest.exists() {
+            std::fs::remove_dir_all(&aside).writing("remove the replaced", &aside)?;
+        } else {
+            std::fs::rename(&aside, &dest).writing("put back", &dest)?;
+        }
+    }
+    Ok(())
+}
+
+/// The update name (`update-NNNNNN`) of a checkpoint folder, also of one
+/// moved aside while it is replaced.
+pub fn update_name(dir: &Path) -> Option<String> {
+    let name = dir.file_name()?.to_str()?;
+    Some(name.strip_prefix(REPLACED).unwrap_or(name).to_owned())
 }
 
 /// A checkpoint's files (`write`), and last their checksums, into `dir`.
@@ -196,6 +244,11 @@ pub fn latest(run_dir: &Path) -> anyhow::Result<PathBuf> {
         )
     })?;
     let dir = root.join(name.trim());
+    // Killed while replacing it: the old folder, complete, is moved aside.
+    let aside = replaced(&root, name.trim());
+    if !dir.is_dir() && aside.is_dir() {
+        return Ok(aside);
+    }
     if !dir.is_dir() {
         bail!(
             "{} names {}, which does not exist; the run directory is damaged",
@@ -244,6 +297,45 @@ mod tests {
         // A checkpoint from before checksums: nothing to check.
         std::fs::remove_file(dir.join(CHECKSUMS)).unwrap();
         assert!(!verify(&dir).unwrap());
+    }
+
+    #[test]
+    fn a_save_killed_while_it_replaces_the_latest_leaves_it_resumable() {
+        let run = tempfile::tempdir().unwrap();
+        let write = |marker: u8| {
+            move |dir: &Path| {
+                std::fs::write(dir.join("state.json"), "{\"update\":5}")?;
+                Ok(std::fs::write(dir.join("model.bpk"), [marker; 64])?)
+            }
+        };
+        let first = save(run.path(), 5, write(1)).unwrap();
+        // The state a kill between the two renames of a second save of
+        // update 5 leaves: the old folder aside, the new not yet in place.
+        let root = run.path().join(CHECKPOINTS);
+        let aside = replaced(&root, "update-000005");
+        std::fs::rename(&first, &aside).unwrap();
+        let found = latest(run.path()).unwrap();
+        assert_eq!(found, aside, "latest names the folder moved aside");
+        assert_eq!(update_name(&found).as_deref(), Some("update-000005"));
+        assert!(verify(&found).unwrap(), "and it is complete");
+        // The next save puts it back, then replaces it with its own.
+        let again = save(run.path(), 5, write(2)).unwrap();
+        assert_eq!(again, first);
+        assert_eq!(std::fs::read(again.join("model.bpk")).unwrap(), [2; 64]);
+        assert!(!aside.exists(), "nothing left aside");
+        assert_eq!(latest(run.path()).unwrap(), first);
+    }
+
+    #[test]
+    fn a_stale_aside_goes_back_into_place_before_the_next_save() {
+        let run = tempfile::tempdir().unwrap();
+        let write = |dir: &Path| Ok(std::fs::write(dir.join("state.json"), "{}")?);
+        let five = save(run.path(), 5, write).unwrap();
+        let root = run.path().join(CHECKPOINTS);
+        std::fs::rename(&five, replaced(&root, "update-000005")).unwrap();
+        save(run.path(), 6, write).unwrap();
+        assert!(five.is_dir(), "update 5 kept as the fallback");
+        assert!(!replaced(&root, "update-000005").exists());
     }
 
     #[test]

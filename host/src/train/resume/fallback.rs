@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 
-use crate::rundir::checkpoint::{CHECKPOINTS, latest};
+use crate::rundir::checkpoint::{CHECKPOINTS, latest, update_name};
 use crate::train::checkpoint::{TrainState, load};
 use crate::train::setup::Learner;
 
@@ -39,8 +39,10 @@ pub fn load_newest_intact(
     let named = latest(run_dir);
     let mut order = candidates(run_dir);
     if let Ok(dir) = &named {
-        // `latest` first; only older ones after it.
-        order.retain(|d| d.file_name() <= dir.file_name());
+        // `latest` first (it may be a folder moved aside while it was
+        // being replaced); only older ones after it.
+        order.retain(|d| update_name(d) < update_name(dir));
+        order.insert(0, dir.clone());
     }
     if order.is_empty() {
         // No checkpoint at all: `latest`'s own message says so.

@@ -65,7 +65,8 @@ pub struct Game {
     log: ContactLog,
     events: Vec<ContactEvent>,
     terrain_y: Vec<f64>,
-    terrain: Vec<ColliderHandle>,
+    /// The terrain colliders' segments, for the lidar.
+    terrain: Vec<Segment>,
     /// The backdrop's clouds (drawn only; see [`terrain::clouds`]).
     clouds: Vec<Cloud>,
     /// The reference's `self.scroll`: the viewport's left edge in metres,
@@ -263,7 +264,11 @@ impl Game {
         );
         self.terrain_y = terrain::heights(&mut self.rng, self.config.terrain_length);
         self.clouds = terrain::clouds(&mut self.rng, self.config.terrain_length);
-        self.terrain = terrain::build(&mut self.world, &self.terrain_y);
+        let colliders = terrain::build(&mut self.world, &self.terrain_y);
+        self.terrain = colliders
+            .iter()
+            .filter_map(|&h| self.world.colliders.get(h)?.shape().as_segment().copied())
+            .collect();
         self.walkers = xs
             .iter()
             .enumerate()
@@ -472,7 +477,8 @@ impl Game {
             self.walkers
                 .iter()
                 .zip(&hulls)
-                .filter_map(|(w, h)| Some(((*h)?.0, w.as_ref()?.colliders))),
+                .enumerate()
+                .filter_map(|(i, (w, h))| Some((i, (*h)?.0, w.as_ref()?.colliders))),
         );
         let package = self.package_pose();
         for i in 0..n {
@@ -482,7 +488,6 @@ impl Game {
                 continue;
             };
             let scene = Scene {
-                world: &self.world,
                 terrain: &self.terrain,
                 walkers: &scene_walkers,
             };
@@ -495,7 +500,7 @@ impl Game {
                 joint_angles: [0, 1, 2, 3].map(|k| w.joint_angle(&self.world, k)),
                 joint_speeds: [0, 1, 2, 3].map(|k| w.joint_speed(&self.world, k)),
                 contacts: w.ground_contact,
-                lidar: lidar::scan(&scene, origin),
+                lidar: lidar::scan(&scene, i, origin),
             };
             self.scans[i] = Scan {
                 origin,

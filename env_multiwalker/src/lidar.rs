@@ -4,10 +4,12 @@
 //!
 //! Box2D's ray cast skips the package (category 4) and any polygon that
 //! contains the ray's start, and sees the terrain and every walker's parts,
-//! its own legs included. The rays are cast shape by shape with parry rather
-//! than through rapier's broad phase, whose tree is only refreshed inside a
-//! step (the reset observation comes before any step); the terrain is a grid
-//! in x, so only the segments under a ray are tried.
+//! its own legs included. The rays are cast shape by shape rather than
+//! through rapier's broad phase, whose tree is only refreshed inside a step
+//! (the reset observation comes before any step); the terrain is a grid in
+//! x, so only the segments under a ray are tried, with parry's segment cast
+//! inlined ([`segment_hit`]), and a walker's own hull, which holds the rays'
+//! start, is not tried at all. Every reading is parry's, bit for bit.
 
 use rapier2d::prelude::*;
 
@@ -43,45 +45,66 @@ impl Scan {
 }
 
 /// What the rays can hit: the terrain segments (segment i from point i to
-/// i + 1, on a fixed body at the origin, so in world coordinates) and the
+/// i + 1, in world coordinates: their body sits at the origin) and the
 /// parts of the walkers still in the world ([`walker_parts`]).
 pub struct Scene<'a> {
-    pub world: &'a PhysicsWorld,
-    pub terrain: &'a [ColliderHandle],
+    pub terrain: &'a [Segment],
     pub walkers: &'a [Part<'a>],
 }
 
 /// One walker part as this step's rays see it: its shape where it is, its
 /// box (a ray that misses the box misses the shape, and the box test is
-/// far cheaper than the polygon's GJK ray cast), and its walker's hull x
+/// far cheaper than the shape's cast), its walker and that walker's hull x
 /// (for culling whole walkers).
 pub struct Part<'a> {
     pub hull_x: f64,
-    shape: &'a dyn Shape,
+    walker: usize,
+    shape: PartShape<'a>,
     pose: Pose,
     bounds: Aabb,
+}
+
+/// A part's shape, the boxes (the legs) kept concrete so that their cast
+/// is parry's own box cast without the dynamic dispatch.
+enum PartShape<'a> {
+    /// A walker's hull: a polygon around its own hull origin, so its own
+    /// rays start inside it and never report it.
+    Hull(&'a dyn Shape),
+    Cuboid(Cuboid),
+    Other(&'a dyn Shape),
 }
 
 /// How much a part's box is widened: enough that rounding in the box test
 /// cannot reject a ray the shape's own cast would report.
 const BOUNDS_MARGIN: f32 = 1e-3;
 
-/// Every part of the given walkers (each with its hull's x), posed once
-/// for all the scans of a step.
+/// Every part of the given walkers (each with its index and its hull's x,
+/// the hull's collider first), posed once for all the scans of a step.
 pub fn walker_parts<'a>(
     world: &'a PhysicsWorld,
-    walkers: impl IntoIterator<Item = (f64, [ColliderHandle; 5])>,
+    walkers: impl IntoIterator<Item = (usize, f64, [ColliderHandle; 5])>,
 ) -> Vec<Part<'a>> {
     walkers
         .into_iter()
-        .flat_map(|(hull_x, colliders)| colliders.map(move |h| (hull_x, h)))
-        .filter_map(|(hull_x, h)| {
+        .flat_map(|(walker, hull_x, colliders)| {
+            colliders
+                .into_iter()
+                .enumerate()
+                .map(move |(k, h)| (walker, hull_x, k == 0, h))
+        })
+        .filter_map(|(walker, hull_x, is_hull, h)| {
             let collider = world.colliders.get(h)?;
             let pose = physics::collider_pose(world, collider)?;
             let shape = collider.shape();
             let bounds = shape.compute_aabb(&pose).loosened(BOUNDS_MARGIN);
+            let shape = match shape.as_cuboid() {
+                _ if is_hull => PartShape::Hull(shape),
+                Some(cuboid) => PartShape::Cuboid(*cuboid),
+                None => PartShape::Other(shape),
+            };
             Some(Part {
                 hull_x,
+                walker,
                 shape,
                 pose,
                 bounds,
@@ -90,31 +113,74 @@ pub fn walker_parts<'a>(
         .collect()
 }
 
-fn part_hit(part: &Part<'_>, ray: &Ray) -> Option<f32> {
+fn part_hit(part: &Part<'_>, own: usize, ray: &Ray) -> Option<f32> {
+    // A walker's rays start inside its own hull, which the solid cast
+    // below would read as 0, a hit Box2D does not report.
+    if matches!(part.shape, PartShape::Hull(_)) && part.walker == own {
+        return None;
+    }
     if !part.bounds.intersects_local_ray(ray, 1.0) {
         return None;
     }
-    // solid: a start inside a shape reads 0, which Box2D does not report.
-    let toi = part.shape.cast_ray(&part.pose, ray, 1.0, true)?;
-    (toi > 0.0).then_some(toi)
-}
-
-fn terrain_hit(world: &PhysicsWorld, handle: ColliderHandle, ray: &Ray) -> Option<f32> {
-    let collider = world.colliders.get(handle)?;
-    // The terrain's segments are in world coordinates (its body sits at the
-    // origin), so the ray needs no transform; any other shape is posed.
-    let toi = match collider.shape().as_segment() {
-        Some(segment) => segment.cast_local_ray(ray, 1.0, true)?,
-        None => {
-            let pose = physics::collider_pose(world, collider)?;
-            collider.shape().cast_ray(&pose, ray, 1.0, true)?
+    let toi = match part.shape {
+        PartShape::Cuboid(cuboid) => cuboid.cast_ray(&part.pose, ray, 1.0, true)?,
+        PartShape::Hull(shape) | PartShape::Other(shape) => {
+            shape.cast_ray(&part.pose, ray, 1.0, true)?
         }
     };
+    // solid: a start inside a shape reads 0, which Box2D does not report.
     (toi > 0.0).then_some(toi)
 }
 
-/// The 10 fractions for a ray start at `origin`.
-pub fn scan(scene: &Scene<'_>, origin: (f64, f64)) -> [f64; N_LIDAR] {
+/// Parry's 2-D ray-segment cast (`Segment::cast_local_ray`, solid, up to
+/// the ray's full length) with the same operations in the same order, so
+/// the same bits, but without the normal it normalizes and then drops. Rays
+/// near parallel to the segment (where parry's collinearity tests decide)
+/// go to parry's own cast.
+pub fn segment_hit(segment: &Segment, ray: &Ray) -> Option<f32> {
+    let d = segment.b - segment.a;
+    let r = ray.origin - segment.a;
+    let a = ray.dir.length_squared();
+    let e = d.length_squared();
+    let b = ray.dir.dot(d);
+    let (ae, bb) = (a * e, b * b);
+    let denom = ae - bb;
+    // Far from parallel: parry's `denom <= eps || ulps_eq!(ae, bb)` is false
+    // and it takes the general branch below.
+    if !(a > NEAR_PARALLEL && e > NEAR_PARALLEL && denom > NEAR_PARALLEL * ae) {
+        let toi = segment.cast_local_ray(ray, 1.0, true)?;
+        return (toi > 0.0).then_some(toi);
+    }
+    let f = d.dot(r);
+    let c = ray.dir.dot(r);
+    let s = (b * f - c * e) / denom;
+    if !(0.0..=1.0).contains(&s) {
+        return None;
+    }
+    let t = (b * s + f) / e;
+    // s = 0 (a start on the segment) reads as no hit, as for every shape.
+    ((0.0..=1.0).contains(&t) && s > 0.0).then_some(s)
+}
+
+/// Where [`segment_hit`] leaves the ray to parry: `sin^2` of the angle
+/// between ray and segment below this, or either of them this short
+/// (squared). Far above parry's own thresholds (`f32::EPSILON`, 4 ulps).
+const NEAR_PARALLEL: f32 = 1e-4;
+
+/// The segments a ray spanning `[x0, x1]` in x can hit: those whose x range
+/// overlaps it, with a margin far above rounding.
+fn terrain_under(terrain: &[Segment], x0: f64, x1: f64) -> &[Segment] {
+    const MARGIN: f64 = 1e-3;
+    let first = ((x0 - MARGIN) / TERRAIN_STEP).floor().max(0.0) as usize;
+    let last = ((x1 + MARGIN) / TERRAIN_STEP).floor().max(0.0) as usize;
+    terrain
+        .get(first.min(terrain.len())..(last + 1).min(terrain.len()))
+        .unwrap_or(&[])
+}
+
+/// The 10 fractions for walker `own`'s rays, started at `origin` (its hull
+/// origin).
+pub fn scan(scene: &Scene<'_>, own: usize, origin: (f64, f64)) -> [f64; N_LIDAR] {
     let mut out = [1.0f64; N_LIDAR];
     let far_x = origin.0 + direction(N_LIDAR - 1).0;
     let near =
@@ -126,21 +192,69 @@ pub fn scan(scene: &Scene<'_>, origin: (f64, f64)) -> [f64; N_LIDAR] {
             Vector::new(dx as f32, dy as f32),
         );
         let (x0, x1) = (origin.0.min(origin.0 + dx), origin.0.max(origin.0 + dx));
-        let first = ((x0 / TERRAIN_STEP).floor() - 1.0).max(0.0) as usize;
-        let last = ((x1 / TERRAIN_STEP).ceil() + 1.0).max(0.0) as usize;
-        let terrain = scene
-            .terrain
-            .get(first.min(scene.terrain.len())..(last + 1).min(scene.terrain.len()))
-            .unwrap_or(&[]);
-        let ground = terrain
+        let ground = terrain_under(scene.terrain, x0, x1)
             .iter()
-            .filter_map(|&h| terrain_hit(scene.world, h, &ray));
+            .filter_map(|s| segment_hit(s, &ray));
         let walkers = scene
             .walkers
             .iter()
             .filter(near)
-            .filter_map(|p| part_hit(p, &ray));
+            .filter_map(|p| part_hit(p, own, &ray));
         *fraction = f64::from(ground.chain(walkers).fold(1.0f32, f32::min));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_pcg::Pcg64;
+
+    use super::*;
+
+    /// Parry's cast as the scan used it: the reference for [`segment_hit`].
+    fn parry_hit(segment: &Segment, ray: &Ray) -> Option<f32> {
+        let toi = segment.cast_local_ray(ray, 1.0, true)?;
+        (toi > 0.0).then_some(toi)
+    }
+
+    /// The inlined segment cast reads what parry's does, bit for bit, over
+    /// rays of every lidar direction against terrain-like segments around
+    /// them, near-parallel and endpoint cases included.
+    #[test]
+    fn the_inlined_segment_cast_is_parrys() {
+        let mut rng = Pcg64::seed_from_u64(7);
+        let (mut hits, mut near_parallel) = (0, 0);
+        for case in 0..200_000 {
+            let k = rng.random_range(0..N_LIDAR);
+            let (dx, dy) = direction(k);
+            let origin = Vector::new(rng.random_range(0.0..90.0), rng.random_range(3.0..8.0));
+            let ray = Ray::new(origin, Vector::new(dx as f32, dy as f32));
+            let along = rng.random_range(-0.2f32..1.2);
+            let hit = origin + ray.dir * along;
+            let a = Vector::new(
+                hit.x - rng.random_range(0.0..TERRAIN_STEP as f32),
+                hit.y + rng.random_range(-1.0..1.0),
+            );
+            let mut b = Vector::new(a.x + TERRAIN_STEP as f32, a.y + rng.random_range(-1.5..1.5));
+            if case % 10 == 0 {
+                // Along the ray, to within a tiny angle.
+                let t = rng.random_range(-1e-3f32..1e-3);
+                b = a + Vector::new(ray.dir.x + t * ray.dir.y, ray.dir.y - t * ray.dir.x) * 0.1;
+                near_parallel += 1;
+            }
+            if case % 97 == 0 {
+                b = a; // degenerate
+            }
+            let segment = Segment::new(a, b);
+            let expected = parry_hit(&segment, &ray);
+            assert_eq!(
+                segment_hit(&segment, &ray).map(f32::to_bits),
+                expected.map(f32::to_bits),
+                "case {case}: {segment:?} {ray:?}"
+            );
+            hits += usize::from(expected.is_some());
+        }
+        assert!(hits > 50_000 && near_parallel > 10_000, "{hits} hits");
+    }
 }

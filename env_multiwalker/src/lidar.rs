@@ -113,15 +113,65 @@ pub fn walker_parts<'a>(
         .collect()
 }
 
-fn part_hit(part: &Part<'_>, own: usize, ray: &Ray) -> Option<f32> {
+/// One ray with what the box test wants of it precomputed: its reciprocal
+/// direction and its own bounding box.
+struct Beam {
+    ray: Ray,
+    inv_dir: Vector,
+    mins: Vector,
+    maxs: Vector,
+}
+
+impl Beam {
+    fn new(ray: Ray) -> Beam {
+        let end = ray.origin + ray.dir;
+        Beam {
+            inv_dir: Vector::new(1.0 / ray.dir.x, 1.0 / ray.dir.y),
+            mins: ray.origin.min(end),
+            maxs: ray.origin.max(end),
+            ray,
+        }
+    }
+
+    /// Whether the ray (its full length) can meet `aabb`: the slab test
+    /// with the divisions done once per ray. It only culls, so rounding
+    /// need not match parry's; the boxes carry `BOUNDS_MARGIN` for it.
+    fn may_hit(&self, aabb: &Aabb) -> bool {
+        if self.mins.x > aabb.maxs.x
+            || self.maxs.x < aabb.mins.x
+            || self.mins.y > aabb.maxs.y
+            || self.maxs.y < aabb.mins.y
+        {
+            return false;
+        }
+        let (mut t0, mut t1) = (0.0f32, 1.0f32);
+        for (o, inv, lo, hi) in [
+            (self.ray.origin.x, self.inv_dir.x, aabb.mins.x, aabb.maxs.x),
+            (self.ray.origin.y, self.inv_dir.y, aabb.mins.y, aabb.maxs.y),
+        ] {
+            // A zero direction component (the vertical ray's x) gives an
+            // infinite reciprocal; the bounding boxes above already
+            // decided that axis.
+            if inv.is_finite() {
+                let (a, b) = ((lo - o) * inv, (hi - o) * inv);
+                t0 = t0.max(a.min(b));
+                t1 = t1.min(a.max(b));
+            }
+        }
+        t0 <= t1
+    }
+}
+
+fn part_hit(part: &Part<'_>, own: usize, beam: &Beam) -> Option<f32> {
     // A walker's rays start inside its own hull, which the solid cast
     // below would read as 0, a hit Box2D does not report.
     if matches!(part.shape, PartShape::Hull(_)) && part.walker == own {
         return None;
     }
-    if !part.bounds.intersects_local_ray(ray, 1.0) {
+    if !beam.may_hit(&part.bounds) {
         return None;
     }
+    let ray = &beam.ray;
     let toi = match part.shape {
         PartShape::Cuboid(cuboid) => cuboid.cast_ray(&part.pose, ray, 1.0, true)?,
         PartShape::Hull(shape) | PartShape::Other(shape) => {
@@ -195,11 +245,12 @@ pub fn scan(scene: &Scene<'_>, own: usize, origin: (f64, f64)) -> [f64; N_LIDAR]
         let ground = terrain_under(scene.terrain, x0, x1)
             .iter()
             .filter_map(|s| segment_hit(s, &ray));
+        let beam = Beam::new(ray);
         let walkers = scene
             .walkers
             .iter()
             .filter(near)
-            .filter_map(|p| part_hit(p, own, &ray));
+            .filter_map(|p| part_hit(p, own, &beam));
         *fraction = f64::from(ground.chain(walkers).fold(1.0f32, f32::min));
     }
     out
@@ -256,5 +307,31 @@ mod tests {
             hits += usize::from(expected.is_some());
         }
         assert!(hits > 50_000 && near_parallel > 10_000, "{hits} hits");
+    }
+
+    /// The box test never rejects a box parry's ray-box test accepts, once
+    /// widened by `BOUNDS_MARGIN` as the parts' boxes are.
+    #[test]
+    fn the_box_test_keeps_every_box_parry_hits() {
+        let mut rng = Pcg64::seed_from_u64(3);
+        let mut kept = 0;
+        for case in 0..200_000 {
+            let (dx, dy) = direction(case % N_LIDAR);
+            let origin = Vector::new(rng.random_range(0.0..90.0), rng.random_range(3.0..8.0));
+            let ray = Ray::new(origin, Vector::new(dx as f32, dy as f32));
+            let centre = origin
+                + ray.dir * rng.random_range(-0.3f32..1.3)
+                + Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let half = Vector::new(rng.random_range(0.0..1.2), rng.random_range(0.0..1.2));
+            let aabb = Aabb::new(centre - half, centre + half);
+            if aabb.intersects_local_ray(&ray, 1.0) {
+                assert!(
+                    Beam::new(ray).may_hit(&aabb.loosened(BOUNDS_MARGIN)),
+                    "case {case}: {aabb:?} {ray:?}"
+                );
+                kept += 1;
+            }
+        }
+        assert!(kept > 50_000, "{kept}");
     }
 }

@@ -588,8 +588,12 @@ fn the_culled_lidar_reads_as_casting_every_collider() {
             let actions: Vec<f32> = (0..n * ACT_DIM)
                 .map(|_| rng.uniform(-1.0, 1.0) as f32)
                 .collect();
+            let present: Vec<bool> = (0..n).map(|i| game.hull_position(i).is_some()).collect();
             let status = game.step(&actions, &mut obs, &mut rewards).expect("valid");
-            for i in 0..n {
+            // A walker that fell is removed after the scans, so the world
+            // the scans saw is gone: nothing to cast against then.
+            let removed = (0..n).any(|i| present[i] && game.hull_position(i).is_none());
+            for i in (0..n).filter(|_| !removed) {
                 let Some(origin) = game.hull_position(i) else {
                     continue;
                 };

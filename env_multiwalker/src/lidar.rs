@@ -22,6 +22,13 @@ const WALKER_REACH: f64 = 3.5;
 
 /// Ray k's direction, its full length `LIDAR_RANGE`.
 pub fn direction(k: usize) -> (f64, f64) {
+    DIRECTIONS.get_or_init(|| std::array::from_fn(computed_direction))[k]
+}
+
+/// The directions, worked out once: every step's scans take 33 of them.
+static DIRECTIONS: std::sync::OnceLock<[(f64, f64); N_LIDAR]> = std::sync::OnceLock::new();
+
+fn computed_direction(k: usize) -> (f64, f64) {
     let a = 1.5 * k as f64 / 10.0;
     (a.sin() * LIDAR_RANGE, -a.cos() * LIDAR_RANGE)
 }

@@ -7,12 +7,16 @@ Alternates ROUNDS rounds of the reference (`timing.py`: 5000 parallel steps of
 random actions, auto-resets included), so both see the same load, and prints
 each round's steps per second, the ratio, and the medians.
 
-    python3 scripts/multiwalker_probe/speed_side_by_side.py [--rounds 5] [--python /tmp/mwvenv9/bin/python]
+    python3 scripts/multiwalker_probe/speed_side_by_side.py [--rounds 5] [--python /tmp/mwvenv9/bin/python] [--bin PATH]
+
+The port's binary is $CARGO_TARGET_DIR/release/env-multiwalker (target/ when
+the variable is unset), or --bin.
 
 The reference's venv: `python3 -m venv /tmp/mwvenv9 && /tmp/mwvenv9/bin/pip install
 'pettingzoo[sisl]==1.27.0'` (README.md beside this script).
 """
 import argparse
+import os
 import re
 import statistics
 import subprocess
@@ -21,7 +25,11 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
-BENCH = ROOT / "target/release/env-multiwalker"
+
+
+def default_bin():
+    target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
+    return str(Path(target) / "release" / "env-multiwalker")
 
 
 def run(cmd, pattern):
@@ -38,11 +46,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--python", default="/tmp/mwvenv9/bin/python")
+    ap.add_argument("--bin", default=default_bin())
     args = ap.parse_args()
+    if not os.access(args.bin, os.X_OK):
+        sys.exit(f"no port binary at {args.bin}: build it with cargo build --release -p env_multiwalker (or pass --bin)")
     reference, port = [], []
     for i in range(args.rounds):
         ref = run([args.python, HERE / "timing.py"], r"([0-9.]+) steps/s incl\. resets")
-        ours = run([BENCH, "bench", "--steps", "20000", "--envs", "1"], r"([0-9.]+) env steps/s")
+        ours = run([args.bin, "bench", "--steps", "20000", "--envs", "1"], r"([0-9.]+) env steps/s")
         reference.append(ref)
         port.append(ours)
         print(f"round {i}: reference {ref:.0f} steps/s, port {ours:.0f} steps/s, ratio {ours / ref:.1f}")

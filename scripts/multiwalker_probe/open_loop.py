@@ -53,15 +53,10 @@ from pettingzoo.sisl.multiwalker.multiwalker_base import TERRAIN_LENGTH, TERRAIN
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import gait  # noqa: E402
+from port_binary import default_bin  # noqa: E402
 
-ROOT = HERE.parent.parent
 TERRAIN_M = TERRAIN_LENGTH * TERRAIN_STEP
 CURVE_STEPS = [0, 1, 2, 3, 5, 10, 20, 30, 50, 100, 200, 300, 500]
-
-
-def default_bin():
-    target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
-    return str(Path(target) / "release" / "env-multiwalker")
 
 
 def body_states(b):

@@ -24,12 +24,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent.parent
-
-
-def default_bin():
-    target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
-    return str(Path(target) / "release" / "env-multiwalker")
+sys.path.insert(0, str(HERE))
+from port_binary import default_bin  # noqa: E402
 
 
 def run(cmd, pattern):

@@ -2,7 +2,7 @@
 """Two builds of the host side by side: the networks' kernels and the cpu
 preset's training throughput, old and new binaries alternated.
 
-    python3 scripts/old_vs_new.py --old OLD/target/release [--new target/release] [--rounds 3] [--threads N]
+    python3 scripts/old_vs_new.py --old OLD/target/release [--new target/release] [--rounds 3] [--threads N] [--presets cpu,paper]
 
 Each round runs, for the old build then the new one (the order flips every
 round, so neither always goes first on a warm or cold machine):

@@ -7,7 +7,12 @@ Alternates ROUNDS rounds of the reference (`timing.py`: 5000 parallel steps of
 random actions, auto-resets included), so both see the same load, and prints
 each round's steps per second, the ratio, and the medians.
 
-    python3 scripts/multiwalker_probe/speed_side_by_side.py [--rounds 5] [--python /tmp/mwvenv9/bin/python] [--bin PATH]
+With --box2d, each round also runs `box2d_share.py` (the same loop with Box2D's
+own `b2World.Step` timed) and prints the steps/s that Box2D's compiled step
+alone would allow and the port's ratio to it: the reference's physics at its
+iteration counts, without Python.
+
+    python3 scripts/multiwalker_probe/speed_side_by_side.py [--rounds 5] [--python /tmp/mwvenv9/bin/python] [--bin PATH] [--box2d]
 
 The port's binary is $CARGO_TARGET_DIR/release/env-multiwalker (target/ when
 the variable is unset), or --bin.
@@ -43,21 +48,30 @@ def main():
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--python", default="/tmp/mwvenv9/bin/python")
     ap.add_argument("--bin", default=default_bin())
+    ap.add_argument("--box2d", action="store_true", help="also time Box2D's own step (box2d_share.py)")
     args = ap.parse_args()
     if not os.access(args.bin, os.X_OK):
         sys.exit(f"no port binary at {args.bin}: build it with cargo build --release -p env_multiwalker (or pass --bin)")
-    reference, port = [], []
+    reference, port, box2d = [], [], []
     for i in range(args.rounds):
         ref = run([args.python, HERE / "timing.py"], r"([0-9.]+) steps/s incl\. resets")
         ours = run([args.bin, "bench", "--steps", "20000", "--envs", "1"], r"([0-9.]+) env steps/s")
         reference.append(ref)
         port.append(ours)
-        print(f"round {i}: reference {ref:.0f} steps/s, port {ours:.0f} steps/s, ratio {ours / ref:.1f}")
+        line = f"round {i}: reference {ref:.0f} steps/s, port {ours:.0f} steps/s, ratio {ours / ref:.1f}"
+        if args.box2d:
+            alone = run([args.python, HERE / "box2d_share.py"], r"Step alone would allow ([0-9.]+) steps/s")
+            box2d.append(alone)
+            line += f"; Box2D's Step alone {alone:.0f} steps/s, port/that {ours / alone:.2f}"
+        print(line, flush=True)
     ratios = [p / r for p, r in zip(port, reference)]
     print(
         f"median: reference {statistics.median(reference):.0f} steps/s, "
         f"port {statistics.median(port):.0f} steps/s, ratio {statistics.median(ratios):.1f}"
     )
+    if box2d:
+        alone = statistics.median(p / b for p, b in zip(port, box2d))
+        print(f"median: Box2D's Step alone {statistics.median(box2d):.0f} steps/s, port/that {alone:.2f}")
 
 
 if __name__ == "__main__":

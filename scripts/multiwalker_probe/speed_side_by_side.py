@@ -7,8 +7,8 @@ Alternates ROUNDS rounds of the reference (`timing.py`: 5000 parallel steps of
 random actions, auto-resets included), so both see the same load, and prints
 each round's steps per second, the ratio, and the medians.
 
-With --box2d, each round also runs `box2d_share.py` (the same loop with Box2D's
-own `b2World.Step` timed) and prints the steps/s that Box2D's compiled step
+With --box2d, each round also runs `timing.py --box2d` (the same loop with
+Box2D's own `b2World.Step` timed) and prints the steps/s that Box2D's compiled step
 alone would allow and the port's ratio to it: the reference's physics at its
 iteration counts, without Python.
 
@@ -48,7 +48,7 @@ def main():
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--python", default="/tmp/mwvenv9/bin/python")
     ap.add_argument("--bin", default=default_bin())
-    ap.add_argument("--box2d", action="store_true", help="also time Box2D's own step (box2d_share.py)")
+    ap.add_argument("--box2d", action="store_true", help="also time Box2D's own step (timing.py --box2d)")
     args = ap.parse_args()
     if not os.access(args.bin, os.X_OK):
         sys.exit(f"no port binary at {args.bin}: build it with cargo build --release -p env_multiwalker (or pass --bin)")
@@ -60,7 +60,7 @@ def main():
         port.append(ours)
         line = f"round {i}: reference {ref:.0f} steps/s, port {ours:.0f} steps/s, ratio {ours / ref:.1f}"
         if args.box2d:
-            alone = run([args.python, HERE / "box2d_share.py"], r"Step alone would allow ([0-9.]+) steps/s")
+            alone = run([args.python, HERE / "timing.py", "--box2d"], r"Step alone would allow ([0-9.]+) steps/s")
             box2d.append(alone)
             line += f"; Box2D's Step alone {alone:.0f} steps/s, port/that {ours / alone:.2f}"
         print(line, flush=True)
